@@ -1,0 +1,132 @@
+"""Bursts of a population and the CPG's oscillation frequency.
+
+A burst is an interval where the population's smoothed rate per cell stays above a
+threshold (hysteresis: it starts above ``on_hz`` and ends below ``off_hz``); bursts
+closer than ``merge_ms`` merge, and those with fewer spikes than ``min_fraction`` of
+the population's cells are dropped. The paper's "frequency" of a population is its
+bursts per second; that of CPG_AB is the bursts per second of A and B together
+(docs/model.md explains why).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scpg.analysis.rates import population_rate
+
+
+@dataclass(frozen=True)
+class BurstParameters:
+    """Burst detection settings (rates per cell in Hz, times in ms)."""
+
+    sigma_ms: float = 3.0
+    on_hz: float = 25.0
+    off_hz: float = 8.0
+    merge_ms: float = 15.0
+    min_fraction: float = 0.1
+
+
+@dataclass(frozen=True)
+class Bursts:
+    """Detected bursts: onset and offset times (ms) and spike counts."""
+
+    onsets_ms: np.ndarray
+    offsets_ms: np.ndarray
+    spike_counts: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.onsets_ms)
+
+
+def detect_bursts(times_ms: np.ndarray, n_cells: int, duration_ms: float,
+                  params: BurstParameters = BurstParameters()) -> Bursts:
+    """Bursts of one population from its spike times (ms)."""
+    times_ms = np.sort(np.asarray(times_ms, float))
+    empty = Bursts(np.zeros(0), np.zeros(0), np.zeros(0, int))
+    if len(times_ms) == 0:
+        return empty
+    centres, rate = population_rate(times_ms, n_cells, duration_ms, 1.0, params.sigma_ms)
+    above_on = rate >= params.on_hz
+    if not above_on.any():
+        return empty
+    above_off = rate >= params.off_hz
+    # Runs where rate >= off_hz that contain at least one sample >= on_hz.
+    edges = np.diff(np.concatenate([[0], above_off.astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    keep = np.array([above_on[a:b].any() for a, b in zip(starts, stops)], dtype=bool)
+    starts, stops = starts[keep], stops[keep]
+    # Merge bursts separated by less than merge_ms.
+    merged = [[starts[0], stops[0]]]
+    for a, b in zip(starts[1:], stops[1:]):
+        if a - merged[-1][1] < params.merge_ms:
+            merged[-1][1] = b
+        else:
+            merged.append([a, b])
+    onsets = np.array([m[0] for m in merged], float)
+    offsets = np.array([m[1] for m in merged], float)
+    counts = np.searchsorted(times_ms, offsets, side="right") - np.searchsorted(times_ms, onsets, side="left")
+    # Refine onset to the first spike inside the interval (sub-bin precision of the smoothed edge).
+    first = np.searchsorted(times_ms, onsets, side="left")
+    ok = counts >= max(1, params.min_fraction * n_cells)
+    onsets = np.where(first < len(times_ms), times_ms[np.minimum(first, len(times_ms) - 1)], onsets)
+    return Bursts(onsets[ok], offsets[ok], counts[ok])
+
+
+def burst_frequency_hz(bursts: Bursts, start_ms: float, stop_ms: float) -> float:
+    """Bursts per second with onsets in ``[start_ms, stop_ms)``."""
+    if stop_ms <= start_ms:
+        return float("nan")
+    n = np.count_nonzero((bursts.onsets_ms >= start_ms) & (bursts.onsets_ms < stop_ms))
+    return n / ((stop_ms - start_ms) * 1e-3)
+
+
+def merged_onsets(*bursts: Bursts) -> np.ndarray:
+    """Sorted onsets (ms) of several populations' bursts together (CPG_AB: A and B)."""
+    return np.sort(np.concatenate([b.onsets_ms for b in bursts])) if bursts else np.zeros(0)
+
+
+def alternation_index(a: Bursts, b: Bursts) -> float:
+    """Fraction of consecutive bursts (A and B merged by onset) that switch population without overlap.
+
+    1 for a perfect half-centre rhythm A, B, A, B; near 0 when A and B burst together
+    (overlapping) or one population bursts alone. NaN with fewer than two bursts.
+    """
+    on = np.concatenate([a.onsets_ms, b.onsets_ms])
+    off = np.concatenate([a.offsets_ms, b.offsets_ms])
+    label = np.concatenate([np.zeros(len(a), int), np.ones(len(b), int)])
+    if len(on) < 2:
+        return float("nan")
+    order = np.argsort(on, kind="stable")
+    on, off, label = on[order], off[order], label[order]
+    switch = label[1:] != label[:-1]
+    separate = on[1:] >= off[:-1]
+    return float(np.mean(switch & separate))
+
+
+def instantaneous_frequency(onsets_ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(t_ms, f_hz)``: 1 / interval between consecutive onsets, placed at each interval's midpoint."""
+    onsets_ms = np.sort(np.asarray(onsets_ms, float))
+    if len(onsets_ms) < 2:
+        return np.zeros(0), np.zeros(0)
+    d = np.diff(onsets_ms)
+    return onsets_ms[:-1] + d / 2, 1e3 / d
+
+
+def windowed_frequency(onsets_ms: np.ndarray, duration_ms: float, window_ms: float = 500.0,
+                       step_ms: float = 50.0) -> tuple[np.ndarray, np.ndarray]:
+    """``(t_ms, f_hz)``: onsets per second in a sliding window of ``window_ms`` centred on ``t_ms``."""
+    onsets_ms = np.sort(np.asarray(onsets_ms, float))
+    centres = np.arange(window_ms / 2, duration_ms - window_ms / 2 + 1e-9, step_ms)
+    lo = np.searchsorted(onsets_ms, centres - window_ms / 2, side="left")
+    hi = np.searchsorted(onsets_ms, centres + window_ms / 2, side="left")
+    return centres, (hi - lo) / (window_ms * 1e-3)
+
+
+def interval_frequency_hz(onsets_ms: np.ndarray, start_ms: float, stop_ms: float) -> float:
+    """1 / mean interval between consecutive onsets that both lie in ``[start_ms, stop_ms)``; NaN if < 2."""
+    sel = np.sort(onsets_ms[(onsets_ms >= start_ms) & (onsets_ms < stop_ms)])
+    if len(sel) < 2:
+        return float("nan")
+    return 1e3 / float(np.mean(np.diff(sel)))

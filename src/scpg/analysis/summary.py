@@ -1,0 +1,118 @@
+"""The measurements of one run, as the summary that ``scpg run`` writes.
+
+``frequency_hz`` is the CPG_AB frequency in the paper's sense: bursts of A and B
+together per second. See docs/model.md for why this is the paper's measure.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from scpg.analysis.bursts import (BurstParameters, Bursts, alternation_index, burst_frequency_hz, detect_bursts,
+                                  interval_frequency_hz, merged_onsets, windowed_frequency, instantaneous_frequency)
+from scpg.analysis.rates import mean_rate_hz, population_rate, spectral_peak_hz
+from scpg.backends.base import SimulationResult, SpikeData
+
+CPG_POPULATIONS = ("A", "B")
+
+
+def population_bursts(spikes: SpikeData, params: BurstParameters = BurstParameters()) -> dict[str, Bursts]:
+    """Bursts of every population."""
+    return {name: detect_bursts(spikes.population(name)[0], spikes.size(name), spikes.duration_ms, params)
+            for name in spikes.slices}
+
+
+def cpg_frequency_hz(spikes: SpikeData, start_ms: float = 0.0, stop_ms: float | None = None,
+                     params: BurstParameters = BurstParameters()) -> float:
+    """CPG_AB frequency: bursts of A plus bursts of B per second in ``[start_ms, stop_ms)``."""
+    stop_ms = spikes.duration_ms if stop_ms is None else stop_ms
+    bursts = [detect_bursts(spikes.population(p)[0], spikes.size(p), spikes.duration_ms, params)
+              for p in CPG_POPULATIONS]
+    return sum(burst_frequency_hz(b, start_ms, stop_ms) for b in bursts)
+
+
+def summarize(result: SimulationResult, start_ms: float = 0.0,
+              params: BurstParameters = BurstParameters()) -> dict:
+    """All measurements of a run (frequencies in Hz, times in ms), JSON-ready.
+
+    ``start_ms`` excludes an initial transient from the whole-run frequencies.
+    """
+    spikes = result.spikes
+    duration = spikes.duration_ms
+    bursts = population_bursts(spikes, params)
+    has_cpg = all(p in spikes.slices for p in CPG_POPULATIONS)
+    pop_freq = {name: burst_frequency_hz(b, start_ms, duration) for name, b in bursts.items()}
+    rates = {name: mean_rate_hz(spikes.population(name)[0], spikes.size(name), duration) for name in spikes.slices}
+    out = {
+        "backend": result.backend,
+        "seed": result.seed,
+        "duration_ms": duration,
+        "dt_ms": result.dt,
+        "analysis_start_ms": start_ms,
+        "rate_hz": rates,
+        "population_frequency_hz": {p: pop_freq[p] for p in spikes.slices if p in CPG_POPULATIONS} if has_cpg else {},
+        "burst_frequency_hz": pop_freq,
+        "wall_time_s": result.wall_time_s,
+    }
+    if has_cpg:
+        a, b = bursts["A"], bursts["B"]
+        onsets = merged_onsets(a, b)
+        _, rate_ab = population_rate(np.concatenate([spikes.population("A")[0], spikes.population("B")[0]]),
+                                     spikes.size("A") + spikes.size("B"), duration, 1.0, 5.0)
+        _, ra = population_rate(spikes.population("A")[0], spikes.size("A"), duration, 1.0, 5.0)
+        _, rb = population_rate(spikes.population("B")[0], spikes.size("B"), duration, 1.0, 5.0)
+        corr = float(np.corrcoef(ra, rb)[0, 1]) if ra.std() > 0 and rb.std() > 0 else float("nan")
+        out.update({
+            "frequency_hz": pop_freq["A"] + pop_freq["B"],
+            "interval_frequency_hz": interval_frequency_hz(onsets, start_ms, duration),
+            "alternation": alternation_index(a, b),
+            "ab_rate_correlation": corr,
+            "spectral_peak_hz": spectral_peak_hz(rate_ab),
+            "segments": segment_frequencies(result, bursts, params),
+        })
+    return _json_safe(out)
+
+
+def segment_frequencies(result: SimulationResult, bursts: dict[str, Bursts] | None = None,
+                        params: BurstParameters = BurstParameters(), skip_ms: float = 100.0) -> list[dict]:
+    """CPG_AB frequency in each constant piece of the stimulus, after ``skip_ms`` of transient.
+
+    Both the burst count rate and 1 / mean interval between consecutive A/B onsets are given.
+    """
+    spikes = result.spikes
+    bursts = bursts or population_bursts(spikes, params)
+    onsets = merged_onsets(bursts["A"], bursts["B"])
+    rows = []
+    for start, stop, rate in result.stimulus.segments(spikes.duration_ms):
+        lo = min(start + skip_ms, stop)
+        rows.append({
+            "start_ms": start, "stop_ms": stop, "ref_rate_hz": rate,
+            "frequency_hz": sum(burst_frequency_hz(bursts[p], lo, stop) for p in CPG_POPULATIONS),
+            "interval_frequency_hz": interval_frequency_hz(onsets, lo, stop),
+        })
+    return rows
+
+
+def time_resolved_frequency(spikes: SpikeData, window_ms: float = 500.0, step_ms: float = 50.0,
+                            params: BurstParameters = BurstParameters()) -> dict[str, np.ndarray]:
+    """CPG_AB frequency over time: instantaneous (1 / onset interval) and in a sliding window."""
+    a = detect_bursts(spikes.population("A")[0], spikes.size("A"), spikes.duration_ms, params)
+    b = detect_bursts(spikes.population("B")[0], spikes.size("B"), spikes.duration_ms, params)
+    onsets = merged_onsets(a, b)
+    t_inst, f_inst = instantaneous_frequency(onsets)
+    t_win, f_win = windowed_frequency(onsets, spikes.duration_ms, window_ms, step_ms)
+    return {"instant_t_ms": t_inst, "instant_hz": f_inst, "window_t_ms": t_win, "window_hz": f_win}
+
+
+def _json_safe(x):
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return None if not math.isfinite(float(x)) else float(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    return x

@@ -1,0 +1,174 @@
+"""The built-in engine: batched, seeded, streaming.
+
+``NativeBackend.run`` simulates one independent network per seed (own synapses,
+own initial voltages, own Poisson input) in one call. ``NativeBackend.open``
+returns a :class:`NativeSession` that advances ``k`` steps at a time with the
+current sensor value, for closed-loop use.
+
+A network's spikes depend only on its seed, never on the batch it runs in.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Sequence
+
+import numpy as np
+
+from scpg.backends.base import RunSeeds, SimulationResult, SpikeData, check_duration
+from scpg.backends.native.compiled import CompiledBatch, compile_batch
+from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel
+from scpg.errors import ConfigError, check_choice, check_number
+from scpg.model.connectivity import Connections, build_connections
+from scpg.model.network import InitialVoltage, Network
+from scpg.sensors.mapping import SensorMapping
+from scpg.sensors.schedule import Stimulus, constant
+
+#: Steps simulated per kernel call in ``run`` (bounds memory: B x CHUNK x cells bytes).
+CHUNK_STEPS = 1000
+
+
+def initial_voltages(network: Network, seq: np.random.SeedSequence) -> np.ndarray:
+    """Initial V (mV) of the LIF cells, in engine numbering: v_rest, or uniform in [v_reset, v_thresh)."""
+    lif = [p for p in network.populations if not p.is_source]
+    rng = np.random.default_rng(seq)
+    parts = []
+    for pop in lif:
+        q = pop.parameters
+        if network.initial_voltage is InitialVoltage.UNIFORM:
+            parts.append(rng.uniform(q.v_reset, q.v_thresh, pop.size))
+        else:
+            parts.append(np.full(pop.size, q.v_rest))
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+class NativeSession:
+    """A batch of networks that advances in chunks of steps (the streaming interface).
+
+    Parameters
+    ----------
+    network : the description.
+    seeds : one run seed per network.
+    connections : optional pre-drawn synapses per network (default: drawn from each seed).
+    mapping : sensor voltage-to-rate map used by ``advance(voltage_v=...)``.
+    kernel : ``numba`` (default where installed) or ``numpy``.
+    """
+
+    def __init__(self, network: Network, seeds: Sequence[int], connections: Sequence[Connections] | None = None,
+                 mapping: SensorMapping | None = None, kernel: str | None = None):
+        self.network = network
+        self.seeds = [RunSeeds.from_seed(s) for s in seeds]
+        if not self.seeds:
+            raise ConfigError("seeds = [] is not allowed; allowed: at least one seed")
+        if connections is None:
+            connections = [build_connections(network, s.connectivity) for s in self.seeds]
+        elif len(connections) != len(self.seeds):
+            raise ConfigError(f"connections has {len(connections)} entries for {len(self.seeds)} seeds; "
+                              "allowed: one per seed")
+        self.connections = list(connections)
+        self.kernel_name = check_choice("kernel", kernel or default_kernel(), list(KERNELS))
+        self._kernel = KERNELS[self.kernel_name]
+        self.batch: CompiledBatch = compile_batch(network, self.connections)
+        v0 = np.stack([initial_voltages(network, s.initial_voltage) for s in self.seeds])
+        self.state = EngineState.initial(self.batch, v0)
+        self._rngs = [np.random.default_rng(s.input_spikes) for s in self.seeds]
+        self.mapping = mapping or SensorMapping()
+
+    @property
+    def dt(self) -> float:
+        return self.network.dt
+
+    @property
+    def t_ms(self) -> float:
+        """Simulated time so far, in ms."""
+        return self.state.step * self.network.dt
+
+    @property
+    def n_networks(self) -> int:
+        return self.batch.n_networks
+
+    @property
+    def slices(self) -> dict[str, tuple[int, int]]:
+        return self.batch.slices
+
+    def advance(self, n_steps: int, rate_hz=None, voltage_v=None) -> np.ndarray:
+        """Simulate ``n_steps`` steps and return their spikes, uint8 (B, n_steps, cells + sources).
+
+        The sensor population fires at ``rate_hz`` (Hz), or at the rate that ``voltage_v``
+        (V) maps to; either is a scalar, one value per network (B,), or per network and
+        step (B, n_steps). Without either, the sources are silent.
+        """
+        n_steps = check_number("n_steps", n_steps, low=1, high=10**8, integer=True)
+        if rate_hz is not None and voltage_v is not None:
+            raise ConfigError("give rate_hz or voltage_v, not both")
+        if voltage_v is not None:
+            rate_hz = self.mapping.rate_hz(voltage_v)
+        r = np.asarray(0.0 if rate_hz is None else rate_hz, dtype=float)
+        if r.ndim == 0:
+            rates = np.full((self.n_networks, n_steps), float(r))
+        elif r.ndim == 1 and r.shape[0] == self.n_networks:
+            rates = np.repeat(r[:, None], n_steps, axis=1)
+        elif r.shape == (self.n_networks, n_steps):
+            rates = r
+        else:
+            raise ConfigError(f"rate_hz has shape {r.shape}; allowed: scalar, ({self.n_networks},) "
+                              f"or ({self.n_networks}, {n_steps})")
+        p = rates * self.dt * 1e-3
+        if not np.all(np.isfinite(p)) or np.any(p < 0) or np.any(p > 1):
+            bad = rates[~(np.isfinite(p) & (p >= 0) & (p <= 1))].ravel()[0]
+            raise ConfigError(f"rate_hz = {bad!r} is out of range; allowed: [0, {1e3 / self.dt:g}] Hz at dt = {self.dt:g} ms")
+        n_src = self.batch.n_sources
+        src = np.zeros((self.n_networks, n_steps, n_src), dtype=np.uint8)
+        if n_src:
+            for b, rng in enumerate(self._rngs):
+                src[b] = rng.random((n_steps, n_src)) < p[b][:, None]
+        out = np.zeros((self.n_networks, n_steps, self.batch.n_cells + n_src), dtype=np.uint8)
+        self._kernel(self.batch, self.state, src, out[:, :, : self.batch.n_cells])
+        out[:, :, self.batch.n_cells:] = src
+        return out
+
+
+class NativeBackend:
+    """The built-in engine as a :class:`~scpg.backends.base.Backend`."""
+
+    name = "native"
+
+    def __init__(self, kernel: str | None = None):
+        self.kernel = check_choice("kernel", kernel or default_kernel(), list(KERNELS))
+
+    def open(self, network: Network, seeds: Sequence[int], connections=None,
+             mapping: SensorMapping | None = None) -> NativeSession:
+        return NativeSession(network, seeds, connections, mapping, self.kernel)
+
+    def run(self, network: Network, stimulus: Stimulus | None, duration_ms: float, seeds: Sequence[int],
+            connections: Sequence[Connections] | None = None,
+            rates_hz: np.ndarray | None = None) -> list[SimulationResult]:
+        """Simulate ``duration_ms`` for each seed; ``rates_hz`` (B, steps) overrides the stimulus per network."""
+        stimulus = stimulus or constant(0.0)
+        n_total = check_duration(duration_ms, network.dt)
+        start = time.perf_counter()
+        session = self.open(network, seeds, connections, stimulus.mapping)
+        steps_all = np.arange(n_total)
+        if rates_hz is None:
+            rates_row = stimulus.rate_hz_at(steps_all * network.dt)
+        events = [([], []) for _ in range(session.n_networks)]
+        for first in range(0, n_total, CHUNK_STEPS):
+            k = min(CHUNK_STEPS, n_total - first)
+            rates = rates_hz[:, first:first + k] if rates_hz is not None else rates_row[first:first + k]
+            chunk = session.advance(k, rate_hz=np.broadcast_to(rates, (session.n_networks, k)))
+            for b in range(session.n_networks):
+                step, cell = np.nonzero(chunk[b])
+                events[b][0].append(step + first)
+                events[b][1].append(cell)
+        wall = time.perf_counter() - start
+        results = []
+        for b, seed in enumerate(session.seeds):
+            steps = np.concatenate(events[b][0])
+            cells = np.concatenate(events[b][1]).astype(np.int32)
+            order = np.lexsort((cells, steps))
+            spikes = SpikeData((steps[order] + 1) * network.dt, cells[order], dict(session.slices),
+                               n_total * network.dt)
+            results.append(SimulationResult(spikes, network, stimulus, seed.seed, self.name, network.dt,
+                                            wall / session.n_networks,
+                                            {"kernel": self.kernel, "connections": session.connections[b]}))
+        return results

@@ -1,0 +1,190 @@
+"""The engine's step: advance the state of a batch of networks by ``n_steps``.
+
+Two interchangeable kernels with the same arithmetic and the same order of
+operations inside a step (that of NEST's ``iaf_psc_exp`` and of Brian 2's
+schedule groups -> thresholds -> synapses -> resets):
+
+1. refractory cells count down with V held at v_reset; the others integrate V
+   exactly over the step with the synaptic currents of the step's start;
+2. the currents decay and take the weights arriving in this step (ring buffer);
+3. cells with V >= v_thresh spike, are reset, start the refractory countdown,
+   and schedule their weights ``delay`` steps ahead; then the Poisson sources do.
+
+``numba`` compiles a loop over cells and synapses (networks in parallel);
+``numpy`` is the vectorised reference, one sparse product per receptor and delay.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scpg.backends.native.compiled import CompiledBatch
+
+try:  # numba is a pinned dependency, but the numpy kernel keeps the engine usable without it
+    import numba
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised only where numba is absent
+    HAVE_NUMBA = False
+
+
+@dataclass
+class EngineState:
+    """Mutable state of a batch: membrane (mV), currents (nA), countdowns, ring buffers, step."""
+
+    v: np.ndarray          # (B, N) mV
+    i_e: np.ndarray        # (B, N) nA
+    i_i: np.ndarray        # (B, N) nA
+    refrac: np.ndarray     # (B, N) steps left
+    ring_e: np.ndarray     # (B, D, N) nA arriving per slot
+    ring_i: np.ndarray     # (B, D, N)
+    step: int = 0
+
+    @classmethod
+    def initial(cls, batch: CompiledBatch, v0: np.ndarray) -> "EngineState":
+        b, n, d = batch.n_networks, batch.n_cells, batch.ring_size
+        return cls(v=np.array(v0, dtype=np.float64), i_e=np.zeros((b, n)), i_i=np.zeros((b, n)),
+                   refrac=np.zeros((b, n), np.int32), ring_e=np.zeros((b, d, n)), ring_i=np.zeros((b, d, n)))
+
+
+def advance_numpy(batch: CompiledBatch, state: EngineState, source_spikes: np.ndarray,
+                  out: np.ndarray) -> None:
+    """Reference kernel. ``source_spikes`` (B, n_steps, S) and ``out`` (B, n_steps, N) are uint8."""
+    mats = _sparse_by_delay(batch)
+    n_steps = out.shape[1]
+    n_b, n = batch.n_networks, batch.n_cells
+    d_ring = batch.ring_size
+    for s in range(n_steps):
+        t = state.step + s
+        slot = t % d_ring
+        refr = state.refrac > 0
+        v_int = batch.v_rest + (state.v - batch.v_rest) * batch.p22 + batch.drive \
+            + state.i_e * batch.p21_e - state.i_i * batch.p21_i
+        state.v = np.where(refr, batch.v_reset, v_int)
+        state.refrac = np.where(refr, state.refrac - 1, state.refrac)
+        state.i_e = state.i_e * batch.decay_e + state.ring_e[:, slot]
+        state.i_i = state.i_i * batch.decay_i + state.ring_i[:, slot]
+        state.ring_e[:, slot] = 0.0
+        state.ring_i[:, slot] = 0.0
+        fired = state.v >= batch.v_thresh
+        state.v = np.where(fired, batch.v_reset, state.v)
+        state.refrac = np.where(fired, batch.refrac_steps, state.refrac)
+        out[:, s] = fired
+        pre = np.concatenate([fired, source_spikes[:, s].astype(bool)], axis=1).reshape(-1).astype(np.float64)
+        if not pre.any():
+            continue
+        for delay, (w_e, w_i) in mats.items():
+            dst = (t + delay) % d_ring
+            state.ring_e[:, dst] += (w_e @ pre).reshape(n_b, n)
+            state.ring_i[:, dst] += (w_i @ pre).reshape(n_b, n)
+    state.step += n_steps
+
+
+def _sparse_by_delay(batch: CompiledBatch) -> dict:
+    """Block-diagonal (B*N, B*n_pre) matrices per delay: excitatory and inhibitory weights (nA)."""
+    cached = getattr(batch, "_sparse_cache", None)
+    if cached is not None:
+        return cached
+    import scipy.sparse as sp
+
+    n_pre = batch.n_cells + batch.n_sources
+    counts = np.diff(batch.indptr, axis=1)
+    pre_local = np.concatenate([np.repeat(np.arange(n_pre), counts[b]) for b in range(batch.n_networks)]) \
+        if batch.n_networks else np.zeros(0, np.int64)
+    net = np.concatenate([np.full(counts[b].sum(), b) for b in range(batch.n_networks)]) \
+        if batch.n_networks else np.zeros(0, np.int64)
+    flat = slice(batch.indptr[0, 0], batch.indptr[-1, -1]) if batch.n_networks else slice(0, 0)
+    rows = net * batch.n_cells + batch.targets[flat]
+    cols = net * n_pre + pre_local
+    w, d = batch.weights[flat], batch.delays[flat]
+    shape = (batch.n_networks * batch.n_cells, batch.n_networks * n_pre)
+    mats = {}
+    for delay in np.unique(d):
+        sel = d == delay
+        exc = sel & (w > 0)
+        inh = sel & (w < 0)
+        mats[int(delay)] = (sp.csr_matrix((w[exc], (rows[exc], cols[exc])), shape=shape),
+                            sp.csr_matrix((-w[inh], (rows[inh], cols[inh])), shape=shape))
+    object.__setattr__(batch, "_sparse_cache", mats)
+    return mats
+
+
+if HAVE_NUMBA:
+
+    @numba.njit(cache=True, nogil=True)
+    def _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
+                     indptr, targets, weights, delays, v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
+                     drive, decay_e, decay_i, refrac_steps):
+        n = v.shape[1]
+        d_ring = ring_e.shape[1]
+        n_src = source_spikes.shape[2]
+        for s in range(n_steps):
+            t = t0 + s
+            slot = t % d_ring
+            for k in range(n):
+                if refrac[b, k] > 0:
+                    refrac[b, k] -= 1
+                    v[b, k] = v_reset[k]
+                else:
+                    v[b, k] = v_rest[k] + (v[b, k] - v_rest[k]) * p22[k] + drive[k] \
+                        + i_e[b, k] * p21_e[k] - i_i[b, k] * p21_i[k]
+                i_e[b, k] = i_e[b, k] * decay_e[k] + ring_e[b, slot, k]
+                i_i[b, k] = i_i[b, k] * decay_i[k] + ring_i[b, slot, k]
+                ring_e[b, slot, k] = 0.0
+                ring_i[b, slot, k] = 0.0
+            for k in range(n):
+                if v[b, k] >= v_thresh[k]:
+                    v[b, k] = v_reset[k]
+                    refrac[b, k] = refrac_steps[k]
+                    out[b, s, k] = 1
+                    for j in range(indptr[b, k], indptr[b, k + 1]):
+                        dst = (t + delays[j]) % d_ring
+                        w = weights[j]
+                        if w > 0.0:
+                            ring_e[b, dst, targets[j]] += w
+                        else:
+                            ring_i[b, dst, targets[j]] -= w
+            for k in range(n_src):
+                if source_spikes[b, s, k]:
+                    pre = n + k
+                    for j in range(indptr[b, pre], indptr[b, pre + 1]):
+                        dst = (t + delays[j]) % d_ring
+                        w = weights[j]
+                        if w > 0.0:
+                            ring_e[b, dst, targets[j]] += w
+                        else:
+                            ring_i[b, dst, targets[j]] -= w
+
+    @numba.njit(cache=True, parallel=True)
+    def _advance_batch(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
+                       indptr, targets, weights, delays, v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
+                       drive, decay_e, decay_i, refrac_steps):
+        for b in numba.prange(v.shape[0]):
+            _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
+                         indptr, targets, weights, delays, v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
+                         drive, decay_e, decay_i, refrac_steps)
+
+
+def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.ndarray,
+                  out: np.ndarray) -> None:
+    """Compiled kernel; networks of the batch run in parallel threads (``NUMBA_NUM_THREADS``)."""
+    args = (state.step, out.shape[1], state.v, state.i_e, state.i_i, state.refrac, state.ring_e,
+            state.ring_i, source_spikes, out, batch.indptr, batch.targets, batch.weights, batch.delays,
+            batch.v_rest, batch.v_reset, batch.v_thresh, batch.p22, batch.p21_e, batch.p21_i,
+            batch.drive, batch.decay_e, batch.decay_i, batch.refrac_steps)
+    if batch.n_networks == 1:
+        _advance_one(0, *args)  # no thread pool for a single network (lower latency when streaming)
+    else:
+        _advance_batch(*args)
+    state.step += out.shape[1]
+
+
+KERNELS = {"numpy": advance_numpy}
+if HAVE_NUMBA:
+    KERNELS["numba"] = advance_numba
+
+
+def default_kernel() -> str:
+    return "numba" if HAVE_NUMBA else "numpy"

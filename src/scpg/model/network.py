@@ -1,0 +1,230 @@
+"""Backend-free description of a network: populations, projections, time step.
+
+A :class:`Network` is a frozen, validated value. It imports no simulator; the
+backends in :mod:`scpg.backends` execute it. Concrete synapses are drawn from a
+seed by :func:`scpg.model.connectivity.build_connections`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from enum import Enum
+
+from scpg.errors import ConfigError, check_choice, check_number
+from scpg.model.parameters import LIFParameters
+
+
+class CellType(str, Enum):
+    """PyNN standard cell types used by the model."""
+
+    IF_CURR_EXP = "IF_curr_exp"
+    SPIKE_SOURCE_POISSON = "SpikeSourcePoisson"
+
+
+class Receptor(str, Enum):
+    """Synaptic receptor (PyNN ``receptor_type``)."""
+
+    EXCITATORY = "excitatory"
+    INHIBITORY = "inhibitory"
+
+
+class InitialVoltage(str, Enum):
+    """How membrane potentials start: at ``v_rest`` or uniform in [v_reset, v_thresh) (seeded)."""
+
+    REST = "rest"
+    UNIFORM = "uniform"
+
+
+@dataclass(frozen=True)
+class Population:
+    """A group of identical cells.
+
+    Parameters
+    ----------
+    name : label used by projections and results.
+    size : number of cells.
+    cell_type : ``IF_curr_exp`` (LIF) or ``SpikeSourcePoisson`` (rate from the stimulus).
+    parameters : LIF parameters; ``None`` for a Poisson source.
+    """
+
+    name: str
+    size: int
+    cell_type: CellType = CellType.IF_CURR_EXP
+    parameters: LIFParameters | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.isidentifier():
+            raise ConfigError(f"population name = {self.name!r} is not allowed; allowed: a Python identifier")
+        check_number(f"populations.{self.name}.size", self.size, low=1, high=1_000_000, integer=True)
+        object.__setattr__(self, "size", int(self.size))
+        object.__setattr__(
+            self, "cell_type", CellType(check_choice(f"populations.{self.name}.cell_type",
+                                                     _value(self.cell_type), [c.value for c in CellType]))
+        )
+        if self.cell_type is CellType.IF_CURR_EXP and self.parameters is None:
+            object.__setattr__(self, "parameters", LIFParameters())
+        if self.cell_type is CellType.SPIKE_SOURCE_POISSON and self.parameters is not None:
+            raise ConfigError(f"populations.{self.name}.parameters must be empty for a SpikeSourcePoisson")
+
+    @property
+    def is_source(self) -> bool:
+        return self.cell_type is CellType.SPIKE_SOURCE_POISSON
+
+
+@dataclass(frozen=True)
+class Projection:
+    """Random connections from ``pre`` to ``post`` (PyNN ``FixedProbabilityConnector``).
+
+    Parameters
+    ----------
+    pre, post : population names.
+    probability : connection probability per ordered pair, in [0, 1].
+    weight : synaptic weight in nA (a positive current amplitude; the receptor gives the sign).
+    receptor : excitatory or inhibitory.
+    delay : synaptic delay in ms; rounded to whole time steps, at least one.
+    allow_self_connections : whether neuron i may connect to itself when pre == post.
+    """
+
+    pre: str
+    post: str
+    probability: float
+    weight: float
+    receptor: Receptor
+    delay: float = 1.0
+    allow_self_connections: bool = True
+
+    def __post_init__(self) -> None:
+        where = f"projections.{self.label}"
+        check_number(f"{where}.probability", self.probability, low=0.0, high=1.0)
+        check_number(f"{where}.weight", self.weight, low=0.0, high=1e4)
+        check_number(f"{where}.delay", self.delay, low=0.0, low_open=True, high=1e4)
+        object.__setattr__(
+            self, "receptor",
+            Receptor(check_choice(f"{where}.receptor", _value(self.receptor), [r.value for r in Receptor])),
+        )
+        for name in ("probability", "weight", "delay"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    @property
+    def label(self) -> str:
+        return f"{self.pre}->{self.post}"
+
+
+@dataclass(frozen=True)
+class Network:
+    """The whole model: populations, projections and the integration time step.
+
+    Parameters
+    ----------
+    populations : the cells; exactly one may be a Poisson source driven by the sensor.
+    projections : the synapses, by population name.
+    dt : integration time step in ms (the paper's Table 1: 1.0 ms).
+    initial_voltage : how membrane potentials start (seeded).
+    sensor_population : name of the Poisson population whose rate follows the sensor.
+    """
+
+    populations: tuple[Population, ...]
+    projections: tuple[Projection, ...] = ()
+    dt: float = 1.0
+    initial_voltage: InitialVoltage = InitialVoltage.UNIFORM
+    sensor_population: str | None = "Ref"
+    name: str = "scpg"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "populations", tuple(self.populations))
+        object.__setattr__(self, "projections", tuple(self.projections))
+        check_number("dt", self.dt, low=0.001, high=10.0)
+        object.__setattr__(self, "dt", float(self.dt))
+        object.__setattr__(
+            self, "initial_voltage",
+            InitialVoltage(check_choice("initial_voltage", _value(self.initial_voltage),
+                                        [v.value for v in InitialVoltage])),
+        )
+        names = [p.name for p in self.populations]
+        if not names:
+            raise ConfigError("populations = [] is not allowed; allowed: at least one population")
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ConfigError(f"population name = {dup[0]!r} is used twice; allowed: unique names")
+        for proj in self.projections:
+            for end in ("pre", "post"):
+                if getattr(proj, end) not in names:
+                    raise ConfigError(
+                        f"projections.{proj.label}.{end} = {getattr(proj, end)!r} is an unknown population; "
+                        f"allowed: {', '.join(map(repr, names))}"
+                    )
+            if self.population(proj.post).is_source:
+                raise ConfigError(f"projections.{proj.label}.post = {proj.post!r} is a spike source; "
+                                  "allowed: IF_curr_exp populations")
+        sources = [p.name for p in self.populations if p.is_source]
+        if self.sensor_population is not None:
+            if self.sensor_population not in sources:
+                raise ConfigError(
+                    f"sensor_population = {self.sensor_population!r} is not a SpikeSourcePoisson population; "
+                    f"allowed: {', '.join(map(repr, sources)) or 'none (set it to null)'}"
+                )
+        elif sources:
+            raise ConfigError(f"sensor_population is unset but {sources[0]!r} is a Poisson source; "
+                              f"allowed: {', '.join(map(repr, sources))}")
+
+    # --- queries -----------------------------------------------------------
+    def population(self, name: str) -> Population:
+        for pop in self.populations:
+            if pop.name == name:
+                return pop
+        raise ConfigError(f"population = {name!r} is unknown; allowed: "
+                          f"{', '.join(repr(p.name) for p in self.populations)}")
+
+    @property
+    def population_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.populations)
+
+    def delay_steps(self, projection: Projection) -> int:
+        """Delay of ``projection`` in whole time steps (rounded, at least one)."""
+        return max(1, int(round(projection.delay / self.dt)))
+
+    # --- derived descriptions ----------------------------------------------
+    def with_population_size(self, size: int, names: tuple[str, ...] | None = None) -> "Network":
+        """A copy where the LIF populations in ``names`` (default: all) have ``size`` cells."""
+        pops = tuple(
+            replace(p, size=size) if (not p.is_source and (names is None or p.name in names)) else p
+            for p in self.populations
+        )
+        return replace(self, populations=pops)
+
+    def with_parameters(self, names: tuple[str, ...] | None = None, **changes: float) -> "Network":
+        """A copy with LIF parameters changed in the populations ``names`` (default: all LIF)."""
+        pops = tuple(
+            replace(p, parameters=replace(p.parameters, **changes))
+            if (not p.is_source and (names is None or p.name in names)) else p
+            for p in self.populations
+        )
+        return replace(self, populations=pops)
+
+    def with_projection(self, pre: str, post: str, receptor: Receptor | str | None = None,
+                        **changes) -> "Network":
+        """A copy with the fields in ``changes`` set on the projection(s) ``pre -> post``."""
+        hit = False
+        projs = []
+        for p in self.projections:
+            if p.pre == pre and p.post == post and (receptor is None or p.receptor == Receptor(receptor)):
+                projs.append(replace(p, **changes))
+                hit = True
+            else:
+                projs.append(p)
+        if not hit:
+            raise ConfigError(f"projection = {pre!r}->{post!r} is not in the network; allowed: "
+                              f"{', '.join(p.label for p in self.projections)}")
+        return replace(self, projections=tuple(projs))
+
+    def isolated(self, names: tuple[str, ...]) -> "Network":
+        """The sub-network of populations ``names`` with only the projections among them."""
+        keep = set(names)
+        pops = tuple(p for p in self.populations if p.name in keep)
+        projs = tuple(p for p in self.projections if p.pre in keep and p.post in keep)
+        sensor = self.sensor_population if self.sensor_population in keep else None
+        return replace(self, populations=pops, projections=projs, sensor_population=sensor)
+
+
+def _value(x):
+    return x.value if isinstance(x, Enum) else x

@@ -1,0 +1,282 @@
+"""Stimulus schedules: the sensor value over time, piecewise constant.
+
+A :class:`Stimulus` holds breakpoints ``times_ms`` and ``values`` (value k holds
+from ``times_ms[k]`` until the next breakpoint), in volts (sensor output, mapped
+to a rate by a :class:`~scpg.sensors.mapping.SensorMapping`) or directly in Hz.
+
+Spec strings (the CLI's ``--stimulus``)::
+
+    constant:5V | constant:120Hz
+    steps:0V@0,5V@1000,0V@2000          value with unit @ start time in ms
+    random:n=10,period_ms=500,low=0,high=171,unit=Hz,seed=1
+    ramp:start=0,step=20,period_ms=500,n=11,unit=Hz
+    paper-steps | paper-random | paper-ramp     the paper's protocols (section 3.1.2)
+    PATH.csv                                  header time_ms,voltage_v or time_ms,rate_hz
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+
+import numpy as np
+
+from scpg.errors import ConfigError, check_number
+from scpg.sensors.mapping import SensorMapping, check_voltage
+
+#: The paper's ten Ref rates, each held 500 ms (section 3.1.2, Fig. "random voltage readings").
+PAPER_RANDOM_RATES_HZ = (171.0, 40.0, 80.0, 30.0, 5.0, 130.0, 50.0, 76.0, 20.0, 150.0)
+MAX_RATE_HZ = 1000.0
+
+
+class Unit(str, Enum):
+    VOLT = "V"
+    HERTZ = "Hz"
+
+
+@dataclass(frozen=True)
+class Stimulus:
+    """Piecewise-constant sensor schedule.
+
+    Parameters
+    ----------
+    times_ms : increasing start times in ms, the first 0.
+    values : value from each start time on, in ``unit``.
+    unit : ``V`` (sensor voltage, 0-5 V) or ``Hz`` (Ref rate directly).
+    mapping : voltage-to-rate map used when ``unit`` is ``V``.
+    spec : the spec string it came from, kept for provenance.
+    """
+
+    times_ms: tuple[float, ...]
+    values: tuple[float, ...]
+    unit: Unit = Unit.VOLT
+    mapping: SensorMapping = field(default_factory=SensorMapping)
+    spec: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "unit", Unit(self.unit.value if isinstance(self.unit, Enum) else self.unit))
+        times = tuple(float(check_number(f"stimulus.times_ms[{k}]", t, low=0.0)) for k, t in enumerate(self.times_ms))
+        values = tuple(float(check_number(f"stimulus.values[{k}]", v)) for k, v in enumerate(self.values))
+        if not times or len(times) != len(values):
+            raise ConfigError(f"stimulus has {len(times)} times and {len(values)} values; allowed: equal, at least one")
+        if times[0] != 0.0:
+            raise ConfigError(f"stimulus.times_ms[0] = {times[0]!r} is not allowed; allowed: 0")
+        for k in range(1, len(times)):
+            if times[k] <= times[k - 1]:
+                raise ConfigError(f"stimulus.times_ms[{k}] = {times[k]!r} is not after {times[k - 1]!r}; "
+                                  "allowed: increasing times")
+        if self.unit is Unit.VOLT:
+            for k, v in enumerate(values):
+                check_voltage(v, f"stimulus.values[{k}]")
+        else:
+            for k, v in enumerate(values):
+                check_number(f"stimulus.values[{k}]", v, low=0.0, high=MAX_RATE_HZ)
+        object.__setattr__(self, "times_ms", times)
+        object.__setattr__(self, "values", values)
+
+    # --- evaluation ----------------------------------------------------------
+    def value_at(self, t_ms) -> np.ndarray:
+        """Schedule value (in ``unit``) at times ``t_ms``."""
+        idx = np.searchsorted(np.asarray(self.times_ms), np.asarray(t_ms, dtype=float), side="right") - 1
+        return np.asarray(self.values)[idx]
+
+    def rate_hz_at(self, t_ms) -> np.ndarray:
+        """Ref rate in Hz at times ``t_ms``."""
+        v = self.value_at(t_ms)
+        return np.asarray(self.mapping.rate_hz(v) if self.unit is Unit.VOLT else v, dtype=float)
+
+    def segments(self, duration_ms: float) -> list[tuple[float, float, float]]:
+        """``(start_ms, stop_ms, rate_hz)`` of each constant piece inside ``[0, duration_ms)``."""
+        out = []
+        bounds = list(self.times_ms) + [float("inf")]
+        for k, start in enumerate(self.times_ms):
+            if start >= duration_ms:
+                break
+            stop = min(bounds[k + 1], duration_ms)
+            out.append((start, stop, float(self.rate_hz_at(start))))
+        return out
+
+    @property
+    def end_ms(self) -> float:
+        """Time of the last breakpoint (the schedule's natural length is one period past it)."""
+        return self.times_ms[-1]
+
+    def to_dict(self) -> dict:
+        return {"times_ms": list(self.times_ms), "values": list(self.values), "unit": self.unit.value,
+                "mapping": self.mapping.to_dict(), "spec": self.spec}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Stimulus":
+        data = dict(data)
+        if "spec" in data and "times_ms" not in data:
+            return parse_stimulus(data["spec"], mapping=SensorMapping(**data.get("mapping", {})))
+        mapping = SensorMapping(**data.pop("mapping", {}))
+        unknown = set(data) - {"times_ms", "values", "unit", "spec"}
+        if unknown:
+            raise ConfigError(f"stimulus.{sorted(unknown)[0]} is unknown; allowed: times_ms, values, unit, spec, mapping")
+        return cls(tuple(data.get("times_ms", ())), tuple(data.get("values", ())),
+                   check_unit(data.get("unit", "V")), mapping, data.get("spec", ""))
+
+
+# --- constructors -------------------------------------------------------------
+def constant(value: float, unit: Unit | str = Unit.VOLT, mapping: SensorMapping | None = None) -> Stimulus:
+    unit = Unit(unit)
+    return Stimulus((0.0,), (value,), unit, mapping or SensorMapping(), f"constant:{value:g}{unit.value}")
+
+
+def steps(times_ms, values, unit: Unit | str = Unit.VOLT, mapping: SensorMapping | None = None,
+          spec: str = "") -> Stimulus:
+    unit = Unit(unit)
+    spec = spec or "steps:" + ",".join(f"{v:g}{unit.value}@{t:g}" for t, v in zip(times_ms, values))
+    return Stimulus(tuple(times_ms), tuple(values), unit, mapping or SensorMapping(), spec)
+
+
+def random_values(n: int, period_ms: float, low: float, high: float, seed: int,
+                  unit: Unit | str = Unit.HERTZ, mapping: SensorMapping | None = None) -> Stimulus:
+    """``n`` values uniform in [low, high], each held ``period_ms``, drawn from ``seed``."""
+    n = check_number("stimulus.n", n, low=1, high=100_000, integer=True)
+    period_ms = check_number("stimulus.period_ms", period_ms, low=0.0, low_open=True)
+    if high < low:
+        raise ConfigError(f"stimulus.high = {high!r} is below low = {low!r}; allowed: high >= low")
+    values = np.random.default_rng(check_number("stimulus.seed", seed, low=0, integer=True)).uniform(low, high, n)
+    unit = Unit(unit)
+    spec = f"random:n={n},period_ms={period_ms:g},low={low:g},high={high:g},unit={unit.value},seed={seed}"
+    return Stimulus(tuple(np.arange(n) * period_ms), tuple(np.round(values, 6)), unit,
+                    mapping or SensorMapping(), spec)
+
+
+def ramp(start: float, step: float, period_ms: float, n: int, unit: Unit | str = Unit.HERTZ,
+         mapping: SensorMapping | None = None) -> Stimulus:
+    """``start, start + step, ...`` (``n`` values), each held ``period_ms``."""
+    n = check_number("stimulus.n", n, low=1, high=100_000, integer=True)
+    period_ms = check_number("stimulus.period_ms", period_ms, low=0.0, low_open=True)
+    unit = Unit(unit)
+    spec = f"ramp:start={start:g},step={step:g},period_ms={period_ms:g},n={n},unit={unit.value}"
+    return Stimulus(tuple(np.arange(n) * period_ms), tuple(start + step * np.arange(n)), unit,
+                    mapping or SensorMapping(), spec)
+
+
+def paper_protocol(name: str, mapping: SensorMapping | None = None) -> Stimulus:
+    """The paper's stimulus protocols (section 3.1.2).
+
+    ``paper-steps``: 5 V during 1-2 s and 3-4 s, 0 V otherwise (5 s).
+    ``paper-random``: the ten listed Ref rates, 500 ms each.
+    ``paper-ramp``: 0 Hz then +20 Hz every 500 ms up to 200 Hz (17 % past 171 Hz).
+    """
+    if name == "paper-steps":
+        return steps((0, 1000, 2000, 3000, 4000), (0.0, 5.0, 0.0, 5.0, 0.0), Unit.VOLT, mapping, spec=name)
+    if name == "paper-random":
+        return steps(tuple(500.0 * np.arange(10)), PAPER_RANDOM_RATES_HZ, Unit.HERTZ, mapping, spec=name)
+    if name == "paper-ramp":
+        s = ramp(0.0, 20.0, 500.0, 11, Unit.HERTZ, mapping)
+        return Stimulus(s.times_ms, s.values, s.unit, s.mapping, name)
+    raise ConfigError(f"stimulus = {name!r} is unknown; allowed: paper-steps, paper-random, paper-ramp")
+
+
+def check_unit(unit: str) -> Unit:
+    try:
+        return Unit(unit)
+    except ValueError:
+        raise ConfigError(f"unit = {unit!r} is not allowed; allowed: 'V', 'Hz'") from None
+
+
+_VALUE = re.compile(r"^\s*([-+0-9.eE]+)\s*(V|Hz)\s*$")
+
+
+def _value_unit(text: str, where: str) -> tuple[float, Unit]:
+    m = _VALUE.match(text)
+    if not m:
+        raise ConfigError(f"{where} = {text!r} is not a value with unit; allowed: e.g. '5V' or '120Hz'")
+    return check_number(where, m.group(1)), Unit(m.group(2))
+
+
+def _kwargs(body: str, kind: str, allowed: dict) -> dict:
+    out = {}
+    for item in filter(None, body.split(",")):
+        key, _, raw = item.partition("=")
+        key = key.strip()
+        if key not in allowed:
+            raise ConfigError(f"stimulus {kind}.{key} is unknown; allowed: {', '.join(allowed)}")
+        out[key] = check_unit(raw.strip()) if key == "unit" else check_number(f"stimulus {kind}.{key}", raw.strip())
+    missing = [k for k, default in allowed.items() if default is None and k not in out]
+    if missing:
+        raise ConfigError(f"stimulus {kind}.{missing[0]} is missing; required: "
+                          f"{', '.join(k for k, d in allowed.items() if d is None)}")
+    return {**{k: d for k, d in allowed.items() if d is not None}, **out}
+
+
+def parse_stimulus(spec: str, mapping: SensorMapping | None = None) -> Stimulus:
+    """Build a :class:`Stimulus` from a spec string or a CSV file path (see module docstring)."""
+    spec = spec.strip()
+    if spec.startswith("paper-"):
+        return paper_protocol(spec, mapping)
+    kind, sep, body = spec.partition(":")
+    if sep and kind == "constant":
+        value, unit = _value_unit(body, "stimulus constant")
+        return constant(value, unit, mapping)
+    if sep and kind == "steps":
+        times, values, units = [], [], set()
+        for k, item in enumerate(filter(None, body.split(","))):
+            val, _, at = item.partition("@")
+            if not at:
+                raise ConfigError(f"stimulus steps[{k}] = {item!r} has no '@time_ms'; allowed: e.g. '5V@1000'")
+            v, u = _value_unit(val, f"stimulus steps[{k}]")
+            times.append(check_number(f"stimulus steps[{k}] time_ms", at, low=0.0))
+            values.append(v)
+            units.add(u)
+        if len(units) > 1:
+            raise ConfigError(f"stimulus steps mixes units {sorted(u.value for u in units)}; allowed: one unit")
+        return steps(times, values, units.pop() if units else Unit.VOLT, mapping, spec=spec)
+    if sep and kind == "random":
+        kw = _kwargs(body, kind, {"n": 10, "period_ms": 500.0, "low": 0.0, "high": 171.0,
+                                  "unit": Unit.HERTZ, "seed": 0})
+        return random_values(int(kw["n"]), kw["period_ms"], kw["low"], kw["high"], int(kw["seed"]),
+                             kw["unit"], mapping)
+    if sep and kind == "ramp":
+        kw = _kwargs(body, kind, {"start": 0.0, "step": 20.0, "period_ms": 500.0, "n": 11, "unit": Unit.HERTZ})
+        return ramp(kw["start"], kw["step"], kw["period_ms"], int(kw["n"]), kw["unit"], mapping)
+    path = Path(spec)
+    if path.suffix.lower() == ".csv":
+        return read_stimulus_csv(path, mapping)
+    raise ConfigError(f"stimulus = {spec!r} is not understood; allowed: constant:, steps:, random:, ramp:, "
+                      "paper-steps, paper-random, paper-ramp, or a .csv file")
+
+
+def read_stimulus_csv(path: str | Path, mapping: SensorMapping | None = None) -> Stimulus:
+    """Read ``time_ms,voltage_v`` or ``time_ms,rate_hz`` rows (header required; ``#`` comments)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"stimulus file = {str(path)!r} does not exist")
+    times, values, unit = [], [], None
+    with path.open(newline="") as fh:
+        for lineno, row in enumerate(csv.reader(fh), start=1):
+            if not row or row[0].lstrip().startswith("#"):
+                continue
+            cells = [c.strip() for c in row]
+            if unit is None:
+                header = {("time_ms", "voltage_v"): Unit.VOLT, ("time_ms", "rate_hz"): Unit.HERTZ}
+                unit = header.get(tuple(cells))
+                if unit is None:
+                    raise ConfigError(f"{path}:{lineno}: header = {','.join(cells)!r}; allowed: "
+                                      "'time_ms,voltage_v' or 'time_ms,rate_hz'")
+                continue
+            if len(cells) != 2:
+                raise ConfigError(f"{path}:{lineno}: {len(cells)} columns; allowed: 2 (time_ms, value)")
+            try:
+                t = check_number("time_ms", cells[0], low=0.0)
+                v = (check_number("voltage_v", cells[1], low=0.0, high=5.0) if unit is Unit.VOLT
+                     else check_number("rate_hz", cells[1], low=0.0, high=MAX_RATE_HZ))
+            except ConfigError as err:
+                raise ConfigError(f"{path}:{lineno}: {err}") from None
+            if times and t <= times[-1]:
+                raise ConfigError(f"{path}:{lineno}: time_ms = {t!r} is not after {times[-1]!r}; allowed: increasing")
+            times.append(t)
+            values.append(v)
+    if unit is None or not times:
+        raise ConfigError(f"{path}: no data rows; allowed: a header and at least one row")
+    if times[0] != 0.0:
+        raise ConfigError(f"{path}: first time_ms = {times[0]!r}; allowed: 0")
+    return Stimulus(tuple(times), tuple(values), unit, mapping or SensorMapping(), str(path))

@@ -23,17 +23,20 @@ def check_number(
     low_open: bool = False,
     high_open: bool = False,
     integer: bool = False,
+    unit: str = "",
 ) -> float:
     """Return ``value`` as a finite number, or raise :class:`ConfigError`.
 
     ``low``/``high`` bound the allowed interval; ``*_open`` excludes the bound.
     """
-    interval = _interval(low, high, low_open, high_open)
+    interval = _interval(low, high, low_open, high_open) + (f" {unit}" if unit else "")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         try:
             value = float(value)  # numpy scalars, numeric strings from TOML/CLI
         except (TypeError, ValueError):
             raise ConfigError(f"{field} = {value!r} is not a number; allowed: {interval}") from None
+    if isinstance(value, float) and math.isnan(value):
+        raise ConfigError(f"{field} = nan is not a number; allowed: {interval}")
     if isinstance(value, float) and not math.isfinite(value):
         raise ConfigError(f"{field} = {value!r} is not finite; allowed: {interval}")
     if integer and value != int(value):

@@ -107,7 +107,7 @@ def alternation_index(a: Bursts, b: Bursts) -> float:
 
 def instantaneous_frequency(onsets_ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(t_ms, f_hz)``: 1 / interval between consecutive onsets, placed at each interval's midpoint."""
-    onsets_ms = np.sort(np.asarray(onsets_ms, float))
+    onsets_ms = np.unique(np.asarray(onsets_ms, float))  # coincident onsets count once
     if len(onsets_ms) < 2:
         return np.zeros(0), np.zeros(0)
     d = np.diff(onsets_ms)

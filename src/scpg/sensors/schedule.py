@@ -59,7 +59,11 @@ class Stimulus:
     def __post_init__(self) -> None:
         object.__setattr__(self, "unit", Unit(self.unit.value if isinstance(self.unit, Enum) else self.unit))
         times = tuple(float(check_number(f"stimulus.times_ms[{k}]", t, low=0.0)) for k, t in enumerate(self.times_ms))
-        values = tuple(float(check_number(f"stimulus.values[{k}]", v)) for k, v in enumerate(self.values))
+        if self.unit is Unit.VOLT:
+            for k, v in enumerate(self.values):
+                check_number(f"stimulus.values[{k}]", v, low=0.0, high=5.0, unit="V")
+        values = tuple(float(check_number(f"stimulus.values[{k}]", v, low=0.0, high=MAX_RATE_HZ, unit="Hz"))
+                       for k, v in enumerate(self.values))
         if not times or len(times) != len(values):
             raise ConfigError(f"stimulus has {len(times)} times and {len(values)} values; allowed: equal, at least one")
         if times[0] != 0.0:
@@ -68,12 +72,6 @@ class Stimulus:
             if times[k] <= times[k - 1]:
                 raise ConfigError(f"stimulus.times_ms[{k}] = {times[k]!r} is not after {times[k - 1]!r}; "
                                   "allowed: increasing times")
-        if self.unit is Unit.VOLT:
-            for k, v in enumerate(values):
-                check_voltage(v, f"stimulus.values[{k}]")
-        else:
-            for k, v in enumerate(values):
-                check_number(f"stimulus.values[{k}]", v, low=0.0, high=MAX_RATE_HZ)
         object.__setattr__(self, "times_ms", times)
         object.__setattr__(self, "values", values)
 

@@ -122,8 +122,8 @@ def compile_batch(network: Network, connections: Sequence[Connections]) -> Compi
         post = np.concatenate(post_g) if post_g else np.zeros(0, np.int64)
         w = np.concatenate(w_g) if w_g else np.zeros(0)
         d = np.concatenate(d_g) if d_g else np.zeros(0, np.int32)
-        # Stable sort by presynaptic cell keeps each projection's order within a row.
-        order = np.lexsort((post, pre))
+        # Stable sort by presynaptic cell keeps projection order, then post order, within a row.
+        order = np.argsort(pre, kind="stable")
         counts = np.bincount(pre, minlength=n_pre)
         indptr[b, 1:] = base + np.cumsum(counts)
         indptr[b, 0] = base

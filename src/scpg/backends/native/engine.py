@@ -17,7 +17,7 @@ import numpy as np
 
 from scpg.backends.base import RunSeeds, SimulationResult, SpikeData, check_duration
 from scpg.backends.native.compiled import CompiledBatch, compile_batch
-from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel
+from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel, spike_events
 from scpg.errors import ConfigError, check_choice, check_number
 from scpg.model.connectivity import Connections, build_connections
 from scpg.model.network import InitialVoltage, Network
@@ -157,16 +157,15 @@ class NativeBackend:
             rates = rates_hz[:, first:first + k] if rates_hz is not None else rates_row[first:first + k]
             chunk = session.advance(k, rate_hz=np.broadcast_to(rates, (session.n_networks, k)))
             for b in range(session.n_networks):
-                step, cell = np.nonzero(chunk[b])
+                step, cell = spike_events(chunk[b])
                 events[b][0].append(step + first)
                 events[b][1].append(cell)
         wall = time.perf_counter() - start
         results = []
         for b, seed in enumerate(session.seeds):
             steps = np.concatenate(events[b][0])
-            cells = np.concatenate(events[b][1]).astype(np.int32)
-            order = np.lexsort((cells, steps))
-            spikes = SpikeData((steps[order] + 1) * network.dt, cells[order], dict(session.slices),
+            cells = np.concatenate(events[b][1])
+            spikes = SpikeData((steps + 1) * network.dt, cells, dict(session.slices),
                                n_total * network.dt)
             results.append(SimulationResult(spikes, network, stimulus, seed.seed, self.name, network.dt,
                                             wall / session.n_networks,

@@ -181,6 +181,34 @@ def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.nd
     state.step += out.shape[1]
 
 
+def spike_events(chunk: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(step, cell)`` of the nonzero entries of a (n_steps, cells) uint8 chunk, in step then cell order."""
+    if HAVE_NUMBA:
+        return _spike_events(chunk)
+    step, cell = np.nonzero(chunk)
+    return step.astype(np.int64), cell.astype(np.int32)
+
+
+if HAVE_NUMBA:
+
+    @numba.njit(cache=True, nogil=True)
+    def _spike_events(chunk):
+        n = 0
+        for s in range(chunk.shape[0]):
+            for k in range(chunk.shape[1]):
+                n += chunk[s, k] != 0
+        steps = np.empty(n, np.int64)
+        cells = np.empty(n, np.int32)
+        j = 0
+        for s in range(chunk.shape[0]):
+            for k in range(chunk.shape[1]):
+                if chunk[s, k]:
+                    steps[j] = s
+                    cells[j] = k
+                    j += 1
+        return steps, cells
+
+
 KERNELS = {"numpy": advance_numpy}
 if HAVE_NUMBA:
     KERNELS["numba"] = advance_numba

@@ -1,0 +1,5 @@
+import sys
+
+from scpg.cli import main
+
+sys.exit(main())

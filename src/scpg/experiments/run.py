@@ -1,0 +1,56 @@
+"""The main job: simulate one configuration and write spikes, summary, figures, config.
+
+Files written into the output folder:
+
+``spikes.npz``       times_ms, senders and the population slices
+``summary.json``     the measurements (see :func:`scpg.analysis.summary.summarize`) and provenance
+``frequency.csv``    the time-resolved CPG_AB frequency (500 ms sliding window)
+``raster.png``       raster, population rates, Ref rate and CPG frequency
+``config.toml``      the resolved configuration (rerun it with ``scpg run --config``)
+``connections.npz``  the connection lists drawn from the seed
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from scpg import __version__
+from scpg.analysis.summary import summarize, time_resolved_frequency
+from scpg.backends.base import SimulationResult, get_backend
+from scpg.model.io import RunConfig, save_config
+from scpg.plotting import plot_run
+
+
+def run_config(cfg: RunConfig) -> SimulationResult:
+    """Simulate ``cfg`` on its backend and return the result."""
+    backend = get_backend(cfg.backend)
+    return backend.run(cfg.network, cfg.stimulus, cfg.duration_ms, [cfg.seed])[0]
+
+
+def write_outputs(cfg: RunConfig, result: SimulationResult, out: str | Path, plot: bool = True) -> dict:
+    """Write every output file of a run into ``out`` and return the summary."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = summarize(result)
+    summary["provenance"] = {"scpg_version": __version__, "python": platform.python_version(),
+                             "stimulus": cfg.stimulus.spec, "network": cfg.network.name,
+                             "kernel": result.extra.get("kernel")}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    s = result.spikes
+    np.savez_compressed(out / "spikes.npz", times_ms=s.times_ms, senders=s.senders,
+                        populations=np.array(list(s.slices)),
+                        slices=np.array([s.slices[n] for n in s.slices]), duration_ms=s.duration_ms)
+    if "connections" in result.extra:
+        result.extra["connections"].save(out / "connections.npz")
+    save_config(cfg, out / "config.toml")
+    if "A" in s.slices and "B" in s.slices:
+        f = time_resolved_frequency(s)
+        np.savetxt(out / "frequency.csv", np.column_stack([f["window_t_ms"], f["window_hz"]]), delimiter=",",
+                   header="time_ms,frequency_hz", comments="", fmt="%.6g")
+    if plot:
+        plot_run(result, out / "raster.png")
+    return summary

@@ -1,0 +1,162 @@
+"""Load and save model descriptions and run configurations as TOML.
+
+Layout of a config file (every key optional except where a preset is absent)::
+
+    [network]
+    preset = "paper"              # start from a preset, then override
+    dt = 1.0                      # ms
+    [[network.populations]]       # replaces the preset's populations if given
+    name = "A"; size = 100; cell_type = "IF_curr_exp"
+    parameters = { i_offset = 2.2, tau_refrac = 1.0 }
+    [[network.projections]]       # replaces the preset's projections if given
+    pre = "A"; post = "B"; probability = 0.75; weight = 1.0; receptor = "inhibitory"; delay = 1.0
+    [stimulus]
+    spec = "paper-steps"          # or times_ms / values / unit
+    mapping = { kind = "linear", rate_at_0v_hz = 0.0, rate_at_5v_hz = 171.0 }
+    [run]
+    duration_ms = 5000.0; seed = 1; backend = "native"
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+import tomli_w
+
+from scpg.errors import ConfigError, check_number
+from scpg.model.network import CellType, Network, Population, Projection
+from scpg.model.parameters import LIFParameters
+from scpg.model.presets import preset
+from scpg.sensors.schedule import Stimulus, paper_protocol
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything one run needs: network, stimulus, duration (ms), seed, backend name."""
+
+    network: Network
+    stimulus: Stimulus = field(default_factory=lambda: paper_protocol("paper-steps"))
+    duration_ms: float = 5000.0
+    seed: int = 1
+    backend: str = "native"
+
+    def __post_init__(self) -> None:
+        check_number("run.duration_ms", self.duration_ms, low=0.0, low_open=True, high=1e8)
+        check_number("run.seed", self.seed, low=0, high=2**63 - 1, integer=True)
+
+
+def network_to_dict(net: Network) -> dict:
+    pops = []
+    for p in net.populations:
+        d = {"name": p.name, "size": p.size, "cell_type": p.cell_type.value}
+        if p.parameters is not None:
+            d["parameters"] = p.parameters.to_dict()
+        pops.append(d)
+    projs = [{"pre": q.pre, "post": q.post, "probability": q.probability, "weight": q.weight,
+              "receptor": q.receptor.value, "delay": q.delay, "allow_self_connections": q.allow_self_connections}
+             for q in net.projections]
+    out = {"name": net.name, "dt": net.dt, "initial_voltage": net.initial_voltage.value,
+           "populations": pops, "projections": projs}
+    if net.sensor_population is not None:
+        out["sensor_population"] = net.sensor_population
+    return out
+
+
+def network_from_dict(data: dict) -> Network:
+    data = dict(data)
+    allowed = {"preset", "name", "dt", "initial_voltage", "sensor_population", "populations", "projections"}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ConfigError(f"network.{unknown[0]} is unknown; allowed: {', '.join(sorted(allowed))}")
+    base = preset(data.pop("preset")) if "preset" in data else None
+    if base is None and ("populations" not in data):
+        raise ConfigError("network.populations is missing; allowed: a list of populations, or network.preset")
+    pops = base.populations if base else ()
+    if "populations" in data:
+        pops = tuple(_population(d, k) for k, d in enumerate(data.pop("populations")))
+    projs = base.projections if base else ()
+    if "projections" in data:
+        projs = tuple(_projection(d, k) for k, d in enumerate(data.pop("projections")))
+    kwargs = {k: data[k] for k in ("name", "dt", "initial_voltage") if k in data}
+    sensor = data.get("sensor_population", base.sensor_population if base else
+                      next((p.name for p in pops if p.is_source), None))
+    return Network(pops, projs, sensor_population=sensor, **kwargs)
+
+
+def _population(d: dict, k: int) -> Population:
+    allowed = {"name", "size", "cell_type", "parameters"}
+    unknown = sorted(set(d) - allowed)
+    if unknown:
+        raise ConfigError(f"network.populations[{k}].{unknown[0]} is unknown; allowed: {', '.join(sorted(allowed))}")
+    for key in ("name", "size"):
+        if key not in d:
+            raise ConfigError(f"network.populations[{k}].{key} is missing")
+    cell = d.get("cell_type", CellType.IF_CURR_EXP.value)
+    params = None
+    if cell == CellType.IF_CURR_EXP.value:
+        params = LIFParameters.from_dict(d.get("parameters", {}), f"populations.{d['name']}.parameters")
+    elif "parameters" in d:
+        raise ConfigError(f"network.populations[{k}].parameters is not allowed for {cell}")
+    return Population(d["name"], d["size"], cell, params)
+
+
+def _projection(d: dict, k: int) -> Projection:
+    names = [f.name for f in fields(Projection)]
+    unknown = sorted(set(d) - set(names))
+    if unknown:
+        raise ConfigError(f"network.projections[{k}].{unknown[0]} is unknown; allowed: {', '.join(names)}")
+    for key in ("pre", "post", "probability", "weight", "receptor"):
+        if key not in d:
+            raise ConfigError(f"network.projections[{k}].{key} is missing")
+    return Projection(**d)
+
+
+def config_to_dict(cfg: RunConfig) -> dict:
+    return {"network": network_to_dict(cfg.network), "stimulus": cfg.stimulus.to_dict(),
+            "run": {"duration_ms": cfg.duration_ms, "seed": cfg.seed, "backend": cfg.backend}}
+
+
+def config_from_dict(data: dict) -> RunConfig:
+    unknown = sorted(set(data) - {"network", "stimulus", "run"})
+    if unknown:
+        raise ConfigError(f"{unknown[0]} is an unknown section; allowed: network, stimulus, run")
+    net = network_from_dict(data.get("network", {"preset": "paper"}))
+    cfg = RunConfig(net)
+    if "stimulus" in data:
+        cfg = replace(cfg, stimulus=Stimulus.from_dict(data["stimulus"]))
+    run = dict(data.get("run", {}))
+    unknown = sorted(set(run) - {"duration_ms", "seed", "backend"})
+    if unknown:
+        raise ConfigError(f"run.{unknown[0]} is unknown; allowed: duration_ms, seed, backend")
+    return replace(cfg, **run)
+
+
+def load_config(path: str | Path) -> RunConfig:
+    """Read a TOML run configuration; errors name the file and the field."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config = {str(path)!r} does not exist")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path}: not valid TOML ({err})") from None
+    try:
+        return config_from_dict(data)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+    except TypeError as err:
+        raise ConfigError(f"{path}: {err}") from None
+
+
+def save_config(cfg: RunConfig, path: str | Path) -> None:
+    Path(path).write_text(tomli_w.dumps(_drop_none(config_to_dict(cfg))))
+
+
+def _drop_none(x):
+    if isinstance(x, dict):
+        return {k: _drop_none(v) for k, v in x.items() if v is not None}
+    if isinstance(x, list):
+        return [_drop_none(v) for v in x]
+    return x

@@ -1,0 +1,61 @@
+"""Paper-style figures: raster of every population, population rates, Ref rate, CPG frequency."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from scpg.analysis.rates import population_rate
+from scpg.analysis.summary import time_resolved_frequency
+from scpg.backends.base import SimulationResult
+
+COLOURS = {"A": "tab:blue", "B": "tab:orange", "P1": "tab:green", "P2": "tab:red", "Ref": "tab:gray"}
+
+
+def plot_run(result: SimulationResult, path: str | Path, title: str | None = None) -> Path:
+    """Raster + population rate (top), Ref rate (middle), CPG_AB frequency (bottom); saved as PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    spikes = result.spikes
+    names = list(spikes.slices)
+    has_cpg = "A" in names and "B" in names
+    fig, axes = plt.subplots(3 if has_cpg else 2, 1, figsize=(10, 8), sharex=True,
+                             gridspec_kw={"height_ratios": [4, 1, 1.4][: 3 if has_cpg else 2]})
+    ax = axes[0]
+    for name in names:
+        t, idx = spikes.population(name)
+        start = spikes.slices[name][0]
+        ax.scatter(t, idx + start, s=0.3, color=COLOURS.get(name, "k"), rasterized=True)
+        ax.text(1.005, (spikes.slices[name][0] + spikes.slices[name][1]) / 2, name,
+                transform=ax.get_yaxis_transform(), va="center")
+    ax.set_ylabel("cell")
+    ax.set_ylim(0, max(s[1] for s in spikes.slices.values()))
+    twin = ax.twinx()
+    for name in ("A", "B"):
+        if name in names:
+            c, r = population_rate(spikes.population(name)[0], spikes.size(name), spikes.duration_ms, 1.0, 5.0)
+            twin.plot(c, r, color=COLOURS[name], lw=0.8, alpha=0.7)
+    twin.set_ylabel("rate per cell (Hz)")
+    t_ms = np.arange(0, spikes.duration_ms, result.dt)
+    axes[1].step(t_ms, result.stimulus.rate_hz_at(t_ms), where="post", color="tab:gray")
+    axes[1].set_ylabel("Ref rate (Hz)")
+    if has_cpg:
+        f = time_resolved_frequency(spikes)
+        axes[2].plot(f["instant_t_ms"], f["instant_hz"], ".", ms=3, color="tab:purple", label="1 / onset interval")
+        axes[2].plot(f["window_t_ms"], f["window_hz"], color="k", lw=1.2, label="bursts/s, 500 ms window")
+        top = max(40.0, 1.5 * float(np.max(f["window_hz"], initial=0.0)))
+        axes[2].set_ylim(0, top)  # coincident A/B onsets give 1 / (1 ms) points off the scale
+        axes[2].set_ylabel("CPG_AB freq. (Hz)")
+        axes[2].legend(loc="upper right", fontsize=7)
+    axes[-1].set_xlabel("time (ms)")
+    axes[0].set_title(title or f"{result.network.name}, {result.stimulus.spec or 'stimulus'}, "
+                               f"{result.backend}, seed {result.seed}")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -88,9 +88,10 @@ def merged_onsets(*bursts: Bursts) -> np.ndarray:
 
 
 def alternation_index(a: Bursts, b: Bursts) -> float:
-    """Fraction of consecutive bursts (A and B merged by onset) that switch population without overlap.
+    """Fraction of consecutive bursts (A and B merged by onset) that switch population, neither
+    of the two overlapping any burst of the other population.
 
-    1 for a perfect half-centre rhythm A, B, A, B; near 0 when A and B burst together
+    1 for a perfect half-centre rhythm A, B, A, B; 0 when A and B burst together
     (overlapping) or one population bursts alone. NaN with fewer than two bursts.
     """
     on = np.concatenate([a.onsets_ms, b.onsets_ms])
@@ -100,9 +101,11 @@ def alternation_index(a: Bursts, b: Bursts) -> float:
         return float("nan")
     order = np.argsort(on, kind="stable")
     on, off, label = on[order], off[order], label[order]
-    switch = label[1:] != label[:-1]
-    separate = on[1:] >= off[:-1]
-    return float(np.mean(switch & separate))
+    # Interval overlap with any burst of the other population: on_i < off_j and on_j < off_i.
+    other = label[:, None] != label[None, :]
+    overlaps = np.any(other & (on[:, None] < off[None, :]) & (on[None, :] < off[:, None]), axis=1)
+    good = (label[1:] != label[:-1]) & ~overlaps[1:] & ~overlaps[:-1]
+    return float(np.mean(good))
 
 
 def instantaneous_frequency(onsets_ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -52,7 +52,7 @@ class Settings:
     duration_ms: float = 3000.0
     transient_ms: float = 300.0
     shortlist: int = 3
-    de_maxiter: int = 6
+    de_maxiter: int = 10
     de_popsize: int = 6
     search_seed: int = 7
     w_cross_grid: tuple[float, ...] = (0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0, 1.125, 1.25)

@@ -64,4 +64,4 @@ def check_voltage(voltage_v, field: str = "sensor voltage") -> None:
     bad = ~np.isfinite(v) | (v < V_MIN) | (v > V_MAX)
     if np.any(bad):
         first = v.ravel()[np.argmax(bad.ravel())]
-        raise ConfigError(f"{field} = {first!r} V is out of range; allowed: [{V_MIN:g}, {V_MAX:g}] V")
+        raise ConfigError(f"{field} = {float(first)!r} V is out of range; allowed: [{V_MIN:g}, {V_MAX:g}] V")

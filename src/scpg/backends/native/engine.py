@@ -116,7 +116,7 @@ class NativeSession:
         p = rates * self.dt * 1e-3
         if not np.all(np.isfinite(p)) or np.any(p < 0) or np.any(p > 1):
             bad = rates[~(np.isfinite(p) & (p >= 0) & (p <= 1))].ravel()[0]
-            raise ConfigError(f"rate_hz = {bad!r} is out of range; allowed: [0, {1e3 / self.dt:g}] Hz at dt = {self.dt:g} ms")
+            raise ConfigError(f"rate_hz = {float(bad)!r} is out of range; allowed: [0, {1e3 / self.dt:g}] Hz at dt = {self.dt:g} ms")
         n_src = self.batch.n_sources
         src = np.zeros((self.n_networks, n_steps, n_src), dtype=np.uint8)
         if n_src:

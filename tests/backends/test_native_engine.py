@@ -1,0 +1,106 @@
+"""Determinism, batching and streaming of the built-in engine on the paper's network."""
+
+import numpy as np
+import pytest
+
+from scpg.backends.native import NativeBackend
+from scpg.backends.native.kernels import HAVE_NUMBA
+from scpg.errors import ConfigError
+from scpg.model import build_connections, paper_network
+from scpg.model.connectivity import with_weights
+from scpg.sensors import paper_protocol
+
+NET = paper_network()
+STEPS = paper_protocol("paper-steps")
+
+
+def same_spikes(a, b):
+    return np.array_equal(a.spikes.times_ms, b.spikes.times_ms) and np.array_equal(a.spikes.senders, b.spikes.senders)
+
+
+def test_same_seed_same_spikes_different_seed_different():
+    be = NativeBackend()
+    a, b, c = be.run(NET, STEPS, 1500, [5, 5, 6])
+    assert same_spikes(a, b)
+    assert not same_spikes(a, c)
+    assert len(a.spikes.times_ms) > 1000  # a real, active network
+
+
+def test_a_network_does_not_depend_on_its_batch():
+    be = NativeBackend()
+    alone = be.run(NET, STEPS, 1500, [11])[0]
+    batch = be.run(NET, STEPS, 1500, [3, 11, 4])
+    assert same_spikes(alone, batch[1])
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_numba_and_numpy_kernels_give_identical_spikes():
+    a = NativeBackend("numba").run(NET, STEPS, 2000, [2, 3])
+    b = NativeBackend("numpy").run(NET, STEPS, 2000, [2, 3])
+    assert same_spikes(a[0], b[0]) and same_spikes(a[1], b[1])
+
+
+def test_streaming_in_small_chunks_equals_one_run():
+    be = NativeBackend()
+    ref = be.run(NET, STEPS, 1200, [8])[0]
+    session = be.open(NET, [8])
+    chunks = []
+    t = 0
+    while t < 1200:
+        k = min(7, 1200 - t)
+        rates = STEPS.rate_hz_at(np.arange(t, t + k) * NET.dt)[None, :]
+        chunks.append(session.advance(k, rate_hz=rates)[0])
+        t += k
+    dense = np.concatenate(chunks)
+    step, cell = np.nonzero(dense)
+    assert np.array_equal((step + 1) * NET.dt, ref.spikes.times_ms) and np.array_equal(cell, ref.spikes.senders)
+    assert session.t_ms == 1200.0
+
+
+def test_streaming_with_sensor_voltage():
+    session = NativeBackend().open(NET, [1, 2])
+    out = session.advance(500, voltage_v=np.array([0.0, 5.0]))
+    ref = slice(*session.slices["Ref"])
+    rates = out[:, :, ref].sum(axis=(1, 2)) / 50 / 0.5
+    assert rates[0] == 0 and rates[1] == pytest.approx(171, rel=0.1)  # 12500 draws: 3 sigma ~ 2.6 %
+    with pytest.raises(ConfigError, match=r"sensor voltage = 6.0 V is out of range"):
+        session.advance(1, voltage_v=6.0)
+    with pytest.raises(ConfigError, match=r"rate_hz = 2000.0 is out of range; allowed: \[0, 1000\] Hz"):
+        session.advance(1, rate_hz=2000.0)
+
+
+def test_given_connections_are_used_exactly():
+    conns = build_connections(NET, 42)
+    stronger = with_weights(conns, NET.with_projection("P2", "A", weight=0.5))
+    assert [len(c) for c in stronger] == [len(c) for c in conns]
+    assert stronger.lists[-2].weight[0] == 0.5
+    be = NativeBackend()
+    a = be.run(NET, STEPS, 800, [1], connections=[conns])[0]
+    b = be.run(NET, STEPS, 800, [1], connections=[conns])[0]
+    c = be.run(NET, STEPS, 800, [1])[0]
+    assert same_spikes(a, b) and not same_spikes(a, c)
+
+
+def test_connection_statistics_and_weight_independence():
+    conns = build_connections(NET, 3)
+    for clist in conns:
+        n_pre = NET.population(clist.projection.pre).size
+        n_post = NET.population(clist.projection.post).size
+        p = clist.projection.probability
+        n = n_pre * n_post
+        # Binomial count within 5 standard deviations (false-failure odds < 1e-6 per projection).
+        assert abs(len(clist) - p * n) <= 5 * np.sqrt(n * p * (1 - p))
+    heavier = NET.with_projection("A", "P1", weight=3.0)
+    again = build_connections(heavier, 3)
+    for a, b in zip(conns, again):
+        assert np.array_equal(a.pre, b.pre) and np.array_equal(a.post, b.post)
+
+
+def test_connections_save_load_roundtrip(tmp_path):
+    from scpg.model import Connections
+
+    conns = build_connections(NET, 4)
+    conns.save(tmp_path / "c.npz")
+    back = Connections.load(tmp_path / "c.npz", NET)
+    assert all(np.array_equal(x.pre, y.pre) and np.array_equal(x.weight, y.weight) for x, y in zip(conns, back))
+    assert back.lists[0].as_list()[0] == (int(conns.lists[0].pre[0]), int(conns.lists[0].post[0]), 4.0, 1.0)

@@ -1,0 +1,112 @@
+"""The command line: README examples, outputs, summary keys, and bad input (exit 2, one line)."""
+
+import json
+import re
+import shlex
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scpg.cli import main
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+
+
+def readme_blocks(lang):
+    return re.findall(rf"```{lang}\n(.*?)```", README.read_text(), flags=re.S)
+
+
+def readme_cli_examples():
+    lines = [ln for block in readme_blocks("bash") for ln in block.splitlines() if ln.startswith("scpg ")]
+    assert len(lines) >= 5
+    return lines
+
+
+@pytest.mark.parametrize("line", readme_cli_examples())
+def test_readme_cli_example_runs(line, tmp_path, capsys):
+    argv = shlex.split(line)[1:]
+    i = argv.index("--out")
+    argv[i + 1] = str(tmp_path / Path(argv[i + 1]).name)
+    assert main(argv) == 0
+    out = Path(argv[i + 1])
+    if argv[0] == "run":
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["duration_ms"] == float(argv[argv.index("--duration-ms") + 1])
+        assert summary["frequency_hz"] > 0  # the CPG oscillates in every example
+        assert (out / "raster.png").exists() == ("--no-plot" not in argv)
+    else:
+        assert "parameters" in json.loads(out.read_text())
+
+
+def test_readme_python_example_runs(capsys):
+    (block,) = readme_blocks("python")
+    exec(compile(block, "README.md", "exec"), {})
+    printed = capsys.readouterr().out
+    assert "Hz;" in printed
+
+
+def test_run_writes_outputs_and_json_summary(tmp_path, capsys):
+    assert main(["run", "--isolate-ab", "--duration-ms", "2000", "--seed", "4", "--json", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    for key in ("frequency_hz", "population_frequency_hz", "rate_hz", "alternation", "backend", "seed", "duration_ms"):
+        assert key in summary
+    assert summary["backend"] == "native" and summary["seed"] == 4 and set(summary["rate_hz"]) == {"A", "B"}
+    spikes = np.load(tmp_path / "spikes.npz")
+    n_a = np.count_nonzero(spikes["senders"] < 100)
+    assert summary["rate_hz"]["A"] == pytest.approx(n_a / 100 / 2.0)
+    # The written config reruns to the same spikes.
+    assert main(["run", "--config", str(tmp_path / "config.toml"), "--no-plot", "--out", str(tmp_path / "again")]) == 0
+    again = np.load(tmp_path / "again" / "spikes.npz")
+    assert np.array_equal(again["times_ms"], spikes["times_ms"]) and np.array_equal(again["senders"], spikes["senders"])
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--sensor-voltage", "nan"], "stimulus.values[0] = nan is not a number; allowed: [0, 5] V"),
+    (["--sensor-voltage", "5.5"], "stimulus.values[0] = 5.5 is out of range; allowed: [0, 5] V"),
+    (["--duration-ms", "-10"], "duration_ms = -10.0 is out of range"),
+    (["--stimulus", "bogus:1"], "stimulus = 'bogus:1' is not understood"),
+    (["--backend", "nest9"], "backend = 'nest9' is unknown"),
+    (["--seed", "-1"], "seed = -1"),
+    (["--preset", "cpg-ab", "--i-st", "2"], None),  # valid: must succeed
+])
+def test_bad_input_exits_2_with_one_line(argv, needle, tmp_path, capsys):
+    rc = main(["run", "--no-plot", "--duration-ms", "200", "--out", str(tmp_path)] + argv
+              if "--duration-ms" not in argv else ["run", "--no-plot", "--out", str(tmp_path)] + argv)
+    err = capsys.readouterr().err
+    if needle is None:
+        assert rc == 0
+        return
+    assert rc == 2
+    assert needle in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_malformed_stimulus_file_names_the_line(tmp_path, capsys):
+    f = tmp_path / "s.csv"
+    f.write_text("time_ms,voltage_v\n0,0\n500,5\n900,x\n")
+    assert main(["run", "--stimulus", str(f), "--out", str(tmp_path / "o")]) == 2
+    assert "s.csv:4: voltage_v = 'x'" in capsys.readouterr().err
+
+
+def test_probability_error_from_config_file(tmp_path, capsys):
+    f = tmp_path / "c.toml"
+    f.write_text('[network]\npreset = "paper"\n[[network.projections]]\npre = "A"\npost = "B"\n'
+                 'probability = 1.2\nweight = 1.0\nreceptor = "inhibitory"\n')
+    assert main(["run", "--config", str(f), "--out", str(tmp_path / "o")]) == 2
+    assert "projections.A->B.probability = 1.2 is out of range; allowed: [0, 1]" in capsys.readouterr().err
+
+
+def test_unknown_population_in_config(tmp_path, capsys):
+    f = tmp_path / "c.toml"
+    f.write_text('[network]\npreset = "paper"\nsensor_population = "Foot"\n')
+    assert main(["run", "--config", str(f), "--out", str(tmp_path / "o")]) == 2
+    assert "sensor_population = 'Foot'" in capsys.readouterr().err
+
+
+def test_python_m_scpg_entry_point():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "scpg", "--version"], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.startswith("scpg ")

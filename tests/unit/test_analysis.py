@@ -1,0 +1,69 @@
+"""Measurements on synthetic spike trains of known burst frequency."""
+
+import numpy as np
+import pytest
+
+from scpg.analysis import (alternation_index, burst_frequency_hz, detect_bursts, instantaneous_frequency,
+                           mean_rate_hz, population_rate, spectral_peak_hz, windowed_frequency)
+
+N = 100
+
+
+def bursting_population(freq_hz, duration_ms, phase_ms=0.0, width_ms=8.0, frac=0.6, noise_hz=0.0, seed=0):
+    """Spike times of N cells: every 1000/freq ms, frac*N spikes spread over width_ms; plus Poisson noise."""
+    rng = np.random.default_rng(seed)
+    times = []
+    for t0 in np.arange(phase_ms, duration_ms - width_ms, 1000.0 / freq_hz):
+        times.append(t0 + rng.uniform(0, width_ms, int(frac * N)))
+    if noise_hz:
+        times.append(rng.uniform(0, duration_ms, rng.poisson(noise_hz * N * duration_ms / 1000)))
+    return np.sort(np.concatenate(times))
+
+
+@pytest.mark.parametrize("freq", [2.0, 5.8, 12.0, 25.0])
+def test_burst_frequency_of_known_train(freq):
+    t = bursting_population(freq, 10_000)
+    b = detect_bursts(t, N, 10_000)
+    # Exactly floor-count of bursts in the window; bursts/s within one burst per 10 s.
+    assert burst_frequency_hz(b, 0, 10_000) == pytest.approx(freq, abs=0.1 + 1e-9)
+
+
+def test_background_noise_does_not_create_bursts():
+    t = bursting_population(5.0, 10_000, noise_hz=3.0, seed=2)  # 3 Hz per cell background
+    b = detect_bursts(t, N, 10_000)
+    assert len(b) == 50
+
+
+def test_silence_and_tonic_firing_have_no_rhythm():
+    assert len(detect_bursts(np.zeros(0), N, 1000)) == 0
+    tonic = np.sort(np.random.default_rng(1).uniform(0, 5000, 40 * N * 5))  # 40 Hz per cell, no rhythm
+    assert len(detect_bursts(tonic, N, 5000)) <= 1  # at most one long "burst"
+
+
+def test_alternation_index_separates_antiphase_from_inphase():
+    a = detect_bursts(bursting_population(6, 5000), N, 5000)
+    b_anti = detect_bursts(bursting_population(6, 5000, phase_ms=1000 / 12), N, 5000)
+    b_in = detect_bursts(bursting_population(6, 5000, seed=5), N, 5000)
+    assert alternation_index(a, b_anti) == 1.0
+    assert alternation_index(a, b_in) == 0.0
+    assert np.isnan(alternation_index(detect_bursts(np.zeros(0), N, 10), detect_bursts(np.zeros(0), N, 10)))
+
+
+def test_spectral_peak_and_population_rate():
+    t = bursting_population(8.0, 8000, phase_ms=50)  # no burst within 3 sigma of either edge
+    _, rate = population_rate(t, N, 8192, 1.0, 5.0)
+    assert spectral_peak_hz(rate) == pytest.approx(8.0, abs=0.3)  # Welch resolution 0.24 Hz
+    assert np.isnan(spectral_peak_hz(np.zeros(1000)))
+    # The rate integrates back to the spike count (Gaussian smoothing conserves mass away from the edges).
+    assert rate.sum() * 1e-3 * N == pytest.approx(len(t), rel=1e-3)
+    assert mean_rate_hz(t, N, 8192) == pytest.approx(len(t) / N / 8.192)
+
+
+def test_time_resolved_frequency_follows_a_change():
+    t = np.concatenate([bursting_population(5, 3000), 3000 + bursting_population(15, 3000)])
+    b = detect_bursts(t, N, 6000)
+    tc, f = windowed_frequency(b.onsets_ms, 6000, 1000, 100)
+    assert np.all(np.abs(f[tc < 2400] - 5) <= 1) and np.all(np.abs(f[tc > 3600] - 15) <= 1)
+    ti, fi = instantaneous_frequency(b.onsets_ms)
+    # Onsets are the first spike of each burst: jitter below one ms of 200 ms (66 ms) intervals.
+    assert fi[ti < 2900] == pytest.approx(5.0, rel=0.01) and fi[ti > 3100] == pytest.approx(15.0, rel=0.03)

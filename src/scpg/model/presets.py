@@ -22,17 +22,18 @@ W_SELF_EXC, W_SELF_INH = 4.0, 1.5  # nA, section 2.2.2
 I_ST = 2.2                        # nA, section 2.2.2 and 3.1.1
 N_CPG, N_REF = 100, 50            # section 3.1 and 2.2.2
 
-#: Weights (nA) and other choices not given by the text; the calibrated values.
+#: Weights (nA) and other choices not given by the text: the values of ``calibration/paper.json``
+#: (``scpg calibrate``), repeated here so the description reads without the file.
 PAPER_FREE_PARAMETERS = {
-    "w_cross": 1.0,       # A<->B and 1<->2 inhibition (75 %)
-    "w_a_1": 2.0,         # A -> 1 excitatory (25 %)
-    "w_b_2": 4.0,         # B -> 2 inhibitory (75 %)
-    "w_ref_1": 1.0,       # Ref -> 1 inhibitory (75 %)
-    "w_ref_2": 0.16,      # Ref -> 2 excitatory (25 %)
-    "w_1_ab": 1.0,        # 1 -> A, B inhibitory (75 %)
-    "w_2_ab": 0.05,       # 2 -> A, B excitatory (25 %)
-    "delay": 1.0,         # ms, all projections
-    "tau_refrac": 1.0,    # ms
+    "w_cross": 0.375,  # A<->B and P1<->P2 inhibition (75 %)
+    "w_a_1": 6.5011,  # A -> P1 excitatory (25 %)
+    "w_b_2": 0.5921,  # B -> P2 inhibitory (75 %)
+    "w_ref_1": 2.6829,  # Ref -> P1 inhibitory (75 %)
+    "w_ref_2": 0.1551,  # Ref -> P2 excitatory (25 %)
+    "w_1_ab": 1.5323,  # P1 -> A, B inhibitory (75 %)
+    "w_2_ab": 0.0094,  # P2 -> A, B excitatory (25 %)
+    "delay": 1.0,  # ms, all projections (not calibrated)
+    "tau_refrac": 1.0,  # ms
 }
 
 

@@ -140,7 +140,9 @@ if HAVE_NUMBA:
                     refrac[b, k] = refrac_steps[k]
                     out[b, s, k] = 1
                     for j in range(indptr[b, k], indptr[b, k + 1]):
-                        dst = (t + delays[j]) % d_ring
+                        dst = slot + delays[j]  # delays < d_ring: one subtraction, no modulo
+                        if dst >= d_ring:
+                            dst -= d_ring
                         w = weights[j]
                         if w > 0.0:
                             ring_e[b, dst, targets[j]] += w
@@ -150,7 +152,9 @@ if HAVE_NUMBA:
                 if source_spikes[b, s, k]:
                     pre = n + k
                     for j in range(indptr[b, pre], indptr[b, pre + 1]):
-                        dst = (t + delays[j]) % d_ring
+                        dst = slot + delays[j]  # delays < d_ring: one subtraction, no modulo
+                        if dst >= d_ring:
+                            dst -= d_ring
                         w = weights[j]
                         if w > 0.0:
                             ring_e[b, dst, targets[j]] += w

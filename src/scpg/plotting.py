@@ -30,8 +30,8 @@ def plot_run(result: SimulationResult, path: str | Path, title: str | None = Non
         t, idx = spikes.population(name)
         start = spikes.slices[name][0]
         ax.scatter(t, idx + start, s=0.3, color=COLOURS.get(name, "k"), rasterized=True)
-        ax.text(1.005, (spikes.slices[name][0] + spikes.slices[name][1]) / 2, name,
-                transform=ax.get_yaxis_transform(), va="center")
+        ax.text(-0.07, (spikes.slices[name][0] + spikes.slices[name][1]) / 2, name,
+                transform=ax.get_yaxis_transform(), va="center", ha="right", color=COLOURS.get(name, "k"))
     ax.set_ylabel("cell")
     ax.set_ylim(0, max(s[1] for s in spikes.slices.values()))
     twin = ax.twinx()

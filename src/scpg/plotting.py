@@ -30,9 +30,9 @@ def plot_run(result: SimulationResult, path: str | Path, title: str | None = Non
         t, idx = spikes.population(name)
         start = spikes.slices[name][0]
         ax.scatter(t, idx + start, s=0.3, color=COLOURS.get(name, "k"), rasterized=True)
-        ax.text(-0.07, (spikes.slices[name][0] + spikes.slices[name][1]) / 2, name,
-                transform=ax.get_yaxis_transform(), va="center", ha="right", color=COLOURS.get(name, "k"))
-    ax.set_ylabel("cell")
+    ax.set_yticks([sum(spikes.slices[n]) / 2 for n in names], names)  # one tick per population
+    for tick, name in zip(ax.get_yticklabels(), names):
+        tick.set_color(COLOURS.get(name, "k"))
     ax.set_ylim(0, max(s[1] for s in spikes.slices.values()))
     twin = ax.twinx()
     for name in ("A", "B"):

@@ -113,6 +113,20 @@ def _sparse_by_delay(batch: CompiledBatch) -> dict:
 
 if HAVE_NUMBA:
 
+    @numba.njit(cache=True, nogil=True, inline="always")
+    def _push(b, pre, slot, indptr, targets, weights, delays, ring_e, ring_i):
+        """Schedule the weights of cell ``pre``'s synapses into their delay slots."""
+        d_ring = ring_e.shape[1]
+        for j in range(indptr[b, pre], indptr[b, pre + 1]):
+            dst = slot + delays[j]  # delays < d_ring: one subtraction, no modulo
+            if dst >= d_ring:
+                dst -= d_ring
+            w = weights[j]
+            if w > 0.0:
+                ring_e[b, dst, targets[j]] += w
+            else:
+                ring_i[b, dst, targets[j]] -= w
+
     @numba.njit(cache=True, nogil=True)
     def _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
                      indptr, targets, weights, delays, v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
@@ -139,27 +153,10 @@ if HAVE_NUMBA:
                     v[b, k] = v_reset[k]
                     refrac[b, k] = refrac_steps[k]
                     out[b, s, k] = 1
-                    for j in range(indptr[b, k], indptr[b, k + 1]):
-                        dst = slot + delays[j]  # delays < d_ring: one subtraction, no modulo
-                        if dst >= d_ring:
-                            dst -= d_ring
-                        w = weights[j]
-                        if w > 0.0:
-                            ring_e[b, dst, targets[j]] += w
-                        else:
-                            ring_i[b, dst, targets[j]] -= w
+                    _push(b, k, slot, indptr, targets, weights, delays, ring_e, ring_i)
             for k in range(n_src):
                 if source_spikes[b, s, k]:
-                    pre = n + k
-                    for j in range(indptr[b, pre], indptr[b, pre + 1]):
-                        dst = slot + delays[j]  # delays < d_ring: one subtraction, no modulo
-                        if dst >= d_ring:
-                            dst -= d_ring
-                        w = weights[j]
-                        if w > 0.0:
-                            ring_e[b, dst, targets[j]] += w
-                        else:
-                            ring_i[b, dst, targets[j]] -= w
+                    _push(b, n + k, slot, indptr, targets, weights, delays, ring_e, ring_i)
 
     @numba.njit(cache=True, parallel=True)
     def _advance_batch(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,

@@ -7,9 +7,13 @@ import json
 import sys
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from scpg import __version__
 from scpg.errors import ConfigError
+
+if TYPE_CHECKING:
+    from scpg.model.io import RunConfig
 
 EXIT_BAD_INPUT = 2
 
@@ -49,7 +53,7 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _resolve_run(args) -> "RunConfig":
+def _resolve_run(args) -> RunConfig:
     from scpg.model.io import RunConfig, load_config
     from scpg.model.presets import preset
     from scpg.sensors.mapping import SensorMapping

@@ -13,8 +13,12 @@ from scpg.backends.base import SimulationResult
 COLOURS = {"A": "tab:blue", "B": "tab:orange", "P1": "tab:green", "P2": "tab:red", "Ref": "tab:gray"}
 
 
-def plot_run(result: SimulationResult, path: str | Path, title: str | None = None) -> Path:
-    """Raster + population rate (top), Ref rate (middle), CPG_AB frequency (bottom); saved as PNG."""
+def plot_run(result: SimulationResult, path: str | Path, title: str | None = None,
+             frequency: dict[str, np.ndarray] | None = None) -> Path:
+    """Raster + population rate (top), Ref rate (middle), CPG_AB frequency (bottom); saved as PNG.
+
+    ``frequency`` is :func:`~scpg.analysis.summary.time_resolved_frequency` of the run, if already computed.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -44,7 +48,7 @@ def plot_run(result: SimulationResult, path: str | Path, title: str | None = Non
     axes[1].step(t_ms, result.stimulus.rate_hz_at(t_ms), where="post", color="tab:gray")
     axes[1].set_ylabel("Ref rate (Hz)")
     if has_cpg:
-        f = time_resolved_frequency(spikes)
+        f = frequency if frequency is not None else time_resolved_frequency(spikes)
         axes[2].plot(f["instant_t_ms"], f["instant_hz"], ".", ms=3, color="tab:purple", label="1 / onset interval")
         axes[2].plot(f["window_t_ms"], f["window_hz"], color="k", lw=1.2, label="bursts/s, 500 ms window")
         top = max(40.0, 1.5 * float(np.max(f["window_hz"], initial=0.0)))

@@ -34,14 +34,15 @@ def cpg_frequency_hz(spikes: SpikeData, start_ms: float = 0.0, stop_ms: float | 
 
 
 def summarize(result: SimulationResult, start_ms: float = 0.0,
-              params: BurstParameters = BurstParameters()) -> dict:
+              params: BurstParameters = BurstParameters(), bursts: dict[str, Bursts] | None = None) -> dict:
     """All measurements of a run (frequencies in Hz, times in ms), JSON-ready.
 
-    ``start_ms`` excludes an initial transient from the whole-run frequencies.
+    ``start_ms`` excludes an initial transient from the whole-run frequencies; ``bursts``
+    (from :func:`population_bursts`) avoids detecting them again.
     """
     spikes = result.spikes
     duration = spikes.duration_ms
-    bursts = population_bursts(spikes, params)
+    bursts = bursts or population_bursts(spikes, params)
     has_cpg = all(p in spikes.slices for p in CPG_POPULATIONS)
     pop_freq = {name: burst_frequency_hz(b, start_ms, duration) for name, b in bursts.items()}
     rates = {name: mean_rate_hz(spikes.population(name)[0], spikes.size(name), duration) for name in spikes.slices}
@@ -96,11 +97,13 @@ def segment_frequencies(result: SimulationResult, bursts: dict[str, Bursts] | No
 
 
 def time_resolved_frequency(spikes: SpikeData, window_ms: float = 500.0, step_ms: float = 50.0,
-                            params: BurstParameters = BurstParameters()) -> dict[str, np.ndarray]:
+                            params: BurstParameters = BurstParameters(),
+                            bursts: dict[str, Bursts] | None = None) -> dict[str, np.ndarray]:
     """CPG_AB frequency over time: instantaneous (1 / onset interval) and in a sliding window."""
-    a = detect_bursts(spikes.population("A")[0], spikes.size("A"), spikes.duration_ms, params)
-    b = detect_bursts(spikes.population("B")[0], spikes.size("B"), spikes.duration_ms, params)
-    onsets = merged_onsets(a, b)
+    if bursts is None:
+        bursts = {p: detect_bursts(spikes.population(p)[0], spikes.size(p), spikes.duration_ms, params)
+                  for p in CPG_POPULATIONS}
+    onsets = merged_onsets(bursts["A"], bursts["B"])
     t_inst, f_inst = instantaneous_frequency(onsets)
     t_win, f_win = windowed_frequency(onsets, spikes.duration_ms, window_ms, step_ms)
     return {"instant_t_ms": t_inst, "instant_hz": f_inst, "window_t_ms": t_win, "window_hz": f_win}

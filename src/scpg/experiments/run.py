@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from scpg import __version__
-from scpg.analysis.summary import summarize, time_resolved_frequency
+from scpg.analysis.summary import population_bursts, summarize, time_resolved_frequency
 from scpg.backends.base import SimulationResult, get_backend
 from scpg.model.io import RunConfig, save_config
 from scpg.plotting import plot_run
@@ -35,7 +35,8 @@ def write_outputs(cfg: RunConfig, result: SimulationResult, out: str | Path, plo
     """Write every output file of a run into ``out`` and return the summary."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    summary = summarize(result)
+    bursts = population_bursts(result.spikes)  # detected once, used by summary, CSV and figure
+    summary = summarize(result, bursts=bursts)
     summary["provenance"] = {"scpg_version": __version__, "python": platform.python_version(),
                              "stimulus": cfg.stimulus.spec, "network": cfg.network.name,
                              "kernel": result.extra.get("kernel")}
@@ -47,10 +48,11 @@ def write_outputs(cfg: RunConfig, result: SimulationResult, out: str | Path, plo
     if "connections" in result.extra:
         result.extra["connections"].save(out / "connections.npz")
     save_config(cfg, out / "config.toml")
+    f = None
     if "A" in s.slices and "B" in s.slices:
-        f = time_resolved_frequency(s)
+        f = time_resolved_frequency(s, bursts=bursts)
         np.savetxt(out / "frequency.csv", np.column_stack([f["window_t_ms"], f["window_hz"]]), delimiter=",",
                    header="time_ms,frequency_hz", comments="", fmt="%.6g")
     if plot:
-        plot_run(result, out / "raster.png")
+        plot_run(result, out / "raster.png", frequency=f)
     return summary

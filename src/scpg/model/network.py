@@ -7,7 +7,7 @@ seed by :func:`scpg.model.connectivity.build_connections`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from enum import Enum
 
 from scpg.errors import ConfigError, check_choice, check_number

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from scpg.errors import ConfigError, check_number
-from scpg.sensors.mapping import SensorMapping, check_voltage
+from scpg.sensors.mapping import SensorMapping
 
 #: The paper's ten Ref rates, each held 500 ms (section 3.1.2, Fig. "random voltage readings").
 PAPER_RANDOM_RATES_HZ = (171.0, 40.0, 80.0, 30.0, 5.0, 130.0, 50.0, 76.0, 20.0, 150.0)

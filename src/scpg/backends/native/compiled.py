@@ -105,8 +105,7 @@ def compile_batch(network: Network, connections: Sequence[Connections]) -> Compi
     base = 0
     max_delay = 1
     for b, conns in enumerate(connections):
-        if conns.network.projections != network.projections and \
-                [p.label for p in conns.network.projections] != [p.label for p in network.projections]:
+        if [p.label for p in conns.network.projections] != [p.label for p in network.projections]:
             raise ConfigError(f"connections[{b}] were drawn for a different network")
         pre_g, post_g, w_g, d_g = [], [], [], []
         for clist in conns:

@@ -1,4 +1,4 @@
-"""Command line: ``scpg run`` and ``scpg calibrate`` (``python -m scpg`` is the same)."""
+"""Command line: ``scpg run``, ``scpg compare`` and ``scpg calibrate`` (``python -m scpg`` is the same)."""
 
 from __future__ import annotations
 
@@ -45,6 +45,23 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=Path, default=Path("out"), help="output folder (default ./out)")
     r.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     r.add_argument("--no-plot", action="store_true", help="skip the figure")
+
+    k = sub.add_parser("compare", help="run one description on several backends: spike agreement and the Ref sweep",
+                       description="Spike-for-spike agreement on identical draws, then the CPG_AB frequency over a "
+                                   "Ref sweep per backend, Pearson r against the first backend, the overlay figure "
+                                   "and a table. Writes compare.json, sweep.csv, sweep.png and table.md into --out.")
+    k.add_argument("--backends", default="native,brian2",
+                   help="comma-separated, the first is the reference (default native,brian2); "
+                        "known: native, brian2, brian2-cython, brian2-standalone, nest, neuron, spinnaker")
+    k.add_argument("--rates", default="0:180:20", help="Ref rates in Hz: start:stop:step or a list (default 0:180:20)")
+    k.add_argument("--seeds", type=int, default=4, help="seeds per rate (default 4)")
+    k.add_argument("--seed", type=int, default=1, help="first seed (default 1)")
+    k.add_argument("--duration-ms", type=float, default=3000.0, help="simulated time per run (default 3000)")
+    k.add_argument("--transient-ms", type=float, default=300.0, help="excluded from the frequency (default 300)")
+    k.add_argument("--agreement-ms", type=float, default=1000.0, help="length of the spike agreement run (default 1000)")
+    k.add_argument("--preset", default="paper", help="network preset (default paper)")
+    k.add_argument("--out", type=Path, default=Path("out/compare"), help="output folder")
+    k.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
     c = sub.add_parser("calibrate", help="fit the paper's lost weights to its Brian 2 numbers",
                        description="Two-stage seeded search (docs/model.md); writes the result JSON.")
@@ -98,12 +115,38 @@ def _cmd_run(args) -> int:
     cfg = _resolve_run(args)
     result = run_config(cfg)
     summary = write_outputs(cfg, result, args.out, plot=not args.no_plot)
+    if result.extra.get("spikes_valid") is False:
+        print(f"scpg: warning: {cfg.backend} ran on a virtual SpiNNaker board: the network was built, mapped and "
+              f"its data generated ({result.extra.get('n_cores')} cores, {result.extra.get('data_spec_bytes')} "
+              "bytes), but a virtual board returns no spikes (docs/backends.md says how to use a real one)",
+              file=sys.stderr)
     if args.json:
         print(json.dumps(summary))
     else:
         f = summary.get("frequency_hz")
         print(f"CPG_AB frequency {f if f is None else round(f, 2)} Hz, alternation {summary.get('alternation')}; "
               f"wrote {args.out}/")
+    return 0
+
+
+def _cmd_compare(args) -> int:
+    from scpg.errors import check_number
+    from scpg.experiments.compare import compare, parse_rates, sweep_table
+    from scpg.model.presets import preset
+
+    backends = [b.strip() for b in args.backends.split(",") if b.strip()]
+    n = check_number("seeds", args.seeds, low=1, high=10_000, integer=True)
+    seed0 = check_number("seed", args.seed, low=0, high=2**63, integer=True)
+    record = compare(backends, parse_rates(args.rates), list(range(seed0, seed0 + n)), args.duration_ms, args.out,
+                     args.transient_ms, args.agreement_ms, network=preset(args.preset),
+                     progress=lambda m: print(m, file=sys.stderr, flush=True))
+    if args.json:
+        print(json.dumps(record, default=float))
+    else:
+        print(sweep_table(record["sweep"]))
+        for name, a in record["agreement"].items():
+            print(f"{name} vs {backends[0]}: identical until {a['identical_until_ms']:g} ms, "
+                  f"{100 * a['shared_fraction']:.1f}% spikes shared within {a['tolerance_ms']:g} ms")
     return 0
 
 
@@ -127,6 +170,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_run(args)
         if args.command == "calibrate":
             return _cmd_calibrate(args)
+        if args.command == "compare":
+            return _cmd_compare(args)
     except ConfigError as err:
         print(f"scpg: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -104,3 +104,15 @@ def test_connections_save_load_roundtrip(tmp_path):
     back = Connections.load(tmp_path / "c.npz", NET)
     assert all(np.array_equal(x.pre, y.pre) and np.array_equal(x.weight, y.weight) for x, y in zip(conns, back))
     assert back.lists[0].as_list()[0] == (int(conns.lists[0].pre[0]), int(conns.lists[0].post[0]), 4.0, 1.0)
+
+
+def test_engine_draws_what_prepare_inputs_hands_to_other_backends():
+    from scpg.backends.inputs import prepare_inputs
+
+    run = NativeBackend().run(NET, STEPS, 2500, [8])[0]
+    inputs = prepare_inputs(NET, STEPS, 2500, 8)
+    t, idx = run.spikes.population("Ref")
+    assert len(t) > 1000
+    assert np.array_equal(t, inputs.source_times_ms(NET.dt)[np.lexsort((inputs.source_cells, inputs.source_steps))])
+    assert np.array_equal(idx, inputs.source_cells[np.lexsort((inputs.source_cells, inputs.source_steps))])
+    assert run.extra["connections"].n_synapses == inputs.connections.n_synapses

@@ -97,15 +97,21 @@ class Backend(Protocol):
         ...
 
 
-#: name -> (module, class, extra that provides it)
-_REGISTRY: dict[str, tuple[str, str, str | None]] = {
-    "native": ("scpg.backends.native", "NativeBackend", None),
+#: name -> (module, class, extra that provides it, constructor options)
+_REGISTRY: dict[str, tuple[str, str, str | None, dict]] = {
+    "native": ("scpg.backends.native", "NativeBackend", None, {}),
+    "brian2": ("scpg.backends.brian", "Brian2Backend", "brian2", {"target": "numpy"}),
+    "brian2-cython": ("scpg.backends.brian", "Brian2Backend", "brian2", {"target": "cython"}),
+    "brian2-standalone": ("scpg.backends.brian", "Brian2Backend", "brian2", {"target": "cpp_standalone"}),
+    "nest": ("scpg.backends.pynn", "PyNNBackend", "nest", {"simulator": "nest"}),
+    "neuron": ("scpg.backends.pynn", "PyNNBackend", "neuron", {"simulator": "neuron"}),
+    "spinnaker": ("scpg.backends.pynn", "PyNNBackend", "spinnaker", {"simulator": "spiNNaker"}),
 }
 
 
-def register_backend(name: str, module: str, cls: str, extra: str | None = None) -> None:
-    """Make a backend available by ``name`` (imported lazily)."""
-    _REGISTRY[name] = (module, cls, extra)
+def register_backend(name: str, module: str, cls: str, extra: str | None = None, **options) -> None:
+    """Make a backend available by ``name`` (imported lazily, built with ``options``)."""
+    _REGISTRY[name] = (module, cls, extra, options)
 
 
 def available_backends() -> list[str]:
@@ -116,13 +122,15 @@ def get_backend(name: str, **options) -> Backend:
     """Instantiate backend ``name``; a clear one-line error names the extra to install if it is missing."""
     if name not in _REGISTRY:
         raise ConfigError(f"backend = {name!r} is unknown; allowed: {', '.join(map(repr, available_backends()))}")
-    module, cls, extra = _REGISTRY[name]
+    module, cls, extra, defaults = _REGISTRY[name]
     try:
         mod = importlib.import_module(module)
     except ImportError as err:
         hint = f"; install it with: pip install 'scpg[{extra}]'" if extra else ""
         raise ConfigError(f"backend = {name!r} is not installed ({err}){hint}") from None
-    return getattr(mod, cls)(**options)
+    backend = getattr(mod, cls)(**{**defaults, **options})
+    backend.name = name
+    return backend
 
 
 def check_duration(duration_ms, dt: float) -> int:

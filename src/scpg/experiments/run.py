@@ -25,6 +25,11 @@ from scpg.model.io import RunConfig, save_config
 from scpg.plotting import plot_run
 
 
+#: Entries of ``SimulationResult.extra`` copied into summary.json's ``backend_info``.
+BACKEND_INFO = ("kernel", "target", "simulator", "input_mode", "timings", "virtual_board", "n_cores", "vertices",
+                "data_spec_regions", "data_spec_bytes", "spikes_valid", "dropped_source_spikes")
+
+
 def run_config(cfg: RunConfig) -> SimulationResult:
     """Simulate ``cfg`` on its backend and return the result."""
     backend = get_backend(cfg.backend)
@@ -40,6 +45,7 @@ def write_outputs(cfg: RunConfig, result: SimulationResult, out: str | Path, plo
     summary["provenance"] = {"scpg_version": __version__, "python": platform.python_version(),
                              "stimulus": cfg.stimulus.spec, "network": cfg.network.name,
                              "kernel": result.extra.get("kernel")}
+    summary["backend_info"] = {k: v for k, v in result.extra.items() if k in BACKEND_INFO}
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     s = result.spikes
     np.savez_compressed(out / "spikes.npz", times_ms=s.times_ms, senders=s.senders,

@@ -16,30 +16,17 @@ from typing import Sequence
 import numpy as np
 
 from scpg.backends.base import RunSeeds, SimulationResult, SpikeData, check_duration
+from scpg.backends.inputs import bernoulli_probability, draw_source_block, initial_voltages
 from scpg.backends.native.compiled import CompiledBatch, compile_batch
 from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel, spike_events
 from scpg.errors import ConfigError, check_choice, check_number
 from scpg.model.connectivity import Connections, build_connections
-from scpg.model.network import InitialVoltage, Network
+from scpg.model.network import Network
 from scpg.sensors.mapping import SensorMapping
 from scpg.sensors.schedule import Stimulus, constant
 
 #: Steps simulated per kernel call in ``run`` (bounds memory: B x CHUNK x cells bytes).
 CHUNK_STEPS = 1000
-
-
-def initial_voltages(network: Network, seq: np.random.SeedSequence) -> np.ndarray:
-    """Initial V (mV) of the LIF cells, in engine numbering: v_rest, or uniform in [v_reset, v_thresh)."""
-    lif = [p for p in network.populations if not p.is_source]
-    rng = np.random.default_rng(seq)
-    parts = []
-    for pop in lif:
-        q = pop.parameters
-        if network.initial_voltage is InitialVoltage.UNIFORM:
-            parts.append(rng.uniform(q.v_reset, q.v_thresh, pop.size))
-        else:
-            parts.append(np.full(pop.size, q.v_rest))
-    return np.concatenate(parts) if parts else np.zeros(0)
 
 
 class NativeSession:
@@ -113,15 +100,12 @@ class NativeSession:
         else:
             raise ConfigError(f"rate_hz has shape {r.shape}; allowed: scalar, ({self.n_networks},) "
                               f"or ({self.n_networks}, {n_steps})")
-        p = rates * self.dt * 1e-3
-        if not np.all(np.isfinite(p)) or np.any(p < 0) or np.any(p > 1):
-            bad = rates[~(np.isfinite(p) & (p >= 0) & (p <= 1))].ravel()[0]
-            raise ConfigError(f"rate_hz = {float(bad)!r} is out of range; allowed: [0, {1e3 / self.dt:g}] Hz at dt = {self.dt:g} ms")
+        p = bernoulli_probability(rates, self.dt)
         n_src = self.batch.n_sources
         src = np.zeros((self.n_networks, n_steps, n_src), dtype=np.uint8)
         if n_src:
             for b, rng in enumerate(self._rngs):
-                src[b] = rng.random((n_steps, n_src)) < p[b][:, None]
+                src[b] = draw_source_block(rng, p[b], n_src)
         out = np.zeros((self.n_networks, n_steps, self.batch.n_cells + n_src), dtype=np.uint8)
         self._kernel(self.batch, self.state, src, out[:, :, : self.batch.n_cells])
         out[:, :, self.batch.n_cells:] = src

@@ -1,0 +1,184 @@
+"""Brian 2 backend: the same description, connection lists and input spikes, simulated by Brian 2.
+
+Targets: ``numpy`` (runtime, no compiler), ``cython`` (runtime, compiled and
+cached in ``~/.cython``), ``cpp_standalone`` (one C++ program per run; its
+compile time and the run phase are timed separately).
+
+The model is the PyNN ``IF_curr_exp`` cell written as Brian equations and
+integrated with Brian's ``exact`` method, so with the same inputs it follows
+the built-in engine step for step. Two conventions are translated here:
+
+* Brian stamps a spike with the start of its step, we with the end:
+  recorded times are shifted by +dt.
+* Brian counts refractoriness from that start stamp, so ``ceil(tau_refrac/dt)``
+  held steps (the built-in engine, sPyNNaker, NEST) are ``(steps + 1) dt`` of
+  Brian refractoriness.
+
+The sensor population replays the pre-drawn Poisson spikes of
+:func:`scpg.backends.inputs.prepare_inputs` (``input_mode="replay"``, default) or is
+Brian's own ``PoissonGroup`` driven by a ``TimedArray`` of the stimulus
+(``input_mode="poisson"``; then its draws differ from the other backends').
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from typing import Sequence
+
+import numpy as np
+
+try:
+    import brian2 as b2
+except ImportError as err:  # pragma: no cover - import error is reported by get_backend
+    raise ImportError(f"brian2 is not installed ({err})") from None
+
+from scpg.backends.base import SimulationResult, SpikeData
+from scpg.backends.inputs import RunInputs, prepare_inputs, step_rates_hz
+from scpg.backends.native.compiled import compile_batch
+from scpg.errors import ConfigError, check_choice
+from scpg.model.connectivity import Connections
+from scpg.model.network import Network
+from scpg.sensors.schedule import Stimulus, constant
+
+TARGETS = ("numpy", "cython", "cpp_standalone")
+INPUT_MODES = ("replay", "poisson")
+
+EQUATIONS = """
+dv/dt = (v_rest - v) / tau_m + (I_e - I_i + i_offset) / c_m : volt (unless refractory)
+dI_e/dt = -I_e / tau_syn_E : amp
+dI_i/dt = -I_i / tau_syn_I : amp
+v_rest : volt (constant)
+v_reset : volt (constant)
+v_thresh : volt (constant)
+tau_m : second (constant)
+c_m : farad (constant)
+tau_syn_E : second (constant)
+tau_syn_I : second (constant)
+i_offset : amp (constant)
+t_refrac : second (constant)
+"""
+
+
+class Brian2Backend:
+    """Run a :class:`~scpg.model.network.Network` on Brian 2.
+
+    Parameters
+    ----------
+    target : ``numpy`` | ``cython`` | ``cpp_standalone``.
+    input_mode : ``replay`` (the shared pre-drawn spikes) | ``poisson`` (Brian's PoissonGroup).
+    build_dir : folder for ``cpp_standalone`` builds (default: a fresh temporary folder per run).
+    """
+
+    name = "brian2"
+
+    def __init__(self, target: str = "numpy", input_mode: str = "replay", build_dir: str | None = None):
+        self.target = check_choice("brian2 target", target, list(TARGETS))
+        self.input_mode = check_choice("input_mode", input_mode, list(INPUT_MODES))
+        self.build_dir = build_dir
+
+    def run(self, network: Network, stimulus: Stimulus | None, duration_ms: float, seeds: Sequence[int],
+            connections: Sequence[Connections] | None = None) -> list[SimulationResult]:
+        stimulus = stimulus or constant(0.0)
+        if connections is not None and len(connections) != len(seeds):
+            raise ConfigError(f"connections has {len(connections)} entries for {len(seeds)} seeds; allowed: one per seed")
+        results = []
+        for k, seed in enumerate(seeds):
+            inputs = prepare_inputs(network, stimulus, duration_ms, seed,
+                                    None if connections is None else connections[k])
+            results.append(self.run_inputs(network, stimulus, inputs))
+        return results
+
+    def run_inputs(self, network: Network, stimulus: Stimulus, inputs: RunInputs) -> SimulationResult:
+        """Simulate one run with the given draws."""
+        t0 = time.perf_counter()
+        standalone = self.target == "cpp_standalone"
+        if standalone:
+            directory = self.build_dir or tempfile.mkdtemp(prefix="scpg_brian_")
+            b2.set_device("cpp_standalone", directory=directory, build_on_run=False)
+            b2.device.reinit()
+            b2.device.activate(directory=directory, build_on_run=False)
+        else:
+            b2.prefs.codegen.target = self.target
+        try:
+            net, lif_mon, src_monitor = self._build(network, stimulus, inputs)
+            t_setup = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            net.run(inputs.n_steps * network.dt * b2.ms, namespace={})
+            timings = {"setup_s": t_setup}
+            if standalone:
+                b2.device.build(directory=directory, compile=True, run=True, debug=False)
+                compile_s = sum(v for v in b2.device.timers["compile"].values() if v is not None)
+                timings.update(compile_s=compile_s, run_binary_s=b2.device.timers["run_binary"],
+                               run_s=float(b2.device._last_run_time))
+            else:
+                timings["run_s"] = time.perf_counter() - t1
+            steps = np.rint(np.asarray(lif_mon.t / b2.ms) / network.dt).astype(np.int64)
+            cells = np.asarray(lif_mon.i, dtype=np.int64)
+            if src_monitor is not None:
+                s_steps = np.rint(np.asarray(src_monitor.t / b2.ms) / network.dt).astype(np.int64)
+                s_cells = np.asarray(src_monitor.i, dtype=np.int64)
+            else:
+                s_steps, s_cells = inputs.source_steps, inputs.source_cells
+        finally:
+            if standalone:
+                b2.device.reinit()
+                b2.set_device("runtime")
+        wall = time.perf_counter() - t0
+        batch_slices = compile_batch(network, [inputs.connections]).slices
+        n_cells = sum(p.size for p in network.populations if not p.is_source)
+        all_steps = np.concatenate([steps, s_steps])
+        all_cells = np.concatenate([cells, s_cells + n_cells])
+        order = np.lexsort((all_cells, all_steps))
+        spikes = SpikeData((all_steps[order] + 1) * network.dt, all_cells[order].astype(np.int32),
+                           dict(batch_slices), inputs.n_steps * network.dt)
+        timings["total_s"] = wall
+        return SimulationResult(spikes, network, stimulus, inputs.seed, self.name, network.dt, wall,
+                                {"target": self.target, "input_mode": self.input_mode,
+                                 "connections": inputs.connections, "timings": timings})
+
+    def _build(self, network: Network, stimulus: Stimulus, inputs: RunInputs):
+        dt = network.dt * b2.ms
+        batch = compile_batch(network, [inputs.connections])
+        lif = [p for p in network.populations if not p.is_source]
+        n_cells, n_src = batch.n_cells, batch.n_sources
+        cells = b2.NeuronGroup(n_cells, EQUATIONS, threshold="v >= v_thresh", reset="v = v_reset",
+                               refractory="t_refrac", method="exact", dt=dt, name="lif")
+        for name, unit in (("v_rest", b2.mV), ("v_reset", b2.mV), ("v_thresh", b2.mV), ("tau_m", b2.ms),
+                           ("c_m", b2.nF), ("tau_syn_E", b2.ms), ("tau_syn_I", b2.ms), ("i_offset", b2.nA)):
+            field = "cm" if name == "c_m" else name  # "cm" is a Brian unit name
+            values = np.concatenate([np.full(p.size, getattr(p.parameters, field)) for p in lif])
+            setattr(cells, name, values * unit)
+        held = batch.refrac_steps.astype(float)
+        cells.t_refrac = (held + 1.0) * network.dt * b2.ms  # see module docstring
+        cells.v = inputs.v_init_mv * b2.mV
+        objects = [cells]
+        src_monitor = None
+        if n_src:
+            if self.input_mode == "replay":
+                sources = b2.SpikeGeneratorGroup(n_src, inputs.source_cells, inputs.source_steps * network.dt * b2.ms,
+                                                 dt=dt, name="sources")
+            else:
+                rates = b2.TimedArray(step_rates_hz(stimulus, network, inputs.n_steps) * b2.Hz, dt=dt)
+                sources = b2.PoissonGroup(n_src, rates="sensor_rate(t)", dt=dt, name="sources",
+                                          namespace={"sensor_rate": rates})
+                src_monitor = b2.SpikeMonitor(sources, name="source_spikes")
+                objects.append(src_monitor)
+            objects.append(sources)
+        n_pre = n_cells + n_src
+        pre = np.repeat(np.arange(n_pre), np.diff(batch.indptr[0]))
+        post, w, d = batch.targets.astype(np.int64), batch.weights, batch.delays
+        for receptor, sel in (("I_e", w > 0), ("I_i", w < 0)):
+            for group, lo, hi in ((cells, 0, n_cells), (sources if n_src else None, n_cells, n_pre)):
+                mask = sel & (pre >= lo) & (pre < hi)
+                if group is None or not mask.any():
+                    continue
+                syn = b2.Synapses(group, cells, "w : amp (constant)", on_pre=f"{receptor}_post += w", dt=dt,
+                                  name=f"syn_{receptor}_{'lif' if lo == 0 else 'src'}")
+                syn.connect(i=pre[mask] - lo, j=post[mask])
+                syn.w = np.abs(w[mask]) * b2.nA
+                syn.delay = d[mask] * network.dt * b2.ms
+                objects.append(syn)
+        monitor = b2.SpikeMonitor(cells, name="lif_spikes")
+        objects.append(monitor)
+        return b2.Network(*objects), monitor, src_monitor

@@ -1,0 +1,222 @@
+"""PyNN backend: one translation of the description, run on pyNN.nest, pyNN.neuron or pyNN.spiNNaker.
+
+The translation is the obvious one, because the description already speaks PyNN:
+
+* each LIF population -> ``Population(n, IF_curr_exp(**parameters))``, initialised
+  with the run's initial voltages and recording spikes;
+* the sensor population -> ``SpikeSourceArray`` replaying the pre-drawn Poisson
+  spikes (the same spikes every backend gets), or ``SpikeSourcePoisson`` at the
+  stimulus rates (``input_mode="poisson"``; piecewise-constant rates are set per
+  segment with ``sim.run`` in between);
+* each projection -> ``Projection(pre, post, FromListConnector(list), StaticSynapse(),
+  receptor_type=...)`` with our connection list (weights nA, negative for inhibitory
+  current synapses as PyNN requires; delays ms);
+* spikes come back as a Neo ``Block`` per population; its spike trains are
+  flattened into :class:`~scpg.backends.base.SpikeData` for our measurements.
+
+Spike stamps: NEST and sPyNNaker stamp a spike with the end of its step, as we do.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import time
+import warnings
+from typing import Sequence
+
+import numpy as np
+
+from scpg.backends.base import SimulationResult, SpikeData
+from scpg.backends.inputs import RunInputs, prepare_inputs
+from scpg.errors import ConfigError, check_choice
+from scpg.model.connectivity import Connections
+from scpg.model.network import Network, Receptor
+from scpg.sensors.schedule import Stimulus, constant
+
+SIMULATORS = ("nest", "neuron", "spiNNaker")
+INPUT_MODES = ("replay", "poisson")
+#: Time steps (ms) each simulator accepts; a description with another dt is refused.
+SUPPORTED_DT_MS = {"spiNNaker": (1.0, 0.1)}
+#: ``sim.setup`` defaults per simulator. NEST: grid-based ``iaf_psc_exp`` (PyNN's default,
+#: ``off_grid``, selects the precise ``iaf_psc_exp_ps``, a different integration scheme).
+DEFAULT_SETUP = {"nest": {"spike_precision": "on_grid"}}
+
+
+def import_simulator(simulator: str):
+    """Import ``pyNN.<simulator>`` quietly; ImportError names what is missing."""
+    os.environ.setdefault("PYNEST_QUIET", "1")
+    if simulator == "neuron":
+        # PyNN compiles its NMODL files with nrnivmodl, which it looks up on PATH.
+        import sys
+
+        bindir = os.path.dirname(sys.executable)
+        if bindir not in os.environ.get("PATH", "").split(os.pathsep):
+            os.environ["PATH"] = bindir + os.pathsep + os.environ.get("PATH", "")
+    return importlib.import_module(f"pyNN.{simulator}")
+
+
+def spinnaker_mapping() -> dict:
+    """What sPyNNaker did with the network: board kind, cores used, data-specification database."""
+    from pacman.data import PacmanDataView
+    from spinn_front_end_common.data import FecDataView
+    from spinn_utilities.config_holder import get_config_bool
+
+    import sqlite3
+
+    virtual = bool(get_config_bool("Machine", "virtual_board"))
+    placements = list(PacmanDataView.iterate_placemements())
+    with sqlite3.connect(FecDataView.get_ds_database_path()) as db:  # deleted by sim.end() in production mode
+        n_regions, n_bytes = db.execute("SELECT COUNT(*), COALESCE(SUM(size), 0) FROM region").fetchone()
+    return {"virtual_board": virtual, "n_cores": len(placements),
+            "vertices": sorted({p.vertex.label for p in placements if p.vertex.label}),
+            "data_spec_regions": int(n_regions), "data_spec_bytes": int(n_bytes),
+            "spikes_valid": not virtual}
+
+
+class PyNNBackend:
+    """Run a :class:`~scpg.model.network.Network` through PyNN.
+
+    Parameters
+    ----------
+    simulator : ``nest`` | ``neuron`` | ``spiNNaker``.
+    input_mode : ``replay`` (``SpikeSourceArray`` of the shared draws) | ``poisson`` (``SpikeSourcePoisson``).
+    setup_options : extra keyword arguments for ``sim.setup`` (e.g. a SpiNNaker board address is in its config file).
+    """
+
+    def __init__(self, simulator: str = "nest", input_mode: str = "replay", setup_options: dict | None = None):
+        self.simulator = check_choice("simulator", simulator, list(SIMULATORS))
+        self.input_mode = check_choice("input_mode", input_mode, list(INPUT_MODES))
+        self.setup_options = {**DEFAULT_SETUP.get(simulator, {}), **(setup_options or {})}
+        self.name = simulator.lower()
+        try:
+            self.sim = import_simulator(self.simulator)
+        except Exception as err:  # NEST/NEURON raise more than ImportError when broken
+            raise ImportError(f"pyNN.{self.simulator} cannot be imported ({type(err).__name__}: {err})") from None
+
+    def check(self, network: Network) -> None:
+        """Refuse what this simulator cannot express, with the reason."""
+        allowed = SUPPORTED_DT_MS.get(self.simulator)
+        if allowed and not any(abs(network.dt - a) < 1e-12 for a in allowed):
+            raise ConfigError(f"dt = {network.dt!r} ms is not supported by {self.simulator}; "
+                              f"allowed: {', '.join(f'{a:g}' for a in allowed)} ms")
+
+    def run(self, network: Network, stimulus: Stimulus | None, duration_ms: float, seeds: Sequence[int],
+            connections: Sequence[Connections] | None = None) -> list[SimulationResult]:
+        self.check(network)
+        stimulus = stimulus or constant(0.0)
+        if connections is not None and len(connections) != len(seeds):
+            raise ConfigError(f"connections has {len(connections)} entries for {len(seeds)} seeds; allowed: one per seed")
+        return [self.run_inputs(network, stimulus,
+                                prepare_inputs(network, stimulus, duration_ms, seed,
+                                               None if connections is None else connections[k]))
+                for k, seed in enumerate(seeds)]
+
+    def build(self, network: Network, stimulus: Stimulus, inputs: RunInputs) -> dict:
+        """Create populations and projections in the current PyNN session; returns the populations."""
+        sim = self.sim
+        pops = {}
+        v_offset = 0
+        for pop in network.populations:
+            if pop.is_source:
+                if self.input_mode == "replay":
+                    trains = inputs.source_trains_ms(pop.size, network.dt)
+                    if self.simulator == "spiNNaker":  # sPyNNaker takes plain lists of times
+                        lists = [t.tolist() for t in trains]
+                        if not any(lists):  # sPyNNaker 7.4 fails on all-empty trains: one spike after the end
+                            lists[0] = [inputs.n_steps * network.dt + 10 * network.dt]
+                        cell = sim.SpikeSourceArray(spike_times=lists)
+                    else:
+                        from pyNN.parameters import Sequence
+
+                        if self.simulator == "nest":
+                            # pyNN.nest emits a SpikeSourceArray spike one min_delay early, and NEST
+                            # refuses generator times <= 0: spikes stamped dt (step 0) cannot be sent.
+                            dropped = sum(int(np.sum(t <= network.dt + 1e-9)) for t in trains)
+                            trains = [t[t > network.dt + 1e-9] for t in trains]
+                            self._dropped = dropped
+                        cell = sim.SpikeSourceArray(spike_times=[Sequence(t) for t in trains])
+                else:
+                    cell = sim.SpikeSourcePoisson(rate=float(stimulus.rate_hz_at(0.0)))
+                pops[pop.name] = sim.Population(pop.size, cell, label=pop.name)
+                if self.input_mode == "poisson":
+                    pops[pop.name].record("spikes")
+            else:
+                p = sim.Population(pop.size, sim.IF_curr_exp(**pop.parameters.to_dict()), label=pop.name)
+                p.initialize(v=inputs.v_init_mv[v_offset:v_offset + pop.size])
+                v_offset += pop.size
+                p.record("spikes")
+                pops[pop.name] = p
+        for clist in inputs.connections:
+            proj = clist.projection
+            if len(clist) == 0:
+                continue
+            # PyNN's convention for current-based synapses: inhibitory weights are negative
+            # (NEST and NEURON add them as signed currents; sPyNNaker takes their magnitude).
+            sign = 1.0 if proj.receptor is Receptor.EXCITATORY else -1.0
+            conn = sim.FromListConnector(np.column_stack([clist.pre, clist.post, sign * clist.weight, clist.delay]),
+                                         column_names=["weight", "delay"])
+            sim.Projection(pops[proj.pre], pops[proj.post], conn, synapse_type=sim.StaticSynapse(),
+                           receptor_type="excitatory" if proj.receptor is Receptor.EXCITATORY else "inhibitory",
+                           label=proj.label)
+        return pops
+
+    def run_inputs(self, network: Network, stimulus: Stimulus, inputs: RunInputs) -> SimulationResult:
+        """Simulate one run with the given draws; returns spikes in the built-in engine's numbering."""
+        sim = self.sim
+        t0 = time.perf_counter()
+        self._dropped = 0
+        delays = [d for c in inputs.connections for d in (c.delay.max(),) if len(c)]
+        max_delay = max(delays + [network.dt])
+        delay_options = {} if self.simulator == "spiNNaker" else {   # sPyNNaker ignores max_delay
+            "min_delay": network.dt, "max_delay": max(max_delay, 2 * network.dt)}
+        sim.setup(timestep=network.dt, **delay_options, **self.setup_options)
+        try:
+            pops = self.build(network, stimulus, inputs)
+            t_setup = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            duration = inputs.n_steps * network.dt
+            if self.input_mode == "poisson" and any(p.is_source for p in network.populations):
+                for start, stop, rate in stimulus.segments(duration):
+                    for pop in network.populations:
+                        if pop.is_source:
+                            pops[pop.name].set(rate=float(rate))
+                    sim.run_until(stop)
+            else:
+                sim.run(duration)
+            t_run = time.perf_counter() - t1
+            recorded = [p.name for p in network.populations if not p.is_source or self.input_mode == "poisson"]
+            blocks = {name: pops[name].get_data("spikes") for name in recorded}
+            machine = spinnaker_mapping() if self.simulator == "spiNNaker" else {}
+        finally:
+            sim.end()
+        times, senders, slices, offset = [], [], {}, 0
+        ordered = [p for p in network.populations if not p.is_source] + [p for p in network.populations if p.is_source]
+        for pop in ordered:  # the built-in engine's numbering: LIF cells first, then sources
+            slices[pop.name] = (offset, offset + pop.size)
+            if pop.name in blocks:
+                for train in blocks[pop.name].segments[0].spiketrains:
+                    t = np.asarray(train.rescale("ms").magnitude, dtype=float)
+                    times.append(t)
+                    senders.append(np.full(len(t), offset + int(train.annotations["source_index"])))
+            else:  # replayed draws: report what the simulator was given
+                src_t = inputs.source_times_ms(network.dt)
+                keep = src_t > network.dt + 1e-9 if self.simulator == "nest" else np.ones(len(src_t), bool)
+                times.append(src_t[keep])
+                senders.append(inputs.source_cells[keep] + offset)
+            offset += pop.size
+        t_all = np.concatenate(times) if times else np.zeros(0)
+        s_all = np.concatenate(senders).astype(np.int32) if senders else np.zeros(0, np.int32)
+        if self.simulator != "neuron":  # grid-based simulators: snap float recording noise to the grid
+            t_all = np.rint(t_all / network.dt) * network.dt
+        order = np.lexsort((s_all, t_all))
+        wall = time.perf_counter() - t0
+        if self._dropped:
+            warnings.warn(f"nest: {self._dropped} source spike(s) of the first step ({network.dt:g} ms) cannot be "
+                          "sent through pyNN.nest and were dropped", stacklevel=2)
+        spikes = SpikeData(t_all[order], s_all[order], slices, inputs.n_steps * network.dt)
+        return SimulationResult(spikes, network, stimulus, inputs.seed, self.name, network.dt, wall,
+                                {"simulator": self.simulator, "input_mode": self.input_mode,
+                                 "connections": inputs.connections, "blocks": blocks, **machine,
+                                 "dropped_source_spikes": self._dropped,
+                                 "timings": {"setup_s": t_setup, "run_s": t_run, "total_s": wall}})

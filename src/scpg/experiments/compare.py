@@ -1,0 +1,218 @@
+"""Agreement between backends: spike for spike, and over the paper's Ref sweep.
+
+Two questions, the paper's section 3.3 and its comparison figure:
+
+1. Given identical draws (connections, initial V, input spikes), do two backends
+   produce the same spikes? :func:`spike_agreement` says until when they are
+   identical and how many spikes they share afterwards.
+2. Over Ref = 0 -> 180 Hz and several seeds, does the CPG_AB frequency follow the
+   same curve? :func:`ref_sweep` measures it; :func:`sweep_statistics` gives the
+   Pearson r of each backend's mean curve against the first backend's (paper:
+   r = 0.905 between Brian 2 and SpiNNaker).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from scpg.analysis.summary import cpg_frequency_hz
+from scpg.backends.base import SpikeData, get_backend
+from scpg.backends.isolated import backend_for
+from scpg.errors import ConfigError, check_number
+from scpg.model.network import Network
+from scpg.model.presets import preset
+from scpg.sensors.schedule import Stimulus, constant, steps
+
+#: Ref silent in the first 10 ms (pyNN.nest cannot send first-step source spikes), then 90 Hz.
+AGREEMENT_STIMULUS = steps([0.0, 10.0], [0.0, 90.0], "Hz")
+SWEEP_FIELDS = ("backend", "ref_rate_hz", "seed", "frequency_hz", "rate_a_hz", "rate_b_hz", "wall_time_s")
+
+
+def parse_rates(text: str) -> list[float]:
+    """``"0:180:20"`` (start:stop:step, stop included) or ``"0,40,171"``, in Hz."""
+    text = text.strip()
+    try:
+        if ":" in text:
+            start, stop, step = (float(x) for x in text.split(":"))
+            check_number("rates step", step, low=0.0, low_open=True, high=1e4, unit="Hz")
+            n = int(math.floor((stop - start) / step + 1e-9)) + 1
+            values = [start + k * step for k in range(max(n, 0))]
+        else:
+            values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ConfigError(f"rates = {text!r} is not allowed; allowed: start:stop:step or a comma list, in Hz") from None
+    if not values:
+        raise ConfigError(f"rates = {text!r} gives no rate; allowed: at least one rate in [0, 1000] Hz")
+    for v in values:
+        check_number("rates", v, low=0.0, high=1000.0, unit="Hz")
+    return values
+
+
+def _sorted_events(s: SpikeData) -> tuple[np.ndarray, np.ndarray]:
+    order = np.lexsort((s.senders, s.times_ms))
+    return s.times_ms[order], s.senders[order]
+
+
+def spike_agreement(a: SpikeData, b: SpikeData, tolerance_ms: float = 0.0) -> dict:
+    """How two runs of the same draws agree.
+
+    Returns ``identical_until_ms`` (time of the first spike present in one run and
+    not the other, or the duration), ``n_a``, ``n_b``, ``shared_fraction`` (spikes
+    matched within ``tolerance_ms`` by the same cell, over the larger count) and
+    spike counts per population.
+    """
+    ta, ca = _sorted_events(a)
+    tb, cb = _sorted_events(b)
+    n = min(len(ta), len(tb))
+    same = (np.abs(ta[:n] - tb[:n]) <= 1e-9) & (ca[:n] == cb[:n])
+    first = int(np.argmin(same)) if n and not same.all() else n
+    if first < n:
+        until = float(min(ta[first], tb[first]))
+    elif len(ta) != len(tb):
+        until = float((ta if len(ta) > n else tb)[n])
+    else:
+        until = float(a.duration_ms)
+    matched = 0
+    for cell in np.union1d(ca, cb):
+        x, y = ta[ca == cell], tb[cb == cell]
+        if len(x) and len(y):
+            j = np.clip(np.searchsorted(y, x), 1, len(y) - 1) if len(y) > 1 else np.zeros(len(x), int)
+            near = np.minimum(np.abs(y[j] - x), np.abs(y[np.maximum(j - 1, 0)] - x))
+            matched += min(int(np.sum(near <= tolerance_ms + 1e-9)), len(y))
+    return {
+        "identical_until_ms": until,
+        "identical": bool(until >= a.duration_ms and len(ta) == len(tb)),
+        "n_a": int(len(ta)), "n_b": int(len(tb)),
+        "shared_fraction": matched / max(len(ta), len(tb), 1),
+        "tolerance_ms": tolerance_ms,
+        "counts_a": {p: a.count(p) for p in a.slices},
+        "counts_b": {p: b.count(p) for p in b.slices},
+    }
+
+
+def ref_sweep(backends: Sequence[str], rates_hz: Sequence[float], seeds: Sequence[int], duration_ms: float,
+              transient_ms: float = 300.0, network: Network | None = None,
+              on_row: Callable[[dict], None] | None = None) -> list[dict]:
+    """CPG_AB frequency (A+B bursts/s after ``transient_ms``) per backend, constant Ref rate and seed."""
+    network = network or preset("paper")
+    check_number("transient_ms", transient_ms, low=0.0, high=duration_ms, high_open=True, unit="ms")
+    rows = []
+    for name in backends:
+        backend = backend_for(name)
+        for rate in rates_hz:
+            results = backend.run(network, constant(rate, "Hz"), duration_ms, list(seeds))
+            for r in results:
+                s = r.spikes
+                row = {"backend": name, "ref_rate_hz": float(rate), "seed": r.seed,
+                       "frequency_hz": cpg_frequency_hz(s, transient_ms),
+                       "rate_a_hz": s.count("A") / s.size("A") / (duration_ms * 1e-3),
+                       "rate_b_hz": s.count("B") / s.size("B") / (duration_ms * 1e-3),
+                       "wall_time_s": r.wall_time_s}
+                rows.append(row)
+                if on_row:
+                    on_row(row)
+    return rows
+
+
+def sweep_statistics(rows: Sequence[dict]) -> dict:
+    """Mean and sd per backend and rate; Pearson r of each mean curve against the first backend's."""
+    from scipy.stats import pearsonr
+
+    backends = list(dict.fromkeys(r["backend"] for r in rows))
+    rates = sorted({r["ref_rate_hz"] for r in rows})
+    curves = {}
+    for name in backends:
+        mean, sd = [], []
+        for rate in rates:
+            f = np.array([r["frequency_hz"] for r in rows if r["backend"] == name and r["ref_rate_hz"] == rate])
+            mean.append(float(f.mean()))
+            sd.append(float(f.std(ddof=1)) if len(f) > 1 else 0.0)
+        curves[name] = {"mean_hz": mean, "sd_hz": sd}
+    ref = backends[0]
+    pearson = {}
+    for name in backends[1:]:
+        x, y = np.array(curves[ref]["mean_hz"]), np.array(curves[name]["mean_hz"])
+        pearson[name] = float(pearsonr(x, y)[0]) if len(rates) > 2 and x.std() > 0 and y.std() > 0 else float("nan")
+    return {"rates_hz": rates, "reference": ref, "curves": curves, "pearson_r": pearson}
+
+
+def plot_sweep(stats: dict, path: str | Path, title: str = "CPG_AB frequency over the Ref sweep") -> Path:
+    """The paper's comparison figure: mean +- sd of the CPG frequency per backend against the Ref rate."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    rates = np.array(stats["rates_hz"])
+    for name, c in stats["curves"].items():
+        m, sd = np.array(c["mean_hz"]), np.array(c["sd_hz"])
+        r = stats["pearson_r"].get(name)
+        label = name if r is None else f"{name} (r = {r:.3f} vs {stats['reference']})"
+        ax.errorbar(rates, m, yerr=sd, marker="o", ms=4, capsize=2, label=label)
+    ax.set_xlabel("Ref rate (Hz)")
+    ax.set_ylabel("CPG_AB frequency (Hz)")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)
+
+
+def compare(backends: Sequence[str], rates_hz: Sequence[float], seeds: Sequence[int], duration_ms: float,
+            out: str | Path, transient_ms: float = 300.0, agreement_ms: float = 1000.0,
+            agreement_stimulus: Stimulus | None = None, network: Network | None = None,
+            progress: Callable[[str], None] | None = None) -> dict:
+    """Spike agreement on the first seed, then the Ref sweep; writes compare.json, sweep.csv, sweep.png, table.md."""
+    if len(backends) < 2:
+        raise ConfigError(f"backends = {','.join(backends)!r} is not allowed; allowed: at least two backends")
+    for name in backends:
+        get_backend(name)  # fail fast (missing extra) before any simulation
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    network = network or preset("paper")
+    stim = agreement_stimulus or AGREEMENT_STIMULUS
+    say = progress or (lambda m: None)
+    runs, rows = {}, []
+    with open(out / "sweep.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=SWEEP_FIELDS)
+        writer.writeheader()
+        for name in backends:
+            say(f"{name}: agreement run ({agreement_ms:g} ms) and sweep ({len(rates_hz)} rates x {len(seeds)} seeds)")
+            runs[name] = backend_for(name).run(network, stim, agreement_ms, [seeds[0]])[0]
+            backend_rows = ref_sweep([name], rates_hz, seeds, duration_ms, transient_ms, network)
+            writer.writerows(backend_rows)
+            fh.flush()
+            rows.extend(backend_rows)
+    ref = backends[0]
+    agreement = {name: spike_agreement(runs[ref].spikes, runs[name].spikes, tolerance_ms=network.dt)
+                 for name in backends[1:]}
+    stats = sweep_statistics(rows)
+    plot_sweep(stats, out / "sweep.png")
+    record = {"backends": list(backends), "seeds": list(seeds), "duration_ms": duration_ms,
+              "transient_ms": transient_ms, "agreement_ms": agreement_ms,
+              "agreement_stimulus": stim.spec, "agreement": agreement, "sweep": stats,
+              "timings_s": {n: runs[n].extra.get("timings", {"total_s": runs[n].wall_time_s}) for n in backends}}
+    (out / "compare.json").write_text(json.dumps(record, indent=1, default=float) + "\n")
+    (out / "table.md").write_text(sweep_table(stats) + "\n")
+    return record
+
+
+def sweep_table(stats: dict) -> str:
+    """Markdown table: Ref rate, then mean +- sd per backend; Pearson r in the last row."""
+    names = list(stats["curves"])
+    lines = ["| Ref (Hz) | " + " | ".join(f"{n} (Hz)" for n in names) + " |",
+             "|---:|" + "---:|" * len(names)]
+    for k, rate in enumerate(stats["rates_hz"]):
+        cells = [f"{stats['curves'][n]['mean_hz'][k]:.2f} ± {stats['curves'][n]['sd_hz'][k]:.2f}" for n in names]
+        lines.append(f"| {rate:g} | " + " | ".join(cells) + " |")
+    lines.append("| Pearson r vs " + stats["reference"] + " | "
+                 + " | ".join("—" if n == stats["reference"] else f"{stats['pearson_r'][n]:.3f}" for n in names) + " |")
+    return "\n".join(lines)

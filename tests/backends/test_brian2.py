@@ -1,0 +1,66 @@
+"""Brian 2 runs our description: identical spikes to the built-in engine given identical draws."""
+
+import numpy as np
+import pytest
+
+from conftest import require
+
+require("brian2", "brian2")
+
+from scpg.backends.base import get_backend  # noqa: E402
+from scpg.backends.inputs import prepare_inputs  # noqa: E402
+from scpg.experiments.compare import AGREEMENT_STIMULUS, spike_agreement  # noqa: E402
+from scpg.model import paper_network  # noqa: E402
+from scpg.model.presets import cpg_ab_network  # noqa: E402
+from scpg.sensors import paper_protocol  # noqa: E402
+from scpg.sensors.schedule import constant  # noqa: E402
+
+NET = paper_network()
+
+
+def test_full_network_identical_spikes_for_two_seconds():
+    # Ref silent, then 90 Hz, then the 5 V step of the paper's protocol: every population is active.
+    stim = paper_protocol("paper-steps")
+    native = get_backend("native").run(NET, stim, 2000, [5])[0]
+    brian = get_backend("brian2").run(NET, stim, 2000, [5])[0]
+    agree = spike_agreement(native.spikes, brian.spikes)
+    assert agree["identical"], agree
+    assert native.spikes.count("Ref") > 1000 and native.spikes.count("P2") > 0  # input really arrived
+
+
+def test_cpg_ab_identical_with_refractoriness_and_bias():
+    # CPG_AB alone at 10 nA: cells fire at 45-50 Hz, so every held refractory step matters.
+    net = cpg_ab_network(i_st=10.0)
+    a = get_backend("native").run(net, None, 1000, [9])[0]
+    b = get_backend("brian2").run(net, None, 1000, [9])[0]
+    assert spike_agreement(a.spikes, b.spikes)["identical"]
+    assert len(a.spikes.times_ms) > 4000
+
+
+def test_given_connections_are_used():
+    inputs = prepare_inputs(NET, AGREEMENT_STIMULUS, 500, 3)
+    a = get_backend("brian2").run(NET, AGREEMENT_STIMULUS, 500, [4], connections=[inputs.connections])[0]
+    b = get_backend("native").run(NET, AGREEMENT_STIMULUS, 500, [4], connections=[inputs.connections])[0]
+    c = get_backend("native").run(NET, AGREEMENT_STIMULUS, 500, [4])[0]
+    assert spike_agreement(a.spikes, b.spikes)["identical"]
+    assert not spike_agreement(a.spikes, c.spikes)["identical"]  # seed 4's own synapses differ
+
+
+def test_poisson_mode_fires_at_the_stimulus_rate():
+    # Brian's own PoissonGroup: 50 cells x 2 s x 120 Hz = 12000 expected spikes, sd ~110; 5 sd is 4.6 %.
+    r = get_backend("brian2", input_mode="poisson").run(NET, constant(120.0, "Hz"), 2000, [1])[0]
+    assert abs(r.spikes.count("Ref") - 12000) < 550
+    assert r.extra["input_mode"] == "poisson"
+
+
+@pytest.mark.slow
+def test_cpp_standalone_identical_and_times_its_phases(tmp_path):
+    stim = paper_protocol("paper-steps")
+    native = get_backend("native").run(NET, stim, 1500, [2])[0]
+    sa = get_backend("brian2-standalone", build_dir=str(tmp_path / "build")).run(NET, stim, 1500, [2])[0]
+    assert spike_agreement(native.spikes, sa.spikes)["identical"]
+    t = sa.extra["timings"]
+    assert t["compile_s"] > 0 and 0 < t["run_s"] < t["total_s"]
+    # The runtime device is restored: a later runtime run still works and agrees.
+    again = get_backend("brian2").run(NET, stim, 300, [2])[0]
+    assert np.array_equal(again.spikes.times_ms, native.spikes.times_ms[native.spikes.times_ms <= 300])

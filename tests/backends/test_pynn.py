@@ -1,0 +1,96 @@
+"""The PyNN translation on NEST, NEURON and sPyNNaker's virtual board.
+
+Each simulator runs in its own process (:class:`scpg.backends.isolated.IsolatedBackend`):
+NEST and NEURON keep process-wide state and cannot share one.
+"""
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from scpg.backends.base import get_backend
+from scpg.backends.isolated import IsolatedBackend
+from scpg.errors import ConfigError
+from scpg.experiments.compare import AGREEMENT_STIMULUS, spike_agreement
+from scpg.analysis.summary import summarize
+from scpg.model import paper_network
+from scpg.sensors import paper_protocol
+from scpg.sensors.schedule import constant
+
+NET = paper_network()
+needs_pynn = pytest.mark.skipif(importlib.util.find_spec("pyNN") is None, reason="pyNN is not installed")
+needs_nest = pytest.mark.skipif(importlib.util.find_spec("nest") is None,
+                                reason="nest-simulator is not installed (pip install 'scpg[nest]')")
+needs_neuron = pytest.mark.skipif(importlib.util.find_spec("neuron") is None,
+                                  reason="neuron is not installed (pip install 'scpg[neuron]')")
+needs_spinnaker = pytest.mark.skipif(importlib.util.find_spec("spynnaker") is None,
+                                     reason="sPyNNaker is not installed (pip install 'scpg[spinnaker]')")
+
+
+@needs_pynn
+@needs_nest
+def test_nest_identical_spikes_to_native_for_two_seconds():
+    # NEST's iaf_psc_exp uses the same exact propagators and step order as the built-in engine.
+    stim = paper_protocol("paper-steps")  # Ref silent in the first step: every source spike can be sent
+    native = get_backend("native").run(NET, stim, 2000, [5])[0]
+    nest = IsolatedBackend("nest").run(NET, stim, 2000, [5])[0]
+    agree = spike_agreement(native.spikes, nest.spikes)
+    assert agree["identical"], agree
+    assert nest.extra["dropped_source_spikes"] == 0
+    assert native.spikes.count("P2") > 0
+
+
+@needs_pynn
+@needs_nest
+def test_nest_reports_the_first_step_source_spikes_it_cannot_send():
+    with pytest.warns(UserWarning, match="dropped"):
+        r = get_backend("nest").run(NET, constant(900.0, "Hz"), 20, [1])[0]
+    assert r.extra["dropped_source_spikes"] > 0
+    assert r.spikes.population("Ref")[0].min() > NET.dt  # what NEST was given, not what was drawn
+
+
+@needs_pynn
+@needs_neuron
+def test_neuron_agrees_statistically():
+    # pyNN.neuron integrates V with NEURON's implicit Euler at dt = 1 ms (per-step decay 1/(1 + dt/tau_m)
+    # = 0.857 instead of exp(-dt/tau_m) = 0.846) and detects threshold crossings between grid points, so
+    # spike-for-spike identity is not expected. The rhythm must be the same kind: A and B alternate, and
+    # the CPG frequency is within 30 % of the exact engines' (measured: within 20 %, docs/backends.md).
+    stim = constant(90.0, "Hz")
+    seeds = [3, 4, 5]
+    neuron = IsolatedBackend("neuron").run(NET, stim, 3000, seeds)
+    native = get_backend("native").run(NET, stim, 3000, seeds)
+    f_neuron = np.mean([summarize(r, 300)["frequency_hz"] for r in neuron])
+    f_native = np.mean([summarize(r, 300)["frequency_hz"] for r in native])
+    assert abs(f_neuron - f_native) < 0.3 * f_native
+    assert min(summarize(r, 300)["alternation"] for r in neuron) > 0.8
+    first = spike_agreement(native[0].spikes, neuron[0].spikes, tolerance_ms=1.0)
+    assert first["shared_fraction"] > 0.3  # same draws: many spikes coincide within a step
+
+
+@needs_pynn
+@needs_spinnaker
+def test_spinnaker_virtual_board_builds_maps_and_generates_data(spinnaker_home):
+    r = IsolatedBackend("spinnaker").run(NET, paper_protocol("paper-steps"), 1200, [1])[0]
+    assert r.extra["virtual_board"] is True and r.extra["spikes_valid"] is False
+    assert {"A(0:99)", "B(0:99)", "P1(0:99)", "P2(0:99)", "Ref(0:49)"} <= set(r.extra["vertices"])
+    assert r.extra["n_cores"] >= 5
+    assert r.extra["data_spec_bytes"] > 100_000  # synaptic matrices of ~60k synapses were written
+    assert r.spikes.count("A") == 0  # a virtual board returns no spikes: said, not hidden
+
+
+@needs_pynn
+@needs_spinnaker
+def test_spinnaker_refuses_an_unsupported_time_step():
+    net = NET.__class__(NET.populations, NET.projections, dt=0.5, sensor_population="Ref", name="paper")
+    with pytest.raises(ConfigError, match=r"dt = 0.5 ms is not supported by spiNNaker; allowed: 1, 0.1 ms"):
+        get_backend("spinnaker").run(net, None, 100, [1])
+
+
+def test_a_missing_simulator_names_the_extra_to_install(monkeypatch):
+    from scpg.backends import base
+
+    monkeypatch.setitem(base._REGISTRY, "fake-sim", ("scpg_no_such_simulator", "Backend", "fake", {}))
+    with pytest.raises(ConfigError, match=r"backend = 'fake-sim' is not installed .*pip install 'scpg\[fake\]'"):
+        get_backend("fake-sim")

@@ -63,6 +63,19 @@ def _parser() -> argparse.ArgumentParser:
     k.add_argument("--out", type=Path, default=Path("out/compare"), help="output folder")
     k.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
+    e = sub.add_parser("reproduce", help="rerun an experiment of the paper's section 3 (or all) with figures",
+                       description="Experiments: cpg-ab, population-size, steps, random, ramp, sweep, compare, all. "
+                                   "Each writes table.csv, summary.csv, figures, config.json and report.json; "
+                                   "'all' also writes report.md. Work runs in resumable chunks on Dask.")
+    e.add_argument("name", help="experiment name, or all")
+    e.add_argument("--quick", action="store_true", help="test-size run (seconds instead of minutes)")
+    e.add_argument("--out", type=Path, default=None, help="output folder (default out/reproduce/NAME)")
+    e.add_argument("--scheduler", default="local",
+                   help="'local' (embedded Dask LocalCluster, default), 'inline' (no Dask), or a scheduler address")
+    e.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: min(2, CPUs))")
+    e.add_argument("--backends", default=None, help="sweep/compare: comma-separated backends (first = reference)")
+    e.add_argument("--no-progress", action="store_true", help="no progress bar")
+
     c = sub.add_parser("calibrate", help="fit the paper's lost weights to its Brian 2 numbers",
                        description="Two-stage seeded search (docs/model.md); writes the result JSON.")
     c.add_argument("--out", type=Path, default=Path("out/calibration.json"), help="result file")
@@ -150,6 +163,25 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+def _cmd_reproduce(args) -> int:
+    from scpg.errors import check_number
+    from scpg.experiments.reproduce import reproduce
+
+    if args.workers is not None:
+        check_number("workers", args.workers, low=1, high=1024, integer=True)
+    backends = tuple(b.strip() for b in args.backends.split(",") if b.strip()) if args.backends else None
+    out = args.out or Path("out/reproduce") / args.name
+    done = reproduce(args.name, out, quick=args.quick, scheduler=args.scheduler, workers=args.workers,
+                     backends=backends, progress=not args.no_progress)
+    for name, d in done.items():
+        for r in d["report"]:
+            mark = {True: "ok  ", False: "MISS", None: "    "}[r["within"]]
+            print(f"{mark} {name:16s} {r['quantity']:52s} paper {str(r['paper']):>22s}   ours "
+                  f"{r['ours_mean']:.3g} ± {r['ours_sd']:.2g}")
+    print(f"wrote {out}/")
+    return 0
+
+
 def _cmd_calibrate(args) -> int:
     from scpg.experiments.calibration import Settings, calibrate, save
 
@@ -172,6 +204,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_calibrate(args)
         if args.command == "compare":
             return _cmd_compare(args)
+        if args.command == "reproduce":
+            return _cmd_reproduce(args)
     except ConfigError as err:
         print(f"scpg: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

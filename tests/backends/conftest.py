@@ -1,14 +1,6 @@
-"""Helpers for backend tests: skip (with the reason) where a simulator is not installed."""
-
-import importlib.util
+"""Fixtures for backend tests."""
 
 import pytest
-
-
-def require(module: str, extra: str):
-    """Skip the calling test module unless ``module`` imports; the reason names the extra."""
-    if importlib.util.find_spec(module) is None:
-        pytest.skip(f"{module} is not installed (pip install 'scpg[{extra}]')", allow_module_level=True)
 
 
 @pytest.fixture

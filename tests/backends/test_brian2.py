@@ -3,9 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import require
-
-require("brian2", "brian2")
+pytest.importorskip("brian2", reason="brian2 is not installed (pip install 'scpg[brian2]')")
 
 from scpg.backends.base import get_backend  # noqa: E402
 from scpg.backends.inputs import prepare_inputs  # noqa: E402

@@ -35,6 +35,12 @@ def test_readme_cli_example_runs(line, tmp_path, capsys):
         assert summary["duration_ms"] == float(argv[argv.index("--duration-ms") + 1])
         assert summary["frequency_hz"] > 0  # the CPG oscillates in every example
         assert (out / "raster.png").exists() == ("--no-plot" not in argv)
+    elif argv[0] == "compare":
+        record = json.loads((out / "compare.json").read_text())
+        assert all(a["identical"] for a in record["agreement"].values())  # native and Brian 2 agree exactly
+    elif argv[0] == "reproduce":
+        report = json.loads((out / "report.json").read_text())
+        assert report and all(r["n"] > 0 for r in report)
     else:
         assert "parameters" in json.loads(out.read_text())
 

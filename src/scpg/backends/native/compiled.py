@@ -3,6 +3,9 @@
 Numbering: the LIF cells of all LIF populations first (in network order), then
 the Poisson source cells. Synapses are stored by presynaptic cell (CSR), with a
 signed weight (+ excitatory, - inhibitory, in nA) and a delay in whole steps.
+Within a row they are grouped into *segments* of one receptor and one delay
+(then in projection and target order), so that the kernel's inner loop is a
+branch-free ``ring[target] += weight`` over one segment.
 
 Exact integration over one step h (the propagators of NEST's iaf_psc_exp and of
 Brian 2's ``exact`` method): with P22 = exp(-h/tau_m), Ps = exp(-h/tau_s),
@@ -45,6 +48,9 @@ class CompiledBatch:
 
     Per-cell arrays have length ``n_cells`` (LIF cells); CSR arrays are indexed by
     ``indptr[b, pre]`` into the flat ``targets``/``weights``/``delays`` of all networks.
+    Segments ``seg_ptr[b, pre] .. seg_ptr[b, pre + 1]`` cover the same synapses, each
+    ``seg_start..seg_stop`` with one ``seg_receptor`` (0 exc, 1 inh) and ``seg_delay``
+    (steps); ``magnitudes`` are ``|weights|``.
     """
 
     network: Network
@@ -67,6 +73,12 @@ class CompiledBatch:
     targets: np.ndarray
     weights: np.ndarray
     delays: np.ndarray
+    seg_ptr: np.ndarray
+    seg_start: np.ndarray
+    seg_stop: np.ndarray
+    seg_receptor: np.ndarray
+    seg_delay: np.ndarray
+    magnitudes: np.ndarray
     ring_size: int
 
 
@@ -100,44 +112,85 @@ def compile_batch(network: Network, connections: Sequence[Connections]) -> Compi
                              for p in lif]) if lif else np.zeros(0, np.int32)
 
     n_pre = n_cells + n_sources
-    indptr = np.zeros((len(connections), n_pre + 1), dtype=np.int64)
-    t_all, w_all, d_all = [], [], []
-    base = 0
-    max_delay = 1
     for b, conns in enumerate(connections):
         if [p.label for p in conns.network.projections] != [p.label for p in network.projections]:
             raise ConfigError(f"connections[{b}] were drawn for a different network")
-        pre_g, post_g, w_g, d_g = [], [], [], []
-        for clist in conns:
-            proj = clist.projection
-            keep = clist.weight != 0.0
-            pre_g.append(clist.pre[keep].astype(np.int64) + slices[proj.pre][0])
-            post_g.append(clist.post[keep].astype(np.int64) + slices[proj.post][0])
-            sign = 1.0 if proj.receptor is Receptor.EXCITATORY else -1.0
-            w_g.append(sign * clist.weight[keep])
-            steps = np.maximum(1, np.rint(clist.delay[keep] / h)).astype(np.int32)
-            d_g.append(steps)
-        pre = np.concatenate(pre_g) if pre_g else np.zeros(0, np.int64)
-        post = np.concatenate(post_g) if post_g else np.zeros(0, np.int64)
-        w = np.concatenate(w_g) if w_g else np.zeros(0)
-        d = np.concatenate(d_g) if d_g else np.zeros(0, np.int32)
-        # Stable sort by presynaptic cell keeps projection order, then post order, within a row.
-        order = np.argsort(pre, kind="stable")
-        counts = np.bincount(pre, minlength=n_pre)
-        indptr[b, 1:] = base + np.cumsum(counts)
-        indptr[b, 0] = base
-        base += len(pre)
-        t_all.append(post[order].astype(np.int32))
-        w_all.append(w[order])
-        d_all.append(d[order])
-        if len(d):
-            max_delay = max(max_delay, int(d.max()))
+    max_delay = max([1] + [int(np.rint(c.delay.max() / h)) for conns in connections for c in conns if len(c)])
+    n_slots = max_delay + 1                 # delay values 0..max_delay index the key
+    n_keys = n_pre * 2 * n_slots           # key = (pre * 2 + receptor) * n_slots + delay
+    indptr = np.zeros((len(connections), n_pre + 1), dtype=np.int64)
+    seg_ptr = np.zeros((len(connections), n_pre + 1), dtype=np.int64)
+    parts = {name: [] for name in ("targets", "weights", "delays", "seg_start", "seg_stop", "seg_receptor",
+                                   "seg_delay")}
+    base = seg_base = 0
+    for b, conns in enumerate(connections):
+        lists = [c for c in conns if len(c)]
+        pre = _cat([c.pre.astype(np.int64) + slices[c.projection.pre][0] for c in lists], np.int64)
+        post = _cat([c.post.astype(np.int32) + slices[c.projection.post][0] for c in lists], np.int32)
+        w = _cat([np.asarray(c.weight, float) * (1.0 if c.projection.receptor is Receptor.EXCITATORY else -1.0)
+                  for c in lists], np.float64)
+        d = _cat([np.maximum(1, np.rint(c.delay / h)).astype(np.int32) for c in lists], np.int32)
+        keep = w != 0.0
+        if not keep.all():
+            pre, post, w, d = pre[keep], post[keep], w[keep], d[keep]
+        key = (pre * 2 + (w < 0)) * n_slots + d
+        order, bounds = stable_counting_sort(key, n_keys)
+        parts["targets"].append(post[order])
+        parts["weights"].append(w[order])
+        parts["delays"].append(d[order])
+        indptr[b] = base + bounds[::2 * n_slots]
+        used = np.nonzero(bounds[1:] > bounds[:-1])[0]          # keys holding at least one synapse
+        parts["seg_start"].append(base + bounds[used])
+        parts["seg_stop"].append(base + bounds[used + 1])
+        parts["seg_receptor"].append(((used // n_slots) % 2).astype(np.int8))
+        parts["seg_delay"].append((used % n_slots).astype(np.int32))
+        seg_ptr[b] = seg_base + np.searchsorted(used // (2 * n_slots), np.arange(n_pre + 1))
+        base += len(post)
+        seg_base += len(used)
+    dtypes = {"targets": np.int32, "weights": np.float64, "delays": np.int32, "seg_start": np.int64,
+              "seg_stop": np.int64, "seg_receptor": np.int8, "seg_delay": np.int32}
+    flat = {name: _cat(v, dtypes[name]) for name, v in parts.items()}
     return CompiledBatch(
         network=network, n_networks=len(connections), n_cells=n_cells, n_sources=n_sources,
         slices=slices, source_slice=(n_cells, n_pre) if n_sources else None,
-        refrac_steps=refrac, indptr=indptr,
-        targets=np.concatenate(t_all) if t_all else np.zeros(0, np.int32),
-        weights=np.concatenate(w_all) if w_all else np.zeros(0),
-        delays=np.concatenate(d_all) if d_all else np.zeros(0, np.int32),
-        ring_size=max_delay + 1, **arrays,
+        refrac_steps=refrac, indptr=indptr, seg_ptr=seg_ptr, magnitudes=np.abs(flat["weights"]),
+        ring_size=max_delay + 1, **flat, **arrays,
     )
+
+
+def _cat(arrays: list, dtype) -> np.ndarray:
+    if len(arrays) == 1:
+        return np.asarray(arrays[0]).astype(dtype, copy=False)
+    return np.concatenate(arrays).astype(dtype, copy=False) if arrays else np.zeros(0, dtype)
+
+
+def stable_counting_sort(keys: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(order, bounds)``: a stable order of ``keys`` (ints in [0, n_keys)) and the start of each key's run."""
+    if HAVE_NUMBA:
+        return _counting_sort(keys, n_keys)
+    order = np.argsort(keys, kind="stable")
+    bounds = np.zeros(n_keys + 1, np.int64)
+    np.cumsum(np.bincount(keys, minlength=n_keys), out=bounds[1:])
+    return order, bounds
+
+
+try:
+    import numba
+
+    HAVE_NUMBA = True
+
+    @numba.njit(cache=True)
+    def _counting_sort(keys, n_keys):
+        bounds = np.zeros(n_keys + 1, np.int64)
+        for k in keys:
+            bounds[k + 1] += 1
+        for i in range(n_keys):
+            bounds[i + 1] += bounds[i]
+        fill = bounds[:-1].copy()
+        order = np.empty(len(keys), np.int64)
+        for j in range(len(keys)):
+            order[fill[keys[j]]] = j
+            fill[keys[j]] += 1
+        return order, bounds
+except ImportError:  # pragma: no cover - numba is a pinned dependency
+    HAVE_NUMBA = False

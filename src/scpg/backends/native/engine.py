@@ -132,6 +132,7 @@ class NativeBackend:
         n_total = check_duration(duration_ms, network.dt)
         start = time.perf_counter()
         session = self.open(network, seeds, connections, stimulus.mapping)
+        t_setup = time.perf_counter() - start
         steps_all = np.arange(n_total)
         if rates_hz is None:
             rates_row = stimulus.rate_hz_at(steps_all * network.dt)
@@ -145,6 +146,7 @@ class NativeBackend:
                 events[b][0].append(step + first)
                 events[b][1].append(cell)
         wall = time.perf_counter() - start
+        timings = {"setup_s": t_setup, "run_s": wall - t_setup, "total_s": wall}  # for the whole batch
         results = []
         for b, seed in enumerate(session.seeds):
             steps = np.concatenate(events[b][0])
@@ -153,5 +155,6 @@ class NativeBackend:
                                n_total * network.dt)
             results.append(SimulationResult(spikes, network, stimulus, seed.seed, self.name, network.dt,
                                             wall / session.n_networks,
-                                            {"kernel": self.kernel, "connections": session.connections[b]}))
+                                            {"kernel": self.kernel, "connections": session.connections[b],
+                                             "timings": timings, "batch_size": session.n_networks}))
         return results

@@ -114,22 +114,22 @@ def _sparse_by_delay(batch: CompiledBatch) -> dict:
 if HAVE_NUMBA:
 
     @numba.njit(cache=True, nogil=True, inline="always")
-    def _push(b, pre, slot, indptr, targets, weights, delays, ring_e, ring_i):
-        """Schedule the weights of cell ``pre``'s synapses into their delay slots."""
+    def _push(b, pre, slot, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, targets, magnitudes,
+              ring_e, ring_i):
+        """Schedule cell ``pre``'s weights into their delay slots, one receptor/delay segment at a time."""
         d_ring = ring_e.shape[1]
-        for j in range(indptr[b, pre], indptr[b, pre + 1]):
-            dst = slot + delays[j]  # delays < d_ring: one subtraction, no modulo
+        for g in range(seg_ptr[b, pre], seg_ptr[b, pre + 1]):
+            dst = slot + seg_delay[g]  # delays < d_ring: one subtraction, no modulo
             if dst >= d_ring:
                 dst -= d_ring
-            w = weights[j]
-            if w > 0.0:
-                ring_e[b, dst, targets[j]] += w
-            else:
-                ring_i[b, dst, targets[j]] -= w
+            row = ring_e[b, dst] if seg_receptor[g] == 0 else ring_i[b, dst]
+            for j in range(seg_start[g], seg_stop[g]):
+                row[targets[j]] += magnitudes[j]
 
     @numba.njit(cache=True, nogil=True)
     def _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
-                     indptr, targets, weights, delays, v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
+                     seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, targets, magnitudes,
+                     v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
                      drive, decay_e, decay_i, refrac_steps):
         n = v.shape[1]
         d_ring = ring_e.shape[1]
@@ -153,18 +153,22 @@ if HAVE_NUMBA:
                     v[b, k] = v_reset[k]
                     refrac[b, k] = refrac_steps[k]
                     out[b, s, k] = 1
-                    _push(b, k, slot, indptr, targets, weights, delays, ring_e, ring_i)
+                    _push(b, k, slot, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, targets, magnitudes,
+                          ring_e, ring_i)
             for k in range(n_src):
                 if source_spikes[b, s, k]:
-                    _push(b, n + k, slot, indptr, targets, weights, delays, ring_e, ring_i)
+                    _push(b, n + k, slot, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, targets, magnitudes,
+                          ring_e, ring_i)
 
     @numba.njit(cache=True, parallel=True)
     def _advance_batch(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
-                       indptr, targets, weights, delays, v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
+                       seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, targets, magnitudes,
+                     v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
                        drive, decay_e, decay_i, refrac_steps):
         for b in numba.prange(v.shape[0]):
             _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
-                         indptr, targets, weights, delays, v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
+                         seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, targets, magnitudes,
+                     v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
                          drive, decay_e, decay_i, refrac_steps)
 
 
@@ -172,7 +176,8 @@ def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.nd
                   out: np.ndarray) -> None:
     """Compiled kernel; networks of the batch run in parallel threads (``NUMBA_NUM_THREADS``)."""
     args = (state.step, out.shape[1], state.v, state.i_e, state.i_i, state.refrac, state.ring_e,
-            state.ring_i, source_spikes, out, batch.indptr, batch.targets, batch.weights, batch.delays,
+            state.ring_i, source_spikes, out, batch.seg_ptr, batch.seg_start, batch.seg_stop, batch.seg_receptor,
+            batch.seg_delay, batch.targets, batch.magnitudes,
             batch.v_rest, batch.v_reset, batch.v_thresh, batch.p22, batch.p21_e, batch.p21_i,
             batch.drive, batch.decay_e, batch.decay_i, batch.refrac_steps)
     if batch.n_networks == 1:

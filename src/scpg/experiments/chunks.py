@@ -1,0 +1,182 @@
+"""Long studies as resumable chunks on Dask.
+
+A study is a list of :class:`Job` s. A job is one batch of seeded simulations with one
+network, one stimulus and one duration, and the built-in engine runs it in one batched call.
+:func:`run_jobs` sends the jobs that have no result yet to a Dask cluster (an
+embedded ``LocalCluster`` by default, or the scheduler at ``--scheduler``). It writes
+each finished chunk to ``<out>/chunks/<key>.json`` at once (atomically), and
+returns the rows of every job in job order.
+
+Rerunning the same command after a kill skips the chunks on disk. Because a
+job's rows depend only on its seeds, the result is exactly that of an
+uninterrupted run. ``<out>/manifest.json`` holds a fingerprint of the
+study: a folder written by a different configuration is refused, never mixed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+from scpg import __version__
+from scpg.errors import ConfigError
+from scpg.model.network import Network
+from scpg.sensors.schedule import Stimulus
+
+#: ``--scheduler`` values that are not addresses: an embedded LocalCluster, or no Dask at all (in-process).
+LOCAL, INLINE = "local", "inline"
+
+
+@dataclass(frozen=True)
+class Job:
+    """One chunk: ``seeds`` simulated with the same network, stimulus and duration.
+
+    ``tags`` are copied into every row (e.g. the population size); ``measure`` names a
+    function of :data:`MEASURES` that turns one result into one row.
+    """
+
+    key: str
+    network: Network
+    stimulus: Stimulus
+    duration_ms: float
+    seeds: tuple[int, ...]
+    tags: tuple[tuple[str, object], ...] = ()
+    backend: str = "native"
+    measure: str = "cpg"
+    transient_ms: float = 300.0
+    options: tuple[tuple[str, object], ...] = field(default=())
+
+    def fingerprint(self) -> str:
+        return repr((self.key, self.network, self.stimulus.spec, self.stimulus.times_ms, self.stimulus.values,
+                     self.stimulus.unit, self.stimulus.mapping, self.duration_ms, self.seeds, self.tags,
+                     self.backend, self.measure, self.transient_ms, self.options))
+
+
+def measure_cpg(result, job: Job) -> dict:
+    """CPG_AB frequency, per-population frequency, alternation and rates of one run (after the transient)."""
+    from scpg.analysis.summary import summarize
+
+    s = summarize(result, job.transient_ms)
+    row = {"seed": result.seed, "frequency_hz": s.get("frequency_hz"),
+           "frequency_a_hz": s.get("population_frequency_hz", {}).get("A"),
+           "frequency_b_hz": s.get("population_frequency_hz", {}).get("B"),
+           "alternation": s.get("alternation"),
+           "rate_a_hz": s["rate_hz"].get("A"), "rate_b_hz": s["rate_hz"].get("B"),
+           "rate_p1_hz": s["rate_hz"].get("P1"), "rate_p2_hz": s["rate_hz"].get("P2"),
+           "rate_ref_hz": s["rate_hz"].get("Ref")}
+    for k, seg in enumerate(s.get("segments", [])):
+        row[f"segment{k}_ref_hz"] = seg["ref_rate_hz"]
+        row[f"segment{k}_frequency_hz"] = seg["frequency_hz"]
+    return row
+
+
+MEASURES: dict[str, Callable] = {"cpg": measure_cpg}
+
+
+def run_job(job: Job) -> list[dict]:
+    """Simulate one chunk and measure every run (runs on a Dask worker)."""
+    from scpg.backends.isolated import backend_for
+
+    backend = backend_for(job.backend, **dict(job.options))
+    results = backend.run(job.network, job.stimulus, job.duration_ms, list(job.seeds))
+    tags = dict(job.tags)
+    return [{**tags, "backend": job.backend, **MEASURES[job.measure](r, job)} for r in results]
+
+
+def study_fingerprint(jobs: Sequence[Job]) -> str:
+    h = hashlib.sha256()
+    for job in jobs:
+        h.update(job.fingerprint().encode())
+    return h.hexdigest()[:16]
+
+
+def _chunk_path(out: Path, key: str) -> Path:
+    return out / "chunks" / (re.sub(r"[^A-Za-z0-9_.=-]+", "_", key) + ".json")
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def check_folder(out: Path, name: str, fingerprint: str) -> None:
+    """Claim ``out`` for this study, or refuse it if another configuration wrote it."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "chunks").mkdir(exist_ok=True)
+    manifest = out / "manifest.json"
+    if manifest.exists():
+        old = json.loads(manifest.read_text())
+        if old.get("fingerprint") != fingerprint:
+            raise ConfigError(f"results folder {out} was written by a different configuration "
+                              f"({old.get('study')}, fingerprint {old.get('fingerprint')}; this one is "
+                              f"{name}, {fingerprint}); allowed: the same configuration, or a new --out")
+        return
+    _write_atomic(manifest, json.dumps({"study": name, "fingerprint": fingerprint, "scpg_version": __version__},
+                                       indent=1) + "\n")
+
+
+def connect(scheduler: str, n_workers: int | None = None):
+    """A Dask client: ``local`` starts an embedded LocalCluster, anything else is a scheduler address."""
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler == LOCAL:
+        n = n_workers or min(2, os.cpu_count() or 1)
+        # One numba thread per worker: the workers are the parallelism.
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               env={"NUMBA_NUM_THREADS": "1"}, silence_logs="error")
+        return Client(cluster)
+    try:
+        return Client(scheduler, timeout="5s")
+    except (OSError, TimeoutError) as err:
+        raise ConfigError(f"scheduler = {scheduler!r} is unreachable ({type(err).__name__}: {err}); allowed: "
+                          "'local' (embedded cluster), 'inline' (no Dask), or the address of a running "
+                          "dask scheduler, e.g. tcp://10.0.0.5:8786") from None
+
+
+def run_jobs(name: str, jobs: Sequence[Job], out: str | Path, scheduler: str = LOCAL,
+             n_workers: int | None = None, progress: bool = True) -> list[dict]:
+    """Run every job that has no chunk file yet; return all rows in job order."""
+    out = Path(out)
+    keys = [j.key for j in jobs]
+    if len(set(keys)) != len(keys):
+        raise ValueError("job keys must be unique")
+    check_folder(out, name, study_fingerprint(jobs))
+    pending = [j for j in jobs if not _chunk_path(out, j.key).exists()]
+    if pending:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), initial=len(jobs) - len(pending), desc=name, unit="chunk",
+                   disable=not progress, leave=False)
+
+        def done(job: Job, rows: list[dict]) -> None:
+            _write_atomic(_chunk_path(out, job.key), json.dumps(rows) + "\n")
+            bar.update(1)
+
+        if scheduler == INLINE:
+            for job in pending:
+                done(job, run_job(job))
+        else:
+            from dask.distributed import as_completed
+
+            client = connect(scheduler, n_workers)
+            try:
+                futures = {client.submit(run_job, job, key=f"{name}-{study_fingerprint([job])}", pure=False): job
+                           for job in pending}
+                for fut in as_completed(futures):
+                    done(futures[fut], fut.result())
+            finally:
+                cluster = client.cluster
+                client.close()
+                if cluster is not None and scheduler == LOCAL:
+                    cluster.close()
+        bar.close()
+    rows = []
+    for job in jobs:
+        rows.extend(json.loads(_chunk_path(out, job.key).read_text()))
+    return rows

@@ -1,0 +1,378 @@
+"""Every experiment of the paper's section 3, one command each (``scpg reproduce NAME``).
+
+Each experiment builds its study as chunks (:mod:`scpg.experiments.chunks`),
+runs them on Dask, and writes into ``<out>/<name>/``:
+
+``table.csv``    one row per simulation (seed, tags, measured values)
+``summary.csv``  the aggregated values the figures and the report use
+``*.png``        paper-style figures
+``config.json``  the resolved configuration: sizes, seeds, stimulus, backend(s), versions
+``report.json``  the report rows: quantity, the paper's value, ours (mean ± sd), within?
+
+``scpg reproduce all`` runs them all and writes ``<out>/report.md`` with the figures.
+
+The paper reports single approximate values ("approximately 5.8 Hz", "minimum
+frequencies of 8 Hz and maximum frequencies of 15 Hz") without a spread. We read
+each as a band, named per row (``paper_band``), and say whether our mean over seeds falls
+in it. The bands are our reading, stated in the report, not numbers from the paper.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from scpg import __version__
+from scpg.errors import ConfigError
+from scpg.experiments.chunks import LOCAL, Job, run_jobs
+from scpg.model.presets import cpg_ab_network, paper_network
+from scpg.sensors.schedule import constant, paper_protocol, random_values
+
+
+@dataclass(frozen=True)
+class Size:
+    """How big a run is: ``quick`` (tests, seconds) or ``full`` (the paper's scale)."""
+
+    quick: bool
+
+    def pick(self, quick, full):
+        return quick if self.quick else full
+
+
+@dataclass
+class Context:
+    out: Path
+    size: Size
+    scheduler: str
+    workers: int | None
+    backends: tuple[str, ...]
+    progress: bool
+
+
+def _row(experiment, quantity, paper, band, values, note="", unit="Hz", check=None):
+    """One report row: our mean ± sd over ``values`` against the paper's value and our band for it."""
+    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
+    mean = float(v.mean()) if len(v) else float("nan")
+    sd = float(v.std(ddof=1)) if len(v) > 1 else 0.0
+    if check is not None:
+        within = bool(check(mean))
+    elif band is not None:
+        within = bool(band[0] <= mean <= band[1])
+    else:
+        within = None
+    return {"experiment": experiment, "quantity": quantity, "unit": unit, "paper": paper,
+            "paper_band": None if band is None else list(band), "ours_mean": mean, "ours_sd": sd,
+            "n": int(len(v)), "within": within, "note": note}
+
+
+def _band(value: float, rel: float = 0.1) -> tuple[float, float]:
+    """An "approximately ``value``" read as ``value`` ± ``rel``."""
+    return (value * (1 - rel), value * (1 + rel))
+
+
+def _write_table(rows: list[dict], path: Path) -> None:
+    fields = list(dict.fromkeys(k for r in rows for k in r))
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+    try:  # Parquet beside the CSV where pyarrow is installed (the [distributed] extra)
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        pq.write_table(pa.Table.from_pylist(rows), path.with_suffix(".parquet"))
+    except ImportError:
+        pass
+
+
+def _raster(job: Job, path: Path, title: str) -> None:
+    """The paper-style figure of one run: raster of the five populations, Ref rate, CPG frequency."""
+    from scpg.backends.base import get_backend
+    from scpg.plotting import plot_run
+
+    result = get_backend("native").run(job.network, job.stimulus, job.duration_ms, [job.seeds[0]])[0]
+    plot_run(result, path, title=title)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+# --------------------------------------------------------------------------- experiments
+
+def cpg_ab(ctx: Context) -> dict:
+    """Section 3.1.1: CPG_AB alone at I_st = 2.2 nA and 10 nA."""
+    seeds = ctx.size.pick(tuple(range(1, 5)), tuple(range(1, 21)))
+    duration = ctx.size.pick(2000.0, 5000.0)
+    jobs = [Job(f"cpg-ab/i_st={i}", cpg_ab_network(i_st=i), constant(0.0), duration, seeds, (("i_st_na", i),))
+            for i in (2.2, 10.0)]
+    rows = run_jobs("cpg-ab", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+    lo = [r for r in rows if r["i_st_na"] == 2.2]
+    hi = [r for r in rows if r["i_st_na"] == 10.0]
+    for job, label in zip(jobs, ("2.2", "10")):
+        _raster(job, ctx.out / f"raster_{label.replace('.', 'p')}nA.png", f"CPG_AB with {label} nA")
+    f_lo = np.mean([r["frequency_hz"] or 0 for r in lo])
+    report = [
+        _row("cpg-ab", "frequency per population, 2.2 nA", 5.8, _band(5.8),
+             [x for r in lo for x in (r["frequency_a_hz"], r["frequency_b_hz"])]),
+        _row("cpg-ab", "CPG_AB frequency (A+B), 2.2 nA", 11.6, _band(11.6), [r["frequency_hz"] for r in lo]),
+        _row("cpg-ab", "alternation index, 2.2 nA", "alternating", None, [r["alternation"] for r in lo],
+             unit="", check=lambda m: m > 0.85, note="paper: A and B alternate; ours must exceed 0.85"),
+        _row("cpg-ab", "CPG_AB frequency (A+B), 10 nA", "higher than at 2.2 nA", None,
+             [r["frequency_hz"] for r in hi], check=lambda m: m > f_lo,
+             note="paper: faster and noisier; ours: the cells fire tonically (docs/model.md)"),
+        _row("cpg-ab", "firing rate of A, 10 nA", "higher, noisier", None, [r["rate_a_hz"] for r in hi],
+             check=lambda m: m > 3 * np.mean([r["rate_a_hz"] for r in lo]), note="more than 3x the 2.2 nA rate"),
+    ]
+    return {"rows": rows, "report": report, "jobs": jobs,
+            "figures": ["raster_2p2nA.png", "raster_10nA.png"], "summary": None}
+
+
+def population_size(ctx: Context) -> dict:
+    """Section 3.1: CPG_AB frequency statistics per population size (1000 simulations per size)."""
+    sizes = ctx.size.pick((10, 40, 100), tuple(range(10, 101, 10)))
+    n_sims = ctx.size.pick(24, 1000)
+    chunk = ctx.size.pick(12, 100)
+    duration = ctx.size.pick(2000.0, 5000.0)
+    jobs = []
+    for i, n in enumerate(sizes):
+        net = cpg_ab_network(n=n)
+        for c in range(0, n_sims, chunk):
+            seeds = tuple(range(100_000 * (i + 1) + c, 100_000 * (i + 1) + min(c + chunk, n_sims)))
+            jobs.append(Job(f"population-size/n={n}/chunk={c // chunk:04d}", net, constant(0.0), duration, seeds,
+                            (("size", n),)))
+    rows = run_jobs("population-size", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+    summary = []
+    for n in sizes:
+        f = np.array([r["frequency_hz"] or 0.0 for r in rows if r["size"] == n])
+        summary.append({"size": n, "n": len(f), "mean_hz": f.mean(), "min_hz": f.min(), "max_hz": f.max(),
+                        "sd_hz": f.std(ddof=1)})
+    plt = _plt()
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(6.5, 6), sharex=True)
+    x = [s["size"] for s in summary]
+    ax.plot(x, [s["mean_hz"] for s in summary], "o-", label="mean")
+    ax.fill_between(x, [s["min_hz"] for s in summary], [s["max_hz"] for s in summary], alpha=0.3, label="min-max")
+    ax.set_ylabel("CPG_AB frequency (Hz)")
+    ax.set_title(f"CPG_AB frequency per population size ({n_sims} simulations each)")
+    ax.legend()
+    ax2.plot(x, [s["sd_hz"] for s in summary], "o-", color="tab:red")
+    ax2.axhline(1.5, color="k", ls=":", lw=1, label="1.5 Hz (the paper's bound)")
+    ax2.set_ylabel("sd (Hz)")
+    ax2.set_xlabel("neurons per population")
+    ax2.legend()
+    fig.tight_layout()
+    fig.savefig(ctx.out / "population_size.png", dpi=130)
+    plt.close(fig)
+    big = [s for s in summary if s["size"] >= 40]
+    sd_min = min(summary, key=lambda s: s["sd_hz"])
+    report = [
+        _row("population-size", "largest sd for sizes >= 40", "< 1.5", (0.0, 1.5), [max(s["sd_hz"] for s in big)]),
+        _row("population-size", "size with the smallest sd", 100, None, [sd_min["size"]], unit="neurons",
+             check=lambda m: m == max(sizes), note="paper: 100 neurons the most stable"),
+    ]
+    return {"rows": rows, "report": report, "jobs": jobs, "figures": ["population_size.png"], "summary": summary}
+
+
+def _protocol(ctx: Context, name: str, stimuli: list[tuple[str, object]], duration: float) -> tuple[list, list]:
+    seeds = ctx.size.pick(tuple(range(1, 4)), tuple(range(1, 11)))
+    jobs = [Job(f"{name}/{label}", paper_network(), stim, duration, seeds, (("stimulus", label),), transient_ms=0.0)
+            for label, stim in stimuli]
+    return jobs, run_jobs(name, jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+
+
+def _segment_table(rows: list[dict], label: str) -> list[dict]:
+    mine = [r for r in rows if r["stimulus"] == label]
+    out, k = [], 0
+    while f"segment{k}_frequency_hz" in mine[0]:
+        f = np.array([r[f"segment{k}_frequency_hz"] or 0.0 for r in mine])
+        out.append({"stimulus": label, "segment": k, "ref_rate_hz": mine[0][f"segment{k}_ref_hz"],
+                    "mean_hz": f.mean(), "sd_hz": f.std(ddof=1) if len(f) > 1 else 0.0, "n": len(f)})
+        k += 1
+    return out
+
+
+def _plot_segments(summary: list[dict], path: Path, title: str) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    for label in dict.fromkeys(s["stimulus"] for s in summary):
+        mine = [s for s in summary if s["stimulus"] == label]
+        ax.errorbar([s["ref_rate_hz"] for s in mine], [s["mean_hz"] for s in mine],
+                    yerr=[s["sd_hz"] for s in mine], fmt="o", capsize=2, label=label)
+    ax.set_xlabel("Ref rate in the segment (Hz)")
+    ax.set_ylabel("CPG_AB frequency (Hz)")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def steps(ctx: Context) -> dict:
+    """Section 3.1.2: 5 V during 1-2 s and 3-4 s, 0 V otherwise."""
+    jobs, rows = _protocol(ctx, "steps", [("paper-steps", paper_protocol("paper-steps"))], 5000.0)
+    summary = _segment_table(rows, "paper-steps")
+    _raster(jobs[0], ctx.out / "raster_steps.png", "sCPG under the 0 V / 5 V protocol")
+    _plot_segments(summary, ctx.out / "segments_steps.png", "CPG_AB frequency per segment, 0 V / 5 V")
+    low = [r[f"segment{k}_frequency_hz"] for r in rows for k in (0, 2, 4)]
+    high = [r[f"segment{k}_frequency_hz"] for r in rows for k in (1, 3)]
+    report = [_row("steps", "frequency at 0 V (minimum)", 8.0, (7.0, 9.0), low, note="band: 8 ± 1 Hz"),
+              _row("steps", "frequency at 5 V (maximum)", 15.0, (14.0, 16.0), high, note="band: 15 ± 1 Hz")]
+    return {"rows": rows, "report": report, "jobs": jobs, "summary": summary,
+            "figures": ["raster_steps.png", "segments_steps.png"]}
+
+
+def random(ctx: Context) -> dict:
+    """Section 3.1.2: ten Ref rates of 500 ms each (the paper's list, and seeded random values)."""
+    stimuli = [("paper-random", paper_protocol("paper-random")),
+               ("seeded-random", random_values(10, 500.0, 0.0, 171.0, seed=2024))]
+    jobs, rows = _protocol(ctx, "random", stimuli, 5000.0)
+    summary = _segment_table(rows, "paper-random") + _segment_table(rows, "seeded-random")
+    _raster(jobs[0], ctx.out / "raster_random.png", "sCPG under ten Ref rates (the paper's list)")
+    _raster(jobs[1], ctx.out / "raster_seeded_random.png", "sCPG under ten seeded random Ref rates")
+    _plot_segments(summary, ctx.out / "segments_random.png", "CPG_AB frequency per 500 ms segment")
+    paper_segments = [s for s in summary if s["stimulus"] == "paper-random"]
+    f_seg = {s["ref_rate_hz"]: s["mean_hz"] for s in paper_segments}
+    r = float(np.corrcoef(list(f_seg), list(f_seg.values()))[0, 1])
+    report = [
+        _row("random", "maximum segment frequency", 15.0, (14.0, 16.0), [max(f_seg.values())], note="band: 15 ± 1 Hz"),
+        _row("random", "minimum segment frequency", 8.0, (7.0, 9.0), [min(f_seg.values())], note="band: 8 ± 1 Hz"),
+        _row("random", "correlation of segment frequency with Ref rate", "adapts", None, [r], unit="",
+             check=lambda m: m > 0.5, note="paper: the CPG adapts to each value; ours: Pearson r > 0.5"),
+    ]
+    return {"rows": rows, "report": report, "jobs": jobs, "summary": summary,
+            "figures": ["raster_random.png", "raster_seeded_random.png", "segments_random.png"]}
+
+
+def ramp(ctx: Context) -> dict:
+    """Section 3.1.2: +20 Hz every 500 ms, the last value 17 % past 171 Hz."""
+    jobs, rows = _protocol(ctx, "ramp", [("paper-ramp", paper_protocol("paper-ramp"))], 5500.0)
+    summary = _segment_table(rows, "paper-ramp")
+    _raster(jobs[0], ctx.out / "raster_ramp.png", "sCPG under a Ref ramp (+20 Hz / 500 ms)")
+    _plot_segments(summary, ctx.out / "segments_ramp.png", "CPG_AB frequency along the ramp")
+    f = [s["mean_hz"] for s in summary]
+    top = [s["mean_hz"] for s in summary if s["ref_rate_hz"] >= 160]
+    report = [
+        _row("ramp", "maximum segment frequency", 15.0, (14.0, 16.0), [max(f)], note="band: 15 ± 1 Hz"),
+        _row("ramp", "rise from 160 Hz to the last value", "does not increase", None, [top[-1] - top[0]],
+             check=lambda m: m < 1.0, note="saturation: less than 1 Hz more past 160 Hz"),
+    ]
+    return {"rows": rows, "report": report, "jobs": jobs, "summary": summary,
+            "figures": ["raster_ramp.png", "segments_ramp.png"]}
+
+
+def sweep(ctx: Context) -> dict:
+    """Section 3.3 and the comparison figure: Ref 0 -> 180 Hz, several seeds, one curve per backend."""
+    from scpg.experiments.compare import plot_sweep, sweep_statistics
+
+    rates = ctx.size.pick((0.0, 90.0, 180.0), tuple(float(r) for r in range(0, 181, 20)))
+    seeds = ctx.size.pick(tuple(range(1, 4)), tuple(range(1, 11)))
+    duration = ctx.size.pick(2000.0, 3000.0)
+    jobs = [Job(f"sweep/{b}/ref={r:g}", paper_network(), constant(r, "Hz"), duration, seeds,
+                (("ref_rate_hz", r),), backend=b) for b in ctx.backends for r in rates]
+    rows = run_jobs("sweep", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+    stats = sweep_statistics(rows)
+    plot_sweep(stats, ctx.out / "sweep.png")
+    curve = stats["curves"][ctx.backends[0]]
+    first = [r["frequency_hz"] for r in rows if r["backend"] == ctx.backends[0] and r["ref_rate_hz"] == rates[0]]
+    last = [r["frequency_hz"] for r in rows if r["backend"] == ctx.backends[0] and r["ref_rate_hz"] == rates[-1]]
+    report = [
+        _row("sweep", f"frequency at Ref {rates[0]:g} Hz ({ctx.backends[0]})", 9.5, (8.5, 10.5), first,
+             note="band: 9.5 ± 1 Hz (Brian 2 in the paper)"),
+        _row("sweep", f"frequency at Ref {rates[-1]:g} Hz ({ctx.backends[0]})", 14.9, (13.9, 15.9), last,
+             note="band: 14.9 ± 1 Hz"),
+        _row("sweep", "frequency rises with Ref (mean curve, last - first)", "rises", None,
+             [curve["mean_hz"][-1] - curve["mean_hz"][0]], check=lambda m: m > 0),
+    ]
+    for name, r in stats["pearson_r"].items():
+        report.append(_row("sweep", f"Pearson r, {name} vs {stats['reference']}", 0.905, None, [r], unit="",
+                           check=lambda m: m >= 0.905, note="paper: 0.905 (Brian 2 vs SpiNNaker); ours >= 0.905"))
+    summary = [{"backend": b, "ref_rate_hz": rate, "mean_hz": c["mean_hz"][k], "sd_hz": c["sd_hz"][k]}
+               for b, c in stats["curves"].items() for k, rate in enumerate(stats["rates_hz"])]
+    return {"rows": rows, "report": report, "jobs": jobs, "summary": summary, "figures": ["sweep.png"],
+            "pearson_r": stats["pearson_r"]}
+
+
+EXPERIMENTS: dict[str, Callable[[Context], dict]] = {
+    "cpg-ab": cpg_ab, "population-size": population_size, "steps": steps, "random": random, "ramp": ramp,
+    "sweep": sweep, "compare": sweep,
+}
+
+
+def _versions(backends) -> dict:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"scpg": __version__, "python": platform.python_version(), "numpy": np.__version__}
+    for pkg in ("numba", "dask", "distributed", "brian2", "pyNN", "nest-simulator"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            pass
+    return out
+
+
+def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = LOCAL, workers: int | None = None,
+              backends: tuple[str, ...] | None = None, progress: bool = True) -> dict:
+    """Run experiment ``name`` (or ``all``) into ``out``; returns the report rows per experiment."""
+    names = list(dict.fromkeys(n for n in EXPERIMENTS if n != "compare")) if name == "all" else [name]
+    for n in names:
+        if n not in EXPERIMENTS:
+            raise ConfigError(f"experiment = {n!r} is unknown; allowed: {', '.join(EXPERIMENTS)}, all")
+    if backends is None:
+        backends = ("native", "brian2") if name == "compare" else ("native",)
+    from scpg.backends.base import get_backend
+
+    for b in backends:
+        get_backend(b)  # a missing extra fails before any work
+    out = Path(out)
+    done = {}
+    for n in names:
+        ctx = Context(out / n if name == "all" or len(names) > 1 else out, Size(quick), scheduler, workers,
+                      tuple(backends), progress)
+        ctx.out.mkdir(parents=True, exist_ok=True)
+        res = EXPERIMENTS[n](ctx)
+        _write_table(res["rows"], ctx.out / "table.csv")
+        if res.get("summary"):
+            _write_table(res["summary"], ctx.out / "summary.csv")
+        config = {"experiment": n, "size": "quick" if quick else "full", "backends": list(backends),
+                  "scheduler": scheduler, "versions": _versions(backends),
+                  "jobs": [{"key": j.key, "network": j.network.name,
+                            "population_sizes": {p.name: p.size for p in j.network.populations},
+                            "stimulus": j.stimulus.spec, "duration_ms": j.duration_ms, "seeds": list(j.seeds),
+                            "backend": j.backend, "transient_ms": j.transient_ms} for j in res["jobs"]]}
+        (ctx.out / "config.json").write_text(json.dumps(config, indent=1) + "\n")
+        (ctx.out / "report.json").write_text(json.dumps(res["report"], indent=1, default=float) + "\n")
+        done[n] = {"report": res["report"], "figures": [str(Path(ctx.out.name if name == "all" else ".") / f)
+                                                        for f in res["figures"]]}
+    if name == "all":
+        write_report(done, out / "report.md", quick)
+    return done
+
+
+def write_report(done: dict, path: Path, quick: bool) -> None:
+    """``report.md``: per experiment, the paper's number beside ours, then the figures."""
+    lines = ["# scpg reproduction report", "",
+             f"Size: {'quick (test scale)' if quick else 'full (the paper scale)'}; scpg {__version__}. "
+             "Ours: mean ± sd over seeds. 'Band': our reading of the paper's approximate value "
+             "(the paper gives no spread); 'within' says whether our mean falls in it.", ""]
+    for name, d in done.items():
+        lines += [f"## {name}", "", "| quantity | paper | band | ours | n | within | note |",
+                  "|---|---|---|---|---:|---|---|"]
+        for r in d["report"]:
+            band = "" if r["paper_band"] is None else f"{r['paper_band'][0]:g}–{r['paper_band'][1]:g}"
+            ours = f"{r['ours_mean']:.3g} ± {r['ours_sd']:.2g} {r['unit']}".strip()
+            within = {True: "yes", False: "**no**", None: ""}[r["within"]]
+            lines.append(f"| {r['quantity']} | {r['paper']} | {band} | {ours} | {r['n']} | {within} | {r['note']} |")
+        lines.append("")
+        lines += [f"![{name}]({f})" for f in d["figures"]] + [""]
+    path.write_text("\n".join(lines) + "\n")

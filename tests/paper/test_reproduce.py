@@ -1,0 +1,92 @@
+"""``scpg reproduce``: every experiment at --quick size, asserted on measured spikes.
+
+Quick sizes use 3-4 seeds and 2-5 s runs. Tolerances: the paper's bands are ±1 Hz
+around single values and our means over 3 seeds have sd ~0.5-1 Hz (docs/model.md),
+so the tests check the headline *behaviour* (alternation, the frequency rising with
+Ref, saturation, the stability trend), and the report rows' arithmetic.
+"""
+
+import csv
+import json
+
+import pytest
+
+from scpg.cli import main
+from scpg.experiments.reproduce import reproduce
+
+pytestmark = pytest.mark.paper
+
+
+def rows(path):
+    return list(csv.DictReader(open(path)))
+
+
+def test_cpg_ab_quick(tmp_path):
+    out = tmp_path / "cpg-ab"
+    done = reproduce("cpg-ab", out, quick=True, scheduler="inline", progress=False)
+    rep = {r["quantity"]: r for r in done["cpg-ab"]["report"]}
+    assert rep["alternation index, 2.2 nA"]["ours_mean"] > 0.85
+    f = rep["CPG_AB frequency (A+B), 2.2 nA"]
+    assert 9.0 < f["ours_mean"] < 16.0 and f["n"] == 4  # paper 11.6 Hz; calibrated ~13 Hz
+    assert rep["firing rate of A, 10 nA"]["within"]  # 10 nA drives A far harder
+    assert (out / "raster_2p2nA.png").stat().st_size > 20_000
+    table = rows(out / "table.csv")
+    assert {r["i_st_na"] for r in table} == {"2.2", "10.0"} and len(table) == 8
+    assert json.loads((out / "config.json").read_text())["jobs"][0]["seeds"] == [1, 2, 3, 4]
+
+
+def test_population_size_quick_on_a_local_dask_cluster(tmp_path):
+    out = tmp_path / "pop"
+    done = reproduce("population-size", out, quick=True, scheduler="local", workers=2, progress=False)
+    summary = rows(out / "summary.csv")
+    assert [int(s["size"]) for s in summary] == [10, 40, 100]
+    assert all(int(s["n"]) == 24 for s in summary)
+    sd = {int(s["size"]): float(s["sd_hz"]) for s in summary}
+    assert sd[100] < sd[10]  # bigger populations give a steadier rhythm (the paper's trend)
+    assert len(list((out / "chunks").glob("*.json"))) == 6
+    assert done["population-size"]["report"][0]["quantity"] == "largest sd for sizes >= 40"
+
+
+def test_steps_random_ramp_quick(tmp_path):
+    for name in ("steps", "random", "ramp"):
+        reproduce(name, tmp_path / name, quick=True, scheduler="inline", progress=False)
+    steps = {int(r["segment"]): float(r["mean_hz"]) for r in rows(tmp_path / "steps" / "summary.csv")}
+    assert min(steps[1], steps[3]) > max(steps[0], steps[2], steps[4]) + 1.0  # 5 V segments faster
+    rand = json.loads((tmp_path / "random" / "report.json").read_text())
+    assert rand[2]["quantity"].startswith("correlation") and rand[2]["ours_mean"] > 0.5
+    ramp = [float(r["mean_hz"]) for r in rows(tmp_path / "ramp" / "summary.csv")]
+    assert max(ramp) > ramp[0] + 2.0  # the ramp speeds the rhythm up from Ref = 0
+
+
+def test_reproduce_all_quick_writes_the_report(tmp_path, capsys):
+    out = tmp_path / "all"
+    assert main(["reproduce", "all", "--quick", "--scheduler", "inline", "--no-progress", "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    for name in ("cpg-ab", "population-size", "steps", "random", "ramp", "sweep"):
+        assert f"## {name}" in report
+        assert (out / name / "table.csv").exists()
+    assert "![sweep](sweep/sweep.png)" in report
+    assert "| CPG_AB frequency (A+B), 2.2 nA | 11.6 |" in report
+    assert "paper" in capsys.readouterr().out
+
+
+def test_unknown_experiment_lists_the_known_ones(tmp_path, capsys):
+    assert main(["reproduce", "walk", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "experiment = 'walk' is unknown" in err and "population-size" in err and "all" in err
+
+
+def test_unreachable_scheduler_fails_fast(tmp_path, capsys):
+    import time
+
+    t0 = time.monotonic()
+    assert main(["reproduce", "cpg-ab", "--quick", "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)]) == 2
+    assert time.monotonic() - t0 < 20
+    assert "scheduler = 'tcp://127.0.0.1:9' is unreachable" in capsys.readouterr().err
+
+
+def test_a_folder_from_another_configuration_is_refused(tmp_path, capsys):
+    out = tmp_path / "x"
+    assert main(["reproduce", "steps", "--quick", "--scheduler", "inline", "--no-progress", "--out", str(out)]) == 0
+    assert main(["reproduce", "ramp", "--quick", "--scheduler", "inline", "--no-progress", "--out", str(out)]) == 2
+    assert "was written by a different configuration" in capsys.readouterr().err

@@ -12,7 +12,7 @@ import pytest
 from scpg.backends.base import get_backend
 from scpg.backends.isolated import IsolatedBackend
 from scpg.errors import ConfigError
-from scpg.experiments.compare import AGREEMENT_STIMULUS, spike_agreement
+from scpg.experiments.compare import spike_agreement
 from scpg.analysis.summary import summarize
 from scpg.model import paper_network
 from scpg.sensors import paper_protocol

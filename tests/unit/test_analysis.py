@@ -67,3 +67,12 @@ def test_time_resolved_frequency_follows_a_change():
     ti, fi = instantaneous_frequency(b.onsets_ms)
     # Onsets are the first spike of each burst: jitter below one ms of 200 ms (66 ms) intervals.
     assert fi[ti < 2900] == pytest.approx(5.0, rel=0.01) and fi[ti > 3100] == pytest.approx(15.0, rel=0.03)
+
+
+def test_interval_frequency_of_coincident_onsets_is_nan_not_a_crash():
+    import math
+
+    from scpg.analysis.bursts import interval_frequency_hz
+
+    assert math.isnan(interval_frequency_hz(np.array([120.0, 120.0]), 0.0, 500.0))
+    assert interval_frequency_hz(np.array([100.0, 200.0, 300.0]), 0.0, 500.0) == pytest.approx(10.0)

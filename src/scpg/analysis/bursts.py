@@ -128,8 +128,10 @@ def windowed_frequency(onsets_ms: np.ndarray, duration_ms: float, window_ms: flo
 
 
 def interval_frequency_hz(onsets_ms: np.ndarray, start_ms: float, stop_ms: float) -> float:
-    """1 / mean interval between consecutive onsets that both lie in ``[start_ms, stop_ms)``; NaN if < 2."""
+    """1 / mean interval between consecutive onsets that both lie in ``[start_ms, stop_ms)``.
+
+    NaN with fewer than two onsets, or when they all coincide (A and B in phase: no interval).
+    """
     sel = np.sort(onsets_ms[(onsets_ms >= start_ms) & (onsets_ms < stop_ms)])
-    if len(sel) < 2:
-        return float("nan")
-    return 1e3 / float(np.mean(np.diff(sel)))
+    mean = float(np.mean(np.diff(sel))) if len(sel) >= 2 else 0.0
+    return 1e3 / mean if mean > 0 else float("nan")

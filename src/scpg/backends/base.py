@@ -106,6 +106,7 @@ _REGISTRY: dict[str, tuple[str, str, str | None, dict]] = {
     "nest": ("scpg.backends.pynn", "PyNNBackend", "nest", {"simulator": "nest"}),
     "neuron": ("scpg.backends.pynn", "PyNNBackend", "neuron", {"simulator": "neuron"}),
     "spinnaker": ("scpg.backends.pynn", "PyNNBackend", "spinnaker", {"simulator": "spiNNaker"}),
+    "spinnaker-emulated": ("scpg.backends.spinnaker_emulated", "SpiNNakerEmulatedBackend", None, {}),
 }
 
 

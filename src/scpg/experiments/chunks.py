@@ -16,6 +16,7 @@ study: a folder written by a different configuration is refused, never mixed.
 from __future__ import annotations
 
 import hashlib
+import logging
 import json
 import os
 import re
@@ -129,7 +130,7 @@ def connect(scheduler: str, n_workers: int | None = None):
         n = n_workers or min(2, os.cpu_count() or 1)
         # One numba thread per worker: the workers are the parallelism.
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               env={"NUMBA_NUM_THREADS": "1"}, silence_logs="error")
+                               env={"NUMBA_NUM_THREADS": "1"}, silence_logs=logging.ERROR)
         return Client(cluster)
     try:
         return Client(scheduler, timeout="5s")

@@ -241,14 +241,16 @@ def random(ctx: Context) -> dict:
     _raster(jobs[0], ctx.out / "raster_random.png", "sCPG under ten Ref rates (the paper's list)")
     _raster(jobs[1], ctx.out / "raster_seeded_random.png", "sCPG under ten seeded random Ref rates")
     _plot_segments(summary, ctx.out / "segments_random.png", "CPG_AB frequency per 500 ms segment")
-    paper_segments = [s for s in summary if s["stimulus"] == "paper-random"]
+    # The first segment holds the start-up (random initial V, A and B not yet in anti-phase): left out.
+    paper_segments = [s for s in summary if s["stimulus"] == "paper-random" and s["segment"] > 0]
     f_seg = {s["ref_rate_hz"]: s["mean_hz"] for s in paper_segments}
     r = float(np.corrcoef(list(f_seg), list(f_seg.values()))[0, 1])
     report = [
         _row("random", "maximum segment frequency", 15.0, (14.0, 16.0), [max(f_seg.values())], note="band: 15 ± 1 Hz"),
         _row("random", "minimum segment frequency", 8.0, (7.0, 9.0), [min(f_seg.values())], note="band: 8 ± 1 Hz"),
         _row("random", "correlation of segment frequency with Ref rate", "adapts", None, [r], unit="",
-             check=lambda m: m > 0.5, note="paper: the CPG adapts to each value; ours: Pearson r > 0.5"),
+             check=lambda m: m > 0.5, note="paper: the CPG adapts to each value; ours: Pearson r > 0.5 "
+                                            "over segments 2-10 (the first holds the start-up)"),
     ]
     return {"rows": rows, "report": report, "jobs": jobs, "summary": summary,
             "figures": ["raster_random.png", "raster_seeded_random.png", "segments_random.png"]}
@@ -303,9 +305,51 @@ def sweep(ctx: Context) -> dict:
             "pearson_r": stats["pearson_r"]}
 
 
+def spinnaker(ctx: Context) -> dict:
+    """Section 3.2 on the fixed-point emulation: CPG_AB alone, the Ref sweep, the 0.1 / 171 Hz extremes."""
+    from scpg.experiments.compare import plot_sweep, sweep_statistics
+
+    seeds = ctx.size.pick(tuple(range(1, 4)), tuple(range(1, 11)))
+    duration = ctx.size.pick(2000.0, 3000.0)
+    rates = ctx.size.pick((0.0, 90.0, 180.0), tuple(float(r) for r in range(0, 181, 20)))
+    emu = "spinnaker-emulated"
+    jobs = [Job("spinnaker/cpg-ab", cpg_ab_network(), constant(0.0), duration, seeds, (("case", "cpg-ab"),),
+                backend=emu)]
+    jobs += [Job(f"spinnaker/{b}/ref={r:g}", paper_network(), constant(r, "Hz"), duration, seeds,
+                 (("case", "sweep"), ("ref_rate_hz", r)), backend=b) for b in ("native", emu) for r in rates]
+    jobs += [Job(f"spinnaker/{emu}/extreme={r:g}", paper_network(), constant(r, "Hz"), duration, seeds,
+                 (("case", "extreme"), ("ref_rate_hz", r)), backend=emu) for r in (0.1, 171.0)]
+    rows = run_jobs("spinnaker", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+    stats = sweep_statistics([r for r in rows if r["case"] == "sweep"])
+    plot_sweep(stats, ctx.out / "sweep_spinnaker.png", "Ref sweep: exact engine vs SpiNNaker fixed point")
+    emu_curve = stats["curves"][emu]["mean_hz"]
+    ext = {r: [x["frequency_hz"] for x in rows if x["case"] == "extreme" and x["ref_rate_hz"] == r]
+           for r in (0.1, 171.0)}
+    report = [
+        _row("spinnaker", "CPG_AB alone, A+B (fixed point)", 11.62, _band(11.62),
+             [r["frequency_hz"] for r in rows if r["case"] == "cpg-ab"]),
+        _row("spinnaker", f"sweep: frequency at Ref {rates[0]:g} Hz (fixed point)", 11.62, _band(11.62),
+             [r["frequency_hz"] for r in rows if r["case"] == "sweep" and r["backend"] == emu
+              and r["ref_rate_hz"] == rates[0]]),
+        _row("spinnaker", f"sweep: frequency at Ref {rates[-1]:g} Hz (fixed point)", 26.66, _band(26.66),
+             [r["frequency_hz"] for r in rows if r["case"] == "sweep" and r["backend"] == emu
+              and r["ref_rate_hz"] == rates[-1]]),
+        _row("spinnaker", "Pearson r, fixed point vs exact (= Brian 2)", 0.905, (0.8, 1.0),
+             [stats["pearson_r"][emu]], unit="", note="native and Brian 2 give identical spikes"),
+        _row("spinnaker", "Ref 0.1 Hz (fixed point)", 12.5, _band(12.5), ext[0.1]),
+        _row("spinnaker", "Ref 171 Hz (fixed point), the paper's peak", 27.5, _band(27.5), ext[171.0]),
+        _row("spinnaker", "range of the mean sweep curve (fixed point)", round(26.66 - 11.62, 2), None,
+             [max(emu_curve) - min(emu_curve)], check=lambda m: m > 0,
+             note="paper: 15 Hz of range on SpiNNaker, 5.4 Hz in Brian 2"),
+    ]
+    summary = [{"backend": b, "ref_rate_hz": rate, "mean_hz": c["mean_hz"][k], "sd_hz": c["sd_hz"][k]}
+               for b, c in stats["curves"].items() for k, rate in enumerate(stats["rates_hz"])]
+    return {"rows": rows, "report": report, "jobs": jobs, "summary": summary, "figures": ["sweep_spinnaker.png"]}
+
+
 EXPERIMENTS: dict[str, Callable[[Context], dict]] = {
     "cpg-ab": cpg_ab, "population-size": population_size, "steps": steps, "random": random, "ramp": ramp,
-    "sweep": sweep, "compare": sweep,
+    "sweep": sweep, "compare": sweep, "spinnaker": spinnaker,
 }
 
 

@@ -1,0 +1,317 @@
+"""SpiNNaker numerics without a board: sPyNNaker's ``IF_curr_exp`` arithmetic in s16.15 fixed point.
+
+Backend name ``spinnaker-emulated``. Same description, same connection lists and
+same input spikes as every other backend (:func:`scpg.backends.inputs.prepare_inputs`),
+but each timestep does what a SpiNNaker core does. The facts and the sPyNNaker
+files they come from are in docs/spinnaker.md. Per tick ``t`` and neuron:
+
+1. the ring-buffer slot of ``t`` is moved into the synaptic inputs:
+   ``I_s += decay_s1615(value << shift_s, init_s)`` (``init = tau/dt (1 - exp(-dt/tau))``);
+2. outside the refractory period: ``alpha = I·R + v_rest`` with ``I = I_e - I_i + i_offset``
+   and ``R = tau_m / cm``; then ``V = alpha - exp_TC·(alpha - V)`` (products rounded to
+   nearest). Inside it, only the countdown runs;
+3. ``V >= v_thresh``: spike, ``V = v_reset``, countdown ``ceil(tau_refrac/dt)``; the
+   spike's weights go into slot ``t + delay`` of the targets' ring buffers;
+4. the inputs decay: ``I_s = decay_s1615(I_s, exp(-dt/tau_s))``.
+
+State is int32 with 15 fractional bits (``accum``); decays and init factors are
+unsigned 32-bit fractions; weights are 16-bit integers scaled per receptor by
+``2^(16 - (shift + 1))``, with ``shift = ceil(log2(max expected summed weight))``;
+ring buffers saturate at 16 bits (counted). A spike found at tick ``t`` is stamped
+``(t + 1) dt``, like the other backends (sPyNNaker itself records ``t dt``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from scpg.backends.base import SimulationResult, SpikeData
+from scpg.backends.inputs import RunInputs, prepare_inputs
+from scpg.backends.native.compiled import compile_batch, refractory_steps
+from scpg.errors import ConfigError, check_number
+from scpg.model.connectivity import Connections
+from scpg.model.network import Network
+from scpg.sensors.schedule import Stimulus, constant
+
+FRACTION_BITS = 15
+ONE = 1 << FRACTION_BITS                      # 1.0 in s16.15
+ACCUM_MAX = (1 << 31) - 1                     # 65535.999969...
+ACCUM_MIN = -(1 << 31)                        # -65536.0
+U032_ONE = 1 << 32
+RING_MAX = (1 << 16) - 1                      # 16-bit ring-buffer entries
+
+#: sPyNNaker's defaults for the expected-input statistic behind the ring-buffer shifts.
+DEFAULT_SPIKES_PER_SECOND = 30.0
+DEFAULT_RING_BUFFER_SIGMA = 5.0
+
+
+# ----------------------------------------------------------------------------- fixed-point arithmetic
+
+def saturate(bits) -> np.ndarray:
+    """Clamp integer bit patterns to the s16.15 range."""
+    return np.clip(np.asarray(bits, dtype=np.int64), ACCUM_MIN, ACCUM_MAX)
+
+
+def to_accum(x) -> np.ndarray:
+    """Real -> s16.15 bits, rounded to nearest, saturated at the limits."""
+    return saturate(np.rint(np.asarray(x, dtype=float) * ONE))
+
+
+def from_accum(bits) -> np.ndarray:
+    """s16.15 bits -> real."""
+    return np.asarray(bits, dtype=np.int64) / ONE
+
+
+def mult_round_nearest(a, b) -> np.ndarray:
+    """accum x accum, rounded to nearest (sPyNNaker's MULT_ROUND_NEAREST_ACCUM), saturated."""
+    p = np.asarray(a, dtype=np.int64) * np.asarray(b, dtype=np.int64)
+    return saturate((p + (1 << (FRACTION_BITS - 1))) >> FRACTION_BITS)
+
+
+def to_u032(x) -> np.ndarray:
+    """Real in [0, 1) -> unsigned 32-bit fraction, rounded to nearest (held below 1)."""
+    x = np.asarray(x, dtype=float)
+    if np.any((x < 0) | (x >= 1)):
+        raise ConfigError(f"fraction = {x!r} is out of range; allowed: [0, 1)")
+    return np.minimum(np.rint(x * U032_ONE), U032_ONE - 1).astype(np.int64)
+
+
+def decay_s1615(bits, fraction_u032) -> np.ndarray:
+    """accum x unsigned fract: ``(x * d) >> 32`` (truncating shift, as in sPyNNaker's decay_s1615)."""
+    return (np.asarray(bits, dtype=np.int64) * np.asarray(fraction_u032, dtype=np.int64)) >> 32
+
+
+def init_factor(tau_syn: float, dt: float) -> float:
+    """The exponential synapse's ``init``: (tau/dt)(1 - exp(-dt/tau)), the mean of the decay over a step."""
+    return tau_syn / dt * (1.0 - math.exp(-dt / tau_syn))
+
+
+def ring_buffer_shift(max_weight: float) -> int:
+    """Left shift from ring buffer to input: ceil(log2(max weight)), one more on an exact power of two."""
+    if max_weight <= 0:
+        return 0
+    p = int(math.ceil(max(0.0, math.log2(max_weight))))
+    return p + 1 if 2.0 ** p == max_weight else p
+
+
+def weight_scale(shift: int) -> float:
+    """nA -> 16-bit weight units for a ring-buffer ``shift``: 2^(16 - (shift + 1))."""
+    return 2.0 ** (16 - (shift + 1))
+
+
+def quantise_weights(w_na, shift: int) -> np.ndarray:
+    """Weights (nA, magnitude) -> 16-bit integers at ``shift`` (rounded to nearest, saturated)."""
+    return np.clip(np.rint(np.abs(np.asarray(w_na, float)) * weight_scale(shift)), 0, RING_MAX).astype(np.int64)
+
+
+def weight_to_input(value, shift: int) -> np.ndarray:
+    """A ring-buffer value -> s16.15 input bits: ``value << shift``."""
+    return saturate(np.asarray(value, dtype=np.int64) << shift)
+
+
+def max_expected_summed_weight(weights_na: np.ndarray, targets: np.ndarray, n_cells: int, dt: float,
+                               spikes_per_second: float = DEFAULT_SPIKES_PER_SECOND,
+                               sigma: float = DEFAULT_RING_BUFFER_SIGMA) -> float:
+    """Largest expected input to one cell in one step (nA), the statistic behind a receptor's shift.
+
+    Every presynaptic cell is taken to fire Poisson at ``spikes_per_second``; the per-step
+    sum on a target with ``n`` synapses of mean weight ``w`` is bounded by
+    ``w (n p + sigma sqrt(n p))``, ``p = rate dt``, and by at least its largest weight.
+    """
+    if len(weights_na) == 0:
+        return 0.0
+    w = np.abs(weights_na)
+    n = np.bincount(targets, minlength=n_cells).astype(float)
+    total = np.bincount(targets, weights=w, minlength=n_cells)
+    mean_w = np.divide(total, n, out=np.zeros(n_cells), where=n > 0)
+    p = spikes_per_second * dt * 1e-3
+    bound = mean_w * (n * p + sigma * np.sqrt(n * p))
+    return float(max(bound.max(), w.max()))
+
+
+# ----------------------------------------------------------------------------- the engine
+
+@dataclass(frozen=True)
+class FixedPointNetwork:
+    """A compiled batch lowered to SpiNNaker's integer representation (one network)."""
+
+    v_rest: np.ndarray
+    v_reset: np.ndarray
+    v_thresh: np.ndarray
+    i_offset: np.ndarray
+    r_membrane: np.ndarray
+    exp_tc: np.ndarray
+    decay: np.ndarray          # (2, N) u0.32: exc, inh
+    init: np.ndarray           # (2, N) u0.32
+    refrac_steps: np.ndarray
+    shifts: tuple[int, int]
+    indptr: np.ndarray
+    targets: np.ndarray
+    receptor: np.ndarray       # 0 exc, 1 inh
+    delays: np.ndarray
+    weight_int: np.ndarray     # 16-bit weights
+    quantisation_error: float  # max |w - w_quantised| / w
+
+
+def lower(network: Network, connections: Connections, spikes_per_second: float = DEFAULT_SPIKES_PER_SECOND,
+          sigma: float = DEFAULT_RING_BUFFER_SIGMA) -> FixedPointNetwork:
+    batch = compile_batch(network, [connections])
+    lif = [p for p in network.populations if not p.is_source]
+    h = network.dt
+
+    def per_cell(fn):
+        return np.concatenate([np.full(p.size, fn(p.parameters), dtype=float) for p in lif])
+
+    w = batch.weights
+    rec = (w < 0).astype(np.int64)
+    shifts = []
+    for r in (0, 1):
+        sel = rec == r
+        shifts.append(ring_buffer_shift(max_expected_summed_weight(w[sel], batch.targets[sel], batch.n_cells, h,
+                                                                   spikes_per_second, sigma)))
+    scale = np.where(rec == 0, weight_scale(shifts[0]), weight_scale(shifts[1]))
+    w_int = np.clip(np.rint(np.abs(w) * scale), 0, RING_MAX).astype(np.int64)
+    err = float(np.max(np.abs(w_int / scale - np.abs(w)) / np.abs(w))) if len(w) else 0.0
+    return FixedPointNetwork(
+        v_rest=to_accum(per_cell(lambda q: q.v_rest)), v_reset=to_accum(per_cell(lambda q: q.v_reset)),
+        v_thresh=to_accum(per_cell(lambda q: q.v_thresh)), i_offset=to_accum(per_cell(lambda q: q.i_offset)),
+        r_membrane=to_accum(per_cell(lambda q: q.tau_m / q.cm)),
+        exp_tc=to_accum(per_cell(lambda q: math.exp(-h / q.tau_m))),
+        decay=np.stack([to_u032(per_cell(lambda q: math.exp(-h / q.tau_syn_E))),
+                        to_u032(per_cell(lambda q: math.exp(-h / q.tau_syn_I)))]),
+        init=np.stack([to_u032(per_cell(lambda q: init_factor(q.tau_syn_E, h))),
+                       to_u032(per_cell(lambda q: init_factor(q.tau_syn_I, h)))]),
+        refrac_steps=np.array([refractory_steps(p.parameters.tau_refrac, h) for p in lif for _ in range(p.size)],
+                              np.int64),
+        shifts=(shifts[0], shifts[1]), indptr=batch.indptr[0], targets=batch.targets.astype(np.int64),
+        receptor=rec, delays=batch.delays.astype(np.int64), weight_int=w_int, quantisation_error=err)
+
+
+try:
+    import numba
+
+    @numba.njit(cache=True)
+    def _simulate(v, n_steps, src_ptr, src_cells, n_cells, v_rest, v_reset, v_thresh, i_offset, r_m, exp_tc,
+                  decay, init, refrac_steps, shift_e, shift_i, indptr, targets, receptor, delays, weight_int,
+                  out_steps, out_cells):
+        n_slots = 1
+        for j in range(len(delays)):
+            n_slots = max(n_slots, delays[j] + 1)
+        ring = np.zeros((2, n_slots, n_cells), np.int64)
+        i_syn = np.zeros((2, n_cells), np.int64)
+        timer = np.zeros(n_cells, np.int64)
+        fired = np.zeros(n_cells, np.bool_)
+        n_out = 0
+        saturated = 0
+        half = 1 << 14
+        for t in range(n_steps):
+            slot = t % n_slots
+            for k in range(n_cells):
+                fired[k] = False
+                for r in range(2):  # 1. ring buffer -> input, scaled by init
+                    value = ring[r, slot, k]
+                    if value > 0:
+                        shift = shift_e if r == 0 else shift_i
+                        i_syn[r, k] += ((value << shift) * init[r, k]) >> 32
+                    ring[r, slot, k] = 0
+                if timer[k] <= 0:  # 2. membrane
+                    total = i_syn[0, k] - i_syn[1, k] + i_offset[k]
+                    alpha = ((total * r_m[k] + half) >> 15) + v_rest[k]
+                    alpha = min(max(alpha, -2147483648), 2147483647)
+                    vk = alpha - ((exp_tc[k] * (alpha - v[k]) + half) >> 15)
+                    v[k] = min(max(vk, -2147483648), 2147483647)
+                else:
+                    timer[k] -= 1
+                if v[k] >= v_thresh[k]:  # 3. threshold
+                    v[k] = v_reset[k]
+                    timer[k] = refrac_steps[k]
+                    fired[k] = True
+                    out_steps[n_out] = t
+                    out_cells[n_out] = k
+                    n_out += 1
+                for r in range(2):  # 4. decay
+                    i_syn[r, k] = (i_syn[r, k] * decay[r, k]) >> 32
+            # spikes of this tick (cells, then sources) land in slot t + delay
+            for k in range(n_cells + (src_ptr[t + 1] - src_ptr[t])):
+                if k < n_cells:
+                    if not fired[k]:
+                        continue
+                    pre = k
+                else:
+                    pre = n_cells + src_cells[src_ptr[t] + k - n_cells]
+                for j in range(indptr[pre], indptr[pre + 1]):
+                    dst = (slot + delays[j]) % n_slots
+                    value = ring[receptor[j], dst, targets[j]] + weight_int[j]
+                    if value > 65535:
+                        value = 65535
+                        saturated += 1
+                    ring[receptor[j], dst, targets[j]] = value
+        return n_out, saturated
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    HAVE_NUMBA = False
+
+
+class SpiNNakerEmulatedBackend:
+    """sPyNNaker's fixed-point ``IF_curr_exp`` on the CPU (needs numba).
+
+    Parameters
+    ----------
+    spikes_per_second, ring_buffer_sigma : the statistic that chooses the ring-buffer shifts
+        (sPyNNaker's defaults 30 Hz and 5).
+    """
+
+    name = "spinnaker-emulated"
+
+    def __init__(self, spikes_per_second: float = DEFAULT_SPIKES_PER_SECOND,
+                 ring_buffer_sigma: float = DEFAULT_RING_BUFFER_SIGMA):
+        if not HAVE_NUMBA:  # pragma: no cover
+            raise ImportError("the spinnaker-emulated backend needs numba")
+        self.spikes_per_second = check_number("spikes_per_second", spikes_per_second, low=0.0, low_open=True,
+                                              high=1e4, unit="Hz")
+        self.ring_buffer_sigma = check_number("ring_buffer_sigma", ring_buffer_sigma, low=0.0, high=100.0)
+
+    def run(self, network: Network, stimulus: Stimulus | None, duration_ms: float, seeds: Sequence[int],
+            connections: Sequence[Connections] | None = None) -> list[SimulationResult]:
+        if abs(network.dt - 1.0) > 1e-12 and abs(network.dt - 0.1) > 1e-12:
+            raise ConfigError(f"dt = {network.dt!r} ms is not supported by spinnaker-emulated; allowed: 1, 0.1 ms")
+        stimulus = stimulus or constant(0.0)
+        return [self.run_inputs(network, stimulus,
+                                prepare_inputs(network, stimulus, duration_ms, s,
+                                               None if connections is None else connections[k]))
+                for k, s in enumerate(seeds)]
+
+    def run_inputs(self, network: Network, stimulus: Stimulus, inputs: RunInputs) -> SimulationResult:
+        t0 = time.perf_counter()
+        fx = lower(network, inputs.connections, self.spikes_per_second, self.ring_buffer_sigma)
+        n_cells = len(fx.v_rest)
+        n = inputs.n_steps
+        order = np.argsort(inputs.source_steps, kind="stable")
+        src_steps, src_cells = inputs.source_steps[order], inputs.source_cells[order]
+        src_ptr = np.searchsorted(src_steps, np.arange(n + 1)).astype(np.int64)
+        v = to_accum(inputs.v_init_mv).astype(np.int64)
+        cap = n * n_cells if n * n_cells < 50_000_000 else 50_000_000
+        out_steps = np.zeros(cap, np.int64)
+        out_cells = np.zeros(cap, np.int64)
+        n_out, saturated = _simulate(v, n, src_ptr, src_cells.astype(np.int64), n_cells, fx.v_rest, fx.v_reset,
+                                     fx.v_thresh, fx.i_offset, fx.r_membrane, fx.exp_tc, fx.decay, fx.init,
+                                     fx.refrac_steps, fx.shifts[0], fx.shifts[1], fx.indptr, fx.targets,
+                                     fx.receptor, fx.delays, fx.weight_int, out_steps, out_cells)
+        steps = np.concatenate([out_steps[:n_out], src_steps])
+        cells = np.concatenate([out_cells[:n_out], src_cells + n_cells])
+        order = np.lexsort((cells, steps))
+        slices = compile_batch(network, [inputs.connections]).slices
+        spikes = SpikeData((steps[order] + 1) * network.dt, cells[order].astype(np.int32), dict(slices),
+                           n * network.dt)
+        wall = time.perf_counter() - t0
+        return SimulationResult(spikes, network, stimulus, inputs.seed, self.name, network.dt, wall,
+                                {"connections": inputs.connections, "ring_buffer_shifts": list(fx.shifts),
+                                 "weight_quantisation_error": fx.quantisation_error,
+                                 "ring_buffer_saturations": int(saturated),
+                                 "timings": {"total_s": wall, "run_s": wall}})

@@ -13,6 +13,16 @@ from scpg.backends.base import SimulationResult
 COLOURS = {"A": "tab:blue", "B": "tab:orange", "P1": "tab:green", "P2": "tab:red", "Ref": "tab:gray"}
 
 
+def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
+    """Lay out, write as PNG and close ``fig``."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)
+
+
 def plot_run(result: SimulationResult, path: str | Path, title: str | None = None,
              frequency: dict[str, np.ndarray] | None = None) -> Path:
     """Raster + population rate (top), Ref rate (middle), CPG_AB frequency (bottom); saved as PNG.

@@ -101,7 +101,7 @@ class Brian2Backend:
         else:
             b2.prefs.codegen.target = self.target
         try:
-            net, lif_mon, src_monitor = self._build(network, stimulus, inputs)
+            net, lif_mon, src_monitor, batch = self._build(network, stimulus, inputs)
             t_setup = time.perf_counter() - t0
             t1 = time.perf_counter()
             net.run(inputs.n_steps * network.dt * b2.ms, namespace={})
@@ -125,13 +125,12 @@ class Brian2Backend:
                 b2.device.reinit()
                 b2.set_device("runtime")
         wall = time.perf_counter() - t0
-        batch_slices = compile_batch(network, [inputs.connections]).slices
-        n_cells = sum(p.size for p in network.populations if not p.is_source)
+        n_cells = batch.n_cells
         all_steps = np.concatenate([steps, s_steps])
         all_cells = np.concatenate([cells, s_cells + n_cells])
         order = np.lexsort((all_cells, all_steps))
         spikes = SpikeData((all_steps[order] + 1) * network.dt, all_cells[order].astype(np.int32),
-                           dict(batch_slices), inputs.n_steps * network.dt)
+                           dict(batch.slices), inputs.n_steps * network.dt)
         timings["total_s"] = wall
         return SimulationResult(spikes, network, stimulus, inputs.seed, self.name, network.dt, wall,
                                 {"target": self.target, "input_mode": self.input_mode,
@@ -181,4 +180,4 @@ class Brian2Backend:
                 objects.append(syn)
         monitor = b2.SpikeMonitor(cells, name="lif_spikes")
         objects.append(monitor)
-        return b2.Network(*objects), monitor, src_monitor
+        return b2.Network(*objects), monitor, src_monitor, batch

@@ -156,6 +156,7 @@ class FixedPointNetwork:
     delays: np.ndarray
     weight_int: np.ndarray     # 16-bit weights
     quantisation_error: float  # max |w - w_quantised| / w
+    slices: dict               # population -> (start, stop), the engine's numbering
 
 
 def lower(network: Network, connections: Connections, spikes_per_second: float = DEFAULT_SPIKES_PER_SECOND,
@@ -189,7 +190,8 @@ def lower(network: Network, connections: Connections, spikes_per_second: float =
         refrac_steps=np.array([refractory_steps(p.parameters.tau_refrac, h) for p in lif for _ in range(p.size)],
                               np.int64),
         shifts=(shifts[0], shifts[1]), indptr=batch.indptr[0], targets=batch.targets.astype(np.int64),
-        receptor=rec, delays=batch.delays.astype(np.int64), weight_int=w_int, quantisation_error=err)
+        receptor=rec, delays=batch.delays.astype(np.int64), weight_int=w_int, quantisation_error=err,
+        slices=dict(batch.slices))
 
 
 try:
@@ -306,8 +308,7 @@ class SpiNNakerEmulatedBackend:
         steps = np.concatenate([out_steps[:n_out], src_steps])
         cells = np.concatenate([out_cells[:n_out], src_cells + n_cells])
         order = np.lexsort((cells, steps))
-        slices = compile_batch(network, [inputs.connections]).slices
-        spikes = SpikeData((steps[order] + 1) * network.dt, cells[order].astype(np.int32), dict(slices),
+        spikes = SpikeData((steps[order] + 1) * network.dt, cells[order].astype(np.int32), dict(fx.slices),
                            n * network.dt)
         wall = time.perf_counter() - t0
         return SimulationResult(spikes, network, stimulus, inputs.seed, self.name, network.dt, wall,

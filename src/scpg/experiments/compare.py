@@ -27,6 +27,7 @@ from scpg.backends.isolated import backend_for
 from scpg.errors import ConfigError, check_number
 from scpg.model.network import Network
 from scpg.model.presets import preset
+from scpg.plotting import save_figure
 from scpg.sensors.schedule import Stimulus, constant, steps
 
 #: Ref silent in the first 10 ms (pyNN.nest cannot send first-step source spikes), then 90 Hz.
@@ -160,10 +161,7 @@ def plot_sweep(stats: dict, path: str | Path, title: str = "CPG_AB frequency ove
     ax.set_ylabel("CPG_AB frequency (Hz)")
     ax.set_title(title)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def compare(backends: Sequence[str], rates_hz: Sequence[float], seeds: Sequence[int], duration_ms: float,

@@ -32,6 +32,7 @@ from scpg import __version__
 from scpg.errors import ConfigError
 from scpg.experiments.chunks import LOCAL, Job, run_jobs
 from scpg.model.presets import cpg_ab_network, paper_network
+from scpg.plotting import save_figure
 from scpg.sensors.schedule import constant, paper_protocol, random_values
 
 
@@ -171,9 +172,7 @@ def population_size(ctx: Context) -> dict:
     ax2.set_ylabel("sd (Hz)")
     ax2.set_xlabel("neurons per population")
     ax2.legend()
-    fig.tight_layout()
-    fig.savefig(ctx.out / "population_size.png", dpi=130)
-    plt.close(fig)
+    save_figure(fig, ctx.out / "population_size.png")
     big = [s for s in summary if s["size"] >= 40]
     sd_min = min(summary, key=lambda s: s["sd_hz"])
     report = [
@@ -213,9 +212,7 @@ def _plot_segments(summary: list[dict], path: Path, title: str) -> None:
     ax.set_ylabel("CPG_AB frequency (Hz)")
     ax.set_title(title)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def steps(ctx: Context) -> dict:

@@ -1,0 +1,68 @@
+"""The force-sensitive resistor: foot normal force (N) -> sensor voltage (0-5 V).
+
+A thick-film FSR (Interlink 402 class) is a resistance that falls with force as a
+power law, ``R(F) = r_at_1n_ohm * (F / 1 N) ** -exponent``, and is practically open
+(``r_open_ohm``) below its activation force. It is read as the lower-leg resistor
+of a voltage divider: ``V = supply_v * r_divider_ohm / (r_divider_ohm + R(F))``.
+The curve is monotonic, 0 V at rest and saturates towards ``supply_v`` as the force
+grows. docs/model.md ("Robots") gives the reasons for the default values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from scpg.errors import ConfigError, check_number
+
+
+@dataclass(frozen=True)
+class FSRModel:
+    """Saturating FSR voltage divider.
+
+    Parameters
+    ----------
+    supply_v : divider supply, V (the microcontroller's ADC reference).
+    r_divider_ohm : fixed divider resistor, ohm.
+    r_at_1n_ohm : FSR resistance at 1 N, ohm.
+    exponent : power-law exponent of R(F) (dimensionless, > 0).
+    r_open_ohm : FSR resistance when unloaded or below ``activation_force_n``, ohm.
+    activation_force_n : force below which the FSR is open, N.
+    """
+
+    supply_v: float = 5.0
+    r_divider_ohm: float = 3300.0
+    r_at_1n_ohm: float = 10_000.0
+    exponent: float = 1.0
+    r_open_ohm: float = 1.0e7
+    activation_force_n: float = 0.2
+
+    def __post_init__(self) -> None:
+        check_number("fsr.supply_v", self.supply_v, low=0.1, high=5.0)
+        check_number("fsr.r_divider_ohm", self.r_divider_ohm, low=1.0, high=1e9)
+        check_number("fsr.r_at_1n_ohm", self.r_at_1n_ohm, low=1.0, high=1e9)
+        check_number("fsr.exponent", self.exponent, low=0.05, high=5.0)
+        check_number("fsr.r_open_ohm", self.r_open_ohm, low=1.0, high=1e12)
+        check_number("fsr.activation_force_n", self.activation_force_n, low=0.0, high=1e4)
+
+    def resistance_ohm(self, force_n):
+        """FSR resistance (ohm) at a normal force (N, >= 0; scalar or array)."""
+        f = np.asarray(force_n, dtype=float)
+        bad = ~np.isfinite(f) | (f < 0)
+        if np.any(bad):
+            value = float(f.ravel()[np.argmax(bad.ravel())])
+            raise ConfigError(f"foot force = {value!r} N is invalid; allowed: a finite force >= 0 N")
+        with np.errstate(divide="ignore"):
+            r = self.r_at_1n_ohm * np.power(np.maximum(f, 1e-300), -self.exponent)
+        r = np.where(f < self.activation_force_n, self.r_open_ohm, np.minimum(r, self.r_open_ohm))
+        return float(r) if r.ndim == 0 else r
+
+    def voltage_v(self, force_n):
+        """Divider output (V, in [0, supply_v]) at a normal force (N)."""
+        r = np.asarray(self.resistance_ohm(force_n))
+        v = self.supply_v * self.r_divider_ohm / (self.r_divider_ohm + r)
+        return float(v) if v.ndim == 0 else v
+
+    def to_dict(self) -> dict:
+        return asdict(self)

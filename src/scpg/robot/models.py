@@ -1,0 +1,231 @@
+"""The robots: Gymnasium's Ant-v5 quadruped and two project models (hexapod, planar biped).
+
+Each robot is a Gymnasium MuJoCo environment plus a :class:`RobotSpec` that says
+which joints are each leg's hip and lift joints, which geom is its foot, the gait,
+the PD gains and the neural time scale. ``make_base_env`` builds the environment
+with an optional payload on the body and terrain changes (friction, slope), the
+knobs of the adaptation experiment.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium.envs.mujoco import MujocoEnv
+from gymnasium.spaces import Box
+
+from scpg.errors import ConfigError, check_choice, check_number
+from scpg.robot.gait import GAITS, GaitParameters, Leg
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """How the sCPG drives one robot.
+
+    Parameters
+    ----------
+    name : ``quadruped``, ``hexapod`` or ``biped``.
+    gait : key of :data:`~scpg.robot.gait.GAITS`.
+    legs : hip/lift joints, foot geom and joint conventions of every leg.
+    gait_parameters : motor filter and amplitudes (rad).
+    kp : PD stiffness, N m / rad; kd : PD damping, N m s / rad.
+    time_scale : robot seconds per network second (1 = the network runs in the robot's time).
+    timestep_s : physics step, s; frame_skip : physics steps per control step.
+    min_height_m : the body is fallen below this height (m) ...
+    min_upright : ... or when the z component of its up axis falls below this.
+    """
+
+    name: str
+    gait: str
+    legs: tuple[Leg, ...]
+    gait_parameters: GaitParameters
+    kp: float
+    kd: float
+    time_scale: float
+    timestep_s: float
+    frame_skip: int
+    min_height_m: float
+    min_upright: float = 0.3
+    body: str = "torso"
+    notes: str = ""
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def control_dt_s(self) -> float:
+        return self.timestep_s * self.frame_skip
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j for leg in self.legs for j in (leg.hip_joint, leg.lift_joint))
+
+
+# Ant-v5: forward is +x. hip_i rotate about z; ankle_i bend the lower leg down for |angle| up.
+# Leg 1 (+x+y) = LF, 4 (+x-y) = RF, 2 (-x+y) = LH, 3 (-x-y) = RH (checked in docs/model.md).
+_ANT_LEGS = (
+    Leg("LF", "hip_1", "ankle_1", "left_ankle_geom", 0.0, 1.0, -1.0, -1.0),
+    Leg("RF", "hip_4", "ankle_4", "fourth_ankle_geom", 0.0, 1.0, 1.0, -1.0),
+    Leg("LH", "hip_2", "ankle_2", "right_ankle_geom", 0.0, -1.0, -1.0, 1.0),
+    Leg("RH", "hip_3", "ankle_3", "third_ankle_geom", 0.0, -1.0, 1.0, 1.0),
+)
+_HEX_LEGS = tuple(Leg(n, f"hip_{n}", f"lift_{n}", f"foot_{n}", 0.0, 0.0, -1.0 if n[0] == "L" else 1.0, 1.0)
+                  for n in ("L1", "L2", "L3", "R1", "R2", "R3"))
+_BIPED_LEGS = tuple(Leg(n, f"hip_{n}", f"knee_{n}", f"foot_{n}", 0.0, 0.15, 1.0, 1.0) for n in ("L", "R"))
+
+ROBOTS: dict[str, RobotSpec] = {
+    "quadruped": RobotSpec("quadruped", "trot", _ANT_LEGS, GaitParameters(hip_amplitude_rad=0.4, lift_amplitude_rad=0.4),
+                           kp=200.0, kd=20.0, time_scale=2.0, timestep_s=0.005, frame_skip=2, min_height_m=0.26,
+                           notes="Gymnasium MuJoCo Ant-v5 (timestep set to 5 ms, RK4)"),
+    "hexapod": RobotSpec("hexapod", "tripod", _HEX_LEGS, GaitParameters(hip_amplitude_rad=0.35, lift_amplitude_rad=0.5),
+                         kp=4.0, kd=0.08, time_scale=2.0, timestep_s=0.002, frame_skip=5, min_height_m=0.05,
+                         notes="scpg/assets/hexapod.xml"),
+    "biped": RobotSpec("biped", "biped", _BIPED_LEGS, GaitParameters(hip_amplitude_rad=0.35, lift_amplitude_rad=0.8),
+                       kp=60.0, kd=2.0, time_scale=2.0, timestep_s=0.002, frame_skip=5, min_height_m=0.3,
+                       notes="scpg/assets/planar_biped.xml, torso on a planarising boom"),
+}
+
+for _spec in ROBOTS.values():
+    assert set(l.name for l in _spec.legs) == {l for g in GAITS[_spec.gait].values() for l in g}
+
+
+def robot_spec(name: str) -> RobotSpec:
+    return ROBOTS[check_choice("model", name, list(ROBOTS))]
+
+
+def asset_path(filename: str) -> str:
+    return str(resources.files("scpg.robot") / "assets" / filename)
+
+
+class WalkerEnv(MujocoEnv):
+    """A MuJoCo walker from one of the project's MJCF files.
+
+    Observation: ``qpos[2:]`` (the body's x and y excluded) and ``qvel``. Reward: the
+    body's forward (+x) velocity, m/s. Never terminates by itself; the sCPG wrapper
+    applies the robot's fall rule.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"]}
+    xml_file = ""
+
+    def __init__(self, frame_skip: int = 2, reset_noise_scale: float = 0.01, render_mode: str | None = None,
+                 width: int = 480, height: int = 360, **kwargs):
+        self._reset_noise_scale = reset_noise_scale
+        MujocoEnv.__init__(self, asset_path(self.xml_file), frame_skip, observation_space=None,
+                           render_mode=render_mode, width=width, height=height, camera_name="track", **kwargs)
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        n_obs = self.data.qpos.size - self._n_excluded + self.data.qvel.size
+        self.observation_space = Box(-np.inf, np.inf, (n_obs,), np.float64)
+
+    _n_excluded = 2
+
+    def _get_obs(self):
+        return np.concatenate((self.data.qpos.flat[self._n_excluded:], self.data.qvel.flat))
+
+    def step(self, action):
+        x_before = float(self.data.body("torso").xpos[0])
+        self.do_simulation(action, self.frame_skip)
+        x_after = float(self.data.body("torso").xpos[0])
+        velocity = (x_after - x_before) / self.dt
+        obs = self._get_obs()
+        if self.render_mode == "human":
+            self.render()
+        return obs, velocity, False, False, {"x_position": x_after, "x_velocity": velocity}
+
+    def reset_model(self):
+        s = self._reset_noise_scale
+        qpos = self.init_qpos + self.np_random.uniform(-s, s, self.model.nq)
+        qvel = self.init_qvel + s * self.np_random.standard_normal(self.model.nv)
+        if self.model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE:
+            qpos[3:7] = self.init_qpos[3:7]
+        self.set_state(qpos, qvel)
+        return self._get_obs()
+
+
+class HexapodEnv(WalkerEnv):
+    """The project's hexapod (``assets/hexapod.xml``): a free-floating body on six 2-joint legs."""
+
+    xml_file = "hexapod.xml"
+
+
+class PlanarBipedEnv(WalkerEnv):
+    """The project's planar biped (``assets/planar_biped.xml``) on a boom: x/z slides, two 2-joint legs."""
+
+    xml_file = "planar_biped.xml"
+    _n_excluded = 1
+
+
+gym.register(id="scpg/Hexapod-v0", entry_point="scpg.robot.models:HexapodEnv")
+gym.register(id="scpg/PlanarBiped-v0", entry_point="scpg.robot.models:PlanarBipedEnv")
+
+ENV_IDS = {"quadruped": "Ant-v5", "hexapod": "scpg/Hexapod-v0", "biped": "scpg/PlanarBiped-v0"}
+
+
+def make_base_env(model: str, payload_kg: float = 0.0, friction: float | None = None, slope_deg: float = 0.0,
+                  render_mode: str | None = None, width: int = 480, height: int = 360) -> gym.Env:
+    """The Gymnasium environment of a robot, with the spec's physics step and the given conditions.
+
+    ``payload_kg`` (kg) is added to the body's mass; ``friction`` replaces the floor's
+    sliding friction coefficient; ``slope_deg`` tilts gravity so that the robot walks
+    uphill (positive) or downhill along +x.
+    """
+    spec = robot_spec(model)
+    check_number("payload_kg", payload_kg, low=0.0, high=100.0)
+    check_number("slope_deg", slope_deg, low=-30.0, high=30.0)
+    if friction is not None:
+        check_number("friction", friction, low=0.01, high=5.0)
+    kwargs = dict(render_mode=render_mode, width=width, height=height, frame_skip=spec.frame_skip)
+    if model == "quadruped":
+        kwargs.update(terminate_when_unhealthy=False, reset_noise_scale=0.01)
+    env = gym.make(ENV_IDS[model], disable_env_checker=True, **kwargs)
+    base = env.unwrapped
+    base.model.opt.timestep = spec.timestep_s
+    body = mujoco.mj_name2id(base.model, mujoco.mjtObj.mjOBJ_BODY, spec.body)
+    if payload_kg:
+        base.model.body_mass[body] += payload_kg
+    if friction is not None:
+        floor = mujoco.mj_name2id(base.model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        base.model.geom_friction[floor, 0] = friction
+    if slope_deg:
+        g = float(np.linalg.norm(base.model.opt.gravity))
+        a = math.radians(slope_deg)
+        base.model.opt.gravity[:] = (-g * math.sin(a), 0.0, -g * math.cos(a))
+    return env
+
+
+def foot_ids(base_env, spec: RobotSpec) -> np.ndarray:
+    m = base_env.model
+    ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, leg.foot_geom) for leg in spec.legs]
+    if min(ids) < 0:
+        raise ConfigError(f"robot {spec.name!r}: a foot geom is missing from the model")
+    return np.asarray(ids)
+
+
+def foot_forces_n(model, data, feet: np.ndarray, _buf=np.zeros(6)) -> np.ndarray:
+    """Normal contact force (N) on each foot geom from the world (floor, terrain), one value per foot."""
+    out = np.zeros(len(feet))
+    world = model.geom_bodyid
+    for i in range(data.ncon):
+        c = data.contact[i]
+        g1, g2 = c.geom1, c.geom2
+        if world[g1] == 0:
+            other = g2
+        elif world[g2] == 0:
+            other = g1
+        else:
+            continue
+        hit = np.nonzero(feet == other)[0]
+        if hit.size:
+            mujoco.mj_contactForce(model, data, i, _buf)
+            out[hit[0]] += abs(_buf[0])
+    return out
+
+
+def is_fallen(spec: RobotSpec, data, body_id: int) -> bool:
+    """The robot's fall rule: body below ``min_height_m`` or tilted past ``min_upright``."""
+    height = float(data.xpos[body_id][2])
+    upright = float(data.xmat[body_id][8])   # z component of the body's z axis
+    return height < spec.min_height_m or upright < spec.min_upright

@@ -1,4 +1,4 @@
-"""Command line: ``scpg run``, ``scpg compare`` and ``scpg calibrate`` (``python -m scpg`` is the same)."""
+"""Command line: ``scpg run|compare|reproduce|calibrate|robot|robot-adapt|live`` (``python -m scpg`` is the same)."""
 
 from __future__ import annotations
 
@@ -80,6 +80,64 @@ def _parser() -> argparse.ArgumentParser:
                        description="Two-stage seeded search (docs/model.md); writes the result JSON.")
     c.add_argument("--out", type=Path, default=Path("out/calibration.json"), help="result file")
     c.add_argument("--quick", action="store_true", help="tiny search (for tests): 2 seeds, 1.5 s, few candidates")
+
+    w = sub.add_parser("robot", help="closed loop: the sCPG walks a MuJoCo robot, its foot force as the FSR",
+                       description="Walk a robot under the closed-loop sCPG (docs/robots.md). Writes summary.json, "
+                                   "traces.csv, walk.png and walk.mp4 (unless --no-video) into --out.")
+    w.add_argument("--model", default="quadruped", help="quadruped (Gymnasium Ant-v5), hexapod or biped")
+    w.add_argument("--duration-s", type=float, default=10.0, help="robot time in s (default 10)")
+    w.add_argument("--seed", type=int, default=1, help="network and reset-noise seed (default 1)")
+    w.add_argument("--payload-kg", type=float, default=0.0, help="mass added to the body, kg")
+    w.add_argument("--slope-deg", type=float, default=0.0, help="uphill (+) or downhill (-) slope along +x, degrees")
+    w.add_argument("--friction", type=float, default=None, help="floor sliding friction coefficient")
+    w.add_argument("--open-loop-voltage", type=float, default=None, metavar="V",
+                   help="ignore the feet and drive Ref at this sensor voltage (open loop)")
+    w.add_argument("--time-scale", type=float, default=None,
+                   help="robot s per network s (default per robot: 2, see docs/robots.md)")
+    w.add_argument("--sensor-rate-hz", type=float, default=100.0, help="FSR sample rate in Hz (default 100)")
+    w.add_argument("--realtime", action="store_true", help="pace against the wall clock; report missed deadlines")
+    w.add_argument("--no-video", action="store_true", help="skip the video (fastest)")
+    w.add_argument("--gif", action="store_true", help="write walk.gif instead of walk.mp4")
+    w.add_argument("--video-fps", type=float, default=25.0, help="video frames per s of robot time (default 25)")
+    w.add_argument("--width", type=int, default=480, help="video width in pixels")
+    w.add_argument("--height", type=int, default=360, help="video height in pixels")
+    w.add_argument("--out", type=Path, default=Path("out/robot"), help="output folder (default out/robot)")
+    w.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+
+    a = sub.add_parser("robot-adapt", help="CPG frequency under payload/slope/friction, closed vs open loop",
+                       description="For each value of a condition, walk closed-loop and open-loop (Ref fixed at the "
+                                   "nominal closed-loop voltage). Writes adapt.csv, table.md, adapt.png, report.json; "
+                                   "resumes after a kill.")
+    a.add_argument("--model", default="quadruped", help="quadruped, hexapod or biped")
+    a.add_argument("--condition", default="payload", help="payload (kg), slope (deg) or friction")
+    a.add_argument("--values", default=None, help="comma-separated values (default payload 0,1,2,4)")
+    a.add_argument("--seeds", type=int, default=3, help="seeds per value (default 3)")
+    a.add_argument("--seed", type=int, default=1, help="first seed (default 1)")
+    a.add_argument("--duration-s", type=float, default=20.0, help="robot time per walk in s (default 20)")
+    a.add_argument("--out", type=Path, default=Path("out/robot-adapt"), help="output folder")
+    a.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    v = sub.add_parser("live", help="a real FSR on a serial port drives the sCPG in real time; JSON lines out",
+                       description="Read one FSR sample per line from a serial port (ADC counts or volts), run the "
+                                   "sCPG in real time and stream leg phases and CPG frequency as JSON lines on "
+                                   "stdout or UDP. Bad lines are counted and skipped; without valid samples the "
+                                   "controller holds the last value, then falls back to 0 V (docs/robots.md).")
+    v.add_argument("--serial", required=True, metavar="PORT", help="serial device, e.g. /dev/ttyACM0")
+    v.add_argument("--baud", type=int, default=115200, help="baud rate (default 115200)")
+    v.add_argument("--format", default="counts", choices=["counts", "volts"],
+                   help="counts: ADC counts in [0, --adc-full-scale]; volts: 0-5 V (default counts)")
+    v.add_argument("--adc-full-scale", type=int, default=1023, help="ADC count at --adc-ref-v (default 1023, 10 bit)")
+    v.add_argument("--adc-ref-v", type=float, default=5.0, help="ADC reference voltage in V (default 5)")
+    v.add_argument("--gait", default="trot", help="leg groups to report: biped, trot (default) or tripod")
+    v.add_argument("--seed", type=int, default=1, help="network seed")
+    v.add_argument("--time-scale", type=float, default=1.0, help="wall s per network s (default 1: real time)")
+    v.add_argument("--period-ms", type=float, default=10.0, help="control period in ms of wall time (default 10)")
+    v.add_argument("--output-rate-hz", type=float, default=50.0, help="JSON lines per s (default 50)")
+    v.add_argument("--timeout-s", type=float, default=0.5, help="no valid sample for this long: hold (default 0.5)")
+    v.add_argument("--hold-s", type=float, default=1.0, help="hold the last value this long, then fall back (default 1)")
+    v.add_argument("--fallback-v", type=float, default=0.0, help="safe-state sensor voltage in V (default 0)")
+    v.add_argument("--duration-s", type=float, default=None, help="stop after this many s (default: until Ctrl-C)")
+    v.add_argument("--udp", default=None, metavar="HOST:PORT", help="send the JSON lines as UDP datagrams instead")
     return p
 
 
@@ -195,6 +253,59 @@ def _cmd_calibrate(args) -> int:
     return 0
 
 
+def _cmd_robot(args) -> int:
+    from scpg.robot.run import WalkConfig, walk, write_walk
+
+    cfg = WalkConfig(model=args.model, duration_s=args.duration_s, seed=args.seed, payload_kg=args.payload_kg,
+                     friction=args.friction, slope_deg=args.slope_deg, open_loop_voltage_v=args.open_loop_voltage,
+                     time_scale=args.time_scale, sensor_rate_hz=args.sensor_rate_hz, video=not args.no_video,
+                     video_fps=args.video_fps, width=args.width, height=args.height, realtime=args.realtime)
+    summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        f = summary.get("cpg_frequency_hz")
+        line = (f"{cfg.model}: {summary['distance_m']:.2f} m in {summary['duration_s']:g} s "
+                f"({summary['mean_speed_m_s']:.3f} m/s), CPG {f if f is None else round(f, 2)} Hz, "
+                f"{summary['falls']} falls, {summary['real_time_factor']:.1f}x real time")
+        if cfg.realtime:
+            line += f", {summary['realtime']['missed_deadlines']} missed deadlines"
+        print(line + f"; wrote {args.out}/")
+    return 0
+
+
+def _cmd_robot_adapt(args) -> int:
+    from scpg.errors import check_number
+    from scpg.robot.adapt import robot_adapt
+
+    n = check_number("seeds", args.seeds, low=1, high=1000, integer=True)
+    defaults = {"payload": "0,1,2,4", "slope": "0,-5,5", "friction": "1.0,0.5,0.2"}
+    text = args.values or defaults.get(args.condition, "")
+    try:
+        values = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ConfigError(f"values = {text!r} is not a comma-separated list of numbers") from None
+    if not values:
+        raise ConfigError(f"values = {text!r} is empty; allowed: at least one number")
+    report = robot_adapt(args.out, args.model, args.condition, values, tuple(range(args.seed, args.seed + n)),
+                         args.duration_s, progress=not args.no_progress)
+    print((args.out / "table.md").read_text(), end="")
+    print(f"wrote {args.out}/ (slope closed {report['modes']['closed']['slope_hz_per_n']} Hz/N)")
+    return 0
+
+
+def _cmd_live(args) -> int:
+    from scpg.robot.live import LiveConfig, SampleFormat, run_live
+
+    fmt = SampleFormat(args.format, args.adc_full_scale, args.adc_ref_v)
+    cfg = LiveConfig(port=args.serial, baud=args.baud, sample_format=fmt, gait=args.gait, seed=args.seed,
+                     time_scale=args.time_scale, period_ms=args.period_ms, output_rate_hz=args.output_rate_hz,
+                     timeout_s=args.timeout_s, hold_s=args.hold_s, fallback_v=args.fallback_v,
+                     duration_s=args.duration_s, udp=args.udp)
+    run_live(cfg)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -206,6 +317,12 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_compare(args)
         if args.command == "reproduce":
             return _cmd_reproduce(args)
+        if args.command == "robot":
+            return _cmd_robot(args)
+        if args.command == "robot-adapt":
+            return _cmd_robot_adapt(args)
+        if args.command == "live":
+            return _cmd_live(args)
     except ConfigError as err:
         print(f"scpg: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -96,11 +96,11 @@ def study_fingerprint(jobs: Sequence[Job]) -> str:
     return h.hexdigest()[:16]
 
 
-def _chunk_path(out: Path, key: str) -> Path:
+def chunk_path(out: Path, key: str) -> Path:
     return out / "chunks" / (re.sub(r"[^A-Za-z0-9_.=-]+", "_", key) + ".json")
 
 
-def _write_atomic(path: Path, text: str) -> None:
+def write_atomic(path: Path, text: str) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(text)
     os.replace(tmp, path)
@@ -118,7 +118,7 @@ def check_folder(out: Path, name: str, fingerprint: str) -> None:
                               f"({old.get('study')}, fingerprint {old.get('fingerprint')}; this one is "
                               f"{name}, {fingerprint}); allowed: the same configuration, or a new --out")
         return
-    _write_atomic(manifest, json.dumps({"study": name, "fingerprint": fingerprint, "scpg_version": __version__},
+    write_atomic(manifest, json.dumps({"study": name, "fingerprint": fingerprint, "scpg_version": __version__},
                                        indent=1) + "\n")
 
 
@@ -148,7 +148,7 @@ def run_jobs(name: str, jobs: Sequence[Job], out: str | Path, scheduler: str = L
     if len(set(keys)) != len(keys):
         raise ValueError("job keys must be unique")
     check_folder(out, name, study_fingerprint(jobs))
-    pending = [j for j in jobs if not _chunk_path(out, j.key).exists()]
+    pending = [j for j in jobs if not chunk_path(out, j.key).exists()]
     if pending:
         from tqdm import tqdm
 
@@ -156,7 +156,7 @@ def run_jobs(name: str, jobs: Sequence[Job], out: str | Path, scheduler: str = L
                    disable=not progress, leave=False)
 
         def done(job: Job, rows: list[dict]) -> None:
-            _write_atomic(_chunk_path(out, job.key), json.dumps(rows) + "\n")
+            write_atomic(chunk_path(out, job.key), json.dumps(rows) + "\n")
             bar.update(1)
 
         if scheduler == INLINE:
@@ -179,5 +179,5 @@ def run_jobs(name: str, jobs: Sequence[Job], out: str | Path, scheduler: str = L
         bar.close()
     rows = []
     for job in jobs:
-        rows.extend(json.loads(_chunk_path(out, job.key).read_text()))
+        rows.extend(json.loads(chunk_path(out, job.key).read_text()))
     return rows

@@ -30,7 +30,7 @@ from scpg.sensors.schedule import constant
 class LoopTiming:
     """The loop's clocks: ``time_scale`` robot s per network s; ``sensor_rate_hz`` FSR samples per robot s."""
 
-    time_scale: float = 2.0
+    time_scale: float = 1.0
     sensor_rate_hz: float = 100.0
 
     def __post_init__(self) -> None:
@@ -135,11 +135,11 @@ class SCPGController:
     def state(self) -> dict:
         """The controller's outputs now: sensor, Ref rate, drives, phases and online frequency."""
         f = self.motor.frequency_hz()
-        return {"t_s": self.t_s, "network_t_ms": self.network_t_ms, "voltage_v": self.voltage_v,
+        return {"t_s": self.t_s, "network_t_ms": self.network_t_ms, "voltage_v": float(self.voltage_v),
                 "ref_rate_hz": self.ref_rate_hz,
-                "drive": {g: self.motor.drive(g)[0] for g in ("A", "B")},
-                "phase_rad": {g: self.motor.phase_rad(g) for g in ("A", "B")},
-                "swing": {g: self.motor.drive(g)[0] > 0 for g in ("A", "B")},
+                "drive": {g: float(self.motor.drive(g)[0]) for g in ("A", "B")},
+                "phase_rad": {g: float(self.motor.phase_rad(g)) for g in ("A", "B")},
+                "swing": {g: bool(self.motor.drive(g)[0] > 0) for g in ("A", "B")},
                 "cpg_frequency_hz": None if math.isnan(f) else f,
                 "step_frequency_hz": None if math.isnan(f) else f / 2.0 / self.timing.time_scale}
 

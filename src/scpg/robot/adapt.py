@@ -1,0 +1,164 @@
+"""``scpg robot-adapt``: does the CPG frequency follow what the feet feel?
+
+For each value of one condition (payload on the body in kg, slope in degrees or
+floor friction), the robot walks under the closed-loop sCPG and again under an
+open-loop sCPG whose Ref input is fixed at the mean sensor voltage of the
+closed-loop walk at the first value (the nominal condition). Same seeds in both
+modes. Every finished walk is written to ``<out>/chunks/`` at once, so a killed
+study resumes where it stopped; ``manifest.json`` refuses a folder written by
+another configuration.
+
+Writes adapt.csv (one row per walk), table.md (means and sds per value and
+mode), adapt.png (CPG frequency against mean foot force, and walking speed) and
+report.json (the least-squares slope of CPG frequency on foot force per mode).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from scpg.errors import check_choice
+from scpg.experiments.chunks import check_folder, chunk_path, write_atomic
+from scpg.robot.run import WalkConfig, summarize_walk, walk
+
+#: Conditions that can be varied: the ``WalkConfig`` field and its unit.
+CONDITIONS = {"payload": ("payload_kg", "kg"), "slope": ("slope_deg", "deg"), "friction": ("friction", "")}
+ROW_KEYS = ("condition", "value", "mode", "seed", "mean_total_foot_force_n", "mean_voltage_v", "mean_ref_rate_hz",
+            "cpg_frequency_hz", "step_frequency_hz", "alternation", "distance_m", "mean_speed_m_s", "falls",
+            "open_loop_voltage_v")
+
+
+def _row(cfg: WalkConfig, condition: str, value: float, mode: str) -> dict:
+    s = summarize_walk(walk(cfg))
+    row = {"condition": condition, "value": value, "mode": mode}
+    row.update({k: s.get(k) for k in ROW_KEYS if k not in row})
+    return row
+
+
+def _cached(out: Path, key: str, make: Callable[[], dict]) -> dict:
+    path = chunk_path(out, key)
+    if path.exists():
+        return json.loads(path.read_text())
+    row = make()
+    write_atomic(path, json.dumps(row) + "\n")
+    return row
+
+
+def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "payload",
+                values: Sequence[float] = (0.0, 0.5, 1.0, 2.0), seeds: Sequence[int] = (1, 2, 3),
+                duration_s: float = 20.0, progress: bool = False) -> dict:
+    """Run the study (resuming from ``out``) and write its table, figure and report; return the report."""
+    check_choice("condition", condition, list(CONDITIONS))
+    field, unit = CONDITIONS[condition]
+    out = Path(out)
+    base = WalkConfig(model=model, duration_s=duration_s)
+    fingerprint = hashlib.sha256(repr((asdict(base), condition, tuple(values), tuple(seeds))).encode()).hexdigest()[:16]
+    check_folder(out, "robot-adapt", fingerprint)
+    plan = [(v, s) for v in values for s in seeds]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=2 * len(plan), desc="robot-adapt", unit="walk")
+    rows = []
+    for v, s in plan:
+        cfg = replace(base, seed=s, **{field: v})
+        rows.append(_cached(out, f"closed_{field}={v:g}_seed={s}", lambda: _row(cfg, condition, v, "closed")))
+        if bar is not None:
+            bar.update()
+    nominal = [r["mean_voltage_v"] for r in rows if r["value"] == values[0]]
+    v_open = round(float(np.mean(nominal)), 4)
+    for v, s in plan:
+        cfg = replace(base, seed=s, open_loop_voltage_v=v_open, **{field: v})
+        rows.append(_cached(out, f"open_{field}={v:g}_seed={s}", lambda: _row(cfg, condition, v, "open")))
+        if bar is not None:
+            bar.update()
+    if bar is not None:
+        bar.close()
+    with open(out / "adapt.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(ROW_KEYS))
+        w.writeheader()
+        w.writerows(rows)
+    report = {"model": model, "condition": condition, "unit": unit, "values": list(values), "seeds": list(seeds),
+              "duration_s": duration_s, "open_loop_voltage_v": v_open, "modes": {}}
+    for mode in ("closed", "open"):
+        sel = [r for r in rows if r["mode"] == mode]
+        force = np.array([r["mean_total_foot_force_n"] for r in sel])
+        freq = np.array([np.nan if r["cpg_frequency_hz"] is None else r["cpg_frequency_hz"] for r in sel])
+        ok = np.isfinite(freq)
+        slope = float(np.polyfit(force[ok], freq[ok], 1)[0]) if ok.sum() >= 2 and np.ptp(force[ok]) > 0 else None
+        per_value = []
+        for v in values:
+            g = [r for r in sel if r["value"] == v]
+            f = np.array([r["cpg_frequency_hz"] or np.nan for r in g], dtype=float)
+            per_value.append({"value": v,
+                              "foot_force_n": float(np.mean([r["mean_total_foot_force_n"] for r in g])),
+                              "voltage_v": float(np.mean([r["mean_voltage_v"] for r in g])),
+                              "cpg_frequency_hz": float(np.nanmean(f)), "cpg_frequency_sd_hz": float(np.nanstd(f)),
+                              "mean_speed_m_s": float(np.mean([r["mean_speed_m_s"] for r in g])),
+                              "falls": int(sum(r["falls"] for r in g))})
+        report["modes"][mode] = {"slope_hz_per_n": slope, "per_value": per_value}
+    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    (out / "table.md").write_text(_table(report))
+    _figure(report, rows, out / "adapt.png")
+    return report
+
+
+def _table(report: dict) -> str:
+    unit = f" ({report['unit']})" if report["unit"] else ""
+    lines = [f"# {report['model']}: CPG frequency under {report['condition']}",
+             "",
+             f"Seeds {report['seeds']}, {report['duration_s']:g} s of robot time per walk. Open loop: Ref fixed at "
+             f"{report['open_loop_voltage_v']:g} V (the closed loop's mean at {report['values'][0]:g}{unit}).",
+             "",
+             f"| {report['condition']}{unit} | mode | total foot force (N) | sensor (V) | CPG frequency (Hz) "
+             "| speed (m/s) | falls |",
+             "|---|---|---|---|---|---|---|"]
+    for i, v in enumerate(report["values"]):
+        for mode in ("closed", "open"):
+            p = report["modes"][mode]["per_value"][i]
+            lines.append(f"| {v:g} | {mode} | {p['foot_force_n']:.2f} | {p['voltage_v']:.2f} | "
+                         f"{p['cpg_frequency_hz']:.2f} ± {p['cpg_frequency_sd_hz']:.2f} | "
+                         f"{p['mean_speed_m_s']:.3f} | {p['falls']} |")
+    lines.append("")
+    for mode in ("closed", "open"):
+        s = report["modes"][mode]["slope_hz_per_n"]
+        lines.append(f"- {mode} loop: CPG frequency slope on total foot force "
+                     f"{'n/a' if s is None else f'{s:+.4f}'} Hz/N")
+    return "\n".join(lines) + "\n"
+
+
+def _figure(report: dict, rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from scpg.plotting import save_figure
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    styles = {"closed": ("tab:blue", "o", "closed loop (FSR → Ref)"),
+              "open": ("tab:gray", "s", f"open loop (Ref at {report['open_loop_voltage_v']:g} V)")}
+    for mode, (colour, marker, label) in styles.items():
+        sel = [r for r in rows if r["mode"] == mode]
+        ax[0].scatter([r["mean_total_foot_force_n"] for r in sel], [r["cpg_frequency_hz"] for r in sel],
+                      color=colour, marker=marker, alpha=0.35, s=14)
+        pv = report["modes"][mode]["per_value"]
+        ax[0].errorbar([p["foot_force_n"] for p in pv], [p["cpg_frequency_hz"] for p in pv],
+                       yerr=[p["cpg_frequency_sd_hz"] for p in pv], color=colour, marker=marker, label=label)
+        ax[1].plot(report["values"], [p["mean_speed_m_s"] for p in pv], color=colour, marker=marker, label=label)
+    ax[0].set_xlabel("mean total foot force (N)")
+    ax[0].set_ylabel("CPG frequency (Hz, network time)")
+    ax[0].legend(fontsize=8)
+    unit = f" ({report['unit']})" if report["unit"] else ""
+    ax[1].set_xlabel(f"{report['condition']}{unit}")
+    ax[1].set_ylabel("mean forward speed (m/s)")
+    ax[1].axhline(0, color="k", lw=0.5)
+    fig.suptitle(f"{report['model']}: sCPG frequency follows the foot force (closed) or not (open)")
+    save_figure(fig, path)

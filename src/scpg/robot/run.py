@@ -1,0 +1,275 @@
+"""``scpg robot``: one closed-loop walk, recorded, summarised, plotted and filmed.
+
+:func:`walk` runs a robot under the sCPG for ``duration_s`` of robot time and keeps
+per-control-step traces. After a fall it counts the fall, puts the robot back
+(the network keeps running) and goes on, so ``distance_m`` adds up the walking
+before and after. ``realtime=True`` paces the loop against the wall clock and
+counts the control steps that finished after their deadline.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from scpg.analysis.summary import _json_safe, population_bursts, summarize, time_resolved_frequency
+from scpg.errors import check_choice, check_number
+from scpg.robot.env import make_robot_env
+from scpg.robot.models import ROBOTS
+
+#: Network transient excluded from the whole-run CPG frequency, ms of network time.
+TRANSIENT_MS = 300.0
+
+
+@dataclass(frozen=True)
+class WalkConfig:
+    """One closed-loop walk (units in the names). ``open_loop_voltage_v`` fixes the sensor (open loop)."""
+
+    model: str = "quadruped"
+    duration_s: float = 10.0
+    seed: int = 1
+    payload_kg: float = 0.0
+    friction: float | None = None
+    slope_deg: float = 0.0
+    open_loop_voltage_v: float | None = None
+    time_scale: float | None = None
+    sensor_rate_hz: float = 100.0
+    video: bool = False
+    video_fps: float = 25.0
+    width: int = 480
+    height: int = 360
+    realtime: bool = False
+
+    def __post_init__(self) -> None:
+        check_choice("model", self.model, list(ROBOTS))
+        check_number("duration_s", self.duration_s, low=0.05, high=86_400.0)
+        check_number("seed", self.seed, low=0, high=2**32 - 1, integer=True)
+        check_number("video_fps", self.video_fps, low=1.0, high=120.0)
+        check_number("width", self.width, low=16, high=4096, integer=True)
+        check_number("height", self.height, low=16, high=4096, integer=True)
+
+
+@dataclass
+class Walk:
+    """What a walk recorded: traces (one row per control step), the network run, frames and timing."""
+
+    config: WalkConfig
+    traces: dict[str, np.ndarray]
+    network_result: object
+    leg_names: tuple[str, ...]
+    groups: tuple[str, ...]
+    time_scale: float
+    falls: int
+    distance_m: float
+    loop_wall_s: float
+    frames: list = field(default_factory=list)
+    missed_deadlines: int = 0
+    max_lateness_ms: float = 0.0
+
+
+def walk(config: WalkConfig, progress: bool = False) -> Walk:
+    """Run one closed-loop walk and return its recording."""
+    env = make_robot_env(config.model, config.payload_kg, config.friction, config.slope_deg,
+                         render_mode="rgb_array" if config.video else None, width=config.width,
+                         height=config.height, time_scale=config.time_scale, sensor_rate_hz=config.sensor_rate_hz,
+                         seed=config.seed, open_loop_voltage_v=config.open_loop_voltage_v)
+    ctrl = env.controller
+    dt = env.dt
+    n = max(1, int(round(config.duration_s / dt)))
+    n_legs = len(env.robot.legs)
+    tr = {k: np.zeros(n) for k in ("t_s", "x_m", "y_m", "z_m", "voltage_v", "ref_rate_hz", "drive_a", "phase_a_rad")}
+    tr["foot_force_n"] = np.zeros((n, n_legs))
+    tr["lift_q_rad"] = np.zeros((n, n_legs))
+    tr["hip_q_rad"] = np.zeros((n, n_legs))
+    env.reset(seed=config.seed)
+    data = env.unwrapped.data
+    q_lift, q_hip = env._qadr[1::2], env._qadr[0::2]
+    x_offset, falls = 0.0, 0
+    x_start = float(env.body_position()[0])
+    frames, next_frame = [], 0.0
+    missed, lateness = 0, 0.0
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=n, unit="step", desc=f"{config.model} walk", leave=False)
+    t_wall = time.perf_counter()
+    for k in range(n):
+        _, _, terminated, _, info = env.step(None)
+        pos = env.body_position()
+        s = info["scpg"]
+        tr["t_s"][k] = (k + 1) * dt
+        tr["x_m"][k], tr["y_m"][k], tr["z_m"][k] = pos[0] + x_offset - x_start, pos[1], pos[2]
+        tr["voltage_v"][k], tr["ref_rate_hz"][k] = s["voltage_v"], s["ref_rate_hz"]
+        tr["drive_a"][k], tr["phase_a_rad"][k] = s["drive"]["A"], s["phase_rad"]["A"]
+        tr["foot_force_n"][k] = env.foot_forces
+        tr["lift_q_rad"][k] = data.qpos[q_lift]
+        tr["hip_q_rad"][k] = data.qpos[q_hip]
+        if config.video and tr["t_s"][k] >= next_frame:
+            frames.append(env.render())
+            next_frame += 1.0 / config.video_fps
+        if terminated:
+            falls += 1
+            x_offset += float(pos[0])
+            env.reset(seed=config.seed + falls, options={"keep_network": True})
+            x_offset -= float(env.body_position()[0])
+        if config.realtime:
+            late = time.perf_counter() - (t_wall + tr["t_s"][k])
+            if late > 0:
+                if late > dt:
+                    missed += 1
+                lateness = max(lateness, late)
+            else:
+                time.sleep(-late)
+        if bar is not None and k % 200 == 0:
+            bar.update(min(200, n - k))
+    loop_wall = time.perf_counter() - t_wall
+    if bar is not None:
+        bar.close()
+    env.close()
+    return Walk(config, tr, ctrl.result(), tuple(l.name for l in env.robot.legs), ctrl.groups,
+                ctrl.timing.time_scale, falls, float(tr["x_m"][-1]), loop_wall, frames, missed, lateness * 1000.0)
+
+
+def gait_correlations(w: Walk) -> dict[str, float]:
+    """Mean correlation of the measured lift-joint motion within each leg group and across groups.
+
+    Lift joints are compared after multiplying by each leg's lift direction, so a
+    positive value means "raised together". A working gait has within > 0 > across.
+    """
+    spec = ROBOTS[w.config.model]
+    half = len(w.traces["t_s"]) // 4   # skip the first quarter: start-up
+    lift = w.traces["lift_q_rad"][half:] * np.array([leg.lift_direction for leg in spec.legs])
+    c = np.corrcoef(lift.T)
+    within, across = [], []
+    for i in range(len(w.groups)):
+        for j in range(i + 1, len(w.groups)):
+            (within if w.groups[i] == w.groups[j] else across).append(c[i, j])
+    return {"within_group": float(np.mean(within)) if within else float("nan"),
+            "across_groups": float(np.mean(across))}
+
+
+def summarize_walk(w: Walk) -> dict:
+    """Distance (m), mean speed (m/s), CPG frequency (Hz, network time), falls, sensor means, speed factor."""
+    cfg = w.config
+    net = summarize(w.network_result, TRANSIENT_MS)
+    duration = float(w.traces["t_s"][-1])
+    start = len(w.traces["t_s"]) // 10
+    out = {
+        "model": cfg.model, "seed": cfg.seed, "duration_s": duration,
+        "closed_loop": cfg.open_loop_voltage_v is None, "open_loop_voltage_v": cfg.open_loop_voltage_v,
+        "payload_kg": cfg.payload_kg, "friction": cfg.friction, "slope_deg": cfg.slope_deg,
+        "distance_m": w.distance_m, "mean_speed_m_s": w.distance_m / duration,
+        "lateral_drift_m": float(w.traces["y_m"][-1] - w.traces["y_m"][0]),
+        "falls": w.falls,
+        "cpg_frequency_hz": net.get("frequency_hz"),
+        "step_frequency_hz": (net["frequency_hz"] / 2.0 / w.time_scale) if net.get("frequency_hz") else None,
+        "alternation": net.get("alternation"),
+        "time_scale": w.time_scale, "sensor_rate_hz": cfg.sensor_rate_hz,
+        "mean_foot_force_n": float(np.mean(w.traces["foot_force_n"][start:])),
+        "mean_total_foot_force_n": float(np.mean(w.traces["foot_force_n"][start:].sum(axis=1))),
+        "mean_voltage_v": float(np.mean(w.traces["voltage_v"][start:])),
+        "mean_ref_rate_hz": float(np.mean(w.traces["ref_rate_hz"][start:])),
+        "gait": gait_correlations(w),
+        "loop_wall_s": w.loop_wall_s,
+        "real_time_factor": duration / w.loop_wall_s if w.loop_wall_s > 0 else None,
+        "video": cfg.video,
+    }
+    if cfg.realtime:
+        out["realtime"] = {"missed_deadlines": w.missed_deadlines, "max_lateness_ms": w.max_lateness_ms}
+    return _json_safe(out)
+
+
+def _smooth(x: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving mean over ``n`` samples (shorter at the ends)."""
+    if n <= 1 or len(x) < n:
+        return x
+    kernel = np.ones(n)
+    return np.convolve(x, kernel, mode="same") / np.convolve(np.ones_like(x), kernel, mode="same")
+
+
+def plot_walk(w: Walk, path: str | Path) -> Path:
+    """Foot forces, sensor voltage, Ref rate, A/B activity, CPG frequency and forward velocity against robot time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from scpg.analysis.rates import population_rate
+    from scpg.plotting import COLOURS, save_figure
+
+    tr, ts = w.traces, w.time_scale
+    t = tr["t_s"]
+    fig, ax = plt.subplots(6, 1, figsize=(10, 12), sharex=True)
+    for i, name in enumerate(w.leg_names):
+        ax[0].plot(t, tr["foot_force_n"][:, i], lw=0.6, label=f"{name} ({w.groups[i]})")
+    ax[0].set_ylabel("foot force (N)")
+    ax[0].legend(ncol=min(6, len(w.leg_names)), fontsize=7, loc="upper right")
+    ax[1].plot(t, tr["voltage_v"], color="tab:purple", lw=0.8)
+    ax[1].set_ylabel("FSR voltage (V)")
+    ax[1].set_ylim(-0.1, 5.1)
+    ax[2].plot(t, tr["ref_rate_hz"], color=COLOURS["Ref"], lw=0.8)
+    ax[2].set_ylabel("Ref rate (Hz)")
+    spikes = w.network_result.spikes
+    for name in ("A", "B"):
+        c, r = population_rate(spikes.population(name)[0], spikes.size(name), spikes.duration_ms, 1.0, 5.0)
+        ax[3].plot(c * ts / 1000.0, r, color=COLOURS[name], lw=0.7, label=name)
+    ax[3].set_ylabel("rate per cell (Hz)")
+    ax[3].legend(fontsize=7, loc="upper right")
+    freq = time_resolved_frequency(spikes, bursts=population_bursts(spikes))
+    ax[4].plot(freq["window_t_ms"] * ts / 1000.0, freq["window_hz"], color="k", lw=1.0)
+    ax[4].set_ylabel("CPG freq. (Hz,\nnetwork time)")
+    dt = t[1] - t[0] if len(t) > 1 else 1.0
+    vx = np.gradient(tr["x_m"], dt)
+    ax[5].plot(t, _smooth(vx, max(1, int(round(0.5 / dt)))), color="tab:green", lw=1.0)
+    ax[5].axhline(0, color="k", lw=0.5)
+    ax[5].set_ylabel("forward velocity\n(m/s, 0.5 s mean)")
+    ax[5].set_xlabel("robot time (s)")
+    mode = "closed loop" if w.config.open_loop_voltage_v is None else f"open loop at {w.config.open_loop_voltage_v:g} V"
+    ax[0].set_title(f"{w.config.model}, {mode}, payload {w.config.payload_kg:g} kg, seed {w.config.seed}")
+    return save_figure(fig, path)
+
+
+def write_video(frames: list, path: str | Path, fps: float) -> Path:
+    """Frames as MP4 (H.264 through imageio-ffmpeg), or GIF if the suffix says so."""
+    import imageio.v2 as imageio
+
+    path = Path(path)
+    if path.suffix == ".gif":
+        imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
+    else:
+        with imageio.get_writer(path, fps=fps, codec="libx264", quality=6, macro_block_size=8) as writer:
+            for frame in frames:
+                writer.append_data(frame)
+    return path
+
+
+def write_traces(w: Walk, path: str | Path) -> Path:
+    """Per-control-step traces as CSV (robot time in s, forces in N, voltage in V, angles in rad)."""
+    tr = w.traces
+    cols = {k: tr[k] for k in ("t_s", "x_m", "y_m", "z_m", "voltage_v", "ref_rate_hz", "drive_a", "phase_a_rad")}
+    for i, name in enumerate(w.leg_names):
+        cols[f"force_{name}_n"] = tr["foot_force_n"][:, i]
+        cols[f"lift_{name}_rad"] = tr["lift_q_rad"][:, i]
+    header = ",".join(cols)
+    np.savetxt(path, np.column_stack(list(cols.values())), delimiter=",", header=header, comments="", fmt="%.6g")
+    return Path(path)
+
+
+def write_walk(w: Walk, out: str | Path, video_name: str = "walk.mp4") -> dict:
+    """Write summary.json, traces.csv, walk.png and (with frames) the video into ``out``; return the summary."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = summarize_walk(w)
+    files = {"summary": "summary.json", "traces": write_traces(w, out / "traces.csv").name,
+             "plot": plot_walk(w, out / "walk.png").name}
+    if w.frames:
+        files["video"] = write_video(w.frames, out / video_name, w.config.video_fps).name
+    summary["files"] = files
+    summary["config"] = _json_safe({k: v for k, v in asdict(w.config).items()})
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary

@@ -1,0 +1,66 @@
+"""Closed loop in MuJoCo, per robot: the legs alternate in their groups, the body walks forward,
+more load on the feet raises the CPG frequency (and open loop does not), and the Gymnasium API."""
+
+import numpy as np
+import pytest
+
+from scpg.robot.env import make_robot_env
+from scpg.robot.run import WalkConfig, gait_correlations, summarize_walk, walk
+
+pytestmark = pytest.mark.robot
+
+
+@pytest.mark.parametrize("model, min_speed", [("quadruped", 0.1), ("hexapod", 0.08), ("biped", 0.2)])
+def test_each_robot_walks_forward_in_its_gait(model, min_speed):
+    w = walk(WalkConfig(model=model, duration_s=6.0, seed=2))
+    s = summarize_walk(w)
+    # Measured at seed 2: quadruped 0.26, hexapod 0.17, biped 0.40 m/s; the bounds are about half.
+    assert s["falls"] == 0
+    assert s["mean_speed_m_s"] > min_speed
+    assert abs(s["lateral_drift_m"]) < s["distance_m"]       # forward, not sideways
+    g = gait_correlations(w)
+    assert g["across_groups"] < -0.2                  # the two groups alternate
+    if model != "biped":                               # (a biped has one leg per group)
+        assert g["within_group"] > 0.5                 # the legs of a group lift together
+    assert s["alternation"] > 0.8 and 8.0 < s["cpg_frequency_hz"] < 18.0
+
+
+def test_payload_raises_the_cpg_frequency_in_closed_loop_only():
+    def freq(payload, open_loop=None):
+        s = summarize_walk(walk(WalkConfig("quadruped", 12.0, seed=1, payload_kg=payload,
+                                           open_loop_voltage_v=open_loop)))
+        return s["cpg_frequency_hz"], s["mean_total_foot_force_n"], s["mean_speed_m_s"]
+
+    f0, force0, _ = freq(0.0)
+    f4, force4, speed4 = freq(4.0)
+    assert force4 > 3 * force0                # 0.9 kg robot + 4 kg: the feet feel it
+    assert f4 > f0 + 0.8                      # measured 11.05 -> 13.16 Hz (sd over seeds <= 0.4 Hz)
+    assert speed4 > 0.05                      # still walks forward under the payload
+    o0, _, _ = freq(0.0, open_loop=0.75)
+    o4, _, _ = freq(4.0, open_loop=0.75)
+    assert o0 == o4                           # the open-loop network never sees the feet
+
+
+def test_gymnasium_interface_and_residual_action():
+    env = make_robot_env("hexapod", seed=1)
+    obs, info = env.reset(seed=3)
+    assert obs.shape == env.observation_space.shape
+    assert env.action_space.shape == (12,)
+    out = env.step(None)
+    assert len(out) == 5
+    obs, reward, terminated, truncated, info = out
+    assert obs.shape == env.observation_space.shape and isinstance(reward, float)
+    assert set(info["scpg"]) >= {"voltage_v", "ref_rate_hz", "phase_rad", "cpg_frequency_hz", "foot_forces_n"}
+    base_targets = env.targets.copy()
+    env.step(np.full(12, 0.1))
+    assert np.allclose(env.targets - 0.1, env.controller._targets)
+    # Same seeds, same trajectory.
+    a = make_robot_env("biped", seed=4)
+    b = make_robot_env("biped", seed=4)
+    a.reset(seed=0)
+    b.reset(seed=0)
+    for _ in range(100):
+        oa = a.step(None)[0]
+        ob = b.step(None)[0]
+    assert np.array_equal(oa, ob)
+    assert base_targets.shape == (12,)

@@ -1,0 +1,72 @@
+"""The controller alone: the FSR -> Ref chain, more foot force -> faster CPG, determinism, open loop."""
+
+import numpy as np
+import pytest
+
+from scpg.analysis.summary import summarize
+from scpg.robot.controller import SCPGController, gait_legs
+from scpg.robot.fsr import FSRModel
+from scpg.sensors.mapping import SensorMapping
+
+
+def drive(ctrl, forces, seconds, dt_s=0.01):
+    for _ in range(int(round(seconds / dt_s))):
+        ctrl.step(np.asarray(forces, dtype=float), dt_s)
+    return ctrl
+
+
+def test_sensor_chain_force_to_voltage_to_rate():
+    fsr, mapping = FSRModel(), SensorMapping()
+    ctrl = SCPGController(gait_legs("trot"), "trot", fsr=fsr, mapping=mapping, sensor_feet=("LF", "RH"))
+    drive(ctrl, [3.0, 0.0, 9.0, 0.0], 0.05)   # legs in GAITS order: LF, RH, RF, LH
+    order = [leg.name for leg in ctrl.legs]
+    forces = dict(zip(order, [3.0, 0.0, 9.0, 0.0]))
+    expected_v = np.mean([fsr.voltage_v(forces["LF"]), fsr.voltage_v(forces["RH"])])
+    assert ctrl.voltage_v == pytest.approx(expected_v)
+    assert ctrl.ref_rate_hz == pytest.approx(mapping.rate_hz(expected_v))
+
+
+def test_more_foot_force_raises_the_cpg_frequency():
+    # 8 s of network time at time_scale 1; light (2 N) vs heavy (40 N) feet on the same seed.
+    freqs = {}
+    for force in (2.0, 40.0):
+        ctrl = drive(SCPGController(gait_legs("trot"), "trot", seed=3), [force] * 4, 8.0)
+        freqs[force] = summarize(ctrl.result(), 300.0)["frequency_hz"]
+    # Measured 12.7 Hz (2.0 V) vs 14.8 Hz (4.6 V); the sd over seeds is < 0.5 Hz, so a 1 Hz margin is safe.
+    assert freqs[40.0] > freqs[2.0] + 1.0
+
+
+def test_same_seed_same_spikes_and_open_loop_ignores_the_feet():
+    def spikes(forces, open_loop=None):
+        c = drive(SCPGController(gait_legs("biped"), "biped", seed=5, open_loop_voltage_v=open_loop), forces, 2.0)
+        s = c.result().spikes
+        return s.times_ms, s.senders
+
+    t1, s1 = spikes([5.0, 5.0])
+    t2, s2 = spikes([5.0, 5.0])
+    assert np.array_equal(t1, t2) and np.array_equal(s1, s2)
+    o1 = spikes([0.0, 0.0], open_loop=2.0)
+    o2 = spikes([50.0, 50.0], open_loop=2.0)
+    assert np.array_equal(o1[0], o2[0]) and np.array_equal(o1[1], o2[1])
+
+
+def test_time_scale_slows_the_network_clock():
+    ctrl = SCPGController(gait_legs("trot"), "trot")
+    from scpg.robot.controller import LoopTiming
+    slow = SCPGController(gait_legs("trot"), "trot", timing=LoopTiming(time_scale=4.0))
+    drive(ctrl, [1.0] * 4, 1.0)
+    drive(slow, [1.0] * 4, 1.0)
+    assert ctrl.network_t_ms == pytest.approx(1000.0)
+    assert slow.network_t_ms == pytest.approx(250.0)
+
+
+def test_bad_sensor_feet_and_voltage_are_named():
+    from scpg.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="sensor_feet entry 'XX' is not a leg"):
+        SCPGController(gait_legs("trot"), "trot", sensor_feet=("XX",))
+    with pytest.raises(ConfigError, match=r"open_loop_voltage_v = 7.0 V is out of range"):
+        SCPGController(gait_legs("trot"), "trot", open_loop_voltage_v=7.0)
+    ctrl = SCPGController(gait_legs("trot"), "trot")
+    with pytest.raises(ConfigError, match=r"sensor voltage = -1.0 V is out of range; allowed: \[0, 5\] V"):
+        ctrl.step(None, 0.01, voltage_v=-1.0)

@@ -1,0 +1,46 @@
+"""The FSR model: force (N) -> voltage (V) is 0 at rest, monotonic, saturating, and the divider arithmetic."""
+
+import numpy as np
+import pytest
+
+from scpg.errors import ConfigError
+from scpg.robot.fsr import FSRModel
+
+
+def test_divider_arithmetic_at_known_points():
+    fsr = FSRModel(supply_v=5.0, r_divider_ohm=3300.0, r_at_1n_ohm=10_000.0, exponent=1.0)
+    # R(F) = 10 kOhm / F; V = 5 * 3.3 / (3.3 + 10 / F) kOhm.
+    assert fsr.resistance_ohm(2.0) == pytest.approx(5000.0)
+    assert fsr.voltage_v(2.0) == pytest.approx(5.0 * 3300 / (3300 + 5000))
+    # Half scale where R(F) equals the divider resistor: F = 10 / 3.3 N.
+    assert fsr.voltage_v(10_000 / 3300) == pytest.approx(2.5)
+
+
+def test_zero_at_rest_monotonic_and_saturating():
+    fsr = FSRModel()
+    f = np.linspace(0.0, 500.0, 2001)
+    v = fsr.voltage_v(f)
+    assert v[0] < 0.01                      # open FSR: 10 MOhm against 3.3 kOhm
+    assert np.all(np.diff(v) >= 0)
+    assert v[-1] > 4.9 and v.max() <= fsr.supply_v
+    # Saturation: the last 100 N add far less voltage than the first 10 N.
+    assert v[-1] - fsr.voltage_v(400.0) < 0.05 * (fsr.voltage_v(10.0) - v[0])
+
+
+def test_below_activation_the_fsr_is_open():
+    fsr = FSRModel(activation_force_n=0.2)
+    assert fsr.resistance_ohm(0.19) == fsr.r_open_ohm
+    assert fsr.resistance_ohm(0.21) < fsr.r_open_ohm
+
+
+@pytest.mark.parametrize("force", [-0.1, float("nan"), float("inf")])
+def test_invalid_force_names_field_and_value(force):
+    with pytest.raises(ConfigError, match=r"foot force = .* N is invalid; allowed: a finite force >= 0 N"):
+        FSRModel().voltage_v(np.array([1.0, force]))
+
+
+def test_invalid_parameters_name_the_field():
+    with pytest.raises(ConfigError, match=r"fsr.supply_v = 12"):
+        FSRModel(supply_v=12.0)
+    with pytest.raises(ConfigError, match=r"fsr.exponent"):
+        FSRModel(exponent=0.0)

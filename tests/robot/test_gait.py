@@ -1,0 +1,83 @@
+"""Gait mapping: A/B spikes -> group drives, hip ramps, phases, online frequency, joint targets."""
+
+import math
+
+import numpy as np
+import pytest
+
+from scpg.errors import ConfigError
+from scpg.robot.gait import GAITS, GaitParameters, Leg, MotorFilter, group_of, joint_targets
+
+N = 100
+DT = 1.0
+
+
+def alternating_counts(period_ms: float, cycles: int, spikes_per_step: int = 3):
+    """A bursts in the first half of each period, B in the second (counts per 1 ms step)."""
+    t = np.arange(int(period_ms * cycles))
+    a_on = (t % period_ms) < period_ms / 2
+    return np.where(a_on, spikes_per_step, 0), np.where(a_on, 0, spikes_per_step)
+
+
+def test_groups_are_the_stated_gaits():
+    assert GAITS["biped"] == {"A": ("L",), "B": ("R",)}
+    assert set(GAITS["trot"]["A"]) == {"LF", "RH"} and set(GAITS["trot"]["B"]) == {"RF", "LH"}
+    assert set(GAITS["tripod"]["A"]) == {"L1", "R2", "L3"} and set(GAITS["tripod"]["B"]) == {"R1", "L2", "R3"}
+    assert group_of("trot", "RH") == "A"
+    with pytest.raises(ConfigError, match="leg = 'X' is not in gait 'trot'"):
+        group_of("trot", "X")
+
+
+def test_drive_follows_the_active_population():
+    m = MotorFilter(GaitParameters(), N, N, DT)
+    ca, cb = alternating_counts(160.0, 1)
+    m.update(ca[:80], cb[:80])          # end of A's half: A's group swings
+    assert m.drive("A")[0] > 0.8 and m.drive("B")[0] < -0.8
+    m.update(ca[80:], cb[80:])          # end of B's half
+    assert m.drive("A")[0] < -0.8
+    silent = MotorFilter(GaitParameters(), N, N, DT)
+    silent.update(np.zeros(50), np.zeros(50))
+    assert silent.drive("A") == (0.0, 0.0)   # rate_floor_hz: silence is no command
+
+
+def test_online_frequency_counts_bursts_of_a_and_b():
+    period = 160.0   # ms: one A and one B burst -> 12.5 bursts per s
+    m = MotorFilter(GaitParameters(), N, N, DT)
+    m.update(*alternating_counts(period, 6))
+    assert m.frequency_hz() == pytest.approx(2000.0 / period, rel=0.02)
+
+
+def test_phase_advances_through_one_cycle():
+    period = 160.0
+    m = MotorFilter(GaitParameters(tau_hip_ms=period / 4), N, N, DT)
+    ca, cb = alternating_counts(period, 5)
+    m.update(ca[: int(4 * period)], cb[: int(4 * period)])
+    phases = []
+    for a, b in zip(ca[int(4 * period):], cb[int(4 * period):]):
+        m.update([a], [b])
+        phases.append(m.phase_rad("A"))
+    unwrapped = np.unwrap(phases)
+    assert unwrapped[-1] - unwrapped[0] == pytest.approx(2 * math.pi, abs=0.6)   # one turn per cycle
+    assert np.all(np.diff(unwrapped) > -0.05)                                     # never runs backwards
+    # B's phase is A's plus half a turn (anti-phase groups).
+    assert (m.phase_rad("B") - m.phase_rad("A")) % (2 * math.pi) == pytest.approx(math.pi, abs=0.3)
+
+
+def test_joint_targets_swing_one_group_and_stand_the_other():
+    legs = (Leg("LF", "h1", "l1", "f1", hip_zero=0.1, lift_zero=1.0, hip_direction=-1.0, lift_direction=-1.0),
+            Leg("RF", "h2", "l2", "f2", hip_zero=0.0, lift_zero=-1.0, hip_direction=1.0, lift_direction=1.0))
+    params = GaitParameters(hip_amplitude_rad=0.3, lift_amplitude_rad=0.5)
+    m = MotorFilter(params, N, N, DT)
+    ca, cb = alternating_counts(160.0, 1)
+    m.update(ca[:80], cb[:80])             # A active
+    targets = joint_targets(legs, ("A", "B"), params, m)
+    u, v = m.drive("A")
+    assert targets[0] == pytest.approx(0.1 - 0.3 * v)         # LF hip moves forward (direction -1)
+    assert targets[1] == pytest.approx(1.0 - 0.5 * u)         # LF lifted: towards its lift direction
+    assert targets[3] == pytest.approx(-1.0)                  # RF (group B) stays at its stance angle
+    assert v > 0.5
+
+
+def test_parameters_are_validated():
+    with pytest.raises(ConfigError, match="gait.hip_amplitude_rad = 4"):
+        GaitParameters(hip_amplitude_rad=4.0)

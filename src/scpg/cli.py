@@ -275,9 +275,10 @@ def _cmd_robot(args) -> int:
 
 
 def _cmd_robot_adapt(args) -> int:
-    from scpg.errors import check_number
-    from scpg.robot.adapt import robot_adapt
+    from scpg.errors import check_choice, check_number
+    from scpg.robot.adapt import CONDITIONS, robot_adapt
 
+    check_choice("condition", args.condition, list(CONDITIONS))
     n = check_number("seeds", args.seeds, low=1, high=1000, integer=True)
     defaults = {"payload": "0,1,2,4", "slope": "0,-5,5", "friction": "1.0,0.5,0.2"}
     text = args.values or defaults.get(args.condition, "")

@@ -38,6 +38,16 @@ def test_readme_cli_example_runs(line, tmp_path, capsys):
     elif argv[0] == "compare":
         record = json.loads((out / "compare.json").read_text())
         assert all(a["identical"] for a in record["agreement"].values())  # native and Brian 2 agree exactly
+    elif argv[0] == "robot":
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["mean_speed_m_s"] > 0 and summary["falls"] == 0      # it walks forward
+        assert summary["duration_s"] == pytest.approx(float(argv[argv.index("--duration-s") + 1]), abs=0.01)
+        assert (out / "walk.png").exists() and (out / "traces.csv").exists()
+    elif argv[0] == "robot-adapt":
+        report = json.loads((out / "report.json").read_text())
+        assert report["modes"]["closed"]["slope_hz_per_n"] > 0        # closed loop follows the load
+        assert report["modes"]["open"]["slope_hz_per_n"] == 0         # open loop cannot
+        assert all(p["mean_speed_m_s"] > 0 for p in report["modes"]["closed"]["per_value"])
     elif argv[0] == "reproduce":
         report = json.loads((out / "report.json").read_text())
         assert report and all(r["n"] > 0 for r in report)
@@ -45,11 +55,16 @@ def test_readme_cli_example_runs(line, tmp_path, capsys):
         assert "parameters" in json.loads(out.read_text())
 
 
-def test_readme_python_example_runs(capsys):
-    (block,) = readme_blocks("python")
+@pytest.mark.parametrize("index", [0, 1])
+def test_readme_python_examples_run(index, capsys):
+    block = readme_blocks("python")[index]
     exec(compile(block, "README.md", "exec"), {})
     printed = capsys.readouterr().out
-    assert "Hz;" in printed
+    if index == 0:
+        assert "Hz;" in printed
+    else:
+        distance, flag = printed.split("m;")
+        assert float(distance) > 0.1 and flag.strip() == "True"   # walked forward, the feet drive Ref
 
 
 def test_run_writes_outputs_and_json_summary(tmp_path, capsys):

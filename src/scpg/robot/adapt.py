@@ -92,7 +92,9 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
         force = np.array([r["mean_total_foot_force_n"] for r in sel])
         freq = np.array([np.nan if r["cpg_frequency_hz"] is None else r["cpg_frequency_hz"] for r in sel])
         ok = np.isfinite(freq)
-        slope = float(np.polyfit(force[ok], freq[ok], 1)[0]) if ok.sum() >= 2 and np.ptp(force[ok]) > 0 else None
+        slope = None
+        if ok.sum() >= 2 and np.ptp(force[ok]) > 0:
+            slope = round(float(np.polyfit(force[ok], freq[ok], 1)[0]), 9) + 0.0   # + 0.0: no "-0"
         per_value = []
         for v in values:
             g = [r for r in sel if r["value"] == v]

@@ -89,6 +89,11 @@ class SCPGController:
         self._events: list[tuple[np.ndarray, np.ndarray]] = []
         self._targets = joint_targets(self.legs, self.groups, self.params, self.motor)
 
+    def warm_up(self) -> None:
+        """Load the compiled kernels on a throwaway session, so that a real-time loop starts on time."""
+        NativeSession(self.network, [self.seed], connections=self.session.connections,
+                      mapping=self.mapping).advance(2)
+
     @property
     def network_t_ms(self) -> float:
         return self.steps_done * self.network.dt

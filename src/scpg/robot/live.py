@@ -224,7 +224,7 @@ class _Port:
             data = self.serial.read(self.serial.in_waiting or 1)
         except (serial.SerialException, OSError) as exc:
             self.disconnects += 1
-            self.log(f"serial port lost ({exc.__class__.__name__}); reopening every {self.cfg.reconnect_s:g} s")
+            self.log(f"serial port lost ({exc.__class__.__name__}: {exc}); reopening every {self.cfg.reconnect_s:g} s")
             try:
                 self.serial.close()
             except Exception:   # the device is gone; closing may fail too

@@ -92,6 +92,10 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
     x_offset, falls = 0.0, 0
     x_start = float(env.body_position()[0])
     frames, next_frame = [], 0.0
+    if config.video:                      # frame 0; also opens the GL context before the clock starts
+        frames.append(env.render())
+        next_frame = 1.0 / config.video_fps
+    ctrl.warm_up()
     missed, lateness = 0, 0.0
     bar = None
     if progress:

@@ -1,0 +1,144 @@
+"""``scpg live`` end to end over a pseudo-terminal pair standing in for the microcontroller:
+garbage, partial and out-of-range lines are counted and skipped, the safe state holds then falls
+back to 0 V when samples stop, and a disconnect is survived. Plus the parsing and watchdog units."""
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from scpg.cli import main
+from scpg.robot.live import LineReader, SafeState, SampleFormat
+
+pytestmark = pytest.mark.hardware
+
+
+class Live:
+    """``scpg live`` in a subprocess whose stdout and stderr are drained continuously (a full pipe would stall it)."""
+
+    def __init__(self, port, *extra):
+        cmd = [sys.executable, "-m", "scpg", "live", "--serial", port, "--baud", "115200", *extra]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        self.out, self.err = bytearray(), bytearray()
+        self._threads = [threading.Thread(target=self._drain, args=(f, buf), daemon=True)
+                         for f, buf in ((self.proc.stdout, self.out), (self.proc.stderr, self.err))]
+        for t in self._threads:
+            t.start()
+        deadline = time.monotonic() + 60
+        while b"opened" not in self.err:      # the port is open (and its input flushed): start sending
+            assert time.monotonic() < deadline and self.proc.poll() is None, self.err.decode()
+            time.sleep(0.02)
+
+    @staticmethod
+    def _drain(f, buf):
+        for chunk in iter(lambda: f.read1(4096), b""):
+            buf.extend(chunk)
+
+    def wait(self):
+        self.proc.wait(timeout=60)
+        for t in self._threads:
+            t.join(timeout=10)
+        return self.proc.returncode, bytes(self.out), bytes(self.err)
+
+
+def _send(fd, lines, gap_s=0.02):
+    for line in lines:
+        os.write(fd, line)
+        time.sleep(gap_s)
+
+
+def test_live_over_a_pty_with_garbage_timeout_and_disconnect():
+    master, slave = os.openpty()
+    live = Live(os.ttyname(slave), "--duration-s", "5.5", "--timeout-s", "0.4", "--hold-s", "0.5",
+                       "--output-rate-hz", "50")
+    _send(master, [b"x12\n"])                                     # first fragment after connect: partial
+    _send(master, [b"800\n"] * 10)
+    _send(master, [b"hello\n", b"\xff\xfe\n", b"1.5.2\n",          # garbage
+                   b"2000\n", b"-3\n", b"nan\n"])                 # out of range (full scale 1023)
+    _send(master, [b"800\n"] * 10)
+    time.sleep(1.3)                                                # silence: hold, then fallback
+    _send(master, [b"900\n"] * 10)                                 # sensor back
+    os.write(master, b"51")                                        # unterminated, then the board goes away
+    time.sleep(0.05)
+    os.close(master)
+    rc, out, err = live.wait()
+    os.close(slave)
+    assert rc == 0, err.decode()
+    records = [json.loads(line) for line in out.decode().splitlines()]
+    last = records[-1]
+    assert last["counts"] == {"valid": 30, "garbage": 3, "out_of_range": 3, "partial": 2}
+    assert last["disconnects"] >= 1
+    states = [r["state"] for r in records]
+    runs = [s for i, s in enumerate(states) if i == 0 or s != states[i - 1]]
+    assert runs == ["waiting", "ok", "hold", "fallback", "ok", "hold", "fallback"]
+    v800, v900 = 800 / 1023 * 5.0, 900 / 1023 * 5.0
+    assert {round(r["voltage_v"], 6) for r in records if r["state"] == "hold"} == {round(v800, 6), round(v900, 6)}
+    assert {r["voltage_v"] for r in records if r["state"] in ("fallback", "waiting")} == {0.0}
+    assert all(abs(r["ref_rate_hz"] - 171.0 * r["voltage_v"] / 5.0) < 1e-9 for r in records)
+    assert {"LF", "RF", "LH", "RH"} == set(last["legs"]) and last["legs"]["LF"]["group"] == "A"
+    assert last["cpg_frequency_hz"] is not None and 5.0 < last["cpg_frequency_hz"] < 20.0
+    text = err.decode()
+    assert "holding the last valid value 3.910 V" in text and "safe state, Ref driven at 0 V" in text
+    assert "serial port lost" in text
+
+
+def test_live_streams_json_over_udp():
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", 0))
+    rx.settimeout(30)
+    master, slave = os.openpty()
+    live = Live(os.ttyname(slave), "--format", "volts", "--duration-s", "1.0", "--output-rate-hz", "20",
+                     "--udp", f"127.0.0.1:{rx.getsockname()[1]}")
+    _send(master, [b"2.5\r\n"] * 20)
+    rc, out, err = live.wait()
+    got = [json.loads(rx.recv(65536)) for _ in range(20)]
+    os.close(master)
+    os.close(slave)
+    assert rc == 0, err.decode()
+    assert out == b""                                  # the records went to UDP, not stdout
+    assert [r["t_s"] for r in got] == sorted(r["t_s"] for r in got)
+    assert any(r["state"] == "ok" and r["voltage_v"] == 2.5 for r in got)
+
+
+def test_missing_port_is_a_clear_error(capsys):
+    assert main(["live", "--serial", "/dev/scpg-no-such-port", "--duration-s", "0.1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "serial port = '/dev/scpg-no-such-port' cannot be opened" in err[0]
+
+
+@pytest.mark.parametrize("kind, line, expected", [
+    ("counts", b"0", ("valid", 0.0)), ("counts", b"1023", ("valid", 5.0)), ("counts", b" 512 ", ("valid", 512 / 1023 * 5)),
+    ("counts", b"1024", ("out_of_range", None)), ("counts", b"-1", ("out_of_range", None)),
+    ("counts", b"inf", ("out_of_range", None)), ("counts", b"12ab", ("garbage", None)), ("counts", b"", ("garbage", None)),
+    ("volts", b"4.99", ("valid", 4.99)), ("volts", b"5.01", ("out_of_range", None)),
+])
+def test_sample_parsing(kind, line, expected):
+    got = SampleFormat(kind).parse(line)
+    assert got[0] == expected[0] and (got[1] == pytest.approx(expected[1]) if expected[1] is not None else got[1] is None)
+
+
+def test_line_reader_keeps_tails_and_counts_partials():
+    r = LineReader()
+    assert r.feed(b"3\n4") == [b"3"]      # '3' parses as a number: kept even though it is the first line
+    assert r.feed(b"5\n") == [b"45"]
+    r.disconnected()
+    assert r.feed(b"ab\n6\n") == [b"6"] and r.partial == 1   # first fragment after a reconnect
+    r.feed(b"7" * 100)                                        # a line that never ends
+    assert r.partial == 2
+
+
+def test_safe_state_holds_then_falls_back():
+    s = SafeState(timeout_s=0.5, hold_s=1.0, fallback_v=0.0)
+    assert s.update(0.0) == ("waiting", 0.0)
+    s.sample(0.1, 3.0)
+    assert s.update(0.5) == ("ok", 3.0)
+    assert s.update(0.7) == ("hold", 3.0)
+    assert s.update(1.7) == ("fallback", 0.0)
+    s.sample(2.0, 1.0)
+    assert s.update(2.0) == ("ok", 1.0)
+    assert [b for _, _, b in s.transitions] == ["ok", "hold", "fallback", "ok"]

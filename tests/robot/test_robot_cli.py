@@ -1,0 +1,91 @@
+"""``scpg robot`` and ``scpg robot-adapt`` from the command line: video, real-time mode, resume, bad input."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from scpg.cli import main
+
+pytestmark = pytest.mark.robot
+
+
+def _can_render() -> str | None:
+    code = ("import scpg.robot, gymnasium as g; e = g.make('Ant-v5', render_mode='rgb_array', width=64, height=48); "
+            "e.reset(seed=0); assert e.render().shape == (48, 64, 3)")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    return None if p.returncode == 0 else p.stderr.strip().splitlines()[-1]
+
+
+RENDER_ERROR = _can_render()
+needs_gl = pytest.mark.skipif(RENDER_ERROR is not None,
+                              reason=f"no headless OpenGL (MUJOCO_GL=egl needs libEGL + Mesa): {RENDER_ERROR}")
+
+
+@needs_gl
+@pytest.mark.parametrize("fmt", ["mp4", "gif"])
+def test_video_has_one_frame_per_period_and_shows_the_robot(fmt, tmp_path):
+    import imageio.v2 as imageio
+
+    argv = ["robot", "--model", "biped", "--duration-s", "1.2", "--video-fps", "10", "--width", "96", "--height",
+            "64", "--out", str(tmp_path)] + (["--gif"] if fmt == "gif" else [])
+    assert main(argv) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    frames = [f for f in imageio.get_reader(tmp_path / summary["files"]["video"]).iter_data()]
+    assert summary["files"]["video"] == f"walk.{fmt}"
+    assert len(frames) == 13                                   # t = 0, 0.1, ..., 1.2 s
+    assert frames[0].shape[:2] == (64, 96)
+    assert np.std(np.asarray(frames[-1], dtype=float)) > 5     # a rendered scene, not a blank image
+
+
+def test_realtime_mode_paces_the_loop_and_reports_deadlines(tmp_path, capsys):
+    assert main(["robot", "--model", "hexapod", "--duration-s", "1.0", "--realtime", "--no-video", "--json",
+                 "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["loop_wall_s"] >= 0.99                       # paced: never faster than the wall clock
+    assert summary["real_time_factor"] <= 1.01
+    rt = summary["realtime"]
+    assert rt["missed_deadlines"] >= 0 and rt["max_lateness_ms"] >= 0
+    assert summary["realtime"]["missed_deadlines"] <= 125       # at most every one of the 125 control steps
+
+
+def test_headless_run_is_much_faster_than_real_time(tmp_path, capsys):
+    # The speed itself is measured in benchmarks/bench_robot.py; here only that the loop is not paced.
+    assert main(["robot", "--model", "biped", "--duration-s", "4", "--no-video", "--json", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert "realtime" not in summary and summary["real_time_factor"] > 2
+
+
+def test_robot_adapt_resumes_after_losing_walks(tmp_path):
+    argv = ["robot-adapt", "--model", "biped", "--values", "0,2", "--seeds", "1", "--duration-s", "2",
+            "--no-progress", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    chunks = sorted((tmp_path / "chunks").glob("*.json"))
+    assert len(chunks) == 4
+    table = (tmp_path / "adapt.csv").read_text()
+    mtimes = {c.name: c.stat().st_mtime_ns for c in chunks}
+    chunks[0].unlink()                                          # as if killed before this walk finished
+    assert main(argv) == 0
+    again = {c.name: c.stat().st_mtime_ns for c in sorted((tmp_path / "chunks").glob("*.json"))}
+    assert set(again) == set(mtimes)
+    assert [n for n in again if again[n] != mtimes[n]] == [chunks[0].name]   # only the lost walk ran again
+    assert (tmp_path / "adapt.csv").read_text() == table                     # and it ran to the same numbers
+    # A different configuration is refused, not mixed in.
+    assert main(argv[:-2] + ["--duration-s", "3", "--out", str(tmp_path)]) == 2
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["robot", "--model", "spider"], "model = 'spider' is not allowed; allowed: 'quadruped', 'hexapod', 'biped'"),
+    (["robot", "--payload-kg", "-1"], "payload_kg = -1.0 is out of range"),
+    (["robot", "--duration-s", "0"], "duration_s = 0.0 is out of range"),
+    (["robot", "--open-loop-voltage", "6"], "open_loop_voltage_v = 6.0 V is out of range; allowed: [0, 5] V"),
+    (["robot-adapt", "--condition", "wind"], "condition = 'wind' is not allowed"),
+    (["robot-adapt", "--values", "0,heavy"], "values = '0,heavy' is not a comma-separated list of numbers"),
+])
+def test_bad_robot_input_exits_2_with_one_line(argv, needle, tmp_path, capsys):
+    assert main(argv + ["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err

@@ -23,6 +23,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_engine.py
 	$(PY) benchmarks/bench_backends.py
 	$(PY) benchmarks/bench_study.py
+	$(PY) benchmarks/bench_robot.py
 
 reproduce: $(STAMP)
 	$(PY) -m scpg reproduce all --out out/reproduce

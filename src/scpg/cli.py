@@ -95,6 +95,9 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--time-scale", type=float, default=None,
                    help="robot s per network s (default per robot: 2, see docs/robots.md)")
     w.add_argument("--sensor-rate-hz", type=float, default=100.0, help="FSR sample rate in Hz (default 100)")
+    w.add_argument("--sensor-feet", default=None,
+                   help="comma-separated legs whose FSR voltages are averaged into Ref (default: all legs)")
+    w.add_argument("--backend", default="native", help="network simulator: native (default), brian2, brian2-cython")
     w.add_argument("--realtime", action="store_true", help="pace against the wall clock; report missed deadlines")
     w.add_argument("--no-video", action="store_true", help="skip the video (fastest)")
     w.add_argument("--gif", action="store_true", help="write walk.gif instead of walk.mp4")
@@ -259,7 +262,9 @@ def _cmd_robot(args) -> int:
     cfg = WalkConfig(model=args.model, duration_s=args.duration_s, seed=args.seed, payload_kg=args.payload_kg,
                      friction=args.friction, slope_deg=args.slope_deg, open_loop_voltage_v=args.open_loop_voltage,
                      time_scale=args.time_scale, sensor_rate_hz=args.sensor_rate_hz, video=not args.no_video,
-                     video_fps=args.video_fps, width=args.width, height=args.height, realtime=args.realtime)
+                     video_fps=args.video_fps, width=args.width, height=args.height, realtime=args.realtime,
+                     backend=args.backend,
+                     sensor_feet=tuple(f.strip() for f in args.sensor_feet.split(",")) if args.sensor_feet else None)
     summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4")
     if args.json:
         print(json.dumps(summary))

@@ -62,3 +62,26 @@ def test_cpp_standalone_identical_and_times_its_phases(tmp_path):
     # The runtime device is restored: a later runtime run still works and agrees.
     again = get_backend("brian2").run(NET, stim, 300, [2])[0]
     assert np.array_equal(again.spikes.times_ms, native.spikes.times_ms[native.spikes.times_ms <= 300])
+
+
+def test_streaming_session_matches_the_native_session_chunk_for_chunk():
+    # Closed-loop use: uneven chunks at changing rates, as a robot controller advances the network.
+    native, brian = get_backend("native").open(NET, [7]), get_backend("brian2").open(NET, [7])
+    rng = np.random.default_rng(0)
+    total = 0
+    for _ in range(60):
+        n, rate = int(rng.integers(1, 8)), float(rng.uniform(0.0, 171.0))
+        a, b = native.advance(n, rate_hz=rate), brian.advance(n, rate_hz=rate)
+        assert np.array_equal(a, b)
+        total += int(a.sum())
+    assert total > 500 and brian.t_ms == native.t_ms
+
+
+@pytest.mark.robot
+def test_closed_loop_walk_on_brian2_is_the_native_walk():
+    from scpg.robot.run import WalkConfig, walk
+
+    a = walk(WalkConfig("biped", 0.3, seed=3))
+    b = walk(WalkConfig("biped", 0.3, seed=3, backend="brian2"))
+    assert np.array_equal(a.network_result.spikes.times_ms, b.network_result.spikes.times_ms)
+    assert np.array_equal(a.traces["x_m"], b.traces["x_m"]) and a.traces["x_m"][-1] != 0.0

@@ -34,7 +34,8 @@ except ImportError as err:  # pragma: no cover - import error is reported by get
     raise ImportError(f"brian2 is not installed ({err})") from None
 
 from scpg.backends.base import SimulationResult, SpikeData
-from scpg.backends.inputs import RunInputs, prepare_inputs, step_rates_hz
+from scpg.backends.inputs import (RunInputs, bernoulli_probability, draw_source_block, prepare_inputs,
+                                  step_rates_hz)
 from scpg.backends.native.compiled import compile_batch
 from scpg.errors import ConfigError, check_choice
 from scpg.model.connectivity import Connections
@@ -88,6 +89,11 @@ class Brian2Backend:
                                     None if connections is None else connections[k])
             results.append(self.run_inputs(network, stimulus, inputs))
         return results
+
+    def open(self, network: Network, seeds: Sequence[int], connections: Sequence[Connections] | None = None,
+             mapping=None) -> "Brian2Session":
+        """A streaming session (one network), the counterpart of the native engine's ``open``."""
+        return Brian2Session(self, network, seeds, connections, mapping)
 
     def run_inputs(self, network: Network, stimulus: Stimulus, inputs: RunInputs) -> SimulationResult:
         """Simulate one run with the given draws."""
@@ -181,3 +187,84 @@ class Brian2Backend:
         monitor = b2.SpikeMonitor(cells, name="lif_spikes")
         objects.append(monitor)
         return b2.Network(*objects), monitor, src_monitor, batch
+
+
+class Brian2Session:
+    """One network on Brian 2 (runtime targets), advanced in chunks with the current sensor value.
+
+    The interface of :class:`~scpg.backends.native.engine.NativeSession`: ``advance(n_steps,
+    rate_hz=|voltage_v=)`` returns uint8 spikes (1, n_steps, cells + sources). The sensor
+    spikes of each chunk are drawn exactly as the native engine draws them (same seed
+    stream, same Bernoulli rule) and handed to a ``SpikeGeneratorGroup``, so with the same
+    rates the two sessions produce the same spikes, chunk after chunk. Every ``advance``
+    is one ``Network.run`` call, whose fixed cost dominates short chunks.
+    """
+
+    def __init__(self, backend: "Brian2Backend", network: Network, seeds: Sequence[int],
+                 connections: Sequence[Connections] | None = None, mapping=None):
+        from scpg.backends.base import RunSeeds
+        from scpg.sensors.mapping import SensorMapping
+
+        if len(seeds) != 1:
+            raise ConfigError(f"a Brian 2 session runs one network; got {len(seeds)} seeds; allowed: exactly one")
+        if backend.target == "cpp_standalone":
+            raise ConfigError("brian2 target = 'cpp_standalone' cannot stream; allowed: 'numpy' or 'cython'")
+        b2.prefs.codegen.target = backend.target
+        self.network = network
+        self.mapping = mapping or SensorMapping()
+        self.seeds = [RunSeeds.from_seed(seeds[0])]
+        inputs = prepare_inputs(network, constant(0.0), network.dt, seeds[0],
+                                None if connections is None else connections[0])
+        self.connections = [inputs.connections]
+        self._net, self._monitor, _, self.batch = backend._build(network, constant(0.0), inputs)
+        self._sources = self._net["sources"] if self.batch.n_sources else None
+        self._rng = np.random.default_rng(self.seeds[0].input_spikes)
+        self._read = 0
+        self.step = 0
+
+    @property
+    def dt(self) -> float:
+        return self.network.dt
+
+    @property
+    def t_ms(self) -> float:
+        return self.step * self.network.dt
+
+    @property
+    def n_networks(self) -> int:
+        return 1
+
+    @property
+    def slices(self) -> dict[str, tuple[int, int]]:
+        return self.batch.slices
+
+    def advance(self, n_steps: int, rate_hz=None, voltage_v=None) -> np.ndarray:
+        from scpg.errors import check_number
+
+        n_steps = check_number("n_steps", n_steps, low=1, high=10**8, integer=True)
+        if rate_hz is not None and voltage_v is not None:
+            raise ConfigError("give rate_hz or voltage_v, not both")
+        if voltage_v is not None:
+            rate_hz = self.mapping.rate_hz(voltage_v)
+        r = np.asarray(0.0 if rate_hz is None else rate_hz, dtype=float)
+        if r.size == 1:
+            r = np.full(n_steps, float(r.reshape(-1)[0]))
+        elif r.shape in ((n_steps,), (1, n_steps)):
+            r = r.reshape(n_steps)
+        else:
+            raise ConfigError(f"rate_hz has shape {r.shape}; allowed: scalar, (1,) or (1, {n_steps})")
+        dt = self.network.dt
+        n_cells, n_src = self.batch.n_cells, self.batch.n_sources
+        out = np.zeros((1, n_steps, n_cells + n_src), dtype=np.uint8)
+        if n_src:
+            src = draw_source_block(self._rng, bernoulli_probability(r, dt), n_src)
+            k, cell = np.nonzero(src)
+            self._sources.set_spikes(cell, (self.step + k) * dt * b2.ms)
+            out[0, :, n_cells:] = src
+        self._net.run(n_steps * dt * b2.ms, namespace={})
+        t = np.asarray(self._monitor.t[self._read:] / b2.ms)
+        i = np.asarray(self._monitor.i[self._read:])
+        self._read += len(t)
+        out[0, np.rint(t / dt).astype(np.int64) - self.step, i] = 1
+        self.step += n_steps
+        return out

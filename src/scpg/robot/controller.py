@@ -17,13 +17,18 @@ import numpy as np
 from scpg.backends.base import SimulationResult, SpikeData
 from scpg.backends.native.engine import NativeSession
 from scpg.backends.native.kernels import spike_events
-from scpg.errors import ConfigError, check_number
+from scpg.backends.base import get_backend
+from scpg.errors import ConfigError, check_choice, check_number
 from scpg.model.network import Network
 from scpg.model.presets import paper_network
 from scpg.robot.fsr import FSRModel
 from scpg.robot.gait import GAITS, GaitParameters, Leg, MotorFilter, group_of, joint_targets
 from scpg.sensors.mapping import SensorMapping, check_voltage
 from scpg.sensors.schedule import constant
+
+
+#: Backends whose sessions stream (``open(...).advance``); the first is the default.
+STREAMING_BACKENDS = ("native", "brian2", "brian2-cython")
 
 
 @dataclass(frozen=True)
@@ -52,12 +57,15 @@ class SCPGController:
     sensor_feet : names of the legs whose FSR voltages are averaged into the one Ref input
         (default: all legs).
     open_loop_voltage_v : if set, the sensor is ignored and Ref is driven at this voltage (V).
+    backend : a backend with a streaming ``open`` (``native``, default; ``brian2``, ``brian2-cython``).
     """
 
     def __init__(self, legs: tuple[Leg, ...], gait: str, gait_parameters: GaitParameters = GaitParameters(),
                  timing: LoopTiming = LoopTiming(), network: Network | None = None, seed: int = 1,
                  fsr: FSRModel = FSRModel(), mapping: SensorMapping = SensorMapping(),
-                 sensor_feet: tuple[str, ...] | None = None, open_loop_voltage_v: float | None = None):
+                 sensor_feet: tuple[str, ...] | None = None, open_loop_voltage_v: float | None = None,
+                 backend: str = "native"):
+        self.backend = check_choice("backend", backend, list(STREAMING_BACKENDS))
         self.legs, self.gait, self.params, self.timing = legs, gait, gait_parameters, timing
         self.groups = tuple(group_of(gait, leg.name) for leg in legs)
         self.network = network or paper_network()
@@ -77,7 +85,10 @@ class SCPGController:
     def reset(self) -> None:
         """Start the network and the clocks again from the seed."""
         net = self.network
-        self.session = NativeSession(net, [self.seed], mapping=self.mapping)
+        if self.backend == "native":
+            self.session = NativeSession(net, [self.seed], mapping=self.mapping)
+        else:
+            self.session = get_backend(self.backend).open(net, [self.seed], mapping=self.mapping)
         sl = self.session.slices
         self._a, self._b = sl["A"], sl["B"]
         self.motor = MotorFilter(self.params, self._a[1] - self._a[0], self._b[1] - self._b[0], net.dt)
@@ -91,6 +102,8 @@ class SCPGController:
 
     def warm_up(self) -> None:
         """Load the compiled kernels on a throwaway session, so that a real-time loop starts on time."""
+        if self.backend != "native":
+            return
         NativeSession(self.network, [self.seed], connections=self.session.connections,
                       mapping=self.mapping).advance(2)
 
@@ -158,7 +171,7 @@ class SCPGController:
         dt = self.network.dt
         spikes = SpikeData((steps + 1) * dt, cells, dict(self.session.slices), self.steps_done * dt)
         stim = constant(self.open_loop_voltage_v or 0.0, mapping=self.mapping)
-        return SimulationResult(spikes, self.network, stim, self.seed, "native", dt,
+        return SimulationResult(spikes, self.network, stim, self.seed, self.backend, dt,
                                 extra={"closed_loop": self.open_loop_voltage_v is None})
 
 

@@ -83,7 +83,8 @@ class SCPGWrapper(gym.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Reset the robot; the network too, unless ``options={"keep_network": True}`` (e.g. after a fall)."""
         obs, info = self.env.reset(seed=seed, options=options)
-        if not (options or {}).get("keep_network"):
+        fresh = self.controller.t_s == 0.0
+        if not fresh and not (options or {}).get("keep_network"):
             self.controller.reset()
         self.foot_forces = np.zeros(len(self.robot.legs))
         return self._observe(obs), info

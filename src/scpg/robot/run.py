@@ -19,6 +19,7 @@ import numpy as np
 
 from scpg.analysis.summary import _json_safe, population_bursts, summarize, time_resolved_frequency
 from scpg.errors import check_choice, check_number
+from scpg.robot.controller import STREAMING_BACKENDS
 from scpg.robot.env import make_robot_env
 from scpg.robot.models import ROBOTS
 
@@ -44,9 +45,12 @@ class WalkConfig:
     width: int = 480
     height: int = 360
     realtime: bool = False
+    backend: str = "native"
+    sensor_feet: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         check_choice("model", self.model, list(ROBOTS))
+        check_choice("backend", self.backend, list(STREAMING_BACKENDS))
         check_number("duration_s", self.duration_s, low=0.05, high=86_400.0)
         check_number("seed", self.seed, low=0, high=2**32 - 1, integer=True)
         check_number("video_fps", self.video_fps, low=1.0, high=120.0)
@@ -77,7 +81,8 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
     env = make_robot_env(config.model, config.payload_kg, config.friction, config.slope_deg,
                          render_mode="rgb_array" if config.video else None, width=config.width,
                          height=config.height, time_scale=config.time_scale, sensor_rate_hz=config.sensor_rate_hz,
-                         seed=config.seed, open_loop_voltage_v=config.open_loop_voltage_v)
+                         seed=config.seed, open_loop_voltage_v=config.open_loop_voltage_v, backend=config.backend,
+                         sensor_feet=config.sensor_feet)
     ctrl = env.controller
     dt = env.dt
     n = max(1, int(round(config.duration_s / dt)))
@@ -164,7 +169,7 @@ def summarize_walk(w: Walk) -> dict:
     duration = float(w.traces["t_s"][-1])
     start = len(w.traces["t_s"]) // 10
     out = {
-        "model": cfg.model, "seed": cfg.seed, "duration_s": duration,
+        "model": cfg.model, "seed": cfg.seed, "duration_s": duration, "backend": cfg.backend,
         "closed_loop": cfg.open_loop_voltage_v is None, "open_loop_voltage_v": cfg.open_loop_voltage_v,
         "payload_kg": cfg.payload_kg, "friction": cfg.friction, "slope_deg": cfg.slope_deg,
         "distance_m": w.distance_m, "mean_speed_m_s": w.distance_m / duration,

@@ -1,0 +1,116 @@
+"""Closed-loop speed: how much faster than real time each robot walks, and the peer in the same run.
+
+For every robot (no video), ``--repeats`` walks of ``--seconds`` of robot time under
+the closed-loop sCPG on the built-in engine, timed around the control loop only
+(environment and network built beforehand). Reported: the real-time factor
+(robot seconds per wall second, median) and, for the same control-step pattern,
+the share of the loop spent in the network (the session's ``advance`` calls) and
+in the physics (the wrapped Gymnasium ``step``).
+
+The peer is Brian 2 (runtime, numpy target) in the same loop: ``scpg.backends.brian``'s
+streaming session runs one ``Network.run`` per control step, with exactly the same
+sensor spikes, so its walk is identical to the native one (checked here: same
+trajectory). One walk of ``--peer-seconds`` per repeat, on the biped, whose control
+period (10 ms) gives the fewest runs per robot second. Also timed: one walk with
+video at 25 fps, 480 x 360.
+
+    python benchmarks/bench_robot.py [--repeats 5] [--seconds 10] [--peer-seconds 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_engine import machine  # noqa: E402
+
+from scpg.robot.models import ROBOTS  # noqa: E402
+from scpg.robot.run import WalkConfig, walk  # noqa: E402
+
+
+def timed_parts(model: str, seconds: float, backend: str = "native") -> dict:
+    """One walk with the session's advance and the wrapped env's step timed separately."""
+    from scpg.robot.env import make_robot_env
+
+    env = make_robot_env(model, seed=1, backend=backend)
+    env.reset(seed=1)
+    env.controller.warm_up()
+    session = env.controller.session
+    spent = {"network": 0.0, "physics": 0.0}
+
+    def clock(name, fn):
+        def wrapped(*a, **k):
+            t = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[name] += time.perf_counter() - t
+        return wrapped
+
+    session.advance = clock("network", session.advance)
+    env.env.step = clock("physics", env.env.step)
+    n = int(round(seconds / env.dt))
+    t0 = time.perf_counter()
+    for _ in range(n):
+        env.step(None)
+    wall = time.perf_counter() - t0
+    return {"rtf": seconds / wall, "network": spent["network"] / wall, "physics": spent["physics"] / wall,
+            "x": float(env.body_position()[0])}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--peer-seconds", type=float, default=1.0)
+    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "robot.md")
+    args = ap.parse_args()
+
+    lines = ["# Closed-loop speed", "", f"Machine: {machine()}.", "",
+             f"`python benchmarks/bench_robot.py --repeats {args.repeats} --seconds {args.seconds:g} "
+             f"--peer-seconds {args.peer_seconds:g}`; medians of {args.repeats} walks, interleaved by robot.", "",
+             "| robot | control period (ms) | real-time factor, median (min–max) | network share | physics share |",
+             "|---|---|---|---|---|"]
+    parts = {m: [] for m in ROBOTS}
+    for _ in range(args.repeats):
+        for model in ROBOTS:
+            parts[model].append(timed_parts(model, args.seconds))
+    for model, runs in parts.items():
+        rtf = [r["rtf"] for r in runs]
+        row = (f"| {model} | {ROBOTS[model].control_dt_s * 1000:g} | {statistics.median(rtf):.1f}× "
+               f"({min(rtf):.1f}–{max(rtf):.1f}) | {100 * statistics.median(r['network'] for r in runs):.0f} % | "
+               f"{100 * statistics.median(r['physics'] for r in runs):.0f} % |")
+        print(row, flush=True)
+        lines.append(row)
+
+    native, brian, same = [], [], []
+    for _ in range(max(1, min(args.repeats, 3))):
+        a = walk(WalkConfig("biped", args.peer_seconds, seed=3))
+        b = walk(WalkConfig("biped", args.peer_seconds, seed=3, backend="brian2"))
+        native.append(args.peer_seconds / a.loop_wall_s)
+        brian.append(args.peer_seconds / b.loop_wall_s)
+        same.append(bool(np.array_equal(a.traces["x_m"], b.traces["x_m"])))
+    rn, rb = statistics.median(native), statistics.median(brian)
+    lines += ["", f"## Peer: Brian 2 (numpy runtime) in the same loop, biped, {args.peer_seconds:g} s walks", "",
+              "| network simulator | real-time factor (median) | identical walk |", "|---|---|---|",
+              f"| native | {rn:.1f}× | |", f"| Brian 2 numpy | {rb:.3f}× | {all(same)} |", "",
+              f"Native is **{rn / rb:.0f}×** faster than Brian 2 in closed loop (one `Network.run` per 10 ms "
+              "control step is Brian's fixed cost, not its integration)."]
+    print(lines[-1], flush=True)
+
+    w = walk(WalkConfig("quadruped", 4.0, seed=1, video=True))
+    lines += ["", f"With video (quadruped, 25 fps, 480 × 360, EGL): {4.0 / w.loop_wall_s:.2f}× real time "
+              f"({len(w.frames)} frames; rendering dominates)."]
+    print(lines[-1])
+    args.out.write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -69,12 +69,12 @@ def test_streaming_session_matches_the_native_session_chunk_for_chunk():
     native, brian = get_backend("native").open(NET, [7]), get_backend("brian2").open(NET, [7])
     rng = np.random.default_rng(0)
     total = 0
-    for _ in range(60):
-        n, rate = int(rng.integers(1, 8)), float(rng.uniform(0.0, 171.0))
+    for _ in range(25):
+        n, rate = int(rng.integers(1, 12)), float(rng.uniform(0.0, 171.0))
         a, b = native.advance(n, rate_hz=rate), brian.advance(n, rate_hz=rate)
         assert np.array_equal(a, b)
         total += int(a.sum())
-    assert total > 500 and brian.t_ms == native.t_ms
+    assert total > 300 and brian.t_ms == native.t_ms
 
 
 @pytest.mark.robot

@@ -46,7 +46,7 @@ def test_readme_cli_example_runs(line, tmp_path, capsys):
     elif argv[0] == "robot-adapt":
         report = json.loads((out / "report.json").read_text())
         assert report["modes"]["closed"]["slope_hz_per_n"] > 0        # closed loop follows the load
-        assert report["modes"]["open"]["slope_hz_per_n"] == 0         # open loop cannot
+        assert report["modes"]["open"]["max_change_within_seed_hz"] == 0   # open loop cannot
         assert all(p["mean_speed_m_s"] > 0 for p in report["modes"]["closed"]["per_value"])
     elif argv[0] == "reproduce":
         report = json.loads((out / "report.json").read_text())

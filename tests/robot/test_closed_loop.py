@@ -14,7 +14,7 @@ pytestmark = pytest.mark.robot
 def test_each_robot_walks_forward_in_its_gait(model, min_speed):
     w = walk(WalkConfig(model=model, duration_s=6.0, seed=2))
     s = summarize_walk(w)
-    # Measured at seed 2: quadruped 0.26, hexapod 0.17, biped 0.40 m/s; the bounds are about half.
+    # Measured at seed 2: quadruped 0.24, hexapod 0.17, biped 0.39 m/s; the bounds are about half.
     assert s["falls"] == 0
     assert s["mean_speed_m_s"] > min_speed
     assert abs(s["lateral_drift_m"]) < s["distance_m"]       # forward, not sideways
@@ -34,7 +34,7 @@ def test_payload_raises_the_cpg_frequency_in_closed_loop_only():
     f0, force0, _ = freq(0.0)
     f4, force4, speed4 = freq(4.0)
     assert force4 > 3 * force0                # 0.9 kg robot + 4 kg: the feet feel it
-    assert f4 > f0 + 0.8                      # measured 11.05 -> 13.16 Hz (sd over seeds <= 0.4 Hz)
+    assert f4 > f0 + 0.8                      # measured 11.05 -> 12.98 Hz (sd over seeds <= 0.4 Hz)
     assert speed4 > 0.05                      # still walks forward under the payload
     o0, _, _ = freq(0.0, open_loop=0.75)
     o4, _, _ = freq(4.0, open_loop=0.75)
@@ -64,3 +64,21 @@ def test_gymnasium_interface_and_residual_action():
         ob = b.step(None)[0]
     assert np.array_equal(oa, ob)
     assert base_targets.shape == (12,)
+
+
+def test_conditions_reach_the_physics():
+    from scpg.robot.models import make_base_env, nominal_foot_force_n, robot_spec
+    import mujoco
+
+    env = make_base_env("quadruped", payload_kg=2.0, friction=0.3, slope_deg=10.0).unwrapped
+    m = env.model
+    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    assert m.geom_friction[floor, 0] == 0.3 and m.geom_priority[floor] > max(np.delete(m.geom_priority, floor))
+    assert np.sum(m.body_mass) == pytest.approx(env.scpg_unloaded_mass_kg + 2.0)
+    assert np.degrees(np.arctan2(-m.opt.gravity[0], -m.opt.gravity[2])) == pytest.approx(10.0)
+    # The FSR is sized for the robot, not for its payload: weight over the two stance feet of a trot.
+    assert nominal_foot_force_n(env, robot_spec("quadruped")) == pytest.approx(env.scpg_unloaded_mass_kg * 9.81 / 2)
+    # Slippery floor: the same gait walks measurably differently (measured 0.89 m dry, 0.75 m at 0.05).
+    dry = summarize_walk(walk(WalkConfig("quadruped", 4.0, seed=1)))
+    icy = summarize_walk(walk(WalkConfig("quadruped", 4.0, seed=1, friction=0.05)))
+    assert abs(icy["distance_m"] - dry["distance_m"]) > 0.1

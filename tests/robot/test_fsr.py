@@ -44,3 +44,13 @@ def test_invalid_parameters_name_the_field():
         FSRModel(supply_v=12.0)
     with pytest.raises(ConfigError, match=r"fsr.exponent"):
         FSRModel(exponent=0.0)
+
+
+def test_sized_for_puts_half_scale_and_the_steepest_slope_at_the_nominal_load():
+    fsr = FSRModel().sized_for(4.5)
+    assert fsr.voltage_v(4.5) == pytest.approx(2.5)
+    f = np.geomspace(0.5, 50.0, 400)
+    slope = np.gradient(fsr.voltage_v(f), np.log(f))          # dV / d ln F
+    assert f[np.argmax(slope)] == pytest.approx(4.5, rel=0.05)
+    with pytest.raises(ConfigError, match="nominal foot force"):
+        FSRModel().sized_for(0.0)

@@ -10,7 +10,8 @@ another configuration.
 
 Writes adapt.csv (one row per walk), table.md (means and sds per value and
 mode), adapt.png (CPG frequency against mean foot force, and walking speed) and
-report.json (the least-squares slope of CPG frequency on foot force per mode).
+report.json (per mode: the least-squares slope of CPG frequency on foot force, and the
+largest change of one seed's frequency across the values, which is exactly 0 in open loop).
 """
 
 from __future__ import annotations
@@ -105,7 +106,12 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
                               "cpg_frequency_hz": float(np.nanmean(f)), "cpg_frequency_sd_hz": float(np.nanstd(f)),
                               "mean_speed_m_s": float(np.mean([r["mean_speed_m_s"] for r in g])),
                               "falls": int(sum(r["falls"] for r in g))})
-        report["modes"][mode] = {"slope_hz_per_n": slope, "per_value": per_value}
+        by_seed = {}
+        for r in sel:
+            by_seed.setdefault(r["seed"], []).append(np.nan if r["cpg_frequency_hz"] is None else r["cpg_frequency_hz"])
+        change = max(float(np.nanmax(f) - np.nanmin(f)) for f in by_seed.values())
+        report["modes"][mode] = {"slope_hz_per_n": slope, "max_change_within_seed_hz": change,
+                                 "per_value": per_value}
     (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     (out / "table.md").write_text(_table(report))
     _figure(report, rows, out / "adapt.png")
@@ -131,8 +137,10 @@ def _table(report: dict) -> str:
     lines.append("")
     for mode in ("closed", "open"):
         s = report["modes"][mode]["slope_hz_per_n"]
+        change = report["modes"][mode]["max_change_within_seed_hz"]
         lines.append(f"- {mode} loop: CPG frequency slope on total foot force "
-                     f"{'n/a' if s is None else f'{s:+.4f}'} Hz/N")
+                     f"{'n/a' if s is None else f'{s:+.4f}'} Hz/N; largest change of one seed's frequency "
+                     f"across the values {change:.2f} Hz")
     return "\n".join(lines) + "\n"
 
 

@@ -20,7 +20,9 @@ from gymnasium.spaces import Box
 
 from scpg.errors import check_number
 from scpg.robot.controller import LoopTiming, SCPGController
-from scpg.robot.models import RobotSpec, foot_forces_n, foot_ids, is_fallen, make_base_env, robot_spec
+from scpg.robot.fsr import FSRModel
+from scpg.robot.models import (RobotSpec, foot_forces_n, foot_ids, is_fallen, make_base_env, nominal_foot_force_n,
+                               robot_spec)
 
 #: Bound of the residual action, rad.
 RESIDUAL_RAD = 0.5
@@ -34,7 +36,9 @@ class SCPGWrapper(gym.Wrapper):
     env : the robot's Gymnasium environment (``make_base_env``).
     spec : its :class:`RobotSpec` (legs, gait, PD gains, time scale).
     controller_options : passed to :class:`SCPGController` (network, seed, fsr, mapping,
-        sensor_feet, open_loop_voltage_v, gait_parameters, timing).
+        sensor_feet, open_loop_voltage_v, gait_parameters, timing, backend). Without ``fsr``,
+        every foot gets the default FSR sized for the robot's nominal stance load
+        (:meth:`FSRModel.sized_for` of :func:`nominal_foot_force_n`).
     """
 
     def __init__(self, env: gym.Env, spec: RobotSpec, **controller_options):
@@ -43,6 +47,8 @@ class SCPGWrapper(gym.Wrapper):
         base = env.unwrapped
         m = base.model
         controller_options.setdefault("gait_parameters", spec.gait_parameters)
+        if controller_options.get("fsr") is None:   # the robot's FSRs, sized for its stance load
+            controller_options["fsr"] = FSRModel().sized_for(nominal_foot_force_n(base, spec))
         controller_options.setdefault("timing", LoopTiming(time_scale=spec.time_scale))
         self.controller = SCPGController(spec.legs, spec.gait, **controller_options)
         joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in spec.joint_names]

@@ -5,12 +5,13 @@ power law, ``R(F) = r_at_1n_ohm * (F / 1 N) ** -exponent``, and is practically o
 (``r_open_ohm``) below its activation force. It is read as the lower-leg resistor
 of a voltage divider: ``V = supply_v * r_divider_ohm / (r_divider_ohm + R(F))``.
 The curve is monotonic, 0 V at rest and saturates towards ``supply_v`` as the force
-grows. docs/model.md ("Robots") gives the reasons for the default values.
+grows. docs/robots.md gives the reasons for the default values; a robot's FSRs are
+``sized_for`` its nominal stance load.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -63,6 +64,15 @@ class FSRModel:
         r = np.asarray(self.resistance_ohm(force_n))
         v = self.supply_v * self.r_divider_ohm / (self.r_divider_ohm + r)
         return float(v) if v.ndim == 0 else v
+
+    def sized_for(self, force_n: float) -> "FSRModel":
+        """The same FSR with the divider resistor equal to R(force_n): that force reads supply_v / 2.
+
+        ``dV/d(ln F)`` of a divider is largest where the fixed resistor equals the FSR's
+        resistance, so this puts the sensor's most sensitive point at the expected load.
+        """
+        check_number("nominal foot force", force_n, low=self.activation_force_n, low_open=True, high=1e5)
+        return replace(self, r_divider_ohm=float(self.resistance_ohm(force_n)))
 
     def to_dict(self) -> dict:
         return asdict(self)

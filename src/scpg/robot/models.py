@@ -184,16 +184,24 @@ def make_base_env(model: str, payload_kg: float = 0.0, friction: float | None = 
     base = env.unwrapped
     base.model.opt.timestep = spec.timestep_s
     body = mujoco.mj_name2id(base.model, mujoco.mjtObj.mjOBJ_BODY, spec.body)
+    base.scpg_unloaded_mass_kg = float(np.sum(base.model.body_mass))
     if payload_kg:
         base.model.body_mass[body] += payload_kg
     if friction is not None:
         floor = mujoco.mj_name2id(base.model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
         base.model.geom_friction[floor, 0] = friction
+        base.model.geom_priority[floor] = 1   # the floor's friction wins (MuJoCo mixes by max otherwise)
     if slope_deg:
         g = float(np.linalg.norm(base.model.opt.gravity))
         a = math.radians(slope_deg)
         base.model.opt.gravity[:] = (-g * math.sin(a), 0.0, -g * math.cos(a))
     return env
+
+
+def nominal_foot_force_n(base_env, spec: RobotSpec) -> float:
+    """Stance load per foot (N) of the unloaded robot: its weight shared by the half of its feet on the ground."""
+    mass = getattr(base_env, "scpg_unloaded_mass_kg", float(np.sum(base_env.model.body_mass)))
+    return mass * float(np.linalg.norm(base_env.model.opt.gravity)) / (len(spec.legs) / 2)
 
 
 def foot_ids(base_env, spec: RobotSpec) -> np.ndarray:

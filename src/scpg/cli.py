@@ -118,6 +118,9 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--seed", type=int, default=1, help="first seed (default 1)")
     a.add_argument("--duration-s", type=float, default=20.0, help="robot time per walk in s (default 20)")
     a.add_argument("--out", type=Path, default=Path("out/robot-adapt"), help="output folder")
+    a.add_argument("--scheduler", default="inline",
+                   help="'inline' (this process, default), 'local' (embedded Dask LocalCluster) or a scheduler address")
+    a.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: min(2, CPUs))")
     a.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     v = sub.add_parser("live", help="a real FSR on a serial port drives the sCPG in real time; JSON lines out",
@@ -293,8 +296,11 @@ def _cmd_robot_adapt(args) -> int:
         raise ConfigError(f"values = {text!r} is not a comma-separated list of numbers") from None
     if not values:
         raise ConfigError(f"values = {text!r} is empty; allowed: at least one number")
+    if args.workers is not None:
+        check_number("workers", args.workers, low=1, high=1024, integer=True)
     report = robot_adapt(args.out, args.model, args.condition, values, tuple(range(args.seed, args.seed + n)),
-                         args.duration_s, progress=not args.no_progress)
+                         args.duration_s, progress=not args.no_progress, scheduler=args.scheduler,
+                         workers=args.workers)
     print((args.out / "table.md").read_text(), end="")
     print(f"wrote {args.out}/ (slope closed {report['modes']['closed']['slope_hz_per_n']} Hz/N)")
     return 0

@@ -64,6 +64,7 @@ def test_cpp_standalone_identical_and_times_its_phases(tmp_path):
     assert np.array_equal(again.spikes.times_ms, native.spikes.times_ms[native.spikes.times_ms <= 300])
 
 
+@pytest.mark.slow
 def test_streaming_session_matches_the_native_session_chunk_for_chunk():
     # Closed-loop use: uneven chunks at changing rates, as a robot controller advances the network.
     native, brian = get_backend("native").open(NET, [7]), get_backend("brian2").open(NET, [7])
@@ -78,6 +79,7 @@ def test_streaming_session_matches_the_native_session_chunk_for_chunk():
 
 
 @pytest.mark.robot
+@pytest.mark.slow
 def test_closed_loop_walk_on_brian2_is_the_native_walk():
     from scpg.robot.run import WalkConfig, walk
 

@@ -41,6 +41,13 @@ def test_payload_raises_the_cpg_frequency_in_closed_loop_only():
     assert o0 == o4                           # the open-loop network never sees the feet
 
 
+@pytest.mark.parametrize("model", ["quadruped", "hexapod", "biped"])
+def test_wrapper_passes_gymnasiums_environment_checker(model):
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(make_robot_env(model, seed=1), skip_render_check=True)   # spaces, seeding, determinism, API
+
+
 def test_gymnasium_interface_and_residual_action():
     env = make_robot_env("hexapod", seed=1)
     obs, info = env.reset(seed=3)

@@ -15,7 +15,7 @@ import pytest
 from scpg.cli import main
 from scpg.robot.live import LineReader, SafeState, SampleFormat
 
-pytestmark = pytest.mark.hardware
+pytestmark = pytest.mark.serial
 
 
 class Live:
@@ -52,6 +52,7 @@ def _send(fd, lines, gap_s=0.02):
         time.sleep(gap_s)
 
 
+@pytest.mark.slow
 def test_live_over_a_pty_with_garbage_timeout_and_disconnect():
     master, slave = os.openpty()
     live = Live(os.ttyname(slave), "--duration-s", "5.5", "--timeout-s", "0.4", "--hold-s", "0.5",

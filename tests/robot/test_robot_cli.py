@@ -77,6 +77,14 @@ def test_robot_adapt_resumes_after_losing_walks(tmp_path):
     assert main(argv[:-2] + ["--duration-s", "3", "--out", str(tmp_path)]) == 2
 
 
+@pytest.mark.slow
+def test_robot_adapt_on_a_dask_cluster_equals_inline(tmp_path):
+    argv = ["robot-adapt", "--model", "biped", "--values", "0,2", "--seeds", "2", "--duration-s", "2", "--no-progress"]
+    assert main(argv + ["--scheduler", "local", "--workers", "2", "--out", str(tmp_path / "dask")]) == 0
+    assert main(argv + ["--scheduler", "inline", "--out", str(tmp_path / "inline")]) == 0
+    assert (tmp_path / "dask" / "adapt.csv").read_text() == (tmp_path / "inline" / "adapt.csv").read_text()
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["robot", "--model", "spider"], "model = 'spider' is not allowed; allowed: 'quadruped', 'hexapod', 'biped'"),
     (["robot", "--payload-kg", "-1"], "payload_kg = -1.0 is out of range"),

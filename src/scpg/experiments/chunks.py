@@ -140,35 +140,38 @@ def connect(scheduler: str, n_workers: int | None = None):
                           "dask scheduler, e.g. tcp://10.0.0.5:8786") from None
 
 
-def run_jobs(name: str, jobs: Sequence[Job], out: str | Path, scheduler: str = LOCAL,
-             n_workers: int | None = None, progress: bool = True) -> list[dict]:
-    """Run every job that has no chunk file yet; return all rows in job order."""
+def run_chunks(name: str, fingerprint: str, tasks: Sequence[tuple[str, Callable, object]], out: str | Path,
+               scheduler: str = LOCAL, n_workers: int | None = None, progress: bool = True) -> list:
+    """Run every ``(key, fn, arg)`` whose chunk file is missing; write ``fn(arg)`` (JSON) as each finishes.
+
+    Returns the results of all tasks, in task order, read back from the chunk files.
+    """
     out = Path(out)
-    keys = [j.key for j in jobs]
+    keys = [key for key, _, _ in tasks]
     if len(set(keys)) != len(keys):
-        raise ValueError("job keys must be unique")
-    check_folder(out, name, study_fingerprint(jobs))
-    pending = [j for j in jobs if not chunk_path(out, j.key).exists()]
+        raise ValueError("task keys must be unique")
+    check_folder(out, name, fingerprint)
+    pending = [t for t in tasks if not chunk_path(out, t[0]).exists()]
     if pending:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(jobs), initial=len(jobs) - len(pending), desc=name, unit="chunk",
+        bar = tqdm(total=len(tasks), initial=len(tasks) - len(pending), desc=name, unit="chunk",
                    disable=not progress, leave=False)
 
-        def done(job: Job, rows: list[dict]) -> None:
-            write_atomic(chunk_path(out, job.key), json.dumps(rows) + "\n")
+        def done(key: str, result) -> None:
+            write_atomic(chunk_path(out, key), json.dumps(result) + "\n")
             bar.update(1)
 
         if scheduler == INLINE:
-            for job in pending:
-                done(job, run_job(job))
+            for key, fn, arg in pending:
+                done(key, fn(arg))
         else:
             from dask.distributed import as_completed
 
             client = connect(scheduler, n_workers)
             try:
-                futures = {client.submit(run_job, job, key=f"{name}-{study_fingerprint([job])}", pure=False): job
-                           for job in pending}
+                futures = {client.submit(fn, arg, key=f"{name}-{fingerprint}-{key}", pure=False): key
+                           for key, fn, arg in pending}
                 for fut in as_completed(futures):
                     done(futures[fut], fut.result())
             finally:
@@ -177,7 +180,12 @@ def run_jobs(name: str, jobs: Sequence[Job], out: str | Path, scheduler: str = L
                 if cluster is not None and scheduler == LOCAL:
                     cluster.close()
         bar.close()
-    rows = []
-    for job in jobs:
-        rows.extend(json.loads(chunk_path(out, job.key).read_text()))
-    return rows
+    return [json.loads(chunk_path(out, key).read_text()) for key in keys]
+
+
+def run_jobs(name: str, jobs: Sequence[Job], out: str | Path, scheduler: str = LOCAL,
+             n_workers: int | None = None, progress: bool = True) -> list[dict]:
+    """Run every job that has no chunk file yet; return all rows in job order."""
+    chunks = run_chunks(name, study_fingerprint(jobs), [(j.key, run_job, j) for j in jobs], out, scheduler,
+                        n_workers, progress)
+    return [row for rows in chunks for row in rows]

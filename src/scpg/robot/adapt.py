@@ -4,9 +4,9 @@ For each value of one condition (payload on the body in kg, slope in degrees or
 floor friction), the robot walks under the closed-loop sCPG and again under an
 open-loop sCPG whose Ref input is fixed at the mean sensor voltage of the
 closed-loop walk at the first value (the nominal condition). Same seeds in both
-modes. Every finished walk is written to ``<out>/chunks/`` at once, so a killed
-study resumes where it stopped; ``manifest.json`` refuses a folder written by
-another configuration.
+modes. Walks run in this process or on Dask (``scheduler``), and every finished walk
+is written to ``<out>/chunks/`` at once, so a killed study resumes where it stopped;
+``manifest.json`` refuses a folder written by another configuration.
 
 Writes adapt.csv (one row per walk), table.md (means and sds per value and
 mode), adapt.png (CPG frequency against mean foot force, and walking speed) and
@@ -21,12 +21,13 @@ import hashlib
 import json
 from dataclasses import asdict, replace
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from scpg.errors import check_choice
-from scpg.experiments.chunks import check_folder, chunk_path, write_atomic
+from scpg import __version__
+from scpg.experiments.chunks import INLINE, run_chunks
 from scpg.robot.run import WalkConfig, summarize_walk, walk
 
 #: Conditions that can be varied: the ``WalkConfig`` field and its unit.
@@ -36,52 +37,41 @@ ROW_KEYS = ("condition", "value", "mode", "seed", "mean_total_foot_force_n", "me
             "open_loop_voltage_v")
 
 
-def _row(cfg: WalkConfig, condition: str, value: float, mode: str) -> dict:
+def walk_row(task: tuple[WalkConfig, str, float, str]) -> dict:
+    """One walk of the study as a table row: ``(config, condition, value, mode)``."""
+    cfg, condition, value, mode = task
     s = summarize_walk(walk(cfg))
     row = {"condition": condition, "value": value, "mode": mode}
     row.update({k: s.get(k) for k in ROW_KEYS if k not in row})
     return row
 
 
-def _cached(out: Path, key: str, make: Callable[[], dict]) -> dict:
-    path = chunk_path(out, key)
-    if path.exists():
-        return json.loads(path.read_text())
-    row = make()
-    write_atomic(path, json.dumps(row) + "\n")
-    return row
-
-
 def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "payload",
                 values: Sequence[float] = (0.0, 0.5, 1.0, 2.0), seeds: Sequence[int] = (1, 2, 3),
-                duration_s: float = 20.0, progress: bool = False) -> dict:
-    """Run the study (resuming from ``out``) and write its table, figure and report; return the report."""
+                duration_s: float = 20.0, progress: bool = False, scheduler: str = INLINE,
+                workers: int | None = None) -> dict:
+    """Run the study (resuming from ``out``) and write its table, figure and report; return the report.
+
+    ``scheduler``: ``inline`` (default: in this process), ``local`` (an embedded Dask
+    LocalCluster of ``workers`` processes) or a Dask scheduler address.
+    """
     check_choice("condition", condition, list(CONDITIONS))
     field, unit = CONDITIONS[condition]
     out = Path(out)
     base = WalkConfig(model=model, duration_s=duration_s)
-    fingerprint = hashlib.sha256(repr((asdict(base), condition, tuple(values), tuple(seeds))).encode()).hexdigest()[:16]
-    check_folder(out, "robot-adapt", fingerprint)
+    study = (__version__, asdict(base), condition, tuple(values), tuple(seeds))
+    fingerprint = hashlib.sha256(repr(study).encode()).hexdigest()[:16]
     plan = [(v, s) for v in values for s in seeds]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=2 * len(plan), desc="robot-adapt", unit="walk")
-    rows = []
-    for v, s in plan:
-        cfg = replace(base, seed=s, **{field: v})
-        rows.append(_cached(out, f"closed_{field}={v:g}_seed={s}", lambda: _row(cfg, condition, v, "closed")))
-        if bar is not None:
-            bar.update()
+
+    def tasks(mode: str, **extra) -> list:
+        return [(f"{mode}_{field}={v:g}_seed={s}", walk_row,
+                 (replace(base, seed=s, **{field: v}, **extra), condition, v, mode)) for v, s in plan]
+
+    rows = run_chunks("robot-adapt", fingerprint, tasks("closed"), out, scheduler, workers, progress)
     nominal = [r["mean_voltage_v"] for r in rows if r["value"] == values[0]]
     v_open = round(float(np.mean(nominal)), 4)
-    for v, s in plan:
-        cfg = replace(base, seed=s, open_loop_voltage_v=v_open, **{field: v})
-        rows.append(_cached(out, f"open_{field}={v:g}_seed={s}", lambda: _row(cfg, condition, v, "open")))
-        if bar is not None:
-            bar.update()
-    if bar is not None:
-        bar.close()
+    rows += run_chunks("robot-adapt", fingerprint, tasks("open", open_loop_voltage_v=v_open), out, scheduler,
+                       workers, progress)
     with open(out / "adapt.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(ROW_KEYS))
         w.writeheader()

@@ -28,7 +28,7 @@ from scpg.robot.models import (RobotSpec, foot_forces_n, foot_ids, is_fallen, ma
 RESIDUAL_RAD = 0.5
 
 
-class SCPGWrapper(gym.Wrapper):
+class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Closed-loop sCPG control of a MuJoCo walker (see the module docstring).
 
     Parameters
@@ -42,7 +42,8 @@ class SCPGWrapper(gym.Wrapper):
     """
 
     def __init__(self, env: gym.Env, spec: RobotSpec, **controller_options):
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(self, spec=spec, **controller_options)
+        gym.Wrapper.__init__(self, env)
         self.robot = spec
         base = env.unwrapped
         m = base.model

@@ -90,6 +90,8 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--payload-kg", type=float, default=0.0, help="mass added to the body, kg")
     w.add_argument("--slope-deg", type=float, default=0.0, help="uphill (+) or downhill (-) slope along +x, degrees")
     w.add_argument("--friction", type=float, default=None, help="floor sliding friction coefficient")
+    w.add_argument("--roughness-m", type=float, default=0.0,
+                   help="rough floor: RMS height in m of a random height field drawn from --seed")
     w.add_argument("--open-loop-voltage", type=float, default=None, metavar="V",
                    help="ignore the feet and drive Ref at this sensor voltage (open loop)")
     w.add_argument("--time-scale", type=float, default=None,
@@ -112,7 +114,7 @@ def _parser() -> argparse.ArgumentParser:
                                    "nominal closed-loop voltage). Writes adapt.csv, table.md, adapt.png, report.json; "
                                    "resumes after a kill.")
     a.add_argument("--model", default="quadruped", help="quadruped, hexapod or biped")
-    a.add_argument("--condition", default="payload", help="payload (kg), slope (deg) or friction")
+    a.add_argument("--condition", default="payload", help="payload (kg), slope (deg), friction or roughness (m)")
     a.add_argument("--values", default=None, help="comma-separated values (default payload 0,1,2,4)")
     a.add_argument("--seeds", type=int, default=3, help="seeds per value (default 3)")
     a.add_argument("--seed", type=int, default=1, help="first seed (default 1)")
@@ -263,7 +265,8 @@ def _cmd_robot(args) -> int:
     from scpg.robot.run import WalkConfig, walk, write_walk
 
     cfg = WalkConfig(model=args.model, duration_s=args.duration_s, seed=args.seed, payload_kg=args.payload_kg,
-                     friction=args.friction, slope_deg=args.slope_deg, open_loop_voltage_v=args.open_loop_voltage,
+                     friction=args.friction, slope_deg=args.slope_deg, roughness_m=args.roughness_m,
+                     open_loop_voltage_v=args.open_loop_voltage,
                      time_scale=args.time_scale, sensor_rate_hz=args.sensor_rate_hz, video=not args.no_video,
                      video_fps=args.video_fps, width=args.width, height=args.height, realtime=args.realtime,
                      backend=args.backend,
@@ -288,7 +291,7 @@ def _cmd_robot_adapt(args) -> int:
 
     check_choice("condition", args.condition, list(CONDITIONS))
     n = check_number("seeds", args.seeds, low=1, high=1000, integer=True)
-    defaults = {"payload": "0,1,2,4", "slope": "0,-5,5", "friction": "1.0,0.5,0.2"}
+    defaults = {"payload": "0,1,2,4", "slope": "0,-10,10", "friction": "1.0,0.5,0.25", "roughness": "0,0.02,0.05"}
     text = args.values or defaults.get(args.condition, "")
     try:
         values = tuple(float(x) for x in text.split(",") if x.strip())

@@ -55,14 +55,16 @@ def _send(fd, lines, gap_s=0.02):
 @pytest.mark.slow
 def test_live_over_a_pty_with_garbage_timeout_and_disconnect():
     master, slave = os.openpty()
-    live = Live(os.ttyname(slave), "--duration-s", "5.5", "--timeout-s", "0.4", "--hold-s", "0.5",
+    # Timeout and hold are long against the 20 ms line gap, so a stall of the (shared) machine
+    # cannot make a state change of its own.
+    live = Live(os.ttyname(slave), "--duration-s", "7.5", "--timeout-s", "1.0", "--hold-s", "1.0",
                        "--output-rate-hz", "50")
     _send(master, [b"x12\n"])                                     # first fragment after connect: partial
     _send(master, [b"800\n"] * 10)
     _send(master, [b"hello\n", b"\xff\xfe\n", b"1.5.2\n",          # garbage
                    b"2000\n", b"-3\n", b"nan\n"])                 # out of range (full scale 1023)
     _send(master, [b"800\n"] * 10)
-    time.sleep(1.3)                                                # silence: hold, then fallback
+    time.sleep(2.6)                                                # silence: hold, then fallback
     _send(master, [b"900\n"] * 10)                                 # sensor back
     os.write(master, b"51")                                        # unterminated, then the board goes away
     time.sleep(0.05)
@@ -84,7 +86,7 @@ def test_live_over_a_pty_with_garbage_timeout_and_disconnect():
     assert {"LF", "RF", "LH", "RH"} == set(last["legs"]) and last["legs"]["LF"]["group"] == "A"
     assert last["cpg_frequency_hz"] is not None and 5.0 < last["cpg_frequency_hz"] < 20.0
     text = err.decode()
-    assert "holding the last valid value 3.910 V" in text and "safe state, Ref driven at 0 V" in text
+    assert "no valid sample for 1 s: holding the last valid value 3.910 V for 1 s" in text and "safe state, Ref driven at 0 V" in text
     assert "serial port lost" in text
 
 

@@ -1,7 +1,7 @@
 """``scpg robot-adapt``: does the CPG frequency follow what the feet feel?
 
-For each value of one condition (payload on the body in kg, slope in degrees or
-floor friction), the robot walks under the closed-loop sCPG and again under an
+For each value of one condition (payload on the body in kg, slope in degrees,
+floor friction, or the RMS height of a rough floor in m), the robot walks under the closed-loop sCPG and again under an
 open-loop sCPG whose Ref input is fixed at the mean sensor voltage of the
 closed-loop walk at the first value (the nominal condition). Same seeds in both
 modes. Walks run in this process or on Dask (``scheduler``), and every finished walk
@@ -31,7 +31,8 @@ from scpg.experiments.chunks import INLINE, run_chunks
 from scpg.robot.run import WalkConfig, summarize_walk, walk
 
 #: Conditions that can be varied: the ``WalkConfig`` field and its unit.
-CONDITIONS = {"payload": ("payload_kg", "kg"), "slope": ("slope_deg", "deg"), "friction": ("friction", "")}
+CONDITIONS = {"payload": ("payload_kg", "kg"), "slope": ("slope_deg", "deg"), "friction": ("friction", ""),
+              "roughness": ("roughness_m", "m")}
 ROW_KEYS = ("condition", "value", "mode", "seed", "mean_total_foot_force_n", "mean_voltage_v", "mean_ref_rate_hz",
             "cpg_frequency_hz", "step_frequency_hz", "alternation", "distance_m", "mean_speed_m_s", "falls",
             "open_loop_voltage_v")

@@ -116,11 +116,12 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
 def make_robot_env(model: str = "quadruped", payload_kg: float = 0.0, friction: float | None = None,
                    slope_deg: float = 0.0, render_mode: str | None = None, width: int = 480, height: int = 360,
-                   time_scale: float | None = None, sensor_rate_hz: float = 100.0, **controller_options) -> SCPGWrapper:
-    """A robot under closed-loop sCPG control, ready for ``reset``/``step``."""
+                   time_scale: float | None = None, sensor_rate_hz: float = 100.0, roughness_m: float = 0.0,
+                   terrain_seed: int = 0, **controller_options) -> SCPGWrapper:
+    """A robot under closed-loop sCPG control, ready for ``reset``/``step`` (conditions: :func:`make_base_env`)."""
     spec = robot_spec(model)
     if time_scale is not None:
         check_number("time_scale", time_scale, low=0.01, high=100.0)
     timing = LoopTiming(time_scale if time_scale is not None else spec.time_scale, sensor_rate_hz)
-    env = make_base_env(model, payload_kg, friction, slope_deg, render_mode, width, height)
+    env = make_base_env(model, payload_kg, friction, slope_deg, render_mode, width, height, roughness_m, terrain_seed)
     return SCPGWrapper(env, spec, timing=timing, **controller_options)

@@ -10,6 +10,7 @@ knobs of the adaptation experiment.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from importlib import resources
 
@@ -112,9 +113,9 @@ class WalkerEnv(MujocoEnv):
     xml_file = ""
 
     def __init__(self, frame_skip: int = 2, reset_noise_scale: float = 0.01, render_mode: str | None = None,
-                 width: int = 480, height: int = 360, **kwargs):
+                 width: int = 480, height: int = 360, xml_file: str | None = None, **kwargs):
         self._reset_noise_scale = reset_noise_scale
-        MujocoEnv.__init__(self, asset_path(self.xml_file), frame_skip, observation_space=None,
+        MujocoEnv.__init__(self, xml_file or asset_path(self.xml_file), frame_skip, observation_space=None,
                            render_mode=render_mode, width=width, height=height, camera_name="track", **kwargs)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
         n_obs = self.data.qpos.size - self._n_excluded + self.data.qvel.size
@@ -162,25 +163,67 @@ gym.register(id="scpg/Hexapod-v0", entry_point="scpg.robot.models:HexapodEnv")
 gym.register(id="scpg/PlanarBiped-v0", entry_point="scpg.robot.models:PlanarBipedEnv")
 
 ENV_IDS = {"quadruped": "Ant-v5", "hexapod": "scpg/Hexapod-v0", "biped": "scpg/PlanarBiped-v0"}
+XML_FILES = {"quadruped": None, "hexapod": "hexapod.xml", "biped": "planar_biped.xml"}
+
+
+def rough_floor_xml(xml_path: str, roughness_m: float, seed: int, extent_m: float = 24.0,
+                    cell_m: float = 0.06, correlation_m: float = 0.06) -> str:
+    """The model of ``xml_path`` with its plane floor replaced by a random height field.
+
+    Heights are white noise smoothed with a Gaussian of ``correlation_m`` (m), scaled to an
+    RMS height of ``roughness_m`` (m) about z = 0 and clipped at 3 RMS, over a square of
+    ``extent_m`` (m) centred on the start with ``cell_m`` (m) cells; ``seed`` draws them.
+    """
+    from scipy.ndimage import gaussian_filter
+
+    n = int(round(extent_m / cell_m))
+    z = gaussian_filter(np.random.default_rng(seed).standard_normal((n, n)), correlation_m / cell_m, mode="wrap")
+    z = np.clip((z - z.mean()) / z.std(), -3.0, 3.0)           # in RMS units
+    spec = mujoco.MjSpec.from_file(xml_path)
+    spec.add_hfield(name="rough", size=[extent_m / 2, extent_m / 2, 6.0 * roughness_m, 0.05], nrow=n, ncol=n,
+                    userdata=((z + 3.0) / 6.0).ravel().tolist())
+    floor = spec.geom("floor")
+    floor.type = mujoco.mjtGeom.mjGEOM_HFIELD
+    floor.hfieldname = "rough"
+    floor.pos = [0.0, 0.0, -3.0 * roughness_m]
+    return spec.to_xml()
 
 
 def make_base_env(model: str, payload_kg: float = 0.0, friction: float | None = None, slope_deg: float = 0.0,
-                  render_mode: str | None = None, width: int = 480, height: int = 360) -> gym.Env:
+                  render_mode: str | None = None, width: int = 480, height: int = 360,
+                  roughness_m: float = 0.0, terrain_seed: int = 0) -> gym.Env:
     """The Gymnasium environment of a robot, with the spec's physics step and the given conditions.
 
     ``payload_kg`` (kg) is added to the body's mass; ``friction`` replaces the floor's
     sliding friction coefficient; ``slope_deg`` tilts gravity so that the robot walks
-    uphill (positive) or downhill along +x.
+    uphill (positive) or downhill along +x; ``roughness_m`` > 0 replaces the floor by a
+    random height field of that RMS height (:func:`rough_floor_xml`, drawn from
+    ``terrain_seed``).
     """
     spec = robot_spec(model)
     check_number("payload_kg", payload_kg, low=0.0, high=100.0)
     check_number("slope_deg", slope_deg, low=-30.0, high=30.0)
+    check_number("roughness_m", roughness_m, low=0.0, high=0.5)
     if friction is not None:
         check_number("friction", friction, low=0.01, high=5.0)
     kwargs = dict(render_mode=render_mode, width=width, height=height, frame_skip=spec.frame_skip)
     if model == "quadruped":
         kwargs.update(terminate_when_unhealthy=False, reset_noise_scale=0.01)
-    env = gym.make(ENV_IDS[model], disable_env_checker=True, **kwargs)
+    tmp = None
+    if roughness_m > 0:
+        import tempfile
+        from gymnasium.envs.mujoco.mujoco_env import expand_model_path
+
+        source = asset_path(XML_FILES[model]) if XML_FILES[model] else expand_model_path("ant.xml")
+        fd, tmp = tempfile.mkstemp(suffix=".xml", prefix=f"scpg_{model}_rough_")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(rough_floor_xml(source, roughness_m, terrain_seed))
+        kwargs["xml_file"] = tmp
+    try:
+        env = gym.make(ENV_IDS[model], disable_env_checker=True, **kwargs)
+    finally:
+        if tmp is not None:
+            os.unlink(tmp)     # the model is compiled: the file is no longer needed
     base = env.unwrapped
     base.model.opt.timestep = spec.timestep_s
     body = mujoco.mj_name2id(base.model, mujoco.mjtObj.mjOBJ_BODY, spec.body)

@@ -29,7 +29,10 @@ TRANSIENT_MS = 300.0
 
 @dataclass(frozen=True)
 class WalkConfig:
-    """One closed-loop walk (units in the names). ``open_loop_voltage_v`` fixes the sensor (open loop)."""
+    """One closed-loop walk (units in the names). ``open_loop_voltage_v`` fixes the sensor (open loop).
+
+    A rough floor (``roughness_m`` > 0) is drawn from ``seed``, like the network.
+    """
 
     model: str = "quadruped"
     duration_s: float = 10.0
@@ -37,6 +40,7 @@ class WalkConfig:
     payload_kg: float = 0.0
     friction: float | None = None
     slope_deg: float = 0.0
+    roughness_m: float = 0.0
     open_loop_voltage_v: float | None = None
     time_scale: float | None = None
     sensor_rate_hz: float = 100.0
@@ -82,7 +86,7 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
                          render_mode="rgb_array" if config.video else None, width=config.width,
                          height=config.height, time_scale=config.time_scale, sensor_rate_hz=config.sensor_rate_hz,
                          seed=config.seed, open_loop_voltage_v=config.open_loop_voltage_v, backend=config.backend,
-                         sensor_feet=config.sensor_feet)
+                         sensor_feet=config.sensor_feet, roughness_m=config.roughness_m, terrain_seed=config.seed)
     ctrl = env.controller
     dt = env.dt
     n = max(1, int(round(config.duration_s / dt)))
@@ -172,6 +176,7 @@ def summarize_walk(w: Walk) -> dict:
         "model": cfg.model, "seed": cfg.seed, "duration_s": duration, "backend": cfg.backend,
         "closed_loop": cfg.open_loop_voltage_v is None, "open_loop_voltage_v": cfg.open_loop_voltage_v,
         "payload_kg": cfg.payload_kg, "friction": cfg.friction, "slope_deg": cfg.slope_deg,
+        "roughness_m": cfg.roughness_m,
         "distance_m": w.distance_m, "mean_speed_m_s": w.distance_m / duration,
         "lateral_drift_m": float(w.traces["y_m"][-1] - w.traces["y_m"][0]),
         "falls": w.falls,

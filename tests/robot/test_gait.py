@@ -81,3 +81,10 @@ def test_joint_targets_swing_one_group_and_stand_the_other():
 def test_parameters_are_validated():
     with pytest.raises(ConfigError, match="gait.hip_amplitude_rad = 4"):
         GaitParameters(hip_amplitude_rad=4.0)
+
+
+def test_every_robot_has_exactly_the_legs_of_its_gait():
+    from scpg.robot.models import ROBOTS
+
+    for spec in ROBOTS.values():
+        assert sorted(leg.name for leg in spec.legs) == sorted(l for g in GAITS[spec.gait].values() for l in g)

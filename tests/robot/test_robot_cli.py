@@ -1,7 +1,6 @@
 """``scpg robot`` and ``scpg robot-adapt`` from the command line: video, real-time mode, resume, bad input."""
 
 import json
-import os
 import subprocess
 import sys
 

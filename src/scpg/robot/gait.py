@@ -45,6 +45,10 @@ def group_of(gait: str, leg: str) -> str:
     raise ConfigError(f"leg = {leg!r} is not in gait {gait!r}; allowed: {allowed}")
 
 
+#: Amplitude of ``v`` for a square-wave ``u`` whose half-period is ``tau_hip_ms``; scales the phase.
+V_SCALE = math.tanh(1.0)
+
+
 @dataclass(frozen=True)
 class GaitParameters:
     """Motor filter and joint amplitudes.
@@ -91,8 +95,6 @@ class MotorFilter:
         self.k_motor = 1.0 - math.exp(-dt_ms / params.tau_motor_ms)
         self.k_hip = 1.0 - math.exp(-dt_ms / params.tau_hip_ms)
         self.switch = switch
-        # Amplitude of v for a square-wave u whose half-period is tau_hip: used to scale the phase.
-        self.v_scale = max(1e-3, math.tanh(1.0))
         self.m_a = self.m_b = self.u = self.v = 0.0
         self._side = 0           # +1 after A took over, -1 after B took over
         self.t_ms = 0.0
@@ -124,7 +126,7 @@ class MotorFilter:
     def phase_rad(self, group: str) -> float:
         """Continuous phase of a group in [0, 2 pi): 0 at swing onset, pi at stance onset."""
         u, v = self.drive(group)
-        return math.atan2(u, -v / self.v_scale) % (2.0 * math.pi)
+        return math.atan2(u, -v / V_SCALE) % (2.0 * math.pi)
 
     def frequency_hz(self, n_intervals: int = 4) -> float:
         """Online CPG frequency (bursts of A plus B per s of network time) over the last intervals; NaN if unknown."""

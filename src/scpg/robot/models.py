@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 
 import gymnasium as gym
@@ -21,7 +21,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
 from scpg.errors import ConfigError, check_choice, check_number
-from scpg.robot.gait import GAITS, GaitParameters, Leg
+from scpg.robot.gait import GaitParameters, Leg
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,6 @@ class RobotSpec:
     min_upright: float = 0.3
     body: str = "torso"
     notes: str = ""
-    extra: dict = field(default_factory=dict)
 
     @property
     def control_dt_s(self) -> float:
@@ -88,10 +87,6 @@ ROBOTS: dict[str, RobotSpec] = {
                        kp=60.0, kd=2.0, time_scale=2.0, timestep_s=0.002, frame_skip=5, min_height_m=0.3,
                        notes="scpg/assets/planar_biped.xml, torso on a planarising boom"),
 }
-
-for _spec in ROBOTS.values():
-    assert set(l.name for l in _spec.legs) == {l for g in GAITS[_spec.gait].values() for l in g}
-
 
 def robot_spec(name: str) -> RobotSpec:
     return ROBOTS[check_choice("model", name, list(ROBOTS))]
@@ -255,7 +250,10 @@ def foot_ids(base_env, spec: RobotSpec) -> np.ndarray:
     return np.asarray(ids)
 
 
-def foot_forces_n(model, data, feet: np.ndarray, _buf=np.zeros(6)) -> np.ndarray:
+_WRENCH = np.zeros(6)   # scratch for mj_contactForce (normal force first)
+
+
+def foot_forces_n(model, data, feet: np.ndarray) -> np.ndarray:
     """Normal contact force (N) on each foot geom from the world (floor, terrain), one value per foot."""
     out = np.zeros(len(feet))
     world = model.geom_bodyid
@@ -270,8 +268,8 @@ def foot_forces_n(model, data, feet: np.ndarray, _buf=np.zeros(6)) -> np.ndarray
             continue
         hit = np.nonzero(feet == other)[0]
         if hit.size:
-            mujoco.mj_contactForce(model, data, i, _buf)
-            out[hit[0]] += abs(_buf[0])
+            mujoco.mj_contactForce(model, data, i, _WRENCH)
+            out[hit[0]] += abs(_WRENCH[0])
     return out
 
 

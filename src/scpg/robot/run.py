@@ -10,7 +10,6 @@ counts the control steps that finished after their deadline.
 from __future__ import annotations
 
 import json
-import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path

@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench reproduce calibrate clean
+.PHONY: run test bench reproduce calibrate robot-results clean
 
 $(STAMP): pyproject.toml requirements.lock
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +30,22 @@ reproduce: $(STAMP)
 
 calibrate: $(STAMP)
 	$(PY) -m scpg calibrate --out src/scpg/model/calibration/paper.json
+
+# The closed-loop results in docs/results/robot (docs/robots.md), about 4 minutes on 2 cores.
+ROBOT_OUT := docs/results/robot
+ADAPT     := $(PY) -m scpg robot-adapt --seeds 5 --duration-s 20 --no-progress
+robot-results: $(STAMP)
+	$(ADAPT) --model quadruped --condition payload --values 0,1,2,4 --out $(ROBOT_OUT)/adapt-quadruped-payload
+	$(ADAPT) --model hexapod --condition payload --values 0,0.5,1,2 --out $(ROBOT_OUT)/adapt-hexapod-payload
+	$(ADAPT) --model biped --condition payload --values 0,1,2,4 --out $(ROBOT_OUT)/adapt-biped-payload
+	$(ADAPT) --model quadruped --condition slope --values 0,-10,10 --out $(ROBOT_OUT)/adapt-quadruped-slope
+	$(ADAPT) --model quadruped --condition friction --values 1.0,0.5,0.25 --out $(ROBOT_OUT)/adapt-quadruped-friction
+	for m in quadruped hexapod biped; do \
+	  $(ADAPT) --model $$m --condition roughness --values 0,0.005,0.01,0.02 --out $(ROBOT_OUT)/adapt-$$m-roughness; done
+	for m in quadruped hexapod biped; do \
+	  $(PY) -m scpg robot --model $$m --duration-s 10 --no-video --json --out $(ROBOT_OUT)/walk-$$m > /dev/null; \
+	  $(PY) -m scpg robot --model $$m --duration-s 4 --gif --video-fps 12 --width 320 --height 240 \
+	    --out $(ROBOT_OUT)/video-$$m; done
 
 clean:
 	rm -rf $(VENV) out

@@ -102,7 +102,7 @@ def test_rough_floor_is_a_seeded_height_field_of_the_stated_rms():
     z = heights(1)
     assert np.std(z) == pytest.approx(0.01, rel=0.05) and abs(np.mean(z)) < 1e-3
     assert np.array_equal(z, heights(1)) and not np.array_equal(z, heights(2))
-    # The robot feels it: the biped walks 0.36 m/s on the flat and 0.09 m/s on 2 cm RMS (6 s, seed 1).
+    # The robot feels it: the biped walks 0.36 m/s on the flat and 0.12 m/s on 2 cm RMS (6 s, seed 1).
     flat = summarize_walk(walk(WalkConfig("biped", 6.0, seed=1)))
     rough = summarize_walk(walk(WalkConfig("biped", 6.0, seed=1, roughness_m=0.02)))
     assert rough["mean_speed_m_s"] < 0.5 * flat["mean_speed_m_s"]

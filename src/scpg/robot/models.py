@@ -162,7 +162,7 @@ XML_FILES = {"quadruped": None, "hexapod": "hexapod.xml", "biped": "planar_biped
 
 
 def rough_floor_xml(xml_path: str, roughness_m: float, seed: int, extent_m: float = 24.0,
-                    cell_m: float = 0.06, correlation_m: float = 0.06) -> str:
+                    cell_m: float = 0.06, correlation_m: float = 0.1) -> str:
     """The model of ``xml_path`` with its plane floor replaced by a random height field.
 
     Heights are white noise smoothed with a Gaussian of ``correlation_m`` (m), scaled to an

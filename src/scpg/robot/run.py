@@ -185,6 +185,7 @@ def summarize_walk(w: Walk) -> dict:
         "time_scale": w.time_scale, "sensor_rate_hz": cfg.sensor_rate_hz,
         "mean_foot_force_n": float(np.mean(w.traces["foot_force_n"][start:])),
         "mean_total_foot_force_n": float(np.mean(w.traces["foot_force_n"][start:].sum(axis=1))),
+        "peak_total_foot_force_n": float(np.max(w.traces["foot_force_n"][start:].sum(axis=1))),
         "mean_voltage_v": float(np.mean(w.traces["voltage_v"][start:])),
         "mean_ref_rate_hz": float(np.mean(w.traces["ref_rate_hz"][start:])),
         "gait": gait_correlations(w),

@@ -77,6 +77,7 @@ class Walk:
     frames: list = field(default_factory=list)
     missed_deadlines: int = 0
     max_lateness_ms: float = 0.0
+    max_step_compute_ms: float = 0.0
 
 
 def walk(config: WalkConfig, progress: bool = False) -> Walk:
@@ -104,13 +105,14 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
         frames.append(env.render())
         next_frame = 1.0 / config.video_fps
     ctrl.warm_up()
-    missed, lateness = 0, 0.0
+    missed, lateness, compute = 0, 0.0, 0.0
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=n, unit="step", desc=f"{config.model} walk", leave=False)
     t_wall = time.perf_counter()
     for k in range(n):
+        t_step = time.perf_counter()
         _, _, terminated, _, info = env.step(None)
         pos = env.body_position()
         s = info["scpg"]
@@ -130,7 +132,9 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
             env.reset(seed=config.seed + falls, options={"keep_network": True})
             x_offset -= float(env.body_position()[0])
         if config.realtime:
-            late = time.perf_counter() - (t_wall + tr["t_s"][k])
+            now = time.perf_counter()
+            compute = max(compute, now - t_step)   # this step's own work, to tell it from OS stalls
+            late = now - (t_wall + tr["t_s"][k])
             if late > 0:
                 if late > dt:
                     missed += 1
@@ -144,7 +148,8 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
         bar.close()
     env.close()
     return Walk(config, tr, ctrl.result(), tuple(l.name for l in env.robot.legs), ctrl.groups,
-                ctrl.timing.time_scale, falls, float(tr["x_m"][-1]), loop_wall, frames, missed, lateness * 1000.0)
+                ctrl.timing.time_scale, falls, float(tr["x_m"][-1]), loop_wall, frames, missed, lateness * 1000.0,
+                compute * 1000.0)
 
 
 def gait_correlations(w: Walk) -> dict[str, float]:
@@ -194,7 +199,8 @@ def summarize_walk(w: Walk) -> dict:
         "video": cfg.video,
     }
     if cfg.realtime:
-        out["realtime"] = {"missed_deadlines": w.missed_deadlines, "max_lateness_ms": w.max_lateness_ms}
+        out["realtime"] = {"missed_deadlines": w.missed_deadlines, "max_lateness_ms": w.max_lateness_ms,
+                           "max_step_compute_ms": w.max_step_compute_ms}
     return _json_safe(out)
 
 

@@ -95,7 +95,7 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--open-loop-voltage", type=float, default=None, metavar="V",
                    help="ignore the feet and drive Ref at this sensor voltage (open loop)")
     w.add_argument("--time-scale", type=float, default=None,
-                   help="robot s per network s (default per robot: 2, see docs/robots.md)")
+                   help="robot s per network s (default per robot: quadruped 2, hexapod and biped 1; docs/robots.md)")
     w.add_argument("--sensor-rate-hz", type=float, default=100.0, help="FSR sample rate in Hz (default 100)")
     w.add_argument("--sensor-feet", default=None,
                    help="comma-separated legs whose FSR voltages are averaged into Ref (default: all legs)")

@@ -14,7 +14,7 @@ pytestmark = pytest.mark.robot
 def test_each_robot_walks_forward_in_its_gait(model, min_speed):
     w = walk(WalkConfig(model=model, duration_s=6.0, seed=2))
     s = summarize_walk(w)
-    # Measured at seed 2: quadruped 0.24, hexapod 0.17, biped 0.39 m/s; the bounds are about half.
+    # Measured at seed 2: quadruped 0.24, hexapod 0.26, biped 0.61 m/s; the bounds are about half or less.
     assert s["falls"] == 0
     assert s["mean_speed_m_s"] > min_speed
     assert abs(s["lateral_drift_m"]) < s["distance_m"]       # forward, not sideways
@@ -102,7 +102,7 @@ def test_rough_floor_is_a_seeded_height_field_of_the_stated_rms():
     z = heights(1)
     assert np.std(z) == pytest.approx(0.01, rel=0.05) and abs(np.mean(z)) < 1e-3
     assert np.array_equal(z, heights(1)) and not np.array_equal(z, heights(2))
-    # The robot feels it: the biped walks 0.36 m/s on the flat and 0.12 m/s on 2 cm RMS (6 s, seed 1).
+    # The robot feels it: the biped walks 0.60 m/s on the flat and 0.11 m/s on 2 cm RMS (6 s, seed 1).
     flat = summarize_walk(walk(WalkConfig("biped", 6.0, seed=1)))
     rough = summarize_walk(walk(WalkConfig("biped", 6.0, seed=1, roughness_m=0.02)))
     assert rough["mean_speed_m_s"] < 0.5 * flat["mean_speed_m_s"]

@@ -109,6 +109,10 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         info["scpg"] = {**self.controller.state(), "foot_forces_n": self.foot_forces.tolist(), "fallen": fallen}
         return self._observe(obs), float(reward), bool(terminated or fallen), truncated, info
 
+    def joint_angles(self) -> np.ndarray:
+        """Measured hip and lift angles (rad), ordered like the targets: ``[hip_0, lift_0, hip_1, ...]``."""
+        return self.env.unwrapped.data.qpos[self._qadr].copy()
+
     def body_position(self) -> np.ndarray:
         """The body's position in the world, m."""
         return self.env.unwrapped.data.xpos[self._body].copy()

@@ -81,10 +81,10 @@ ROBOTS: dict[str, RobotSpec] = {
                            kp=200.0, kd=20.0, time_scale=2.0, timestep_s=0.005, frame_skip=2, min_height_m=0.26,
                            notes="Gymnasium MuJoCo Ant-v5 (timestep set to 5 ms, RK4)"),
     "hexapod": RobotSpec("hexapod", "tripod", _HEX_LEGS, GaitParameters(hip_amplitude_rad=0.35, lift_amplitude_rad=0.5),
-                         kp=4.0, kd=0.08, time_scale=2.0, timestep_s=0.002, frame_skip=5, min_height_m=0.05,
+                         kp=4.0, kd=0.08, time_scale=1.0, timestep_s=0.002, frame_skip=5, min_height_m=0.05,
                          notes="scpg/assets/hexapod.xml"),
     "biped": RobotSpec("biped", "biped", _BIPED_LEGS, GaitParameters(hip_amplitude_rad=0.35, lift_amplitude_rad=0.8),
-                       kp=60.0, kd=2.0, time_scale=2.0, timestep_s=0.002, frame_skip=5, min_height_m=0.3,
+                       kp=60.0, kd=2.0, time_scale=1.0, timestep_s=0.002, frame_skip=5, min_height_m=0.3,
                        notes="scpg/assets/planar_biped.xml, torso on a planarising boom"),
 }
 

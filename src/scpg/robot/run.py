@@ -96,8 +96,6 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
     tr["lift_q_rad"] = np.zeros((n, n_legs))
     tr["hip_q_rad"] = np.zeros((n, n_legs))
     env.reset(seed=config.seed)
-    data = env.unwrapped.data
-    q_lift, q_hip = env._qadr[1::2], env._qadr[0::2]
     x_offset, falls = 0.0, 0
     x_start = float(env.body_position()[0])
     frames, next_frame = [], 0.0
@@ -121,8 +119,8 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
         tr["voltage_v"][k], tr["ref_rate_hz"][k] = s["voltage_v"], s["ref_rate_hz"]
         tr["drive_a"][k], tr["phase_a_rad"][k] = s["drive"]["A"], s["phase_rad"]["A"]
         tr["foot_force_n"][k] = env.foot_forces
-        tr["lift_q_rad"][k] = data.qpos[q_lift]
-        tr["hip_q_rad"][k] = data.qpos[q_hip]
+        q = env.joint_angles()
+        tr["hip_q_rad"][k], tr["lift_q_rad"][k] = q[0::2], q[1::2]
         if config.video and tr["t_s"][k] >= next_frame:
             frames.append(env.render())
             next_frame += 1.0 / config.video_fps
@@ -170,10 +168,13 @@ def gait_correlations(w: Walk) -> dict[str, float]:
             "across_groups": float(np.mean(across))}
 
 
-def summarize_walk(w: Walk) -> dict:
-    """Distance (m), mean speed (m/s), CPG frequency (Hz, network time), falls, sensor means, speed factor."""
+def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
+    """Distance (m), mean speed (m/s), CPG frequency (Hz, network time), falls, sensor means, speed factor.
+
+    ``bursts`` (:func:`~scpg.analysis.summary.population_bursts` of the network run) avoids detecting them again.
+    """
     cfg = w.config
-    net = summarize(w.network_result, TRANSIENT_MS)
+    net = summarize(w.network_result, TRANSIENT_MS, bursts=bursts)
     duration = float(w.traces["t_s"][-1])
     start = len(w.traces["t_s"]) // 10
     out = {
@@ -212,7 +213,7 @@ def _smooth(x: np.ndarray, n: int) -> np.ndarray:
     return np.convolve(x, kernel, mode="same") / np.convolve(np.ones_like(x), kernel, mode="same")
 
 
-def plot_walk(w: Walk, path: str | Path) -> Path:
+def plot_walk(w: Walk, path: str | Path, bursts: dict | None = None) -> Path:
     """Foot forces, sensor voltage, Ref rate, A/B activity, CPG frequency and forward velocity against robot time."""
     import matplotlib
 
@@ -240,7 +241,7 @@ def plot_walk(w: Walk, path: str | Path) -> Path:
         ax[3].plot(c * ts / 1000.0, r, color=COLOURS[name], lw=0.7, label=name)
     ax[3].set_ylabel("rate per cell (Hz)")
     ax[3].legend(fontsize=7, loc="upper right")
-    freq = time_resolved_frequency(spikes, bursts=population_bursts(spikes))
+    freq = time_resolved_frequency(spikes, bursts=bursts or population_bursts(spikes))
     ax[4].plot(freq["window_t_ms"] * ts / 1000.0, freq["window_hz"], color="k", lw=1.0)
     ax[4].set_ylabel("CPG freq. (Hz,\nnetwork time)")
     dt = t[1] - t[0] if len(t) > 1 else 1.0
@@ -284,9 +285,10 @@ def write_walk(w: Walk, out: str | Path, video_name: str = "walk.mp4") -> dict:
     """Write summary.json, traces.csv, walk.png and (with frames) the video into ``out``; return the summary."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    summary = summarize_walk(w)
+    bursts = population_bursts(w.network_result.spikes)
+    summary = summarize_walk(w, bursts)
     files = {"summary": "summary.json", "traces": write_traces(w, out / "traces.csv").name,
-             "plot": plot_walk(w, out / "walk.png").name}
+             "plot": plot_walk(w, out / "walk.png", bursts).name}
     if w.frames:
         files["video"] = write_video(w.frames, out / video_name, w.config.video_fps).name
     summary["files"] = files

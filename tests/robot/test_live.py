@@ -145,3 +145,18 @@ def test_safe_state_holds_then_falls_back():
     s.sample(2.0, 1.0)
     assert s.update(2.0) == ("ok", 1.0)
     assert [b for _, _, b in s.transitions] == ["ok", "hold", "fallback", "ok"]
+
+
+@pytest.mark.parametrize("field, value, needle", [
+    ("udp", "nohost", "udp = 'nohost' is not HOST:PORT"),
+    ("baud", 12, "baud = 12"),
+    ("timeout_s", 0.0, "timeout_s = 0.0"),
+    ("fallback_v", 6.0, "fallback_v = 6.0"),
+    ("gait", "gallop", "gait = 'gallop' is not allowed"),
+])
+def test_live_config_errors_name_field_and_value(field, value, needle):
+    from scpg.errors import ConfigError
+    from scpg.robot.live import LiveConfig
+
+    with pytest.raises(ConfigError, match=needle.replace("(", r"\(")):
+        LiveConfig(port="/dev/null", **{field: value})

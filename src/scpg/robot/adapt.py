@@ -1,17 +1,18 @@
 """``scpg robot-adapt``: does the CPG frequency follow what the feet feel?
 
-For each value of one condition (payload on the body in kg, slope in degrees,
-floor friction, or the RMS height of a rough floor in m), the robot walks under the closed-loop sCPG and again under an
-open-loop sCPG whose Ref input is fixed at the mean sensor voltage of the
-closed-loop walk at the first value (the nominal condition). Same seeds in both
-modes. Walks run in this process or on Dask (``scheduler``), and every finished walk
-is written to ``<out>/chunks/`` at once, so a killed study resumes where it stopped;
-``manifest.json`` refuses a folder written by another configuration.
+For each value of one condition (payload on the body in kg, slope in degrees, floor
+friction, or the RMS height of a rough floor in m), the robot walks under the
+closed-loop sCPG and again under an open-loop sCPG whose Ref input is fixed at the
+mean sensor voltage of the closed-loop walk at the first value (the nominal
+condition). Same seeds in both modes. Walks run in this process or on Dask
+(``scheduler``), and every finished walk is written to ``<out>/chunks/`` at once,
+so a killed study resumes where it stopped; ``manifest.json`` refuses a folder
+written by another configuration.
 
-Writes adapt.csv (one row per walk), table.md (means and sds per value and
-mode), adapt.png (CPG frequency against mean foot force, and walking speed) and
-report.json (per mode: the least-squares slope of CPG frequency on foot force, and the
-largest change of one seed's frequency across the values, which is exactly 0 in open loop).
+Writes adapt.csv (one row per walk), table.md (means and sds per value and mode),
+adapt.png (CPG frequency against mean foot force, and walking speed) and
+report.json (per mode: the least-squares slope of CPG frequency on foot force, and
+the largest change of one seed's frequency across the values, exactly 0 in open loop).
 """
 
 from __future__ import annotations

@@ -31,7 +31,7 @@ reproduce: $(STAMP)
 calibrate: $(STAMP)
 	$(PY) -m scpg calibrate --out src/scpg/model/calibration/paper.json
 
-# The closed-loop results in docs/results/robot (docs/robots.md), about 4 minutes on 2 cores.
+# The closed-loop results in docs/results/robot (docs/robots.md), about 6 minutes on 2 cores.
 ROBOT_OUT := docs/results/robot
 ADAPT     := $(PY) -m scpg robot-adapt --seeds 5 --duration-s 20 --no-progress
 robot-results: $(STAMP)
@@ -40,6 +40,9 @@ robot-results: $(STAMP)
 	$(ADAPT) --model biped --condition payload --values 0,1,2,4 --out $(ROBOT_OUT)/adapt-biped-payload
 	$(ADAPT) --model quadruped --condition slope --values 0,-10,10 --out $(ROBOT_OUT)/adapt-quadruped-slope
 	$(ADAPT) --model quadruped --condition friction --values 1.0,0.5,0.25 --out $(ROBOT_OUT)/adapt-quadruped-friction
+	$(ADAPT) --model quadruped --values 0,1,2,4 --sensor-feet LF --out $(ROBOT_OUT)/adapt-quadruped-payload-one-foot
+	$(ADAPT) --model hexapod --values 0,0.5,1,2 --sensor-feet L1 --out $(ROBOT_OUT)/adapt-hexapod-payload-one-foot
+	$(ADAPT) --model biped --values 0,1,2,4 --sensor-feet L --out $(ROBOT_OUT)/adapt-biped-payload-one-foot
 	for m in quadruped hexapod biped; do \
 	  $(ADAPT) --model $$m --condition roughness --values 0,0.005,0.01,0.02 --out $(ROBOT_OUT)/adapt-$$m-roughness; done
 	for m in quadruped hexapod biped; do \

@@ -119,6 +119,8 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--seeds", type=int, default=3, help="seeds per value (default 3)")
     a.add_argument("--seed", type=int, default=1, help="first seed (default 1)")
     a.add_argument("--duration-s", type=float, default=20.0, help="robot time per walk in s (default 20)")
+    a.add_argument("--sensor-feet", default=None,
+                   help="comma-separated legs whose FSR voltages are averaged into Ref (default: all legs)")
     a.add_argument("--out", type=Path, default=Path("out/robot-adapt"), help="output folder")
     a.add_argument("--scheduler", default="inline",
                    help="'inline' (this process, default), 'local' (embedded Dask LocalCluster) or a scheduler address")
@@ -261,6 +263,10 @@ def _cmd_calibrate(args) -> int:
     return 0
 
 
+def _legs(text: str | None) -> tuple[str, ...] | None:
+    return tuple(f.strip() for f in text.split(",") if f.strip()) if text else None
+
+
 def _cmd_robot(args) -> int:
     from scpg.robot.run import WalkConfig, walk, write_walk
 
@@ -269,8 +275,7 @@ def _cmd_robot(args) -> int:
                      open_loop_voltage_v=args.open_loop_voltage,
                      time_scale=args.time_scale, sensor_rate_hz=args.sensor_rate_hz, video=not args.no_video,
                      video_fps=args.video_fps, width=args.width, height=args.height, realtime=args.realtime,
-                     backend=args.backend,
-                     sensor_feet=tuple(f.strip() for f in args.sensor_feet.split(",")) if args.sensor_feet else None)
+                     backend=args.backend, sensor_feet=_legs(args.sensor_feet))
     summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4")
     if args.json:
         print(json.dumps(summary))
@@ -303,7 +308,7 @@ def _cmd_robot_adapt(args) -> int:
         check_number("workers", args.workers, low=1, high=1024, integer=True)
     report = robot_adapt(args.out, args.model, args.condition, values, tuple(range(args.seed, args.seed + n)),
                          args.duration_s, progress=not args.no_progress, scheduler=args.scheduler,
-                         workers=args.workers)
+                         workers=args.workers, sensor_feet=_legs(args.sensor_feet))
     print((args.out / "table.md").read_text(), end="")
     print(f"wrote {args.out}/ (slope closed {report['modes']['closed']['slope_hz_per_n']} Hz/N)")
     return 0

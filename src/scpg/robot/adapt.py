@@ -51,7 +51,7 @@ def walk_row(task: tuple[WalkConfig, str, float, str]) -> dict:
 def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "payload",
                 values: Sequence[float] = (0.0, 0.5, 1.0, 2.0), seeds: Sequence[int] = (1, 2, 3),
                 duration_s: float = 20.0, progress: bool = False, scheduler: str = INLINE,
-                workers: int | None = None) -> dict:
+                workers: int | None = None, sensor_feet: tuple[str, ...] | None = None) -> dict:
     """Run the study (resuming from ``out``) and write its table, figure and report; return the report.
 
     ``scheduler``: ``inline`` (default: in this process), ``local`` (an embedded Dask
@@ -60,7 +60,7 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
     check_choice("condition", condition, list(CONDITIONS))
     field, unit = CONDITIONS[condition]
     out = Path(out)
-    base = WalkConfig(model=model, duration_s=duration_s)
+    base = WalkConfig(model=model, duration_s=duration_s, sensor_feet=sensor_feet)
     study = (__version__, asdict(base), condition, tuple(values), tuple(seeds))
     fingerprint = hashlib.sha256(repr(study).encode()).hexdigest()[:16]
     plan = [(v, s) for v in values for s in seeds]
@@ -79,7 +79,8 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
         w.writeheader()
         w.writerows(rows)
     report = {"model": model, "condition": condition, "unit": unit, "values": list(values), "seeds": list(seeds),
-              "duration_s": duration_s, "open_loop_voltage_v": v_open, "modes": {}}
+              "duration_s": duration_s, "sensor_feet": list(sensor_feet) if sensor_feet else "all",
+              "open_loop_voltage_v": v_open, "modes": {}}
     for mode in ("closed", "open"):
         sel = [r for r in rows if r["mode"] == mode]
         force = np.array([r["mean_total_foot_force_n"] for r in sel])

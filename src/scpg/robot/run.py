@@ -24,6 +24,8 @@ from scpg.robot.models import ROBOTS
 
 #: Network transient excluded from the whole-run CPG frequency, ms of network time.
 TRANSIENT_MS = 300.0
+#: Sliding window of the plotted CPG frequency, ms of network time.
+FREQUENCY_WINDOW_MS = 2000.0
 
 
 @dataclass(frozen=True)
@@ -241,9 +243,11 @@ def plot_walk(w: Walk, path: str | Path, bursts: dict | None = None) -> Path:
         ax[3].plot(c * ts / 1000.0, r, color=COLOURS[name], lw=0.7, label=name)
     ax[3].set_ylabel("rate per cell (Hz)")
     ax[3].legend(fontsize=7, loc="upper right")
-    freq = time_resolved_frequency(spikes, bursts=bursts or population_bursts(spikes))
+    # A 2 s window (network time) resolves 0.5 Hz; the default 500 ms would step by 2 Hz.
+    freq = time_resolved_frequency(spikes, window_ms=FREQUENCY_WINDOW_MS, step_ms=100.0,
+                                   bursts=bursts or population_bursts(spikes))
     ax[4].plot(freq["window_t_ms"] * ts / 1000.0, freq["window_hz"], color="k", lw=1.0)
-    ax[4].set_ylabel("CPG freq. (Hz,\nnetwork time)")
+    ax[4].set_ylabel(f"CPG freq. (Hz, network\ntime, {FREQUENCY_WINDOW_MS / 1000:g} s window)")
     dt = t[1] - t[0] if len(t) > 1 else 1.0
     vx = np.gradient(tr["x_m"], dt)
     ax[5].plot(t, _smooth(vx, max(1, int(round(0.5 / dt)))), color="tab:green", lw=1.0)

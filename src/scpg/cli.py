@@ -285,7 +285,10 @@ def _cmd_robot(args) -> int:
                 f"({summary['mean_speed_m_s']:.3f} m/s), CPG {f if f is None else round(f, 2)} Hz, "
                 f"{summary['falls']} falls, {summary['real_time_factor']:.1f}x real time")
         if cfg.realtime:
-            line += f", {summary['realtime']['missed_deadlines']} missed deadlines"
+            rt = summary["realtime"]
+            line += f", {rt['missed_deadlines']} missed deadlines"
+            if rt["missed_at_s"]:
+                line += f" (first at {rt['missed_at_s'][0]:g} s, worst {rt['max_lateness_ms']:.0f} ms late)"
         print(line + f"; wrote {args.out}/")
     return 0
 

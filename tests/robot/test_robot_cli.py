@@ -48,7 +48,9 @@ def test_realtime_mode_paces_the_loop_and_reports_deadlines(tmp_path, capsys):
     assert summary["real_time_factor"] <= 1.01
     rt = summary["realtime"]
     assert rt["missed_deadlines"] >= 0 and rt["max_lateness_ms"] >= 0
-    assert summary["realtime"]["missed_deadlines"] <= 125       # at most every one of the 125 control steps
+    assert rt["missed_deadlines"] <= 100                        # at most every one of the 100 control steps
+    assert len(rt["missed_at_s"]) == rt["missed_deadlines"]     # each one listed, at its robot time
+    assert all(0 < t <= 1.0 for t in rt["missed_at_s"]) and rt["missed_at_s"] == sorted(rt["missed_at_s"])
 
 
 def test_headless_run_is_much_faster_than_real_time(tmp_path, capsys):

@@ -24,6 +24,8 @@ from scpg.robot.models import ROBOTS
 
 #: Network transient excluded from the whole-run CPG frequency, ms of network time.
 TRANSIENT_MS = 300.0
+#: Robot times of missed deadlines listed in the summary (the count is always complete).
+MAX_LISTED_MISSES = 1000
 #: Sliding window of the plotted CPG frequency, ms of network time.
 FREQUENCY_WINDOW_MS = 2000.0
 
@@ -80,6 +82,7 @@ class Walk:
     missed_deadlines: int = 0
     max_lateness_ms: float = 0.0
     max_step_compute_ms: float = 0.0
+    missed_at_s: list = field(default_factory=list)
 
 
 def walk(config: WalkConfig, progress: bool = False) -> Walk:
@@ -105,7 +108,7 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
         frames.append(env.render())
         next_frame = 1.0 / config.video_fps
     ctrl.warm_up()
-    missed, lateness, compute = 0, 0.0, 0.0
+    missed, lateness, compute, missed_at = 0, 0.0, 0.0, []
     bar = None
     if progress:
         from tqdm import tqdm
@@ -138,6 +141,8 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
             if late > 0:
                 if late > dt:
                     missed += 1
+                    if len(missed_at) < MAX_LISTED_MISSES:
+                        missed_at.append(round(float(tr["t_s"][k]), 6))
                 lateness = max(lateness, late)
             else:
                 time.sleep(-late)
@@ -149,7 +154,7 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
     env.close()
     return Walk(config, tr, ctrl.result(), tuple(l.name for l in env.robot.legs), ctrl.groups,
                 ctrl.timing.time_scale, falls, float(tr["x_m"][-1]), loop_wall, frames, missed, lateness * 1000.0,
-                compute * 1000.0)
+                compute * 1000.0, missed_at)
 
 
 def gait_correlations(w: Walk) -> dict[str, float]:
@@ -203,7 +208,7 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
     }
     if cfg.realtime:
         out["realtime"] = {"missed_deadlines": w.missed_deadlines, "max_lateness_ms": w.max_lateness_ms,
-                           "max_step_compute_ms": w.max_step_compute_ms}
+                           "max_step_compute_ms": w.max_step_compute_ms, "missed_at_s": w.missed_at_s}
     return _json_safe(out)
 
 

@@ -329,23 +329,14 @@ def _cmd_live(args) -> int:
     return 0
 
 
+COMMANDS = {"run": _cmd_run, "compare": _cmd_compare, "reproduce": _cmd_reproduce, "calibrate": _cmd_calibrate,
+            "robot": _cmd_robot, "robot-adapt": _cmd_robot_adapt, "live": _cmd_live}
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        if args.command == "run":
-            return _cmd_run(args)
-        if args.command == "calibrate":
-            return _cmd_calibrate(args)
-        if args.command == "compare":
-            return _cmd_compare(args)
-        if args.command == "reproduce":
-            return _cmd_reproduce(args)
-        if args.command == "robot":
-            return _cmd_robot(args)
-        if args.command == "robot-adapt":
-            return _cmd_robot_adapt(args)
-        if args.command == "live":
-            return _cmd_live(args)
+        return COMMANDS[args.command](args)
     except ConfigError as err:
         print(f"scpg: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

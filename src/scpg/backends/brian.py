@@ -34,8 +34,8 @@ except ImportError as err:  # pragma: no cover - import error is reported by get
     raise ImportError(f"brian2 is not installed ({err})") from None
 
 from scpg.backends.base import SimulationResult, SpikeData
-from scpg.backends.inputs import (RunInputs, bernoulli_probability, draw_source_block, prepare_inputs,
-                                  step_rates_hz)
+from scpg.backends.inputs import (RunInputs, bernoulli_probability, chunk_rates_hz, draw_source_block,
+                                  prepare_inputs, step_rates_hz)
 from scpg.backends.native.compiled import compile_batch
 from scpg.errors import ConfigError, check_choice
 from scpg.model.connectivity import Connections
@@ -239,20 +239,8 @@ class Brian2Session:
         return self.batch.slices
 
     def advance(self, n_steps: int, rate_hz=None, voltage_v=None) -> np.ndarray:
-        from scpg.errors import check_number
-
-        n_steps = check_number("n_steps", n_steps, low=1, high=10**8, integer=True)
-        if rate_hz is not None and voltage_v is not None:
-            raise ConfigError("give rate_hz or voltage_v, not both")
-        if voltage_v is not None:
-            rate_hz = self.mapping.rate_hz(voltage_v)
-        r = np.asarray(0.0 if rate_hz is None else rate_hz, dtype=float)
-        if r.size == 1:
-            r = np.full(n_steps, float(r.reshape(-1)[0]))
-        elif r.shape in ((n_steps,), (1, n_steps)):
-            r = r.reshape(n_steps)
-        else:
-            raise ConfigError(f"rate_hz has shape {r.shape}; allowed: scalar, (1,) or (1, {n_steps})")
+        r = chunk_rates_hz(1, n_steps, rate_hz, voltage_v, self.mapping)[0]
+        n_steps = r.shape[0]
         dt = self.network.dt
         n_cells, n_src = self.batch.n_cells, self.batch.n_sources
         out = np.zeros((1, n_steps, n_cells + n_src), dtype=np.uint8)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scpg.backends.base import RunSeeds, check_duration
-from scpg.errors import ConfigError
+from scpg.errors import ConfigError, check_number
 from scpg.model.connectivity import Connections, build_connections
 from scpg.model.network import InitialVoltage, Network
 from scpg.sensors.schedule import Stimulus, constant
@@ -55,6 +55,27 @@ def bernoulli_probability(rates_hz: np.ndarray, dt: float) -> np.ndarray:
         bad = np.asarray(rates_hz, dtype=float)[~ok].ravel()[0]
         raise ConfigError(f"rate_hz = {float(bad)!r} is out of range; allowed: [0, {1e3 / dt:g}] Hz at dt = {dt:g} ms")
     return p
+
+
+def chunk_rates_hz(n_networks: int, n_steps: int, rate_hz=None, voltage_v=None, mapping=None) -> np.ndarray:
+    """The sensor rate (Hz) of every network and step of a streaming chunk, (n_networks, n_steps).
+
+    ``rate_hz`` (Hz) or ``voltage_v`` (V, mapped by ``mapping``) is a scalar, one value
+    per network (n_networks,), or per network and step; neither means silent sources.
+    """
+    n_steps = int(check_number("n_steps", n_steps, low=1, high=10**8, integer=True))
+    if rate_hz is not None and voltage_v is not None:
+        raise ConfigError("give rate_hz or voltage_v, not both")
+    if voltage_v is not None:
+        rate_hz = mapping.rate_hz(voltage_v)
+    r = np.asarray(0.0 if rate_hz is None else rate_hz, dtype=float)
+    if r.ndim == 0:
+        return np.full((n_networks, n_steps), float(r))
+    if r.ndim == 1 and r.shape[0] == n_networks:
+        return np.repeat(r[:, None], n_steps, axis=1)
+    if r.shape == (n_networks, n_steps):
+        return r
+    raise ConfigError(f"rate_hz has shape {r.shape}; allowed: scalar, ({n_networks},) or ({n_networks}, {n_steps})")
 
 
 def draw_source_block(rng: np.random.Generator, p: np.ndarray, n_sources: int) -> np.ndarray:

@@ -16,10 +16,10 @@ from typing import Sequence
 import numpy as np
 
 from scpg.backends.base import RunSeeds, SimulationResult, SpikeData, check_duration
-from scpg.backends.inputs import bernoulli_probability, draw_source_block, initial_voltages
+from scpg.backends.inputs import bernoulli_probability, chunk_rates_hz, draw_source_block, initial_voltages
 from scpg.backends.native.compiled import CompiledBatch, compile_batch
 from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel, spike_events
-from scpg.errors import ConfigError, check_choice, check_number
+from scpg.errors import ConfigError, check_choice
 from scpg.model.connectivity import Connections, build_connections
 from scpg.model.network import Network
 from scpg.sensors.mapping import SensorMapping
@@ -85,21 +85,8 @@ class NativeSession:
         (V) maps to; either is a scalar, one value per network (B,), or per network and
         step (B, n_steps). Without either, the sources are silent.
         """
-        n_steps = check_number("n_steps", n_steps, low=1, high=10**8, integer=True)
-        if rate_hz is not None and voltage_v is not None:
-            raise ConfigError("give rate_hz or voltage_v, not both")
-        if voltage_v is not None:
-            rate_hz = self.mapping.rate_hz(voltage_v)
-        r = np.asarray(0.0 if rate_hz is None else rate_hz, dtype=float)
-        if r.ndim == 0:
-            rates = np.full((self.n_networks, n_steps), float(r))
-        elif r.ndim == 1 and r.shape[0] == self.n_networks:
-            rates = np.repeat(r[:, None], n_steps, axis=1)
-        elif r.shape == (self.n_networks, n_steps):
-            rates = r
-        else:
-            raise ConfigError(f"rate_hz has shape {r.shape}; allowed: scalar, ({self.n_networks},) "
-                              f"or ({self.n_networks}, {n_steps})")
+        rates = chunk_rates_hz(self.n_networks, n_steps, rate_hz, voltage_v, self.mapping)
+        n_steps = rates.shape[1]
         p = bernoulli_probability(rates, self.dt)
         n_src = self.batch.n_sources
         src = np.zeros((self.n_networks, n_steps, n_src), dtype=np.uint8)

@@ -39,6 +39,7 @@ class RobotSpec:
     timestep_s : physics step, s; frame_skip : physics steps per control step.
     min_height_m : the body is fallen below this height (m) ...
     min_upright : ... or when the z component of its up axis falls below this.
+    notes : where the model comes from (copied into every walk's summary).
     """
 
     name: str

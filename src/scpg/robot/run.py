@@ -185,7 +185,8 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
     duration = float(w.traces["t_s"][-1])
     start = len(w.traces["t_s"]) // 10
     out = {
-        "model": cfg.model, "seed": cfg.seed, "duration_s": duration, "backend": cfg.backend,
+        "model": cfg.model, "robot": ROBOTS[cfg.model].notes, "seed": cfg.seed, "duration_s": duration,
+        "backend": cfg.backend,
         "closed_loop": cfg.open_loop_voltage_v is None, "open_loop_voltage_v": cfg.open_loop_voltage_v,
         "payload_kg": cfg.payload_kg, "friction": cfg.friction, "slope_deg": cfg.slope_deg,
         "roughness_m": cfg.roughness_m,
@@ -284,6 +285,7 @@ def write_traces(w: Walk, path: str | Path) -> Path:
     cols = {k: tr[k] for k in ("t_s", "x_m", "y_m", "z_m", "voltage_v", "ref_rate_hz", "drive_a", "phase_a_rad")}
     for i, name in enumerate(w.leg_names):
         cols[f"force_{name}_n"] = tr["foot_force_n"][:, i]
+        cols[f"hip_{name}_rad"] = tr["hip_q_rad"][:, i]
         cols[f"lift_{name}_rad"] = tr["lift_q_rad"][:, i]
     header = ",".join(cols)
     np.savetxt(path, np.column_stack(list(cols.values())), delimiter=",", header=header, comments="", fmt="%.6g")

@@ -24,12 +24,15 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_backends.py
 	$(PY) benchmarks/bench_study.py
 	$(PY) benchmarks/bench_robot.py
+	$(PY) benchmarks/bench_calibrate.py
 
 reproduce: $(STAMP)
 	$(PY) -m scpg reproduce all --out out/reproduce
 
+# About 15 minutes on 2 cores; resumes from out/calibration.work after a kill.
 calibrate: $(STAMP)
-	$(PY) -m scpg calibrate --out src/scpg/model/calibration/paper.json
+	$(PY) -m scpg calibrate --out src/scpg/model/calibration/paper.json --work out/calibration.work \
+	  --report docs/results/calibration
 
 # The closed-loop results in docs/results/robot (docs/robots.md), about 6 minutes on 2 cores.
 ROBOT_OUT := docs/results/robot

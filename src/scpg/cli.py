@@ -27,7 +27,7 @@ def _parser() -> argparse.ArgumentParser:
                        description="Simulate the sCPG and write spikes.npz, summary.json, frequency.csv, "
                                    "raster.png, config.toml and connections.npz into --out.")
     r.add_argument("--config", type=Path, help="TOML run configuration (see docs/model.md)")
-    r.add_argument("--preset", default=None, help="network preset: paper (default) or cpg-ab")
+    r.add_argument("--preset", default=None, help="network preset: paper (default), cpg-ab, or the first calibration paper-v1, cpg-ab-v1")
     r.add_argument("--backend", default=None, help="simulator backend (default: native, the built-in engine)")
     r.add_argument("--duration-ms", type=float, default=None, help="simulated time in ms (default 5000)")
     r.add_argument("--seed", type=int, default=None, help="run seed: connectivity, initial V, Poisson input")
@@ -74,12 +74,26 @@ def _parser() -> argparse.ArgumentParser:
                    help="'local' (embedded Dask LocalCluster, default), 'inline' (no Dask), or a scheduler address")
     e.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: min(2, CPUs))")
     e.add_argument("--backends", default=None, help="sweep/compare: comma-separated backends (first = reference)")
+    e.add_argument("--seed", type=int, default=1,
+                   help="first run seed: every experiment uses consecutive seeds from it (default 1)")
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
 
-    c = sub.add_parser("calibrate", help="fit the paper's lost weights to its Brian 2 numbers",
-                       description="Two-stage seeded search (docs/model.md); writes the result JSON.")
+    c = sub.add_parser("calibrate", help="fit the paper's lost weights to its numbers and to robustness",
+                       description="Seeded multi-objective search (optuna NSGA-II) of the free parameters against "
+                                   "every paper number and the fraction of healthy seeds, then an ablation and a "
+                                   "validation on held-out seeds (docs/model.md). Writes the result JSON, the "
+                                   "Pareto front figure and calibration.md; resumes after a kill.")
     c.add_argument("--out", type=Path, default=Path("out/calibration.json"), help="result file")
-    c.add_argument("--quick", action="store_true", help="tiny search (for tests): 2 seeds, 1.5 s, few candidates")
+    c.add_argument("--report", type=Path, default=None,
+                   help="folder for pareto.png and calibration.md (default: beside --out)")
+    c.add_argument("--work", type=Path, default=None,
+                   help="folder of finished trials, for resuming (default: --out with .work)")
+    c.add_argument("--trials", type=int, default=None, help="trials in the search (default 640)")
+    c.add_argument("--quick", action="store_true", help="tiny search (for tests): a few trials, seeds and seconds")
+    c.add_argument("--scheduler", default="local",
+                   help="'local' (embedded Dask LocalCluster, default), 'inline' (no Dask), or a scheduler address")
+    c.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: min(2, CPUs))")
+    c.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     w = sub.add_parser("robot", help="closed loop: the sCPG walks a MuJoCo robot, its foot force as the FSR",
                        description="Walk a robot under the closed-loop sCPG (docs/robots.md). Writes summary.json, "
@@ -205,8 +219,15 @@ def _cmd_run(args) -> int:
         print(json.dumps(summary))
     else:
         f = summary.get("frequency_hz")
-        print(f"CPG_AB frequency {f if f is None else round(f, 2)} Hz, alternation {summary.get('alternation')}; "
-              f"wrote {args.out}/")
+        rhythm = summary.get("rhythm")
+        health = ""
+        if rhythm:
+            health = "rhythm healthy" if rhythm["healthy"] else (
+                f"rhythm NOT healthy (longest gap {rhythm['longest_gap_ms']:.0f} ms, tonic: "
+                f"{', '.join(rhythm['tonic']) or 'none'}, silent: {', '.join(rhythm['silent']) or 'none'})")
+            health = ", " + health
+        print(f"CPG_AB frequency {f if f is None else round(f, 2)} Hz, alternation {summary.get('alternation')}"
+              f"{health}; wrote {args.out}/")
     return 0
 
 
@@ -239,27 +260,38 @@ def _cmd_reproduce(args) -> int:
         check_number("workers", args.workers, low=1, high=1024, integer=True)
     backends = tuple(b.strip() for b in args.backends.split(",") if b.strip()) if args.backends else None
     out = args.out or Path("out/reproduce") / args.name
+    check_number("seed", args.seed, low=0, high=2**31 - 1_000_000, integer=True)
     done = reproduce(args.name, out, quick=args.quick, scheduler=args.scheduler, workers=args.workers,
-                     backends=backends, progress=not args.no_progress)
+                     backends=backends, progress=not args.no_progress, seed_base=args.seed)
     for name, d in done.items():
         for r in d["report"]:
             mark = {True: "ok  ", False: "MISS", None: "    "}[r["within"]]
+            h = r.get("healthy_fraction")
             print(f"{mark} {name:16s} {r['quantity']:52s} paper {str(r['paper']):>22s}   ours "
-                  f"{r['ours_mean']:.3g} ± {r['ours_sd']:.2g}")
+                  f"{r['ours_mean']:.3g} ± {r['ours_sd']:.2g}" + ("" if h is None else f"   rhythm {100 * h:.0f} %"))
     print(f"wrote {out}/")
     return 0
 
 
 def _cmd_calibrate(args) -> int:
-    from scpg.experiments.calibration import Settings, calibrate, save
+    from scpg.errors import check_number
+    from scpg.experiments.calibration import Settings, calibrate, plot_front, save, write_markdown
 
-    settings = Settings()
-    if args.quick:
-        settings = replace(settings, seeds=(101, 102), duration_ms=1500.0, w_cross_grid=(0.5, 1.0),
-                           tau_refrac_grid=(2.0,), shortlist=1, de_maxiter=1, de_popsize=2)
-    record = calibrate(settings, progress=lambda m: print(m, file=sys.stderr, flush=True))
+    settings = Settings.quick() if args.quick else Settings()
+    if args.trials is not None:
+        check_number("trials", args.trials, low=1, high=100_000, integer=True)
+        settings = replace(settings, trials=args.trials)
+    if args.workers is not None:
+        check_number("workers", args.workers, low=1, high=1024, integer=True)
+    report = args.report or args.out.parent
+    work = args.work or args.out.with_suffix(".work")
+    record = calibrate(settings, work, args.scheduler, args.workers, progress=not args.no_progress,
+                       say=lambda m: print(m, file=sys.stderr, flush=True))
     save(record, args.out)
-    print(json.dumps({"parameters": record["parameters"], "stage2_best": record["stage2_best"]}))
+    report.mkdir(parents=True, exist_ok=True)
+    plot_front(record, report / "pareto.png")
+    write_markdown(record, report / "calibration.md")
+    print(json.dumps({"parameters": record["parameters"], "checks": record["checks"]}))
     return 0
 
 

@@ -103,7 +103,8 @@ def test_connections_save_load_roundtrip(tmp_path):
     conns.save(tmp_path / "c.npz")
     back = Connections.load(tmp_path / "c.npz", NET)
     assert all(np.array_equal(x.pre, y.pre) and np.array_equal(x.weight, y.weight) for x, y in zip(conns, back))
-    assert back.lists[0].as_list()[0] == (int(conns.lists[0].pre[0]), int(conns.lists[0].post[0]), 4.0, 1.0)
+    assert back.lists[0].as_list()[0] == (int(conns.lists[0].pre[0]), int(conns.lists[0].post[0]), 4.0,
+                                          NET.projections[0].delay)
 
 
 def test_engine_draws_what_prepare_inputs_hands_to_other_backends():
@@ -116,3 +117,26 @@ def test_engine_draws_what_prepare_inputs_hands_to_other_backends():
     assert np.array_equal(t, inputs.source_times_ms(NET.dt)[np.lexsort((inputs.source_cells, inputs.source_steps))])
     assert np.array_equal(idx, inputs.source_cells[np.lexsort((inputs.source_cells, inputs.source_steps))])
     assert run.extra["connections"].n_synapses == inputs.connections.n_synapses
+
+
+@pytest.mark.parametrize("kernel", ["numpy"] + (["numba"] if HAVE_NUMBA else []))
+def test_a_current_left_without_input_never_becomes_subnormal(kernel):
+    """After Ref falls silent, P1's inhibitory current from Ref decays; without the flush it
+    reaches the subnormal range in about 6000 steps (exp(-t / 8.75 ms) < 2.2e-308) and stays
+    there (x * decay rounds back to x), making every later step slow. With it, the current is
+    exactly 0, no state value is subnormal, and the spikes before and after are unchanged
+    (the golden files and the cross-simulator tests check the spikes)."""
+    from scpg.model.network import CellType, Network, Population, Projection, Receptor
+
+    net = Network((Population("Ref", 20, CellType.SPIKE_SOURCE_POISSON), Population("X", 10)),
+                  (Projection("Ref", "X", 1.0, 0.5, Receptor.INHIBITORY),
+                   Projection("Ref", "X", 1.0, 0.5, Receptor.EXCITATORY)), sensor_population="Ref")
+    session = NativeBackend(kernel).open(net, [1])
+    session.advance(50, rate_hz=100.0)
+    assert session.state.i_i.max() > 0.1
+    session.advance(10_000, rate_hz=0.0)
+    tiny = np.finfo(np.float64).tiny
+    for name in ("v", "i_e", "i_i", "ring_e", "ring_i"):
+        x = np.abs(getattr(session.state, name))
+        assert not np.any((x > 0) & (x < tiny)), name
+    assert np.all(session.state.i_i == 0.0) and np.all(session.state.i_e == 0.0)

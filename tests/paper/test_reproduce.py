@@ -67,6 +67,7 @@ def test_reproduce_all_quick_writes_the_report(tmp_path, capsys):
         assert (out / name / "table.csv").exists()
     assert "![sweep](sweep/sweep.png)" in report
     assert "| CPG_AB frequency (A+B), 2.2 nA | 11.6 |" in report
+    assert "| quantity | paper | band | ours | n | rhythm | within | note |" in report
     assert "paper" in capsys.readouterr().out
 
 
@@ -90,3 +91,21 @@ def test_a_folder_from_another_configuration_is_refused(tmp_path, capsys):
     assert main(["reproduce", "steps", "--quick", "--scheduler", "inline", "--no-progress", "--out", str(out)]) == 0
     assert main(["reproduce", "ramp", "--quick", "--scheduler", "inline", "--no-progress", "--out", str(out)]) == 2
     assert "was written by a different configuration" in capsys.readouterr().err
+
+
+def test_seed_base_runs_an_experiment_on_other_seeds(tmp_path, capsys):
+    """``--seed 500``: consecutive seeds from 500 (never those of the calibration), and each report row
+    says which fraction of its runs kept a healthy rhythm, measured from the table's rows."""
+    out = tmp_path / "sweep"
+    assert main(["reproduce", "sweep", "--quick", "--seed", "500", "--scheduler", "inline", "--no-progress",
+                 "--out", str(out)]) == 0
+    assert "rhythm" in capsys.readouterr().out
+    table = rows(out / "table.csv")
+    assert sorted({int(r["seed"]) for r in table}) == [500, 501, 502]
+    config = json.loads((out / "config.json").read_text())
+    assert config["seed_base"] == 500 and config["jobs"][0]["seeds"] == [500, 501, 502]
+    report = json.loads((out / "report.json").read_text())
+    first = [r for r in table if float(r["ref_rate_hz"]) == 0.0]
+    expected = sum(r["rhythm_healthy"] == "True" for r in first) / len(first)
+    assert report[0]["healthy_fraction"] == pytest.approx(expected)
+    assert all(r["healthy_fraction"] is not None for r in report)

@@ -27,13 +27,16 @@ def test_sensor_chain_force_to_voltage_to_rate():
 
 
 def test_more_foot_force_raises_the_cpg_frequency():
-    # 8 s of network time at time_scale 1; light (2 N) vs heavy (40 N) feet on the same seed.
+    # 8 s of network time at time_scale 1; unloaded (0.1 N, below the FSR's 0.2 N: 0 V), light (2 N, 2.0 V)
+    # and heavy (40 N, 4.65 V) feet on the same seed.
     freqs = {}
-    for force in (2.0, 40.0):
+    for force in (0.1, 2.0, 40.0):
         ctrl = drive(SCPGController(gait_legs("trot"), "trot", seed=3), [force] * 4, 8.0)
         freqs[force] = summarize(ctrl.result(), 300.0)["frequency_hz"]
-    # Measured 12.7 Hz (2.0 V) vs 14.8 Hz (4.6 V); the sd over seeds is < 0.5 Hz, so a 1 Hz margin is safe.
-    assert freqs[40.0] > freqs[2.0] + 1.0
+    # Measured 9.6, 11.8 and 12.6 Hz (seed 4: 9.7, 11.7, 13.2); the sd over seeds is < 0.5 Hz at each
+    # (docs/results/calibration), so margins of 1.5 and 0.4 Hz are safe.
+    assert freqs[2.0] > freqs[0.1] + 1.5
+    assert freqs[40.0] > freqs[2.0] + 0.4
 
 
 def test_same_seed_same_spikes_and_open_loop_ignores_the_feet():

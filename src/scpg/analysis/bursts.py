@@ -135,3 +135,50 @@ def interval_frequency_hz(onsets_ms: np.ndarray, start_ms: float, stop_ms: float
     sel = np.sort(onsets_ms[(onsets_ms >= start_ms) & (onsets_ms < stop_ms)])
     mean = float(np.mean(np.diff(sel))) if len(sel) >= 2 else 0.0
     return 1e3 / mean if mean > 0 else float("nan")
+
+
+@dataclass(frozen=True)
+class RhythmCriteria:
+    """When a run counts as a healthy half-centre rhythm (times in ms).
+
+    ``min_alternation``: the alternation index must reach it; ``max_gap_ms``: the longest time
+    without a switch between A and B bursts (the window's edges count as switches, so a rhythm
+    that stops before the end is caught); ``max_burst_ms``: a burst longer than this is tonic firing.
+    At the paper's 8-15 Hz a switch comes every 65-125 ms and a burst lasts 5-30 ms.
+    """
+
+    min_alternation: float = 0.9
+    max_gap_ms: float = 400.0
+    max_burst_ms: float = 250.0
+
+
+def rhythm_health(a: Bursts, b: Bursts, start_ms: float, stop_ms: float,
+                  criteria: RhythmCriteria = RhythmCriteria(), names: tuple[str, str] = ("A", "B")) -> dict:
+    """Rhythm health of CPG_AB in ``[start_ms, stop_ms)``, which a lock-up cannot hide from.
+
+    Returns ``healthy``, ``alternation``, ``longest_gap_ms`` (longest time without an A/B
+    switch, edges included), ``longest_burst_ms`` per population, ``tonic`` (populations with
+    a burst longer than ``max_burst_ms``) and ``silent`` (populations without a burst).
+    """
+    def window(x: Bursts) -> Bursts:
+        keep = (x.offsets_ms > start_ms) & (x.onsets_ms < stop_ms)
+        return Bursts(np.maximum(x.onsets_ms[keep], start_ms), np.minimum(x.offsets_ms[keep], stop_ms),
+                      x.spike_counts[keep])
+
+    a, b = window(a), window(b)
+    on = np.concatenate([a.onsets_ms, b.onsets_ms])
+    label = np.concatenate([np.zeros(len(a), int), np.ones(len(b), int)])
+    order = np.argsort(on, kind="stable")
+    on, label = on[order], label[order]
+    switches = on[1:][label[1:] != label[:-1]]
+    marks = np.concatenate([[start_ms], switches, [stop_ms]])
+    gap = float(np.max(np.diff(marks)))
+    pair = tuple(zip(names, (a, b)))
+    longest = {name: float(np.max(x.offsets_ms - x.onsets_ms)) if len(x) else 0.0 for name, x in pair}
+    tonic = [name for name, d in longest.items() if d > criteria.max_burst_ms]
+    silent = [name for name, x in pair if len(x) == 0]
+    alt = alternation_index(a, b)
+    alt = 0.0 if np.isnan(alt) else alt
+    healthy = (alt >= criteria.min_alternation and gap <= criteria.max_gap_ms and not tonic and not silent)
+    return {"healthy": bool(healthy), "alternation": float(alt), "longest_gap_ms": gap,
+            "longest_burst_ms": longest, "tonic": tonic, "silent": silent}

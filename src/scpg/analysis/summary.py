@@ -10,8 +10,9 @@ import math
 
 import numpy as np
 
-from scpg.analysis.bursts import (BurstParameters, Bursts, alternation_index, burst_frequency_hz, detect_bursts,
-                                  interval_frequency_hz, merged_onsets, windowed_frequency, instantaneous_frequency)
+from scpg.analysis.bursts import (BurstParameters, Bursts, RhythmCriteria, alternation_index, burst_frequency_hz,
+                                  detect_bursts, instantaneous_frequency, interval_frequency_hz, merged_onsets,
+                                  rhythm_health, windowed_frequency)
 from scpg.analysis.rates import mean_rate_hz, population_rate, spectral_peak_hz
 from scpg.backends.base import SimulationResult, SpikeData
 
@@ -34,11 +35,14 @@ def cpg_frequency_hz(spikes: SpikeData, start_ms: float = 0.0, stop_ms: float | 
 
 
 def summarize(result: SimulationResult, start_ms: float = 0.0,
-              params: BurstParameters = BurstParameters(), bursts: dict[str, Bursts] | None = None) -> dict:
+              params: BurstParameters = BurstParameters(), bursts: dict[str, Bursts] | None = None,
+              criteria: RhythmCriteria = RhythmCriteria()) -> dict:
     """All measurements of a run (frequencies in Hz, times in ms), JSON-ready.
 
     ``start_ms`` excludes an initial transient from the whole-run frequencies; ``bursts``
-    (from :func:`population_bursts`) avoids detecting them again.
+    (from :func:`population_bursts`) avoids detecting them again. ``rhythm`` is the rhythm
+    health (:func:`scpg.analysis.bursts.rhythm_health`): a lock-up shows there as a long
+    ``longest_gap_ms`` and a ``tonic`` or ``silent`` population even when ``alternation`` is 1.
     """
     spikes = result.spikes
     duration = spikes.duration_ms
@@ -71,6 +75,7 @@ def summarize(result: SimulationResult, start_ms: float = 0.0,
             "alternation": alternation_index(a, b),
             "ab_rate_correlation": corr,
             "spectral_peak_hz": spectral_peak_hz(rate_ab),
+            "rhythm": rhythm_health(a, b, start_ms, duration, criteria),
             "segments": segment_frequencies(result, bursts, params),
         })
     return _json_safe(out)

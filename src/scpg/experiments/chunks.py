@@ -67,6 +67,8 @@ def measure_cpg(result, job: Job) -> dict:
            "frequency_a_hz": s.get("population_frequency_hz", {}).get("A"),
            "frequency_b_hz": s.get("population_frequency_hz", {}).get("B"),
            "alternation": s.get("alternation"),
+           "rhythm_healthy": (s.get("rhythm") or {}).get("healthy"),
+           "longest_gap_ms": (s.get("rhythm") or {}).get("longest_gap_ms"),
            "rate_a_hz": s["rate_hz"].get("A"), "rate_b_hz": s["rate_hz"].get("B"),
            "rate_p1_hz": s["rate_hz"].get("P1"), "rate_p2_hz": s["rate_hz"].get("P2"),
            "rate_ref_hz": s["rate_hz"].get("Ref")}
@@ -140,11 +142,22 @@ def connect(scheduler: str, n_workers: int | None = None):
                           "dask scheduler, e.g. tcp://10.0.0.5:8786") from None
 
 
+def close(client, scheduler: str) -> None:
+    """Close a client made by :func:`connect` (and its embedded cluster)."""
+    cluster = client.cluster
+    client.close()
+    if cluster is not None and scheduler == LOCAL:
+        cluster.close()
+
+
 def run_chunks(name: str, fingerprint: str, tasks: Sequence[tuple[str, Callable, object]], out: str | Path,
-               scheduler: str = LOCAL, n_workers: int | None = None, progress: bool = True) -> list:
+               scheduler: str = LOCAL, n_workers: int | None = None, progress: bool = True,
+               client=None) -> list:
     """Run every ``(key, fn, arg)`` whose chunk file is missing; write ``fn(arg)`` (JSON) as each finishes.
 
-    Returns the results of all tasks, in task order, read back from the chunk files.
+    Returns the results of all tasks, in task order, read back from the chunk files. ``client``:
+    an open Dask client to reuse across calls (it is left open); otherwise one is made from
+    ``scheduler`` and closed at the end.
     """
     out = Path(out)
     keys = [key for key, _, _ in tasks]
@@ -168,17 +181,16 @@ def run_chunks(name: str, fingerprint: str, tasks: Sequence[tuple[str, Callable,
         else:
             from dask.distributed import as_completed
 
-            client = connect(scheduler, n_workers)
+            own = client is None
+            client = connect(scheduler, n_workers) if own else client
             try:
                 futures = {client.submit(fn, arg, key=f"{name}-{fingerprint}-{key}", pure=False): key
                            for key, fn, arg in pending}
                 for fut in as_completed(futures):
                     done(futures[fut], fut.result())
             finally:
-                cluster = client.cluster
-                client.close()
-                if cluster is not None and scheduler == LOCAL:
-                    cluster.close()
+                if own:
+                    close(client, scheduler)
         bar.close()
     return [json.loads(chunk_path(out, key).read_text()) for key in keys]
 

@@ -54,10 +54,19 @@ class Context:
     workers: int | None
     backends: tuple[str, ...]
     progress: bool
+    seed_base: int = 1
+
+    def seeds(self, n: int) -> tuple[int, ...]:
+        """``n`` consecutive run seeds from ``--seed`` (default 1)."""
+        return tuple(range(self.seed_base, self.seed_base + n))
 
 
-def _row(experiment, quantity, paper, band, values, note="", unit="Hz", check=None):
-    """One report row: our mean ± sd over ``values`` against the paper's value and our band for it."""
+def _row(experiment, quantity, paper, band, values, note="", unit="Hz", check=None, runs=None):
+    """One report row: our mean ± sd over ``values`` against the paper's value and our band for it.
+
+    ``runs``: the table rows (one per simulation) behind the number; the row then says which
+    fraction of them had a healthy rhythm (``rhythm_healthy``).
+    """
     v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
     mean = float(v.mean()) if len(v) else float("nan")
     sd = float(v.std(ddof=1)) if len(v) > 1 else 0.0
@@ -67,9 +76,13 @@ def _row(experiment, quantity, paper, band, values, note="", unit="Hz", check=No
         within = bool(band[0] <= mean <= band[1])
     else:
         within = None
+    healthy = None
+    if runs:
+        flags = [r.get("rhythm_healthy") for r in runs if r.get("rhythm_healthy") is not None]
+        healthy = float(np.mean([bool(f) for f in flags])) if flags else None
     return {"experiment": experiment, "quantity": quantity, "unit": unit, "paper": paper,
             "paper_band": None if band is None else list(band), "ours_mean": mean, "ours_sd": sd,
-            "n": int(len(v)), "within": within, "note": note}
+            "n": int(len(v)), "within": within, "note": note, "healthy_fraction": healthy}
 
 
 def _band(value: float, rel: float = 0.1) -> tuple[float, float]:
@@ -114,7 +127,7 @@ def _plt():
 
 def cpg_ab(ctx: Context) -> dict:
     """Section 3.1.1: CPG_AB alone at I_st = 2.2 nA and 10 nA."""
-    seeds = ctx.size.pick(tuple(range(1, 5)), tuple(range(1, 21)))
+    seeds = ctx.seeds(ctx.size.pick(4, 20))
     duration = ctx.size.pick(2000.0, 5000.0)
     jobs = [Job(f"cpg-ab/i_st={i}", cpg_ab_network(i_st=i), constant(0.0), duration, seeds, (("i_st_na", i),))
             for i in (2.2, 10.0)]
@@ -126,15 +139,16 @@ def cpg_ab(ctx: Context) -> dict:
     f_lo = np.mean([r["frequency_hz"] or 0 for r in lo])
     report = [
         _row("cpg-ab", "frequency per population, 2.2 nA", 5.8, _band(5.8),
-             [x for r in lo for x in (r["frequency_a_hz"], r["frequency_b_hz"])]),
-        _row("cpg-ab", "CPG_AB frequency (A+B), 2.2 nA", 11.6, _band(11.6), [r["frequency_hz"] for r in lo]),
+             [x for r in lo for x in (r["frequency_a_hz"], r["frequency_b_hz"])], runs=lo),
+        _row("cpg-ab", "CPG_AB frequency (A+B), 2.2 nA", 11.6, _band(11.6), [r["frequency_hz"] for r in lo], runs=lo),
         _row("cpg-ab", "alternation index, 2.2 nA", "alternating", None, [r["alternation"] for r in lo],
-             unit="", check=lambda m: m > 0.85, note="paper: A and B alternate; ours must exceed 0.85"),
+             unit="", check=lambda m: m > 0.85, note="paper: A and B alternate; ours must exceed 0.85", runs=lo),
         _row("cpg-ab", "CPG_AB frequency (A+B), 10 nA", "higher than at 2.2 nA", None,
              [r["frequency_hz"] for r in hi], check=lambda m: m > f_lo,
-             note="paper: faster and noisier; ours: the cells fire tonically (docs/model.md)"),
+             note="paper: faster and noisier; ours: the cells fire tonically (docs/model.md)", runs=hi),
         _row("cpg-ab", "firing rate of A, 10 nA", "higher, noisier", None, [r["rate_a_hz"] for r in hi],
-             check=lambda m: m > 3 * np.mean([r["rate_a_hz"] for r in lo]), note="more than 3x the 2.2 nA rate"),
+             check=lambda m: m > 3 * np.mean([r["rate_a_hz"] for r in lo]), note="more than 3x the 2.2 nA rate",
+             runs=hi),
     ]
     return {"rows": rows, "report": report, "jobs": jobs,
             "figures": ["raster_2p2nA.png", "raster_10nA.png"], "summary": None}
@@ -150,7 +164,8 @@ def population_size(ctx: Context) -> dict:
     for i, n in enumerate(sizes):
         net = cpg_ab_network(n=n)
         for c in range(0, n_sims, chunk):
-            seeds = tuple(range(100_000 * (i + 1) + c, 100_000 * (i + 1) + min(c + chunk, n_sims)))
+            first = 100_000 * (i + 1) + ctx.seed_base - 1
+            seeds = tuple(range(first + c, first + min(c + chunk, n_sims)))
             jobs.append(Job(f"population-size/n={n}/chunk={c // chunk:04d}", net, constant(0.0), duration, seeds,
                             (("size", n),)))
     rows = run_jobs("population-size", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
@@ -158,7 +173,9 @@ def population_size(ctx: Context) -> dict:
     for n in sizes:
         f = np.array([r["frequency_hz"] or 0.0 for r in rows if r["size"] == n])
         summary.append({"size": n, "n": len(f), "mean_hz": f.mean(), "min_hz": f.min(), "max_hz": f.max(),
-                        "sd_hz": f.std(ddof=1)})
+                        "sd_hz": f.std(ddof=1),
+                        "healthy_fraction": float(np.mean([bool(r.get("rhythm_healthy")) for r in rows
+                                                           if r["size"] == n]))})
     plt = _plt()
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(6.5, 6), sharex=True)
     x = [s["size"] for s in summary]
@@ -176,15 +193,17 @@ def population_size(ctx: Context) -> dict:
     big = [s for s in summary if s["size"] >= 40]
     sd_min = min(summary, key=lambda s: s["sd_hz"])
     report = [
-        _row("population-size", "largest sd for sizes >= 40", "< 1.5", (0.0, 1.5), [max(s["sd_hz"] for s in big)]),
+        _row("population-size", "largest sd for sizes >= 40", "< 1.5", (0.0, 1.5), [max(s["sd_hz"] for s in big)],
+             runs=[r for r in rows if r["size"] >= 40]),
         _row("population-size", "size with the smallest sd", 100, None, [sd_min["size"]], unit="neurons",
-             check=lambda m: m == max(sizes), note="paper: 100 neurons the most stable"),
+             check=lambda m: m == max(sizes), note="paper: 100 neurons the most stable",
+             runs=[r for r in rows if r["size"] == sd_min["size"]]),
     ]
     return {"rows": rows, "report": report, "jobs": jobs, "figures": ["population_size.png"], "summary": summary}
 
 
 def _protocol(ctx: Context, name: str, stimuli: list[tuple[str, object]], duration: float) -> tuple[list, list]:
-    seeds = ctx.size.pick(tuple(range(1, 4)), tuple(range(1, 11)))
+    seeds = ctx.seeds(ctx.size.pick(3, 10))
     jobs = [Job(f"{name}/{label}", paper_network(), stim, duration, seeds, (("stimulus", label),), transient_ms=0.0)
             for label, stim in stimuli]
     return jobs, run_jobs(name, jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
@@ -223,8 +242,9 @@ def steps(ctx: Context) -> dict:
     _plot_segments(summary, ctx.out / "segments_steps.png", "CPG_AB frequency per segment, 0 V / 5 V")
     low = [r[f"segment{k}_frequency_hz"] for r in rows for k in (0, 2, 4)]
     high = [r[f"segment{k}_frequency_hz"] for r in rows for k in (1, 3)]
-    report = [_row("steps", "frequency at 0 V (minimum)", 8.0, (7.0, 9.0), low, note="band: 8 ± 1 Hz"),
-              _row("steps", "frequency at 5 V (maximum)", 15.0, (14.0, 16.0), high, note="band: 15 ± 1 Hz")]
+    report = [_row("steps", "frequency at 0 V (minimum)", 8.0, (7.0, 9.0), low, note="band: 8 ± 1 Hz", runs=rows),
+              _row("steps", "frequency at 5 V (maximum)", 15.0, (14.0, 16.0), high, note="band: 15 ± 1 Hz",
+                   runs=rows)]
     return {"rows": rows, "report": report, "jobs": jobs, "summary": summary,
             "figures": ["raster_steps.png", "segments_steps.png"]}
 
@@ -243,11 +263,13 @@ def random(ctx: Context) -> dict:
     f_seg = {s["ref_rate_hz"]: s["mean_hz"] for s in paper_segments}
     r = float(np.corrcoef(list(f_seg), list(f_seg.values()))[0, 1])
     report = [
-        _row("random", "maximum segment frequency", 15.0, (14.0, 16.0), [max(f_seg.values())], note="band: 15 ± 1 Hz"),
-        _row("random", "minimum segment frequency", 8.0, (7.0, 9.0), [min(f_seg.values())], note="band: 8 ± 1 Hz"),
+        _row("random", "maximum segment frequency", 15.0, (14.0, 16.0), [max(f_seg.values())], note="band: 15 ± 1 Hz",
+             runs=rows),
+        _row("random", "minimum segment frequency", 8.0, (7.0, 9.0), [min(f_seg.values())], note="band: 8 ± 1 Hz",
+             runs=rows),
         _row("random", "correlation of segment frequency with Ref rate", "adapts", None, [r], unit="",
              check=lambda m: m > 0.5, note="paper: the CPG adapts to each value; ours: Pearson r > 0.5 "
-                                            "over segments 2-10 (the first holds the start-up)"),
+                                            "over segments 2-10 (the first holds the start-up)", runs=rows),
     ]
     return {"rows": rows, "report": report, "jobs": jobs, "summary": summary,
             "figures": ["raster_random.png", "raster_seeded_random.png", "segments_random.png"]}
@@ -262,9 +284,9 @@ def ramp(ctx: Context) -> dict:
     f = [s["mean_hz"] for s in summary]
     top = [s["mean_hz"] for s in summary if s["ref_rate_hz"] >= 160]
     report = [
-        _row("ramp", "maximum segment frequency", 15.0, (14.0, 16.0), [max(f)], note="band: 15 ± 1 Hz"),
+        _row("ramp", "maximum segment frequency", 15.0, (14.0, 16.0), [max(f)], note="band: 15 ± 1 Hz", runs=rows),
         _row("ramp", "rise from 160 Hz to the last value", "does not increase", None, [top[-1] - top[0]],
-             check=lambda m: m < 1.0, note="saturation: less than 1 Hz more past 160 Hz"),
+             check=lambda m: m < 1.0, note="saturation: less than 1 Hz more past 160 Hz", runs=rows),
     ]
     return {"rows": rows, "report": report, "jobs": jobs, "summary": summary,
             "figures": ["raster_ramp.png", "segments_ramp.png"]}
@@ -275,7 +297,7 @@ def sweep(ctx: Context) -> dict:
     from scpg.experiments.compare import plot_sweep, sweep_statistics
 
     rates = ctx.size.pick((0.0, 90.0, 180.0), tuple(float(r) for r in range(0, 181, 20)))
-    seeds = ctx.size.pick(tuple(range(1, 4)), tuple(range(1, 11)))
+    seeds = ctx.seeds(ctx.size.pick(3, 10))
     duration = ctx.size.pick(2000.0, 3000.0)
     jobs = [Job(f"sweep/{b}/ref={r:g}", paper_network(), constant(r, "Hz"), duration, seeds,
                 (("ref_rate_hz", r),), backend=b) for b in ctx.backends for r in rates]
@@ -283,15 +305,16 @@ def sweep(ctx: Context) -> dict:
     stats = sweep_statistics(rows)
     plot_sweep(stats, ctx.out / "sweep.png")
     curve = stats["curves"][ctx.backends[0]]
-    first = [r["frequency_hz"] for r in rows if r["backend"] == ctx.backends[0] and r["ref_rate_hz"] == rates[0]]
-    last = [r["frequency_hz"] for r in rows if r["backend"] == ctx.backends[0] and r["ref_rate_hz"] == rates[-1]]
+    ref = [r for r in rows if r["backend"] == ctx.backends[0]]
+    first = [r for r in ref if r["ref_rate_hz"] == rates[0]]
+    last = [r for r in ref if r["ref_rate_hz"] == rates[-1]]
     report = [
-        _row("sweep", f"frequency at Ref {rates[0]:g} Hz ({ctx.backends[0]})", 9.5, (8.5, 10.5), first,
-             note="band: 9.5 ± 1 Hz (Brian 2 in the paper)"),
-        _row("sweep", f"frequency at Ref {rates[-1]:g} Hz ({ctx.backends[0]})", 14.9, (13.9, 15.9), last,
-             note="band: 14.9 ± 1 Hz"),
+        _row("sweep", f"frequency at Ref {rates[0]:g} Hz ({ctx.backends[0]})", 9.5, (8.5, 10.5),
+             [r["frequency_hz"] for r in first], note="band: 9.5 ± 1 Hz (Brian 2 in the paper)", runs=first),
+        _row("sweep", f"frequency at Ref {rates[-1]:g} Hz ({ctx.backends[0]})", 14.9, (13.9, 15.9),
+             [r["frequency_hz"] for r in last], note="band: 14.9 ± 1 Hz", runs=last),
         _row("sweep", "frequency rises with Ref (mean curve, last - first)", "rises", None,
-             [curve["mean_hz"][-1] - curve["mean_hz"][0]], check=lambda m: m > 0),
+             [curve["mean_hz"][-1] - curve["mean_hz"][0]], check=lambda m: m > 0, runs=ref),
     ]
     for name, r in stats["pearson_r"].items():
         report.append(_row("sweep", f"Pearson r, {name} vs {stats['reference']}", 0.905, None, [r], unit="",
@@ -306,7 +329,7 @@ def spinnaker(ctx: Context) -> dict:
     """Section 3.2 on the fixed-point emulation: CPG_AB alone, the Ref sweep, the 0.1 / 171 Hz extremes."""
     from scpg.experiments.compare import plot_sweep, sweep_statistics
 
-    seeds = ctx.size.pick(tuple(range(1, 4)), tuple(range(1, 11)))
+    seeds = ctx.seeds(ctx.size.pick(3, 10))
     duration = ctx.size.pick(2000.0, 3000.0)
     rates = ctx.size.pick((0.0, 90.0, 180.0), tuple(float(r) for r in range(0, 181, 20)))
     emu = "spinnaker-emulated"
@@ -363,8 +386,11 @@ def _versions(backends) -> dict:
 
 
 def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = LOCAL, workers: int | None = None,
-              backends: tuple[str, ...] | None = None, progress: bool = True) -> dict:
-    """Run experiment ``name`` (or ``all``) into ``out``; returns the report rows per experiment."""
+              backends: tuple[str, ...] | None = None, progress: bool = True, seed_base: int = 1) -> dict:
+    """Run experiment ``name`` (or ``all``) into ``out``; returns the report rows per experiment.
+
+    ``seed_base``: the first run seed of every experiment (``--seed``); each uses consecutive seeds from it.
+    """
     names = list(dict.fromkeys(n for n in EXPERIMENTS if n != "compare")) if name == "all" else [name]
     for n in names:
         if n not in EXPERIMENTS:
@@ -379,13 +405,14 @@ def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = 
     done = {}
     for n in names:
         ctx = Context(out / n if name == "all" or len(names) > 1 else out, Size(quick), scheduler, workers,
-                      tuple(backends), progress)
+                      tuple(backends), progress, seed_base)
         ctx.out.mkdir(parents=True, exist_ok=True)
         res = EXPERIMENTS[n](ctx)
         _write_table(res["rows"], ctx.out / "table.csv")
         if res.get("summary"):
             _write_table(res["summary"], ctx.out / "summary.csv")
         config = {"experiment": n, "size": "quick" if quick else "full", "backends": list(backends),
+                  "seed_base": seed_base,
                   "scheduler": scheduler, "versions": _versions(backends),
                   "jobs": [{"key": j.key, "network": j.network.name,
                             "population_sizes": {p.name: p.size for p in j.network.populations},
@@ -396,24 +423,30 @@ def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = 
         done[n] = {"report": res["report"], "figures": [str(Path(ctx.out.name if name == "all" else ".") / f)
                                                         for f in res["figures"]]}
     if name == "all":
-        write_report(done, out / "report.md", quick)
+        write_report(done, out / "report.md", quick, seed_base)
     return done
 
 
-def write_report(done: dict, path: Path, quick: bool) -> None:
+def write_report(done: dict, path: Path, quick: bool, seed_base: int = 1) -> None:
     """``report.md``: per experiment, the paper's number beside ours, then the figures."""
     lines = ["# scpg reproduction report", "",
-             f"Size: {'quick (test scale)' if quick else 'full (the paper scale)'}; scpg {__version__}. "
+             f"Size: {'quick (test scale)' if quick else 'full (the paper scale)'}; scpg {__version__}; "
+             f"seeds from {seed_base}. "
              "Ours: mean ± sd over seeds. 'Band': our reading of the paper's approximate value "
-             "(the paper gives no spread); 'within' says whether our mean falls in it.", ""]
+             "(the paper gives no spread); 'within' says whether our mean falls in it; 'rhythm': the "
+             "fraction of the runs behind the number whose A/B rhythm is healthy (alternation >= 0.9, "
+             "no 400 ms without a switch, no tonic or silent half-centre).", ""]
     for name, d in done.items():
-        lines += [f"## {name}", "", "| quantity | paper | band | ours | n | within | note |",
-                  "|---|---|---|---|---:|---|---|"]
+        lines += [f"## {name}", "", "| quantity | paper | band | ours | n | rhythm | within | note |",
+                  "|---|---|---|---|---:|---:|---|---|"]
         for r in d["report"]:
             band = "" if r["paper_band"] is None else f"{r['paper_band'][0]:g}–{r['paper_band'][1]:g}"
             ours = f"{r['ours_mean']:.3g} ± {r['ours_sd']:.2g} {r['unit']}".strip()
             within = {True: "yes", False: "**no**", None: ""}[r["within"]]
-            lines.append(f"| {r['quantity']} | {r['paper']} | {band} | {ours} | {r['n']} | {within} | {r['note']} |")
+            h = r.get("healthy_fraction")
+            rhythm = "" if h is None else f"{100 * h:.0f} %"
+            lines.append(f"| {r['quantity']} | {r['paper']} | {band} | {ours} | {r['n']} | {rhythm} | {within} "
+                         f"| {r['note']} |")
         lines.append("")
         lines += [f"![{name}]({f})" for f in d["figures"]] + [""]
     path.write_text("\n".join(lines) + "\n")

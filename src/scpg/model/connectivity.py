@@ -8,6 +8,8 @@ pairs are connected (calibration relies on this).
 
 from __future__ import annotations
 
+import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -80,6 +82,69 @@ class Connections:
         return cls(network, int(data["seed"]), tuple(lists))
 
 
+#: Bytes held per synapse while it is drawn and compiled: the connection list (pre, post int32;
+#: weight, delay float64), the draw's int64 positions, and the engine's CSR (int32 target,
+#: float64 magnitude). Measured peak per synapse is below this.
+BYTES_PER_SYNAPSE = 48
+
+
+def expected_synapses(network: Network) -> float:
+    """Expected number of synapses: sum over projections of p * n_pre * n_post."""
+    return float(sum(p.probability * network.population(p.pre).size * network.population(p.post).size
+                     for p in network.projections))
+
+
+def memory_limit_bytes() -> int:
+    """What one run may allocate: ``SCPG_MEMORY_LIMIT_GB`` if set, else 80 % of the available memory."""
+    env = os.environ.get("SCPG_MEMORY_LIMIT_GB")
+    if env:
+        try:
+            return int(float(env) * 2**30)
+        except ValueError:
+            raise ConfigError(f"SCPG_MEMORY_LIMIT_GB = {env!r} is not a number; allowed: a size in GiB") from None
+    try:
+        import psutil
+
+        return int(0.8 * psutil.virtual_memory().available)
+    except ImportError:  # pragma: no cover - psutil comes with the [distributed] extra
+        return int(0.8 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES"))
+
+
+def check_memory(network: Network, n_networks: int = 1, extra_bytes: float = 0.0) -> None:
+    """Refuse, before allocating, a batch whose synapses (and ``extra_bytes``) would not fit in memory."""
+    need = n_networks * expected_synapses(network) * BYTES_PER_SYNAPSE + extra_bytes
+    limit = memory_limit_bytes()
+    if need > limit:
+        sizes = ", ".join(f"{p.name} {p.size}" for p in network.populations)
+        raise ConfigError(f"network ({sizes}; {n_networks} x {expected_synapses(network):.3g} synapses expected) "
+                          f"needs about {need / 2**30:.3g} GiB; allowed: at most {limit / 2**30:.3g} GiB "
+                          "(80 % of the available memory, or SCPG_MEMORY_LIMIT_GB)")
+
+
+def bernoulli_pairs(rng: np.random.Generator, n_pre: int, n_post: int, p: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(pre, post)`` of independent Bernoulli(p) trials over every ordered pair, in row-major order.
+
+    Sparse: the gaps between successes are geometric, so memory and time grow with the number
+    of synapses, not with n_pre * n_post.
+    """
+    total = n_pre * n_post
+    if p <= 0.0 or total == 0:
+        return np.zeros(0, np.int32), np.zeros(0, np.int32)
+    if p >= 1.0:
+        flat = np.arange(total, dtype=np.int64)
+    else:
+        mean = total * p
+        blocks, last = [], -1
+        while last < total - 1:
+            m = int(mean + 6.0 * math.sqrt(mean * (1.0 - p)) + 64) if not blocks else int(0.1 * mean + 1024)
+            pos = last + np.cumsum(rng.geometric(p, size=m), dtype=np.int64)
+            blocks.append(pos)
+            last = int(pos[-1])
+        flat = np.concatenate(blocks)
+        flat = flat[: np.searchsorted(flat, total)]
+    return (flat // n_post).astype(np.int32), (flat % n_post).astype(np.int32)
+
+
 def build_connections(network: Network, seed: int | np.random.SeedSequence) -> Connections:
     """Draw every projection's synapses (independent Bernoulli trials per ordered pair).
 
@@ -87,7 +152,10 @@ def build_connections(network: Network, seed: int | np.random.SeedSequence) -> C
     ----------
     network : the description.
     seed : an integer or a ``SeedSequence``; projection k uses child k of it.
+
+    A network whose expected synapses do not fit in memory is refused first (:func:`check_memory`).
     """
+    check_memory(network)
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
     children = seq.spawn(len(network.projections))
     lists = []
@@ -95,10 +163,10 @@ def build_connections(network: Network, seed: int | np.random.SeedSequence) -> C
         rng = np.random.default_rng(child)
         n_pre = network.population(proj.pre).size
         n_post = network.population(proj.post).size
-        mask = rng.random((n_pre, n_post)) < proj.probability
+        pre, post = bernoulli_pairs(rng, n_pre, n_post, proj.probability)
         if proj.pre == proj.post and not proj.allow_self_connections:
-            np.fill_diagonal(mask, False)
-        pre, post = np.nonzero(mask)
+            keep = pre != post
+            pre, post = pre[keep], post[keep]
         n = len(pre)
         lists.append(ConnectionList(
             proj, pre.astype(np.int32), post.astype(np.int32),

@@ -10,9 +10,10 @@ saved result is ``calibration/paper.json`` beside this file.
 from __future__ import annotations
 
 import json
+from functools import partial
 from importlib import resources
 
-from scpg.errors import ConfigError
+from scpg.errors import ConfigError, check_choice
 from scpg.model.network import CellType, Network, Population, Projection, Receptor
 from scpg.model.parameters import LIFParameters
 
@@ -22,47 +23,68 @@ W_SELF_EXC, W_SELF_INH = 4.0, 1.5  # nA, section 2.2.2
 I_ST = 2.2                        # nA, section 2.2.2 and 3.1.1
 N_CPG, N_REF = 100, 50            # section 3.1 and 2.2.2
 
-#: Weights (nA) and other choices not given by the text: the values of ``calibration/paper.json``
-#: (``scpg calibrate``), repeated here so the description reads without the file.
+#: The free parameters (weights in nA, delay and tau_refrac in ms) that the text does not give.
+#: The ``paper`` preset's values are those of ``calibration/paper.json`` (``scpg calibrate``),
+#: repeated here so that the description reads without the file (a test keeps them in step).
 PAPER_FREE_PARAMETERS = {
-    "w_cross": 0.375,  # A<->B and P1<->P2 inhibition (75 %)
-    "w_a_1": 6.5011,  # A -> P1 excitatory (25 %)
-    "w_b_2": 0.5921,  # B -> P2 inhibitory (75 %)
-    "w_ref_1": 2.6829,  # Ref -> P1 inhibitory (75 %)
-    "w_ref_2": 0.1551,  # Ref -> P2 excitatory (25 %)
-    "w_1_ab": 1.5323,  # P1 -> A, B inhibitory (75 %)
-    "w_2_ab": 0.0094,  # P2 -> A, B excitatory (25 %)
-    "delay": 1.0,  # ms, all projections (not calibrated)
-    "tau_refrac": 1.0,  # ms
+    "w_cross": 0.4125,  # A<->B and P1<->P2 inhibition (75 %)
+    "w_a_1": 19.8926,  # A -> P1 excitatory (25 %)
+    "w_b_2": 42.5521,  # B -> P2 inhibitory (75 %)
+    "w_ref_1": 9.1569,  # Ref -> P1 inhibitory (75 %)
+    "w_ref_2": 0.1159,  # Ref -> P2 excitatory (25 %)
+    "w_1_a": 45.2299,  # P1 -> A inhibitory (75 %)
+    "w_1_b": 17.3937,  # P1 -> B inhibitory (75 %)
+    "w_2_a": 0.0042,  # P2 -> A excitatory (25 %)
+    "w_2_b": 0.4103,  # P2 -> B excitatory (25 %)
+    "delay": 2.0,  # ms, all projections
+    "tau_refrac": 5.0,  # ms
 }
 
+#: Parameter names of earlier calibration files, and the names they stand for now.
+_ALIASES = {"w_1_ab": ("w_1_a", "w_1_b"), "w_2_ab": ("w_2_a", "w_2_b")}
 
-def calibrated_parameters() -> dict[str, float]:
-    """The free parameters of the ``paper`` preset: the saved calibration result if present."""
+#: Calibrated presets: preset name -> file in ``calibration/``. ``paper-v1`` is the first
+#: calibration (tied P1->A,B and P2->A,B; tau_refrac in {1, 2} ms), kept so that results made
+#: with it stay reproducible.
+CALIBRATIONS = {"paper": "paper.json", "paper-v1": "paper-v1.json"}
+
+
+def _expand_aliases(params: dict, where: str) -> dict:
+    out = {}
+    for key, value in params.items():
+        for name in _ALIASES.get(key, (key,)):
+            out[name] = value
+    unknown = set(out) - set(PAPER_FREE_PARAMETERS)
+    if unknown:
+        raise ConfigError(f"{where}: {sorted(unknown)[0]} is not a free parameter; allowed: "
+                          f"{', '.join(sorted(PAPER_FREE_PARAMETERS))}")
+    return out
+
+
+def calibrated_parameters(calibration: str = "paper") -> dict[str, float]:
+    """The free parameters of a calibrated preset (``paper`` or ``paper-v1``), from its saved file."""
+    check_choice("calibration", calibration, list(CALIBRATIONS))
     params = dict(PAPER_FREE_PARAMETERS)
     try:
-        text = resources.files("scpg.model").joinpath("calibration/paper.json").read_text()
+        text = resources.files("scpg.model").joinpath("calibration", CALIBRATIONS[calibration]).read_text()
     except (FileNotFoundError, ModuleNotFoundError):
+        if calibration != "paper":
+            raise ConfigError(f"calibration/{CALIBRATIONS[calibration]} is missing") from None
         return params
-    saved = json.loads(text)["parameters"]
-    unknown = set(saved) - set(params)
-    if unknown:
-        raise ConfigError(f"calibration/paper.json: unknown parameter {sorted(unknown)[0]!r}")
-    params.update(saved)
+    params.update(_expand_aliases(json.loads(text)["parameters"], f"calibration/{CALIBRATIONS[calibration]}"))
     return params
 
 
-def paper_network(n: int = N_CPG, n_ref: int = N_REF, i_st: float = I_ST, **free: float) -> Network:
+def paper_network(n: int = N_CPG, n_ref: int = N_REF, i_st: float = I_ST, calibration: str = "paper",
+                  **free: float) -> Network:
     """The full sCPG of the paper (populations A, B, 1, 2 of ``n`` cells, Ref of ``n_ref``).
 
+    ``calibration`` picks the saved free parameters (``paper``, or the earlier ``paper-v1``);
     ``free`` overrides entries of :data:`PAPER_FREE_PARAMETERS` (weights in nA, delay and
-    tau_refrac in ms).
+    tau_refrac in ms; ``w_1_ab`` / ``w_2_ab`` set both P1->A,B / P2->A,B weights).
     """
-    p = calibrated_parameters()
-    unknown = set(free) - set(p)
-    if unknown:
-        raise ConfigError(f"{sorted(unknown)[0]} is not a free parameter; allowed: {', '.join(sorted(p))}")
-    p.update(free)
+    p = calibrated_parameters(calibration)
+    p.update(_expand_aliases(free, "paper_network"))
     cell = LIFParameters(tau_refrac=p["tau_refrac"])
     driven = LIFParameters(tau_refrac=p["tau_refrac"], i_offset=i_st)
     pops = (
@@ -87,20 +109,26 @@ def paper_network(n: int = N_CPG, n_ref: int = N_REF, i_st: float = I_ST, **free
         Projection("B", "P2", P_INH, p["w_b_2"], I, d),
         Projection("Ref", "P1", P_INH, p["w_ref_1"], I, d),
         Projection("Ref", "P2", P_EXC, p["w_ref_2"], E, d),
-        Projection("P1", "A", P_INH, p["w_1_ab"], I, d),
-        Projection("P1", "B", P_INH, p["w_1_ab"], I, d),
-        Projection("P2", "A", P_EXC, p["w_2_ab"], E, d),
-        Projection("P2", "B", P_EXC, p["w_2_ab"], E, d),
+        Projection("P1", "A", P_INH, p["w_1_a"], I, d),
+        Projection("P1", "B", P_INH, p["w_1_b"], I, d),
+        Projection("P2", "A", P_EXC, p["w_2_a"], E, d),
+        Projection("P2", "B", P_EXC, p["w_2_b"], E, d),
     ]
-    return Network(pops, tuple(projs), dt=1.0, sensor_population="Ref", name="paper")
+    return Network(pops, tuple(projs), dt=1.0, sensor_population="Ref",
+                   name="paper" if calibration == "paper" else calibration)
 
 
-def cpg_ab_network(n: int = N_CPG, i_st: float = I_ST, **free: float) -> Network:
+def cpg_ab_network(n: int = N_CPG, i_st: float = I_ST, calibration: str = "paper", **free: float) -> Network:
     """CPG_AB alone (section 3.1.1): populations A and B with their own projections."""
-    return paper_network(n=n, i_st=i_st, **free).isolated(("A", "B"))
+    return paper_network(n=n, i_st=i_st, calibration=calibration, **free).isolated(("A", "B"))
 
 
-PRESETS = {"paper": paper_network, "cpg-ab": cpg_ab_network}
+PRESETS = {
+    "paper": paper_network,
+    "cpg-ab": cpg_ab_network,
+    "paper-v1": partial(paper_network, calibration="paper-v1"),
+    "cpg-ab-v1": partial(cpg_ab_network, calibration="paper-v1"),
+}
 
 
 def preset(name: str, **kwargs) -> Network:

@@ -36,7 +36,7 @@ CONDITIONS = {"payload": ("payload_kg", "kg"), "slope": ("slope_deg", "deg"), "f
               "roughness": ("roughness_m", "m")}
 ROW_KEYS = ("condition", "value", "mode", "seed", "mean_total_foot_force_n", "mean_voltage_v", "mean_ref_rate_hz",
             "cpg_frequency_hz", "step_frequency_hz", "alternation", "distance_m", "mean_speed_m_s", "falls",
-            "open_loop_voltage_v")
+            "open_loop_voltage_v", "rhythm_healthy", "longest_gap_ms", "tonic")
 
 
 def walk_row(task: tuple[WalkConfig, str, float, str]) -> dict:
@@ -45,6 +45,10 @@ def walk_row(task: tuple[WalkConfig, str, float, str]) -> dict:
     s = summarize_walk(walk(cfg))
     row = {"condition": condition, "value": value, "mode": mode}
     row.update({k: s.get(k) for k in ROW_KEYS if k not in row})
+    rhythm = s.get("rhythm") or {}
+    row["rhythm_healthy"] = rhythm.get("healthy")
+    row["longest_gap_ms"] = rhythm.get("longest_gap_ms")
+    row["tonic"] = ",".join(rhythm.get("tonic", [])) or None
     return row
 
 
@@ -98,7 +102,8 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
                               "voltage_v": float(np.mean([r["mean_voltage_v"] for r in g])),
                               "cpg_frequency_hz": float(np.nanmean(f)), "cpg_frequency_sd_hz": float(np.nanstd(f)),
                               "mean_speed_m_s": float(np.mean([r["mean_speed_m_s"] for r in g])),
-                              "falls": int(sum(r["falls"] for r in g))})
+                              "falls": int(sum(r["falls"] for r in g)),
+                              "rhythm_healthy_fraction": float(np.mean([bool(r.get("rhythm_healthy")) for r in g]))})
         by_seed = {}
         for r in sel:
             by_seed.setdefault(r["seed"], []).append(np.nan if r["cpg_frequency_hz"] is None else r["cpg_frequency_hz"])
@@ -119,14 +124,15 @@ def _table(report: dict) -> str:
              f"{report['open_loop_voltage_v']:g} V (the closed loop's mean at {report['values'][0]:g}{unit}).",
              "",
              f"| {report['condition']}{unit} | mode | total foot force (N) | sensor (V) | CPG frequency (Hz) "
-             "| speed (m/s) | falls |",
-             "|---|---|---|---|---|---|---|"]
+             "| speed (m/s) | falls | healthy rhythm |",
+             "|---|---|---|---|---|---|---|---|"]
     for i, v in enumerate(report["values"]):
         for mode in ("closed", "open"):
             p = report["modes"][mode]["per_value"][i]
             lines.append(f"| {v:g} | {mode} | {p['foot_force_n']:.2f} | {p['voltage_v']:.2f} | "
                          f"{p['cpg_frequency_hz']:.2f} ± {p['cpg_frequency_sd_hz']:.2f} | "
-                         f"{p['mean_speed_m_s']:.3f} | {p['falls']} |")
+                         f"{p['mean_speed_m_s']:.3f} | {p['falls']} | "
+                         f"{100 * p.get('rhythm_healthy_fraction', float('nan')):.0f} % |")
     lines.append("")
     for mode in ("closed", "open"):
         s = report["modes"][mode]["slope_hz_per_n"]

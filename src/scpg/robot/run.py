@@ -196,6 +196,7 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
         "cpg_frequency_hz": net.get("frequency_hz"),
         "step_frequency_hz": (net["frequency_hz"] / 2.0 / w.time_scale) if net.get("frequency_hz") else None,
         "alternation": net.get("alternation"),
+        "rhythm": net.get("rhythm"),
         "time_scale": w.time_scale, "sensor_rate_hz": cfg.sensor_rate_hz,
         "mean_foot_force_n": float(np.mean(w.traces["foot_force_n"][start:])),
         "mean_total_foot_force_n": float(np.mean(w.traces["foot_force_n"][start:].sum(axis=1))),

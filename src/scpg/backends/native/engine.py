@@ -20,7 +20,7 @@ from scpg.backends.inputs import bernoulli_probability, chunk_rates_hz, draw_sou
 from scpg.backends.native.compiled import CompiledBatch, compile_batch
 from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel, spike_events
 from scpg.errors import ConfigError, check_choice
-from scpg.model.connectivity import Connections, build_connections
+from scpg.model.connectivity import Connections, build_connections, check_memory
 from scpg.model.network import Network
 from scpg.sensors.mapping import SensorMapping
 from scpg.sensors.schedule import Stimulus, constant
@@ -48,6 +48,9 @@ class NativeSession:
         if not self.seeds:
             raise ConfigError("seeds = [] is not allowed; allowed: at least one seed")
         if connections is None:
+            n_cells = sum(p.size for p in network.populations)
+            # synapses of every network, plus the state (~6 float64 per cell) and one chunk of spikes
+            check_memory(network, len(self.seeds), len(self.seeds) * n_cells * (48.0 + CHUNK_STEPS))
             connections = [build_connections(network, s.connectivity) for s in self.seeds]
         elif len(connections) != len(self.seeds):
             raise ConfigError(f"connections has {len(connections)} entries for {len(self.seeds)} seeds; "

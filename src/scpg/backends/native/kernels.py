@@ -6,7 +6,11 @@ schedule groups -> thresholds -> synapses -> resets):
 
 1. refractory cells count down with V held at v_reset; the others integrate V
    exactly over the step with the synaptic currents of the step's start;
-2. the currents decay and take the weights arriving in this step (ring buffer);
+2. the currents decay and take the weights arriving in this step (ring buffer); a current
+   below :data:`FLUSH_NA` becomes 0 (without it, a current with no input decays into the
+   subnormal range and stays there, x * decay rounding back to x, and every later step pays
+   the CPU's subnormal penalty; at 1e-300 nA its effect on V is far below one ulp, so spikes
+   are bit-identical);
 3. cells with V >= v_thresh spike, are reset, start the refractory countdown,
    and schedule their weights ``delay`` steps ahead; then the Poisson sources do.
 
@@ -28,6 +32,10 @@ try:  # numba is a pinned dependency, but the numpy kernel keeps the engine usab
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised only where numba is absent
     HAVE_NUMBA = False
+
+
+#: Synaptic currents (nA) below this are set to 0 after each step's decay (never subnormal).
+FLUSH_NA = 1e-300
 
 
 @dataclass
@@ -66,6 +74,8 @@ def advance_numpy(batch: CompiledBatch, state: EngineState, source_spikes: np.nd
         state.refrac = np.where(refr, state.refrac - 1, state.refrac)
         state.i_e = state.i_e * batch.decay_e + state.ring_e[:, slot]
         state.i_i = state.i_i * batch.decay_i + state.ring_i[:, slot]
+        state.i_e[state.i_e < FLUSH_NA] = 0.0
+        state.i_i[state.i_i < FLUSH_NA] = 0.0
         state.ring_e[:, slot] = 0.0
         state.ring_i[:, slot] = 0.0
         fired = state.v >= batch.v_thresh
@@ -144,8 +154,10 @@ if HAVE_NUMBA:
                 else:
                     v[b, k] = v_rest[k] + (v[b, k] - v_rest[k]) * p22[k] + drive[k] \
                         + i_e[b, k] * p21_e[k] - i_i[b, k] * p21_i[k]
-                i_e[b, k] = i_e[b, k] * decay_e[k] + ring_e[b, slot, k]
-                i_i[b, k] = i_i[b, k] * decay_i[k] + ring_i[b, slot, k]
+                x = i_e[b, k] * decay_e[k] + ring_e[b, slot, k]
+                i_e[b, k] = x if x >= FLUSH_NA else 0.0
+                x = i_i[b, k] * decay_i[k] + ring_i[b, slot, k]
+                i_i[b, k] = x if x >= FLUSH_NA else 0.0
                 ring_e[b, slot, k] = 0.0
                 ring_i[b, slot, k] = 0.0
             for k in range(n):

@@ -365,9 +365,24 @@ COMMANDS = {"run": _cmd_run, "compare": _cmd_compare, "reproduce": _cmd_reproduc
             "robot": _cmd_robot, "robot-adapt": _cmd_robot_adapt, "live": _cmd_live}
 
 
+def _check_outputs(args) -> None:
+    """Every output location is checked (and created) before any work: a bad one costs nothing."""
+    from scpg.errors import check_output_file, check_output_folder
+
+    if args.command == "calibrate":
+        check_output_file("--out", args.out)
+        check_output_folder("--report", args.report or args.out.parent)
+        check_output_folder("--work", args.work or args.out.with_suffix(".work"))
+    elif args.command == "reproduce":
+        check_output_folder("--out", args.out or Path("out/reproduce") / args.name)
+    elif getattr(args, "out", None) is not None:
+        check_output_folder("--out", args.out)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        _check_outputs(args)
         return COMMANDS[args.command](args)
     except ConfigError as err:
         print(f"scpg: error: {err}", file=sys.stderr)

@@ -62,3 +62,35 @@ def _interval(low, high, low_open, high_open) -> str:
     lo = "-inf" if low is None else f"{low:g}"
     hi = "inf" if high is None else f"{high:g}"
     return f"{left}{lo}, {hi}{right}"
+
+
+def check_output_folder(field: str, path) -> None:
+    """Create folder ``path`` (and parents) and check that files can be written there, before any work.
+
+    A path that is a file, lies under a file, or cannot be written raises :class:`ConfigError`.
+    """
+    import os
+    import tempfile
+    from pathlib import Path
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{field} = '{path}' is a file; allowed: a folder (new or existing)")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=path, prefix=".scpg-write-check-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise ConfigError(f"{field} = '{path}' cannot be written ({err.strerror or err}); "
+                          "allowed: a folder this user can create and write") from None
+
+
+def check_output_file(field: str, path) -> None:
+    """Check that file ``path`` can be written (its folder is created), before any work."""
+    from pathlib import Path
+
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{field} = '{path}' is a folder; allowed: a file path")
+    check_output_folder(f"{field} (its folder)", path.parent if str(path.parent) else Path("."))

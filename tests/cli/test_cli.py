@@ -131,3 +131,27 @@ def test_python_m_scpg_entry_point():
 
     out = subprocess.run([sys.executable, "-m", "scpg", "--version"], capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout.startswith("scpg ")
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "--duration-ms", "100"],
+    ["calibrate", "--quick"],
+    ["reproduce", "steps", "--quick", "--scheduler", "inline"],
+    ["robot", "--duration-s", "1", "--no-video"],
+])
+def test_a_bad_output_location_is_refused_before_any_work(argv, tmp_path, capsys):
+    """A file where a folder should be, a folder under a file, an unwritable place: one line, exit 2, fast."""
+    import time
+
+    a_file = tmp_path / "f"
+    a_file.write_text("x")
+    bad_places = (a_file, a_file / "sub", Path("/proc/scpg-out"))
+    if argv[0] == "calibrate":  # --out is a result file: a folder is wrong, and so is a file in a bad place
+        bad_places = (tmp_path, a_file / "sub" / "cal.json", Path("/proc/scpg-out/cal.json"))
+    for bad in bad_places:
+        out = bad
+        t0 = time.monotonic()
+        assert main(argv + ["--out", str(out)]) == 2
+        assert time.monotonic() - t0 < 5.0   # refused before simulating (a run or calibration takes longer)
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--out" in err[0] and (str(bad) in err[0] or str(bad.parent) in err[0]), err

@@ -87,7 +87,8 @@ def main() -> None:
                   f"With Brian 2 as its engine, the search alone would take about "
                   f"{n_trials * ns * statistics.median(brian) / 3600 / 2:.1f} h on 2 workers."]
     lines += ["", f"`scpg calibrate --quick` end to end (inline, every stage): {t_quick:.1f} s.", "",
-              "Measured end to end, `make calibrate` (640 trials, selection, ablation, validation, on a 2-worker LocalCluster): about 15 min.", "", "Command: `python benchmarks/bench_calibrate.py`"]
+              "Measured end to end, `make calibrate` (640 trials, selection, ablation, validation, on a "
+              "2-worker LocalCluster): about 15 min.", "", "Command: `python benchmarks/bench_calibrate.py`"]
     args.result.parent.mkdir(parents=True, exist_ok=True)
     args.result.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

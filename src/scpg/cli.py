@@ -366,9 +366,12 @@ COMMANDS = {"run": _cmd_run, "compare": _cmd_compare, "reproduce": _cmd_reproduc
 
 
 def _check_outputs(args) -> None:
-    """Every output location is checked (and created) before any work: a bad one costs nothing."""
+    """The scheduler and every output location are checked (folders created) before any work."""
     from scpg.errors import check_output_file, check_output_folder
+    from scpg.experiments.chunks import check_scheduler
 
+    if getattr(args, "scheduler", None) is not None:
+        check_scheduler(args.scheduler)
     if args.command == "calibrate":
         check_output_file("--out", args.out)
         check_output_folder("--report", args.report or args.out.parent)

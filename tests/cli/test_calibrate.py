@@ -2,8 +2,6 @@
 
 import json
 
-import pytest
-
 from scpg.cli import main
 from scpg.experiments.calibration import SPACE, Settings
 

@@ -100,3 +100,17 @@ def test_bad_robot_input_exits_2_with_one_line(argv, needle, tmp_path, capsys):
     assert main(argv + ["--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
+
+
+def test_a_robot_study_made_with_another_network_is_not_resumed(monkeypatch):
+    """The study's fingerprint holds the network the controller runs: walks made with another preset
+    (the committed results, say, after a recalibration) are refused, never mixed with new ones."""
+    import scpg.model.presets as presets
+    from scpg.robot.adapt import study_fingerprint
+    from scpg.robot.run import WalkConfig
+
+    base = WalkConfig(model="quadruped", duration_s=20.0)
+    now = study_fingerprint(base, "payload", (0.0, 1.0), (1, 2))
+    assert now == study_fingerprint(base, "payload", (0.0, 1.0), (1, 2))
+    monkeypatch.setattr(presets, "paper_network", lambda: presets.preset("paper-v1"))
+    assert study_fingerprint(base, "payload", (0.0, 1.0), (1, 2)) != now

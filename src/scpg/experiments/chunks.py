@@ -20,6 +20,7 @@ import logging
 import json
 import os
 import re
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
@@ -109,25 +110,102 @@ def write_atomic(path: Path, text: str) -> None:
 
 
 def check_folder(out: Path, name: str, fingerprint: str) -> None:
-    """Claim ``out`` for this study, or refuse it if another configuration wrote it."""
+    """Claim ``out`` for this study, or refuse it if another configuration wrote chunks there.
+
+    A claim with no finished chunk (a run that failed before its first chunk) is taken over.
+    """
     out.mkdir(parents=True, exist_ok=True)
     (out / "chunks").mkdir(exist_ok=True)
     manifest = out / "manifest.json"
     if manifest.exists():
-        old = json.loads(manifest.read_text())
-        if old.get("fingerprint") != fingerprint:
+        try:
+            old = json.loads(manifest.read_text())
+        except (ValueError, UnicodeDecodeError):
+            old = {"study": "unreadable", "fingerprint": None}
+        if old.get("fingerprint") == fingerprint:
+            return
+        if any((out / "chunks").glob("*.json")):
             raise ConfigError(f"results folder {out} was written by a different configuration "
                               f"({old.get('study')}, fingerprint {old.get('fingerprint')}; this one is "
                               f"{name}, {fingerprint}); allowed: the same configuration, or a new --out")
-        return
     write_atomic(manifest, json.dumps({"study": name, "fingerprint": fingerprint, "scpg_version": __version__},
                                        indent=1) + "\n")
+
+
+class FolderLock:
+    """``<out>/.lock`` holding this process's PID while a study writes into ``out``.
+
+    A second run into the same folder is refused with one line; a lock left by a dead process
+    (killed, crashed) is taken over.
+    """
+
+    def __init__(self, out: Path):
+        self.path = Path(out) / ".lock"
+        self.mine = False
+
+    def __enter__(self) -> "FolderLock":
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                pid = _read_pid(self.path)
+                if pid is not None and pid != os.getpid() and _alive(pid):
+                    raise ConfigError(f"results folder {self.path.parent} is in use by process {pid} (its "
+                                      f"{self.path.name}); allowed: wait for it, or another --out") from None
+                if pid == os.getpid():
+                    return self  # re-entered by the same process (nested study): the outer holds it
+                self.path.unlink(missing_ok=True)  # stale: its process is gone
+                continue
+            with os.fdopen(fd, "w") as fh:
+                fh.write(f"{os.getpid()}\n")
+            self.mine = True
+            return self
+        raise ConfigError(f"results folder {self.path.parent}: could not take {self.path.name}")
+
+    def __exit__(self, *exc) -> None:
+        if self.mine:
+            self.path.unlink(missing_ok=True)
+
+
+def _read_pid(path: Path) -> int | None:
+    try:
+        return int(path.read_text().strip())
+    except (OSError, ValueError):
+        return None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def read_chunk(path: Path):
+    """A finished chunk's result, or ``None`` when the file is empty or corrupt (it is then recomputed)."""
+    try:
+        return json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError):
+        return None
+
+
+def check_scheduler(scheduler: str) -> str:
+    """``scheduler`` if it is ``local``, ``inline`` or looks like a scheduler address, else a one-line error."""
+    if scheduler not in (LOCAL, INLINE) and not re.fullmatch(r"(tcp|tls|inproc|ucx)://\S+|[\w.-]+:\d+", scheduler):
+        raise ConfigError(f"scheduler = {scheduler!r} is not allowed; allowed: 'local' (embedded cluster), "
+                          "'inline' (no Dask), or a scheduler address such as tcp://10.0.0.5:8786")
+    return scheduler
 
 
 def connect(scheduler: str, n_workers: int | None = None):
     """A Dask client: ``local`` starts an embedded LocalCluster, anything else is a scheduler address."""
     from dask.distributed import Client, LocalCluster
 
+    check_scheduler(scheduler)
     if scheduler == LOCAL:
         n = n_workers or min(2, os.cpu_count() or 1)
         # One numba thread per worker: the workers are the parallelism.
@@ -163,36 +241,63 @@ def run_chunks(name: str, fingerprint: str, tasks: Sequence[tuple[str, Callable,
     keys = [key for key, _, _ in tasks]
     if len(set(keys)) != len(keys):
         raise ValueError("task keys must be unique")
-    check_folder(out, name, fingerprint)
-    pending = [t for t in tasks if not chunk_path(out, t[0]).exists()]
-    if pending:
-        from tqdm import tqdm
+    with FolderLock(out):
+        check_folder(out, name, fingerprint)
+        pending = []
+        for t in tasks:
+            path = chunk_path(out, t[0])
+            if path.exists() and read_chunk(path) is None:
+                print(f"scpg: chunk {path} is empty or corrupt; it is computed again", file=sys.stderr)
+                path.unlink()
+            if not path.exists():
+                pending.append(t)
+        if pending:
+            _run_pending(name, fingerprint, tasks, pending, out, scheduler, n_workers, progress, client)
+        return [read_chunk(chunk_path(out, key)) for key in keys]
 
-        bar = tqdm(total=len(tasks), initial=len(tasks) - len(pending), desc=name, unit="chunk",
-                   disable=not progress, leave=False)
 
-        def done(key: str, result) -> None:
-            write_atomic(chunk_path(out, key), json.dumps(result) + "\n")
-            bar.update(1)
+def _run_pending(name, fingerprint, tasks, pending, out, scheduler, n_workers, progress, client) -> None:
+    from tqdm import tqdm
 
+    bar = tqdm(total=len(tasks), initial=len(tasks) - len(pending), desc=name, unit="chunk",
+               disable=not progress, leave=False)
+
+    def done(key: str, result) -> None:
+        write_atomic(chunk_path(out, key), json.dumps(result) + "\n")
+        bar.update(1)
+
+    try:
         if scheduler == INLINE:
             for key, fn, arg in pending:
                 done(key, fn(arg))
-        else:
-            from dask.distributed import as_completed
+            return
+        from dask.distributed import as_completed
 
-            own = client is None
-            client = connect(scheduler, n_workers) if own else client
+        own = client is None
+        client = connect(scheduler, n_workers) if own else client
+        try:
+            futures = {client.submit(fn, arg, key=f"{name}-{fingerprint}-{key}", pure=False): key
+                       for key, fn, arg in pending}
             try:
-                futures = {client.submit(fn, arg, key=f"{name}-{fingerprint}-{key}", pure=False): key
-                           for key, fn, arg in pending}
                 for fut in as_completed(futures):
                     done(futures[fut], fut.result())
-            finally:
-                if own:
-                    close(client, scheduler)
+            except (OSError, TimeoutError) as err:
+                raise _lost(out, err) from None
+            except Exception as err:  # a cancelled future: the scheduler or its workers went away
+                if type(err).__name__ in ("CancelledError", "FutureCancelledError", "CommClosedError"):
+                    raise _lost(out, err) from None
+                raise
+        finally:
+            if own:
+                close(client, scheduler)
+    finally:
         bar.close()
-    return [json.loads(chunk_path(out, key).read_text()) for key in keys]
+
+
+def _lost(out: Path, err: BaseException) -> ConfigError:
+    n = len(list((out / "chunks").glob("*.json")))
+    return ConfigError(f"the Dask cluster went away ({type(err).__name__}); nothing finished is lost: {n} chunks "
+                       f"are on disk in {out}/chunks; allowed: rerun the same command to resume")
 
 
 def run_jobs(name: str, jobs: Sequence[Job], out: str | Path, scheduler: str = LOCAL,

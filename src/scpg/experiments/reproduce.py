@@ -391,6 +391,9 @@ def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = 
 
     ``seed_base``: the first run seed of every experiment (``--seed``); each uses consecutive seeds from it.
     """
+    from scpg.experiments.chunks import check_scheduler
+
+    check_scheduler(scheduler)
     names = list(dict.fromkeys(n for n in EXPERIMENTS if n != "compare")) if name == "all" else [name]
     for n in names:
         if n not in EXPERIMENTS:

@@ -36,10 +36,17 @@ def run_config(cfg: RunConfig) -> SimulationResult:
     return backend.run(cfg.network, cfg.stimulus, cfg.duration_ms, [cfg.seed])[0]
 
 
+#: The files a run writes into its folder; those it did not write this time are removed, so that a
+#: folder never mixes results of two runs (e.g. an old raster.png beside a new --no-plot summary).
+RUN_FILES = ("summary.json", "spikes.npz", "connections.npz", "config.toml", "frequency.csv", "raster.png")
+
+
 def write_outputs(cfg: RunConfig, result: SimulationResult, out: str | Path, plot: bool = True) -> dict:
     """Write every output file of a run into ``out`` and return the summary."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    for name in RUN_FILES:  # an earlier run's files go first: what is left afterwards is this run's
+        (out / name).unlink(missing_ok=True)
     bursts = population_bursts(result.spikes)  # detected once, used by summary, CSV and figure
     summary = summarize(result, bursts=bursts)
     summary["provenance"] = {"scpg_version": __version__, "python": platform.python_version(),

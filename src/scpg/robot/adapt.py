@@ -52,6 +52,15 @@ def walk_row(task: tuple[WalkConfig, str, float, str]) -> dict:
     return row
 
 
+def study_fingerprint(base: WalkConfig, condition: str, values, seeds) -> str:
+    """What a robot-adapt folder was written by: the walk, the condition, the values, the seeds and the
+    network description the controller runs (so a folder made with another preset is refused, not mixed)."""
+    from scpg.model.presets import paper_network
+
+    study = (__version__, asdict(base), condition, tuple(values), tuple(seeds), repr(paper_network()))
+    return hashlib.sha256(repr(study).encode()).hexdigest()[:16]
+
+
 def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "payload",
                 values: Sequence[float] = (0.0, 0.5, 1.0, 2.0), seeds: Sequence[int] = (1, 2, 3),
                 duration_s: float = 20.0, progress: bool = False, scheduler: str = INLINE,
@@ -65,8 +74,7 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
     field, unit = CONDITIONS[condition]
     out = Path(out)
     base = WalkConfig(model=model, duration_s=duration_s, sensor_feet=sensor_feet)
-    study = (__version__, asdict(base), condition, tuple(values), tuple(seeds))
-    fingerprint = hashlib.sha256(repr(study).encode()).hexdigest()[:16]
+    fingerprint = study_fingerprint(base, condition, values, seeds)
     plan = [(v, s) for v in values for s in seeds]
 
     def tasks(mode: str, **extra) -> list:

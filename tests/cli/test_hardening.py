@@ -1,0 +1,61 @@
+"""Finished work is never lost or mixed: folder claims, locks, corrupt chunks, bad schedulers, stale files."""
+
+import json
+import subprocess
+import sys
+
+from scpg.cli import main
+
+QUICK = ["--quick", "--scheduler", "inline", "--no-progress"]
+
+
+def test_a_claim_without_finished_chunks_is_taken_over(tmp_path, capsys):
+    """A study that failed before its first chunk (bad scheduler, say) leaves manifest.json only;
+    another study may then use the folder, as nothing was computed there."""
+    out = tmp_path / "x"
+    assert main(["reproduce", "steps", "--quick", "--scheduler", "tcp://127.0.0.1:9", "--out", str(out)]) == 2
+    assert (out / "manifest.json").exists() and not list((out / "chunks").glob("*.json"))
+    assert main(["reproduce", "ramp", *QUICK, "--out", str(out)]) == 0
+    assert json.loads((out / "manifest.json").read_text())["study"] == "ramp"
+
+
+def test_a_folder_in_use_by_a_live_process_is_refused_and_a_stale_lock_taken_over(tmp_path, capsys):
+    out = tmp_path / "x"
+    out.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (out / ".lock").write_text(f"{holder.pid}\n")
+        assert main(["reproduce", "steps", *QUICK, "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"in use by process {holder.pid}" in err[0]
+    finally:
+        holder.kill()
+        holder.wait()
+    assert main(["reproduce", "steps", *QUICK, "--out", str(out)]) == 0  # the holder is dead: stale lock
+    assert not (out / ".lock").exists()
+
+
+def test_a_corrupt_chunk_is_computed_again_and_said_so(tmp_path, capsys):
+    out = tmp_path / "x"
+    assert main(["reproduce", "steps", *QUICK, "--out", str(out)]) == 0
+    table = (out / "table.csv").read_text()
+    chunk = sorted((out / "chunks").glob("*.json"))[0]
+    chunk.write_text(chunk.read_text()[:20])   # truncated, as by a full disk
+    capsys.readouterr()
+    assert main(["reproduce", "steps", *QUICK, "--out", str(out)]) == 0
+    assert f"chunk {chunk} is empty or corrupt" in capsys.readouterr().err
+    assert (out / "table.csv").read_text() == table
+
+
+def test_a_malformed_scheduler_is_one_line(tmp_path, capsys):
+    assert main(["reproduce", "steps", "--quick", "--scheduler", "foo", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "scheduler = 'foo' is not allowed" in err[0]
+
+
+def test_a_run_without_a_plot_leaves_no_older_plot_behind(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "--duration-ms", "300", "--out", str(out)]) == 0
+    assert (out / "raster.png").exists()
+    assert main(["run", "--duration-ms", "300", "--no-plot", "--out", str(out)]) == 0
+    assert not (out / "raster.png").exists() and (out / "summary.json").exists()

@@ -59,3 +59,21 @@ def test_a_run_without_a_plot_leaves_no_older_plot_behind(tmp_path, capsys):
     assert (out / "raster.png").exists()
     assert main(["run", "--duration-ms", "300", "--no-plot", "--out", str(out)]) == 0
     assert not (out / "raster.png").exists() and (out / "summary.json").exists()
+
+
+def test_a_binary_stimulus_file_is_one_line(tmp_path, capsys):
+    path = tmp_path / "stim.csv"
+    path.write_bytes(bytes(range(256)) * 4)
+    assert main(["run", "--stimulus", str(path), "--duration-ms", "100", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is not text" in err[0] and "stim.csv" in err[0]
+
+
+def test_a_stimulus_finer_than_the_time_step_is_refused_before_simulating(tmp_path, capsys):
+    """30 000 rows at 10 us took 77 s for 0.3 s of simulation and gave 30 000 empty segments."""
+    path = tmp_path / "fine.csv"
+    rows = "\n".join(f"{k * 0.01:.2f},{(k % 5):d}" for k in range(30_000))
+    path.write_text("time_ms,voltage_v\n" + rows + "\n")
+    assert main(["run", "--stimulus", str(path), "--duration-ms", "300", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "stimulus.times_ms[1]" in err[0] and "dt = 1 ms" in err[0]

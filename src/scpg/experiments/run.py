@@ -32,6 +32,7 @@ BACKEND_INFO = ("kernel", "target", "simulator", "input_mode", "timings", "virtu
 
 def run_config(cfg: RunConfig) -> SimulationResult:
     """Simulate ``cfg`` on its backend and return the result."""
+    cfg.stimulus.check_resolution(cfg.network.dt)
     backend = get_backend(cfg.backend)
     return backend.run(cfg.network, cfg.stimulus, cfg.duration_ms, [cfg.seed])[0]
 

@@ -97,6 +97,17 @@ class Stimulus:
             out.append((start, stop, float(self.rate_hz_at(start))))
         return out
 
+    def check_resolution(self, dt_ms: float) -> None:
+        """Refuse breakpoints closer than one time step: the engines hold a value for whole steps,
+        so a finer schedule would silently run as another one (and cost one segment each)."""
+        gaps = np.diff(np.asarray(self.times_ms))
+        fine = np.flatnonzero(gaps < dt_ms - 1e-9)
+        if len(fine):
+            k = int(fine[0]) + 1
+            raise ConfigError(f"stimulus.times_ms[{k}] = {self.times_ms[k]!r} is {gaps[k - 1]:g} ms after the one "
+                              f"before; allowed: breakpoints at least dt = {dt_ms:g} ms apart (resample the "
+                              "schedule to the time step)")
+
     @property
     def end_ms(self) -> float:
         """Time of the last breakpoint (the schedule's natural length is one period past it)."""
@@ -248,31 +259,35 @@ def read_stimulus_csv(path: str | Path, mapping: SensorMapping | None = None) ->
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"stimulus file = {str(path)!r} does not exist")
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise ConfigError(f"stimulus file = {str(path)!r} is not text; allowed: a CSV file "
+                          "(header time_ms,voltage_v or time_ms,rate_hz)") from None
     times, values, unit = [], [], None
-    with path.open(newline="") as fh:
-        for lineno, row in enumerate(csv.reader(fh), start=1):
-            if not row or row[0].lstrip().startswith("#"):
-                continue
-            cells = [c.strip() for c in row]
+    for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
+        if not row or row[0].lstrip().startswith("#"):
+            continue
+        cells = [c.strip() for c in row]
+        if unit is None:
+            header = {("time_ms", "voltage_v"): Unit.VOLT, ("time_ms", "rate_hz"): Unit.HERTZ}
+            unit = header.get(tuple(cells))
             if unit is None:
-                header = {("time_ms", "voltage_v"): Unit.VOLT, ("time_ms", "rate_hz"): Unit.HERTZ}
-                unit = header.get(tuple(cells))
-                if unit is None:
-                    raise ConfigError(f"{path}:{lineno}: header = {','.join(cells)!r}; allowed: "
-                                      "'time_ms,voltage_v' or 'time_ms,rate_hz'")
-                continue
-            if len(cells) != 2:
-                raise ConfigError(f"{path}:{lineno}: {len(cells)} columns; allowed: 2 (time_ms, value)")
-            try:
-                t = check_number("time_ms", cells[0], low=0.0)
-                v = (check_number("voltage_v", cells[1], low=0.0, high=5.0) if unit is Unit.VOLT
-                     else check_number("rate_hz", cells[1], low=0.0, high=MAX_RATE_HZ))
-            except ConfigError as err:
-                raise ConfigError(f"{path}:{lineno}: {err}") from None
-            if times and t <= times[-1]:
-                raise ConfigError(f"{path}:{lineno}: time_ms = {t!r} is not after {times[-1]!r}; allowed: increasing")
-            times.append(t)
-            values.append(v)
+                raise ConfigError(f"{path}:{lineno}: header = {','.join(cells)!r}; allowed: "
+                                  "'time_ms,voltage_v' or 'time_ms,rate_hz'")
+            continue
+        if len(cells) != 2:
+            raise ConfigError(f"{path}:{lineno}: {len(cells)} columns; allowed: 2 (time_ms, value)")
+        try:
+            t = check_number("time_ms", cells[0], low=0.0)
+            v = (check_number("voltage_v", cells[1], low=0.0, high=5.0) if unit is Unit.VOLT
+                 else check_number("rate_hz", cells[1], low=0.0, high=MAX_RATE_HZ))
+        except ConfigError as err:
+            raise ConfigError(f"{path}:{lineno}: {err}") from None
+        if times and t <= times[-1]:
+            raise ConfigError(f"{path}:{lineno}: time_ms = {t!r} is not after {times[-1]!r}; allowed: increasing")
+        times.append(t)
+        values.append(v)
     if unit is None or not times:
         raise ConfigError(f"{path}: no data rows; allowed: a header and at least one row")
     if times[0] != 0.0:

@@ -226,7 +226,8 @@ def _cmd_run(args) -> int:
                 f"rhythm NOT healthy (longest gap {rhythm['longest_gap_ms']:.0f} ms, tonic: "
                 f"{', '.join(rhythm['tonic']) or 'none'}, silent: {', '.join(rhythm['silent']) or 'none'})")
             health = ", " + health
-        print(f"CPG_AB frequency {f if f is None else round(f, 2)} Hz, alternation {summary.get('alternation')}"
+        alt = summary.get("alternation")
+        print(f"CPG_AB frequency {f if f is None else round(f, 2)} Hz, alternation {alt if alt is None else round(alt, 3)}"
               f"{health}; wrote {args.out}/")
     return 0
 

@@ -77,3 +77,12 @@ def test_a_stimulus_finer_than_the_time_step_is_refused_before_simulating(tmp_pa
     assert main(["run", "--stimulus", str(path), "--duration-ms", "300", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "stimulus.times_ms[1]" in err[0] and "dt = 1 ms" in err[0]
+
+
+def test_an_empty_or_binary_config_is_refused(tmp_path, capsys):
+    for name, content in (("empty.toml", b""), ("comments.toml", b"# nothing\n"), ("bin.toml", bytes(range(256)))):
+        path = tmp_path / name
+        path.write_bytes(content)
+        assert main(["run", "--config", str(path), "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and name in err[0], err

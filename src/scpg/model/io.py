@@ -142,6 +142,11 @@ def load_config(path: str | Path) -> RunConfig:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: not valid TOML ({err})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not text; allowed: a TOML file (scpg run writes one: config.toml)") from None
+    if not data:
+        raise ConfigError(f"{path}: the file is empty, so it would run the defaults silently; allowed: a "
+                          "configuration with at least one table (e.g. [network] preset = \"paper\")")
     try:
         return config_from_dict(data)
     except ConfigError as err:

@@ -119,10 +119,24 @@ class Stimulus:
 
     @classmethod
     def from_dict(cls, data: dict) -> "Stimulus":
+        if not isinstance(data, dict):
+            raise ConfigError(f"stimulus = {data!r} is not a table; allowed: a [stimulus] table")
         data = dict(data)
+        mapping_data = data.pop("mapping", {})
+        if not isinstance(mapping_data, dict):
+            raise ConfigError(f"stimulus.mapping = {mapping_data!r} is not a table; allowed: "
+                              "a [stimulus.mapping] table (kind, rate_at_0v_hz, rate_at_5v_hz)")
+        try:
+            mapping = SensorMapping(**mapping_data)
+        except TypeError as err:
+            raise ConfigError(f"stimulus.mapping: {err}") from None
+        for key in ("times_ms", "values"):
+            if key in data and not isinstance(data[key], (list, tuple)):
+                raise ConfigError(f"stimulus.{key} = {data[key]!r} is not a list; allowed: a list of numbers")
+        if "spec" in data and not isinstance(data["spec"], str):
+            raise ConfigError(f"stimulus.spec = {data['spec']!r} is not a string; allowed: e.g. 'paper-steps'")
         if "spec" in data and "times_ms" not in data:
-            return parse_stimulus(data["spec"], mapping=SensorMapping(**data.get("mapping", {})))
-        mapping = SensorMapping(**data.pop("mapping", {}))
+            return parse_stimulus(data["spec"], mapping=mapping)
         unknown = set(data) - {"times_ms", "values", "unit", "spec"}
         if unknown:
             raise ConfigError(f"stimulus.{sorted(unknown)[0]} is unknown; allowed: times_ms, values, unit, spec, mapping")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -165,6 +166,15 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+@contextmanager
+def _option(flag: str):
+    """Errors raised while applying a command-line option name the option the user typed."""
+    try:
+        yield
+    except ConfigError as err:
+        raise ConfigError(f"{flag}: {err}") from None
+
+
 def _resolve_run(args) -> RunConfig:
     from scpg.model.io import RunConfig, load_config
     from scpg.model.presets import preset
@@ -181,18 +191,22 @@ def _resolve_run(args) -> RunConfig:
     if args.i_st is not None:
         for name in ("A", "B"):
             net.population(name)
-        net = net.with_parameters(("A", "B"), i_offset=args.i_st)
+        with _option("--i-st"):
+            net = net.with_parameters(("A", "B"), i_offset=args.i_st)
     if args.population_size is not None:
-        net = net.with_population_size(args.population_size, tuple(n for n in ("A", "B", "P1", "P2")
-                                                                   if n in net.population_names))
+        with _option("--population-size"):
+            net = net.with_population_size(args.population_size, tuple(n for n in ("A", "B", "P1", "P2")
+                                                                       if n in net.population_names))
     if args.isolate_ab:
         net = net.isolated(("A", "B"))
     mapping = SensorMapping(kind=args.sensor_mapping) if args.sensor_mapping else cfg.stimulus.mapping
     stimulus = cfg.stimulus
     if args.sensor_voltage is not None:
-        stimulus = constant(args.sensor_voltage, "V", mapping)
+        with _option("--sensor-voltage"):
+            stimulus = constant(args.sensor_voltage, "V", mapping)
     elif args.ref_rate is not None:
-        stimulus = constant(args.ref_rate, "Hz", mapping)
+        with _option("--ref-rate"):
+            stimulus = constant(args.ref_rate, "Hz", mapping)
     elif args.stimulus is not None:
         stimulus = parse_stimulus(args.stimulus, mapping)
     elif args.sensor_mapping:

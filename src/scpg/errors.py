@@ -29,7 +29,7 @@ def check_number(
 
     ``low``/``high`` bound the allowed interval; ``*_open`` excludes the bound.
     """
-    interval = _interval(low, high, low_open, high_open) + (f" {unit}" if unit else "")
+    interval = _interval(low, high, low_open, high_open, integer) + (f" {unit}" if unit else "")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         try:
             value = float(value)  # numpy scalars, numeric strings from TOML/CLI
@@ -56,11 +56,15 @@ def check_choice(field: str, value: Any, choices: Iterable[str]) -> str:
     return value
 
 
-def _interval(low, high, low_open, high_open) -> str:
+def _interval(low, high, low_open, high_open, integer: bool = False) -> str:
     left = "(" if (low_open or low is None) else "["
     right = ")" if (high_open or high is None) else "]"
-    lo = "-inf" if low is None else f"{low:g}"
-    hi = "inf" if high is None else f"{high:g}"
+
+    def show(x):  # integer bounds in full (a seed limit reads 9223372036854775807, not 9.22337e+18)
+        return str(int(x)) if integer and float(x).is_integer() else f"{x:g}"
+
+    lo = "-inf" if low is None else show(low)
+    hi = "inf" if high is None else show(high)
     return f"{left}{lo}, {hi}{right}"
 
 

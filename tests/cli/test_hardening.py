@@ -86,3 +86,32 @@ def test_an_empty_or_binary_config_is_refused(tmp_path, capsys):
         assert main(["run", "--config", str(path), "--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and name in err[0], err
+
+
+def test_messages_name_what_the_user_typed(tmp_path, capsys):
+    cases = [
+        (["run", "--sensor-voltage", "nan"], ["--sensor-voltage", "nan", "[0, 5] V"]),
+        (["run", "--population-size", "0"], ["--population-size", "[1, 1000000]"]),
+        (["run", "--seed", "99999999999999999999"], ["seed", "9223372036854775807"]),
+    ]
+    for argv, needles in cases:
+        assert main(argv + ["--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and all(n in err for n in needles), err
+    path = tmp_path / "hh.toml"
+    path.write_text('[network]\n[[network.populations]]\nname = "A"\nsize = 10\ncell_type = "HH_cond_exp"\n')
+    assert main(["run", "--config", str(path), "--out", str(tmp_path / "o")]) == 2
+    assert "'HH_cond_exp' is an unknown cell type" in capsys.readouterr().err
+
+
+def test_a_scheduler_without_workers_times_out_with_one_line(tmp_path, capsys, monkeypatch):
+    from dask.distributed import LocalCluster
+
+    monkeypatch.setenv("SCPG_WORKER_TIMEOUT_S", "2")
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
+        assert main(["reproduce", "steps", "--quick", "--no-progress", "--scheduler", cluster.scheduler_address,
+                     "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "has no workers; waiting up to 2 s" in err
+    last = err.strip().splitlines()[-1]
+    assert "has no workers after 2 s" in last and "SCPG_WORKER_TIMEOUT_S" in last

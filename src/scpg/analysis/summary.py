@@ -89,14 +89,15 @@ def segment_frequencies(result: SimulationResult, bursts: dict[str, Bursts] | No
     """
     spikes = result.spikes
     bursts = bursts or population_bursts(spikes, params)
-    onsets = merged_onsets(bursts["A"], bursts["B"])
+    onsets = merged_onsets(bursts["A"], bursts["B"])   # sorted: each segment is two binary searches
     rows = []
     for start, stop, rate in result.stimulus.segments(spikes.duration_ms):
         lo = min(start + skip_ms, stop)
+        i, j = np.searchsorted(onsets, [lo, stop], side="left")
         rows.append({
             "start_ms": start, "stop_ms": stop, "ref_rate_hz": rate,
-            "frequency_hz": sum(burst_frequency_hz(bursts[p], lo, stop) for p in CPG_POPULATIONS),
-            "interval_frequency_hz": interval_frequency_hz(onsets, lo, stop),
+            "frequency_hz": (j - i) / ((stop - lo) * 1e-3) if stop > lo else float("nan"),
+            "interval_frequency_hz": interval_frequency_hz(onsets[i:j], lo, stop),
         })
     return rows
 

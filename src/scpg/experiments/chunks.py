@@ -213,11 +213,30 @@ def connect(scheduler: str, n_workers: int | None = None):
                                env={"NUMBA_NUM_THREADS": "1"}, silence_logs=logging.ERROR)
         return Client(cluster)
     try:
-        return Client(scheduler, timeout="5s")
+        client = Client(scheduler, timeout="5s")
     except (OSError, TimeoutError) as err:
         raise ConfigError(f"scheduler = {scheduler!r} is unreachable ({type(err).__name__}: {err}); allowed: "
                           "'local' (embedded cluster), 'inline' (no Dask), or the address of a running "
                           "dask scheduler, e.g. tcp://10.0.0.5:8786") from None
+    if not client.scheduler_info().get("workers"):
+        wait = worker_timeout_s()
+        print(f"scpg: scheduler {scheduler} has no workers; waiting up to {wait:g} s for one "
+              "(SCPG_WORKER_TIMEOUT_S)", file=sys.stderr, flush=True)
+        try:
+            client.wait_for_workers(1, timeout=wait)
+        except TimeoutError:
+            client.close()
+            raise ConfigError(f"scheduler = {scheduler!r} has no workers after {wait:g} s; allowed: a scheduler "
+                              "with workers (start one: dask worker " + scheduler + "), or a longer "
+                              "SCPG_WORKER_TIMEOUT_S") from None
+    return client
+
+
+def worker_timeout_s() -> float:
+    """How long to wait for a worker on a scheduler that has none: ``SCPG_WORKER_TIMEOUT_S``, default 60 s."""
+    from scpg.errors import check_number
+
+    return check_number("SCPG_WORKER_TIMEOUT_S", os.environ.get("SCPG_WORKER_TIMEOUT_S", "60"), low=0.0, high=1e6)
 
 
 def close(client, scheduler: str) -> None:

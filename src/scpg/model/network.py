@@ -57,10 +57,11 @@ class Population:
             raise ConfigError(f"population name = {self.name!r} is not allowed; allowed: a Python identifier")
         check_number(f"populations.{self.name}.size", self.size, low=1, high=1_000_000, integer=True)
         object.__setattr__(self, "size", int(self.size))
-        object.__setattr__(
-            self, "cell_type", CellType(check_choice(f"populations.{self.name}.cell_type",
-                                                     _value(self.cell_type), [c.value for c in CellType]))
-        )
+        known = [c.value for c in CellType]
+        if _value(self.cell_type) not in known:
+            raise ConfigError(f"populations.{self.name}.cell_type = {_value(self.cell_type)!r} is an unknown cell type; "
+                              f"allowed: {', '.join(map(repr, known))} (PyNN standard types this model uses)")
+        object.__setattr__(self, "cell_type", CellType(_value(self.cell_type)))
         if self.cell_type is CellType.IF_CURR_EXP and self.parameters is None:
             object.__setattr__(self, "parameters", LIFParameters())
         if self.cell_type is CellType.SPIKE_SOURCE_POISSON and self.parameters is not None:

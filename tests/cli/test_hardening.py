@@ -115,3 +115,18 @@ def test_a_scheduler_without_workers_times_out_with_one_line(tmp_path, capsys, m
     assert "has no workers; waiting up to 2 s" in err
     last = err.strip().splitlines()[-1]
     assert "has no workers after 2 s" in last and "SCPG_WORKER_TIMEOUT_S" in last
+
+
+def test_a_run_whose_spikes_cannot_fit_is_refused_before_simulating(tmp_path, capsys, monkeypatch):
+    """--duration-ms 1e8 grew to 3.4 GB in 12 s before; the estimate (100 Hz per cell, 12 bytes a spike)
+    refuses it at once. With a 0.01 GiB limit, 30 s of the 450-cell network (0.015 GiB) is refused too."""
+    import time
+
+    t0 = time.monotonic()
+    assert main(["run", "--duration-ms", "1e8", "--out", str(tmp_path / "o")]) == 2
+    assert time.monotonic() - t0 < 5.0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "GiB of spikes" in err[0] and "duration_ms = 1e+08" in err[0]
+    monkeypatch.setenv("SCPG_MEMORY_LIMIT_GB", "0.01")
+    assert main(["run", "--duration-ms", "30000", "--out", str(tmp_path / "o")]) == 2
+    assert "GiB of spikes" in capsys.readouterr().err

@@ -102,6 +102,26 @@ class NativeSession:
         return out
 
 
+#: Mean rate per cell (Hz) that the spike-memory estimate assumes: well above the model's (5-15 Hz
+#: on average, 80 Hz inside a burst), so that a run the estimate admits does fit.
+RECORDING_RATE_BOUND_HZ = 100.0
+BYTES_PER_SPIKE = 12   # a float64 time and an int32 sender
+
+
+def check_recording(network: Network, n_networks: int, duration_ms: float) -> None:
+    """Refuse a run whose recorded spikes could not fit in memory (estimated at RECORDING_RATE_BOUND_HZ)."""
+    from scpg.model.connectivity import memory_limit_bytes
+
+    cells = sum(p.size for p in network.populations)
+    need = n_networks * cells * duration_ms * 1e-3 * RECORDING_RATE_BOUND_HZ * BYTES_PER_SPIKE
+    limit = memory_limit_bytes()
+    if need > limit:
+        raise ConfigError(f"duration_ms = {duration_ms:g} records up to {need / 2**30:.3g} GiB of spikes "
+                          f"({n_networks} x {cells} cells at up to {RECORDING_RATE_BOUND_HZ:g} Hz); allowed: at "
+                          f"most {limit / 2**30:.3g} GiB (80 % of the available memory, or SCPG_MEMORY_LIMIT_GB): "
+                          "a shorter run, or several runs")
+
+
 class NativeBackend:
     """The built-in engine as a :class:`~scpg.backends.base.Backend`."""
 
@@ -120,6 +140,7 @@ class NativeBackend:
         """Simulate ``duration_ms`` for each seed; ``rates_hz`` (B, steps) overrides the stimulus per network."""
         stimulus = stimulus or constant(0.0)
         n_total = check_duration(duration_ms, network.dt)
+        check_recording(network, len(seeds), n_total * network.dt)
         start = time.perf_counter()
         session = self.open(network, seeds, connections, stimulus.mapping)
         t_setup = time.perf_counter() - start

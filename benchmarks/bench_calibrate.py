@@ -88,7 +88,8 @@ def main() -> None:
                   f"{n_trials * ns * statistics.median(brian) / 3600 / 2:.1f} h on 2 workers."]
     lines += ["", f"`scpg calibrate --quick` end to end (inline, every stage): {t_quick:.1f} s.", "",
               "Measured end to end, `make calibrate` (640 trials, selection, ablation, validation, on a "
-              "2-worker LocalCluster): 13 min from an empty work folder (it reproduced the committed record: same trials, choice, validation, ablation).", "", "Command: `python benchmarks/bench_calibrate.py`"]
+              "2-worker LocalCluster): 13 min from an empty work folder (it reproduced the committed record: "
+              "same trials, choice, validation, ablation).", "", "Command: `python benchmarks/bench_calibrate.py`"]
     args.result.parent.mkdir(parents=True, exist_ok=True)
     args.result.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -40,11 +40,16 @@ def plot_run(result: SimulationResult, path: str | Path, title: str | None = Non
     fig, axes = plt.subplots(3 if has_cpg else 2, 1, figsize=(10, 8), sharex=True,
                              gridspec_kw={"height_ratios": [4, 1, 1.4][: 3 if has_cpg else 2]})
     ax = axes[0]
+    sources = {p.name for p in result.network.populations if p.is_source}
     for name in names:
         t, idx = spikes.population(name)
         start = spikes.slices[name][0]
-        ax.scatter(t, idx + start, s=0.3, color=COLOURS.get(name, "k"), rasterized=True)
+        # A Poisson source at 171 Hz on 50 cells is a solid block of dots: show every 5th cell, lighter.
+        keep = (idx % 5 == 0) if name in sources else slice(None)
+        ax.scatter(t[keep], idx[keep] + start, s=0.3, color=COLOURS.get(name, "k"), rasterized=True,
+                   alpha=0.5 if name in sources else 1.0)
     ax.set_yticks([sum(spikes.slices[n]) / 2 for n in names], names)  # one tick per population
+    ax.set_yticklabels([f"{n}\n(1 cell in 5)" if n in sources else n for n in names])
     for tick, name in zip(ax.get_yticklabels(), names):
         tick.set_color(COLOURS.get(name, "k"))
     ax.set_ylim(0, max(s[1] for s in spikes.slices.values()))
@@ -52,8 +57,10 @@ def plot_run(result: SimulationResult, path: str | Path, title: str | None = Non
     for name in ("A", "B"):
         if name in names:
             c, r = population_rate(spikes.population(name)[0], spikes.size(name), spikes.duration_ms, 1.0, 5.0)
-            twin.plot(c, r, color=COLOURS[name], lw=0.8, alpha=0.7)
+            twin.plot(c, r, color=COLOURS[name], lw=0.8, alpha=0.7, label=f"{name} rate per cell")
     twin.set_ylabel("rate per cell (Hz)")
+    if twin.lines:
+        twin.legend(loc="upper right", fontsize=7)
     t_ms = np.arange(0, spikes.duration_ms, result.dt)
     axes[1].step(t_ms, result.stimulus.rate_hz_at(t_ms), where="post", color="tab:gray")
     axes[1].set_ylabel("Ref rate (Hz)")

@@ -152,11 +152,20 @@ def plot_sweep(stats: dict, path: str | Path, title: str = "CPG_AB frequency ove
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     rates = np.array(stats["rates_hz"])
-    for name, c in stats["curves"].items():
+    n = len(stats["curves"])
+    step = float(np.min(np.diff(rates))) if len(rates) > 1 else 1.0
+    styles = [("o", "-"), ("s", "--"), ("^", ":"), ("D", "-.")]
+    for k, (name, c) in enumerate(stats["curves"].items()):
         m, sd = np.array(c["mean_hz"]), np.array(c["sd_hz"])
         r = stats["pearson_r"].get(name)
         label = name if r is None else f"{name} (r = {r:.3f} vs {stats['reference']})"
-        ax.errorbar(rates, m, yerr=sd, marker="o", ms=4, capsize=2, label=label)
+        # A frequency is >= 0: the lower bar stops at 0. Identical curves stay visible side by side
+        # (each backend shifted by a few % of the rate step, its own marker and line).
+        shift = (k - (n - 1) / 2) * 0.06 * step
+        marker, line = styles[k % len(styles)]
+        ax.errorbar(rates + shift, m, yerr=[np.minimum(sd, m), sd], marker=marker, ls=line, ms=4, capsize=2,
+                    label=label, mfc="none" if k else None)
+    ax.set_ylim(bottom=0)
     ax.set_xlabel("Ref rate (Hz)")
     ax.set_ylabel("CPG_AB frequency (Hz)")
     ax.set_title(title)

@@ -115,13 +115,19 @@ def time_resolved_frequency(spikes: SpikeData, window_ms: float = 500.0, step_ms
     return {"instant_t_ms": t_inst, "instant_hz": f_inst, "window_t_ms": t_win, "window_hz": f_win}
 
 
+#: Significant digits of every float in a summary: far finer than any measurement here (bursts are
+#: counted, times are whole steps), coarse enough to drop float noise such as 4.3020000000000005.
+SUMMARY_DIGITS = 12
+
+
 def _json_safe(x):
+    """JSON-ready copy: NaN and inf become null, numpy scalars Python numbers, floats SUMMARY_DIGITS digits."""
     if isinstance(x, dict):
         return {k: _json_safe(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [_json_safe(v) for v in x]
     if isinstance(x, (np.floating, float)):
-        return None if not math.isfinite(float(x)) else float(x)
+        return None if not math.isfinite(float(x)) else float(f"{float(x):.{SUMMARY_DIGITS}g}")
     if isinstance(x, np.integer):
         return int(x)
     return x

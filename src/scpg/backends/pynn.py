@@ -132,9 +132,15 @@ class PyNNBackend:
                         if self.simulator == "nest":
                             # pyNN.nest emits a SpikeSourceArray spike one min_delay early, and NEST
                             # refuses generator times <= 0: spikes stamped dt (step 0) cannot be sent.
-                            dropped = sum(int(np.sum(t <= network.dt + 1e-9)) for t in trains)
-                            trains = [t[t > network.dt + 1e-9] for t in trains]
-                            self._dropped = dropped
+                            # Where every projection from the source is >= 2 steps long, the source fires
+                            # one step later through projections one step shorter: the same arrivals,
+                            # nothing dropped. Otherwise the first step's spikes are dropped (counted).
+                            if self._source_shift_ms(network, inputs):
+                                trains = [t + network.dt for t in trains]
+                            else:
+                                dropped = sum(int(np.sum(t <= network.dt + 1e-9)) for t in trains)
+                                trains = [t[t > network.dt + 1e-9] for t in trains]
+                                self._dropped = dropped
                         cell = sim.SpikeSourceArray(spike_times=[Sequence(t) for t in trains])
                 else:
                     cell = sim.SpikeSourcePoisson(rate=float(stimulus.rate_hz_at(0.0)))
@@ -154,12 +160,24 @@ class PyNNBackend:
             # PyNN's convention for current-based synapses: inhibitory weights are negative
             # (NEST and NEURON add them as signed currents; sPyNNaker takes their magnitude).
             sign = 1.0 if proj.receptor is Receptor.EXCITATORY else -1.0
-            conn = sim.FromListConnector(np.column_stack([clist.pre, clist.post, sign * clist.weight, clist.delay]),
+            delay = clist.delay
+            if self.simulator == "nest" and network.population(proj.pre).is_source:
+                delay = delay - self._source_shift_ms(network, inputs)   # see the source above
+            conn = sim.FromListConnector(np.column_stack([clist.pre, clist.post, sign * clist.weight, delay]),
                                          column_names=["weight", "delay"])
             sim.Projection(pops[proj.pre], pops[proj.post], conn, synapse_type=sim.StaticSynapse(),
                            receptor_type="excitatory" if proj.receptor is Receptor.EXCITATORY else "inhibitory",
                            label=proj.label)
         return pops
+
+    def _source_shift_ms(self, network: Network, inputs: RunInputs) -> float:
+        """dt when every projection from a source has a delay of at least 2 steps (NEST replay), else 0."""
+        if self.simulator != "nest" or self.input_mode != "replay":
+            return 0.0
+        from_sources = [c.delay for c in inputs.connections
+                        if network.population(c.projection.pre).is_source and len(c)]
+        ok = from_sources and all(d.min() >= 2 * network.dt - 1e-9 for d in from_sources)
+        return network.dt if ok else 0.0
 
     def run_inputs(self, network: Network, stimulus: Stimulus, inputs: RunInputs) -> SimulationResult:
         """Simulate one run with the given draws; returns spikes in the built-in engine's numbering."""
@@ -201,7 +219,8 @@ class PyNNBackend:
                     senders.append(np.full(len(t), offset + int(train.annotations["source_index"])))
             else:  # replayed draws: report what the simulator was given
                 src_t = inputs.source_times_ms(network.dt)
-                keep = src_t > network.dt + 1e-9 if self.simulator == "nest" else np.ones(len(src_t), bool)
+                dropping = self.simulator == "nest" and not self._source_shift_ms(network, inputs)
+                keep = src_t > network.dt + 1e-9 if dropping else np.ones(len(src_t), bool)
                 times.append(src_t[keep])
                 senders.append(inputs.source_cells[keep] + offset)
             offset += pop.size

@@ -130,3 +130,39 @@ def test_a_run_whose_spikes_cannot_fit_is_refused_before_simulating(tmp_path, ca
     monkeypatch.setenv("SCPG_MEMORY_LIMIT_GB", "0.01")
     assert main(["run", "--duration-ms", "30000", "--out", str(tmp_path / "o")]) == 2
     assert "GiB of spikes" in capsys.readouterr().err
+
+
+def test_a_scheduler_killed_mid_run_is_one_line_and_loses_nothing(tmp_path):
+    """Before: 64 lines and 3 tracebacks. Now one line: how many chunks are safe, and how to resume."""
+    import socket
+    import time
+    from pathlib import Path
+
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    sock.close()
+    addr = f"tcp://127.0.0.1:{port}"
+    dask = str(Path(sys.executable).parent / "dask")
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    sched = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                             **quiet)
+    work = subprocess.Popen([dask, "worker", addr, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"], **quiet)
+    out = tmp_path / "pop"
+    try:
+        run = subprocess.Popen([sys.executable, "-m", "scpg", "reproduce", "population-size", "--quick",
+                                "--no-progress", "--scheduler", addr, "--out", str(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 90 and not list((out / "chunks").glob("*.json")):
+            time.sleep(0.05)
+        sched.kill()
+        _, err = run.communicate(timeout=120)
+    finally:
+        for p in (sched, work):
+            p.kill()
+            p.wait()
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert run.returncode == 2
+    assert len(lines) == 1 and "nothing finished is lost" in lines[0] and "rerun the same command" in lines[0], lines
+    assert list((out / "chunks").glob("*.json"))

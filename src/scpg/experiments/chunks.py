@@ -294,9 +294,11 @@ def _run_pending(name, fingerprint, tasks, pending, out, scheduler, n_workers, p
 
         own = client is None
         client = connect(scheduler, n_workers) if own else client
+        quiet = _QuietDistributed()
         try:
             futures = {client.submit(fn, arg, key=f"{name}-{fingerprint}-{key}", pure=False): key
                        for key, fn, arg in pending}
+            quiet.on()
             try:
                 for fut in as_completed(futures):
                     done(futures[fut], fut.result())
@@ -306,11 +308,35 @@ def _run_pending(name, fingerprint, tasks, pending, out, scheduler, n_workers, p
                 if type(err).__name__ in ("CancelledError", "FutureCancelledError", "CommClosedError"):
                     raise _lost(out, err) from None
                 raise
+            quiet.restore()
         finally:
             if own:
                 close(client, scheduler)
     finally:
         bar.close()
+
+
+class _QuietDistributed:
+    """While this process waits on a cluster, the client's reconnection messages and tracebacks
+    (logged by ``distributed``, ``asyncio`` and ``tornado``) would only repeat what the one-line
+    error says when the cluster goes away: they are silenced, and the levels restored after a run."""
+
+    NAMES = ("distributed", "asyncio", "tornado")
+
+    def __init__(self):
+        self.levels = None
+
+    def on(self) -> None:
+        names = [n for n in list(logging.root.manager.loggerDict)
+                 if any(n == p or n.startswith(p + ".") for p in self.NAMES)] + list(self.NAMES)
+        if self.levels is None:
+            self.levels = {n: logging.getLogger(n).level for n in names}
+        for name in names:
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+    def restore(self) -> None:
+        for name, level in (self.levels or {}).items():
+            logging.getLogger(name).setLevel(level)
 
 
 def _lost(out: Path, err: BaseException) -> ConfigError:

@@ -166,3 +166,19 @@ def test_a_scheduler_killed_mid_run_is_one_line_and_loses_nothing(tmp_path):
     assert run.returncode == 2
     assert len(lines) == 1 and "nothing finished is lost" in lines[0] and "rerun the same command" in lines[0], lines
     assert list((out / "chunks").glob("*.json"))
+
+
+def test_a_truncated_manifest_is_named(tmp_path, capsys):
+    out = tmp_path / "x"
+    assert main(["reproduce", "steps", *QUICK, "--out", str(out)]) == 0
+    (out / "manifest.json").write_text('{"study": "st')
+    assert main(["reproduce", "steps", *QUICK, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{out / 'manifest.json'} is unreadable" in err[0]
+
+
+def test_a_nan_voltage_says_not_a_number_everywhere(tmp_path, capsys):
+    for argv in (["robot", "--open-loop-voltage", "nan", "--duration-s", "1", "--no-video"],
+                 ["run", "--sensor-voltage", "nan"]):
+        assert main(argv + ["--out", str(tmp_path / "o")]) == 2
+        assert "is not a number" in capsys.readouterr().err

@@ -121,10 +121,13 @@ def check_folder(out: Path, name: str, fingerprint: str) -> None:
         try:
             old = json.loads(manifest.read_text())
         except (ValueError, UnicodeDecodeError):
-            old = {"study": "unreadable", "fingerprint": None}
-        if old.get("fingerprint") == fingerprint:
+            old = None
+        if old is None and any((out / "chunks").glob("*.json")):
+            raise ConfigError(f"{manifest} is unreadable (truncated or not JSON), so the chunks beside it cannot be "
+                              "told apart from another study's; allowed: restore it, or a new --out")
+        if old is not None and old.get("fingerprint") == fingerprint:
             return
-        if any((out / "chunks").glob("*.json")):
+        if old is not None and any((out / "chunks").glob("*.json")):
             raise ConfigError(f"results folder {out} was written by a different configuration "
                               f"({old.get('study')}, fingerprint {old.get('fingerprint')}; this one is "
                               f"{name}, {fingerprint}); allowed: the same configuration, or a new --out")

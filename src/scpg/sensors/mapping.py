@@ -63,5 +63,7 @@ def check_voltage(voltage_v, field: str = "sensor voltage") -> None:
     v = np.asarray(voltage_v, dtype=float)
     bad = ~np.isfinite(v) | (v < V_MIN) | (v > V_MAX)
     if np.any(bad):
-        first = v.ravel()[np.argmax(bad.ravel())]
-        raise ConfigError(f"{field} = {float(first)!r} V is out of range; allowed: [{V_MIN:g}, {V_MAX:g}] V")
+        first = float(v.ravel()[np.argmax(bad.ravel())])
+        what = "is not a number" if np.isnan(first) else "is not finite" if np.isinf(first) else "is out of range"
+        shown = "nan" if np.isnan(first) else repr(first)
+        raise ConfigError(f"{field} = {shown} V {what}; allowed: [{V_MIN:g}, {V_MAX:g}] V")

@@ -140,3 +140,24 @@ def check_duration(duration_ms, dt: float) -> int:
 
     d = check_number("duration_ms", duration_ms, low=0.0, low_open=True, high=1e8)
     return max(1, int(round(d / dt)))
+
+
+#: Mean rate per cell (Hz) that the spike-memory estimate assumes: well above the model's (5-15 Hz
+#: on average, 80 Hz inside a burst), so that a run the estimate admits does fit.
+RECORDING_RATE_BOUND_HZ = 100.0
+BYTES_PER_SPIKE = 12   # a float64 time and an int32 sender
+
+
+def check_recording(network, n_networks: int, duration_ms: float) -> None:
+    """Refuse a run whose recorded spikes could not fit in memory (estimated at RECORDING_RATE_BOUND_HZ)."""
+    from scpg.errors import ConfigError
+    from scpg.model.connectivity import memory_limit_bytes
+
+    cells = sum(p.size for p in network.populations)
+    need = n_networks * cells * duration_ms * 1e-3 * RECORDING_RATE_BOUND_HZ * BYTES_PER_SPIKE
+    limit = memory_limit_bytes()
+    if need > limit:
+        raise ConfigError(f"duration_ms = {duration_ms:g} records up to {need / 2**30:.3g} GiB of spikes "
+                          f"({n_networks} x {cells} cells at up to {RECORDING_RATE_BOUND_HZ:g} Hz); allowed: at "
+                          f"most {limit / 2**30:.3g} GiB (80 % of the available memory, or SCPG_MEMORY_LIMIT_GB): "
+                          "a shorter run, or several runs")

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scpg.backends.base import RunSeeds, check_duration
+from scpg.backends.base import RunSeeds, check_duration, check_recording
 from scpg.errors import ConfigError, check_number
 from scpg.model.connectivity import Connections, build_connections
 from scpg.model.network import InitialVoltage, Network
@@ -121,6 +121,7 @@ def prepare_inputs(network: Network, stimulus: Stimulus | None, duration_ms: flo
     """Draw (or take) the connections, initial voltages and source spikes of one seeded run."""
     stimulus = stimulus or constant(0.0)
     n_steps = check_duration(duration_ms, network.dt)
+    check_recording(network, 1, n_steps * network.dt)
     seeds = RunSeeds.from_seed(seed)
     if connections is None:
         connections = build_connections(network, seeds.connectivity)

@@ -58,20 +58,30 @@ class Stimulus:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "unit", Unit(self.unit.value if isinstance(self.unit, Enum) else self.unit))
-        times = tuple(float(check_number(f"stimulus.times_ms[{k}]", t, low=0.0)) for k, t in enumerate(self.times_ms))
-        if self.unit is Unit.VOLT:
-            for k, v in enumerate(self.values):
-                check_number(f"stimulus.values[{k}]", v, low=0.0, high=5.0, unit="V")
-        values = tuple(float(check_number(f"stimulus.values[{k}]", v, low=0.0, high=MAX_RATE_HZ, unit="Hz"))
-                       for k, v in enumerate(self.values))
+        high = 5.0 if self.unit is Unit.VOLT else MAX_RATE_HZ
+        t_fast, v_fast = _finite_array(self.times_ms, 0.0, np.inf), _finite_array(self.values, 0.0, high)
+        if t_fast is None:   # something to report: the element-wise checks name the first bad entry
+            times = tuple(float(check_number(f"stimulus.times_ms[{k}]", t, low=0.0))
+                          for k, t in enumerate(self.times_ms))
+        else:
+            times = tuple(t_fast.tolist())
+        if v_fast is None:
+            if self.unit is Unit.VOLT:
+                for k, v in enumerate(self.values):
+                    check_number(f"stimulus.values[{k}]", v, low=0.0, high=5.0, unit="V")
+            values = tuple(float(check_number(f"stimulus.values[{k}]", v, low=0.0, high=MAX_RATE_HZ, unit="Hz"))
+                           for k, v in enumerate(self.values))
+        else:
+            values = tuple(v_fast.tolist())
         if not times or len(times) != len(values):
             raise ConfigError(f"stimulus has {len(times)} times and {len(values)} values; allowed: equal, at least one")
         if times[0] != 0.0:
             raise ConfigError(f"stimulus.times_ms[0] = {times[0]!r} is not allowed; allowed: 0")
-        for k in range(1, len(times)):
-            if times[k] <= times[k - 1]:
-                raise ConfigError(f"stimulus.times_ms[{k}] = {times[k]!r} is not after {times[k - 1]!r}; "
-                                  "allowed: increasing times")
+        steps = np.diff(np.asarray(times))
+        if np.any(steps <= 0):
+            k = int(np.flatnonzero(steps <= 0)[0]) + 1
+            raise ConfigError(f"stimulus.times_ms[{k}] = {times[k]!r} is not after {times[k - 1]!r}; "
+                              "allowed: increasing times")
         object.__setattr__(self, "times_ms", times)
         object.__setattr__(self, "values", values)
 
@@ -142,6 +152,14 @@ class Stimulus:
             raise ConfigError(f"stimulus.{sorted(unknown)[0]} is unknown; allowed: times_ms, values, unit, spec, mapping")
         return cls(tuple(data.get("times_ms", ())), tuple(data.get("values", ())),
                    check_unit(data.get("unit", "V")), mapping, data.get("spec", ""))
+
+
+def _finite_array(xs, low: float, high: float) -> np.ndarray | None:
+    """``xs`` as a float array when every entry is a plain number in [low, high]; else ``None``."""
+    if not all(type(x) in (int, float) for x in xs):
+        return None
+    a = np.asarray(xs, dtype=float)
+    return a if np.all(np.isfinite(a) & (a >= low) & (a <= high)) else None
 
 
 # --- constructors -------------------------------------------------------------
@@ -278,30 +296,45 @@ def read_stimulus_csv(path: str | Path, mapping: SensorMapping | None = None) ->
     except UnicodeDecodeError:
         raise ConfigError(f"stimulus file = {str(path)!r} is not text; allowed: a CSV file "
                           "(header time_ms,voltage_v or time_ms,rate_hz)") from None
-    times, values, unit = [], [], None
+    unit, rows = None, []
     for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
         if not row or row[0].lstrip().startswith("#"):
             continue
-        cells = [c.strip() for c in row]
         if unit is None:
+            cells = [c.strip() for c in row]
             header = {("time_ms", "voltage_v"): Unit.VOLT, ("time_ms", "rate_hz"): Unit.HERTZ}
             unit = header.get(tuple(cells))
             if unit is None:
                 raise ConfigError(f"{path}:{lineno}: header = {','.join(cells)!r}; allowed: "
                                   "'time_ms,voltage_v' or 'time_ms,rate_hz'")
             continue
-        if len(cells) != 2:
-            raise ConfigError(f"{path}:{lineno}: {len(cells)} columns; allowed: 2 (time_ms, value)")
-        try:
-            t = check_number("time_ms", cells[0], low=0.0)
-            v = (check_number("voltage_v", cells[1], low=0.0, high=5.0) if unit is Unit.VOLT
-                 else check_number("rate_hz", cells[1], low=0.0, high=MAX_RATE_HZ))
-        except ConfigError as err:
-            raise ConfigError(f"{path}:{lineno}: {err}") from None
-        if times and t <= times[-1]:
-            raise ConfigError(f"{path}:{lineno}: time_ms = {t!r} is not after {times[-1]!r}; allowed: increasing")
-        times.append(t)
-        values.append(v)
+        if len(row) != 2:
+            raise ConfigError(f"{path}:{lineno}: {len(row)} columns; allowed: 2 (time_ms, value)")
+        rows.append((lineno, row[0], row[1]))
+    high = 5.0 if unit is Unit.VOLT else MAX_RATE_HZ
+    try:   # fast path: every cell a plain number in range, times increasing
+        t_all = np.array([r[1] for r in rows], dtype=float)
+        v_all = np.array([r[2] for r in rows], dtype=float)
+        ok = (np.all(np.isfinite(t_all) & (t_all >= 0)) and np.all(np.isfinite(v_all) & (v_all >= 0) & (v_all <= high))
+              and np.all(np.diff(t_all) > 0))
+    except ValueError:
+        ok = False
+    if ok:
+        times, values = t_all.tolist(), v_all.tolist()
+    else:  # find and name the first bad line
+        times, values = [], []
+        for lineno, t_text, v_text in rows:
+            try:
+                t = check_number("time_ms", t_text.strip(), low=0.0)
+                v = (check_number("voltage_v", v_text.strip(), low=0.0, high=5.0) if unit is Unit.VOLT
+                     else check_number("rate_hz", v_text.strip(), low=0.0, high=MAX_RATE_HZ))
+            except ConfigError as err:
+                raise ConfigError(f"{path}:{lineno}: {err}") from None
+            if times and t <= times[-1]:
+                raise ConfigError(f"{path}:{lineno}: time_ms = {t!r} is not after {times[-1]!r}; "
+                                  "allowed: increasing")
+            times.append(t)
+            values.append(v)
     if unit is None or not times:
         raise ConfigError(f"{path}: no data rows; allowed: a header and at least one row")
     if times[0] != 0.0:

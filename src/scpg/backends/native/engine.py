@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from scpg.backends.base import RunSeeds, SimulationResult, SpikeData, check_duration
+from scpg.backends.base import RunSeeds, SimulationResult, SpikeData, check_duration, check_recording
 from scpg.backends.inputs import bernoulli_probability, chunk_rates_hz, draw_source_block, initial_voltages
 from scpg.backends.native.compiled import CompiledBatch, compile_batch
 from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel, spike_events
@@ -100,26 +100,6 @@ class NativeSession:
         self._kernel(self.batch, self.state, src, out[:, :, : self.batch.n_cells])
         out[:, :, self.batch.n_cells:] = src
         return out
-
-
-#: Mean rate per cell (Hz) that the spike-memory estimate assumes: well above the model's (5-15 Hz
-#: on average, 80 Hz inside a burst), so that a run the estimate admits does fit.
-RECORDING_RATE_BOUND_HZ = 100.0
-BYTES_PER_SPIKE = 12   # a float64 time and an int32 sender
-
-
-def check_recording(network: Network, n_networks: int, duration_ms: float) -> None:
-    """Refuse a run whose recorded spikes could not fit in memory (estimated at RECORDING_RATE_BOUND_HZ)."""
-    from scpg.model.connectivity import memory_limit_bytes
-
-    cells = sum(p.size for p in network.populations)
-    need = n_networks * cells * duration_ms * 1e-3 * RECORDING_RATE_BOUND_HZ * BYTES_PER_SPIKE
-    limit = memory_limit_bytes()
-    if need > limit:
-        raise ConfigError(f"duration_ms = {duration_ms:g} records up to {need / 2**30:.3g} GiB of spikes "
-                          f"({n_networks} x {cells} cells at up to {RECORDING_RATE_BOUND_HZ:g} Hz); allowed: at "
-                          f"most {limit / 2**30:.3g} GiB (80 % of the available memory, or SCPG_MEMORY_LIMIT_GB): "
-                          "a shorter run, or several runs")
 
 
 class NativeBackend:

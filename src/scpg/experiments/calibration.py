@@ -1,23 +1,26 @@
-"""Calibration of what the paper lost: the weights of its network figure, and the refractory period.
+"""Calibration of what the paper lost: the weights of its network figure, the refractory period, the delay.
 
-A seeded search over the free parameters of :data:`SPACE` in two phases, exploration by
-optuna's NSGA-II (multi-objective) and refinement by CMA-ES (Hansen's ``cma``) from the
-best trial found, every trial scored on two objectives together:
+1. **Search** over :data:`SPACE`: exploration by optuna's NSGA-II (seeded, multi-objective),
+   then refinement by multi-start CMA-ES (Hansen's ``cma``, seeded) from the best trials of
+   distinct basins (:func:`starts`). Every trial is scored on the fit seeds on two objectives:
 
-* ``paper_error``: the weighted root mean square of every paper number's error in units of its
-  tolerance (weights in :class:`Targets`) (CPG_AB alone at 2.2 nA; faster at 10 nA; the Ref sweep 0 -> 180 Hz, rising;
-  the 0 V / 5 V steps; the population-size sd at 40 cells). Below 1 every number is near
-  its band; :func:`paper_errors` gives each one.
-* ``failure``: the worst fraction, over every condition, of fit seeds whose rhythm is not
-  healthy (:func:`scpg.analysis.bursts.rhythm_health`: alternation, no lock-up, no tonic or
-  silent half-centre).
+   * ``paper_error``: the weighted RMS of every paper number's error in units of its tolerance
+     (:func:`paper_errors`; numbers, tolerances and weights in :class:`Targets`): CPG_AB alone
+     at 2.2 nA, faster at 10 nA, the Ref sweep 0 -> 180 Hz and rising, the 0 V / 5 V steps,
+     the population-size sd at 40 cells;
+   * ``failure``: the worst fraction, over the conditions, of seeds whose rhythm is not healthy
+     (:func:`scpg.analysis.bursts.rhythm_health`, with the stricter ``Settings.fit_criteria``).
 
-Trials run in generations on Dask through :func:`scpg.experiments.chunks.run_chunks`; each
-finished trial is on disk at once, and a rerun replays the seeded sampler and reads them
-back, so a killed calibration resumes to exactly the result of an uninterrupted one. From the
-Pareto front the preset is the trial with no failure and the lowest ``paper_error`` whose every
-projection role has a measurable effect (:func:`ablation`). It is then validated on seeds the
-fit never saw (:func:`validation`). ``scpg calibrate`` writes the record (JSON) and the figures.
+2. **Choice** (:func:`choose`): the best trials are scored again on separate selection seeds
+   (against the winner's curse), and the first in that order whose every role the paper names
+   acts (:func:`ablation`, :func:`role_effect_hz`) is the preset, else the best.
+3. **Validation** (:func:`validation`) on held-out seeds against the acceptance targets
+   (:func:`validation_checks`), with the acceptance ``Settings.criteria``.
+
+Every stage runs as chunks on Dask through :func:`scpg.experiments.chunks.run_chunks`: each
+finished trial or condition is on disk at once, a rerun replays the seeded samplers and reads
+them back, so a killed calibration resumes to exactly the record of an uninterrupted one.
+``scpg calibrate`` writes the record (JSON), the Pareto front figure and calibration.md.
 """
 
 from __future__ import annotations

@@ -36,11 +36,13 @@ def cpg_frequency_hz(spikes: SpikeData, start_ms: float = 0.0, stop_ms: float | 
 
 def summarize(result: SimulationResult, start_ms: float = 0.0,
               params: BurstParameters = BurstParameters(), bursts: dict[str, Bursts] | None = None,
-              criteria: RhythmCriteria = RhythmCriteria()) -> dict:
+              criteria: RhythmCriteria = RhythmCriteria(), spectra: bool = True) -> dict:
     """All measurements of a run (frequencies in Hz, times in ms), JSON-ready.
 
     ``start_ms`` excludes an initial transient from the whole-run frequencies; ``bursts``
-    (from :func:`population_bursts`) avoids detecting them again. ``rhythm`` is the rhythm
+    (from :func:`population_bursts`) avoids detecting them again; ``spectra=False`` leaves out
+    the rate-based measures (``spectral_peak_hz``, ``ab_rate_correlation``: a third of the cost,
+    which studies that do not report them skip). ``rhythm`` is the rhythm
     health (:func:`scpg.analysis.bursts.rhythm_health`): a lock-up shows there as a long
     ``longest_gap_ms`` and a ``tonic`` or ``silent`` population even when ``alternation`` is 1.
     """
@@ -64,20 +66,20 @@ def summarize(result: SimulationResult, start_ms: float = 0.0,
     if has_cpg:
         a, b = bursts["A"], bursts["B"]
         onsets = merged_onsets(a, b)
-        _, rate_ab = population_rate(np.concatenate([spikes.population("A")[0], spikes.population("B")[0]]),
-                                     spikes.size("A") + spikes.size("B"), duration, 1.0, 5.0)
-        _, ra = population_rate(spikes.population("A")[0], spikes.size("A"), duration, 1.0, 5.0)
-        _, rb = population_rate(spikes.population("B")[0], spikes.size("B"), duration, 1.0, 5.0)
-        corr = float(np.corrcoef(ra, rb)[0, 1]) if ra.std() > 0 and rb.std() > 0 else float("nan")
         out.update({
             "frequency_hz": pop_freq["A"] + pop_freq["B"],
             "interval_frequency_hz": interval_frequency_hz(onsets, start_ms, duration),
             "alternation": alternation_index(a, b),
-            "ab_rate_correlation": corr,
-            "spectral_peak_hz": spectral_peak_hz(rate_ab),
             "rhythm": rhythm_health(a, b, start_ms, duration, criteria),
             "segments": segment_frequencies(result, bursts, params),
         })
+        if spectra:
+            _, rate_ab = population_rate(np.concatenate([spikes.population("A")[0], spikes.population("B")[0]]),
+                                         spikes.size("A") + spikes.size("B"), duration, 1.0, 5.0)
+            _, ra = population_rate(spikes.population("A")[0], spikes.size("A"), duration, 1.0, 5.0)
+            _, rb = population_rate(spikes.population("B")[0], spikes.size("B"), duration, 1.0, 5.0)
+            corr = float(np.corrcoef(ra, rb)[0, 1]) if ra.std() > 0 and rb.std() > 0 else float("nan")
+            out.update({"ab_rate_correlation": corr, "spectral_peak_hz": spectral_peak_hz(rate_ab)})
     return _json_safe(out)
 
 

@@ -63,7 +63,7 @@ def measure_cpg(result, job: Job) -> dict:
     """CPG_AB frequency, per-population frequency, alternation and rates of one run (after the transient)."""
     from scpg.analysis.summary import summarize
 
-    s = summarize(result, job.transient_ms)
+    s = summarize(result, job.transient_ms, spectra=False)   # the row reports no spectral measure
     row = {"seed": result.seed, "frequency_hz": s.get("frequency_hz"),
            "frequency_a_hz": s.get("population_frequency_hz", {}).get("A"),
            "frequency_b_hz": s.get("population_frequency_hz", {}).get("B"),

@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_engine import machine  # noqa: E402
 
-from scpg.robot.models import ROBOTS  # noqa: E402
+from scpg.robot.specs import ROBOTS  # noqa: E402
 from scpg.robot.run import WalkConfig, walk  # noqa: E402
 
 

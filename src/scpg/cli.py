@@ -195,6 +195,21 @@ def _add_robot(w) -> None:
     w.add_argument("--lock-guard", default=d["lock_guard"],
                    help=f"when the rhythm is lost (no A/B switch for 500 ms): {_names(LOCK_GUARDS)} "
                         f"(default {d['lock_guard']}; docs/robots.md)")
+    from scpg.robot.pattern import DRIVE_MAX, ROBOT_GAITS
+
+    w.add_argument("--gait", default=None, help="gait: " + "; ".join(
+        f"{r} {', '.join(g)}" for r, g in ROBOT_GAITS.items()) + " (default: the first of the robot's)")
+    w.add_argument("--speed", type=float, default=d["speed"],
+                   help=f"stride scale, -{DRIVE_MAX:g} to {DRIVE_MAX:g}: 1 nominal, 0 stand, < 0 backwards "
+                        f"(default {d['speed']:g})")
+    w.add_argument("--turn", type=float, default=d["turn"],
+                   help="-1 to 1: > 0 turns left (counter-clockwise), by shorter left and longer right strides "
+                        f"(default {d['turn']:g})")
+    w.add_argument("--heading-deg", type=float, default=d["heading_deg"],
+                   help="hold this world heading (deg, 0 = +x) by steering, instead of --turn")
+    w.add_argument("--commands", default=d["commands"], metavar="SCHEDULE",
+                   help="commands during the walk, 'T:key=value,...;...' at robot times T (s); keys speed, turn, "
+                        "heading (deg or none), gait, stop; e.g. '4:turn=0.5;8:turn=-0.5;12:stop;14:speed=1,gait=walk'")
     w.add_argument("--realtime", action="store_true", help="pace against the wall clock; report missed deadlines")
     w.add_argument("--no-video", action="store_true", help="skip the video (fastest)")
     w.add_argument("--gif", action="store_true", help="write walk.gif instead of walk.mp4")
@@ -417,7 +432,9 @@ def _cmd_robot(args) -> int:
                      open_loop_voltage_v=args.open_loop_voltage,
                      time_scale=args.time_scale, sensor_rate_hz=args.sensor_rate_hz, video=not args.no_video,
                      video_fps=args.video_fps, width=args.width, height=args.height, realtime=args.realtime,
-                     backend=args.backend, sensor_feet=_legs(args.sensor_feet), lock_guard=args.lock_guard)
+                     backend=args.backend, sensor_feet=_legs(args.sensor_feet), lock_guard=args.lock_guard,
+                     gait=args.gait, speed=args.speed, turn=args.turn, heading_deg=args.heading_deg,
+                     commands=args.commands)
     summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4")
     if args.json:
         print(json.dumps(summary))

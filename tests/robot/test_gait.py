@@ -84,7 +84,7 @@ def test_parameters_are_validated():
 
 
 def test_every_robot_has_exactly_the_legs_of_its_gait():
-    from scpg.robot.models import ROBOTS
+    from scpg.robot.specs import ROBOTS
 
     for spec in ROBOTS.values():
         assert sorted(leg.name for leg in spec.legs) == sorted(l for g in GAITS[spec.gait].values() for l in g)

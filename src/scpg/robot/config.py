@@ -28,7 +28,9 @@ DEFAULT_VALUES = {"payload": (0.0, 1.0, 2.0, 4.0), "slope": (0.0, -10.0, 10.0), 
 class WalkConfig:
     """One closed-loop walk (units in the names). ``open_loop_voltage_v`` fixes the sensor (open loop).
 
-    A rough floor (``roughness_m`` > 0) is drawn from ``seed``, like the network.
+    A rough floor (``roughness_m`` > 0) is drawn from ``seed``, like the network. ``gait`` (default:
+    the robot's), ``speed``, ``turn`` and ``heading_deg`` (held by steering) are the commands at the
+    start; ``commands`` changes them during the walk (:func:`scpg.robot.pattern.parse_commands`).
     """
 
     model: str = "quadruped"
@@ -49,9 +51,24 @@ class WalkConfig:
     backend: str = "native"
     sensor_feet: tuple[str, ...] | None = None
     lock_guard: str = "reset"
+    gait: str | None = None
+    speed: float = 1.0
+    turn: float = 0.0
+    heading_deg: float | None = None
+    commands: str = ""
 
     def __post_init__(self) -> None:
+        from scpg.robot.pattern import ROBOT_GAITS, Command, parse_commands
+
         check_choice("model", self.model, list(ROBOT_NAMES))
+        if self.gait is not None:
+            check_choice(f"gait (of the {self.model})", self.gait, list(ROBOT_GAITS[self.model]))
+        Command(self.speed, self.turn)
+        if self.heading_deg is not None:
+            check_number("heading_deg", self.heading_deg, low=-3600.0, high=3600.0, unit="deg")
+        for _, fields_ in parse_commands(self.commands):
+            if "gait" in fields_:
+                check_choice(f"commands gait (of the {self.model})", fields_["gait"], list(ROBOT_GAITS[self.model]))
         check_choice("backend", self.backend, backends_with(streams=True))
         check_choice("lock_guard", self.lock_guard, list(LOCK_GUARDS))
         check_number("duration_s", self.duration_s, low=0.05, high=86_400.0)

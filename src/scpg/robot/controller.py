@@ -3,8 +3,13 @@
 Clocks: the physics advances ``dt_s`` per :meth:`SCPGController.step`; the FSR is
 sampled at ``sensor_rate_hz`` and held in between; the network (step ``dt`` ms)
 is advanced to ``t_robot / time_scale`` after every step, so with ``time_scale = 2``
-one second of robot time is half a second of network time. All spikes are kept
-so that the run can be analysed like any other simulation.
+one second of robot time is half a second of network time. The spikes are kept
+(``keep_spikes``) so that the run can be analysed like any other simulation; a live
+controller that runs for hours keeps none, and its memory stays flat.
+
+Commands (robot time): :meth:`SCPGController.set_drives` / :meth:`set_command` set the
+descending drive of each side (:mod:`scpg.robot.pattern`; 0 = stand), low-passed with
+``drive_tau_s``; :meth:`set_gait` switches gait online.
 """
 
 from __future__ import annotations
@@ -21,10 +26,14 @@ from scpg.model.network import Network
 from scpg.model.presets import paper_network
 from scpg.robot.fsr import FSRModel
 from scpg.results import SimulationResult, SpikeData
-from scpg.robot.gait import GAITS, GaitParameters, Leg, MotorFilter, group_of, joint_targets
+from scpg.robot.gait import GAITS, GaitParameters, Leg, LegGeometry, MotorFilter, joint_targets
+from scpg.robot.pattern import (Command, DriveFilter, GaitBlend, gait_pattern, leg_side)
 from scpg.sensors.mapping import SensorMapping, check_voltage
 from scpg.sensors.schedule import constant
 from scpg.model.network import HALF_CENTRE
+
+#: Default time (network ms) over which :meth:`SCPGController.set_gait` moves the leg offsets.
+GAIT_TRANSITION_MS = 1000.0
 
 
 def streaming_backends() -> list[str]:
@@ -79,8 +88,9 @@ class SCPGController:
 
     Parameters
     ----------
-    legs, gait : the robot's legs and its gait (groups A and B).
-    gait_parameters : motor filter and amplitudes.
+    legs, gait : the robot's legs and its gait (a :data:`~scpg.robot.pattern.GAIT_PATTERNS` name
+        whose offsets cover the legs; with ``mapping = "drive"`` a two-group gait).
+    gait_parameters : motor filter, amplitudes and the mapping.
     timing : time scale and sensor rate.
     network : the description (default: the paper's calibrated network).
     seed : run seed of the network.
@@ -90,16 +100,26 @@ class SCPGController:
     open_loop_voltage_v : if set, the sensor is ignored and Ref is driven at this voltage (V).
     backend : a backend whose capabilities say it streams (``native``, default; ``brian2``, ``brian2-cython``).
     guard : the lock-up guard (default :class:`LockGuard`; ``None``: none).
+    keep_spikes : keep every spike for :meth:`result` (default); ``False`` for runs of hours.
+    drive_tau_s : low-pass of the descending drive, s of robot time.
     """
 
     def __init__(self, legs: tuple[Leg, ...], gait: str, gait_parameters: GaitParameters = GaitParameters(),
                  timing: LoopTiming = LoopTiming(), network: Network | None = None, seed: int = 1,
                  fsr: FSRModel = FSRModel(), mapping: SensorMapping = SensorMapping(),
                  sensor_feet: tuple[str, ...] | None = None, open_loop_voltage_v: float | None = None,
-                 backend: str = "native", guard: LockGuard | None = LockGuard()):
+                 backend: str = "native", guard: LockGuard | None = LockGuard(), keep_spikes: bool = True,
+                 drive_tau_s: float = 0.3):
         self.backend = check_choice("backend", backend, streaming_backends())
-        self.legs, self.gait, self.params, self.timing = legs, gait, gait_parameters, timing
-        self.groups = tuple(group_of(gait, leg.name) for leg in legs)
+        self.legs, self.params, self.timing = legs, gait_parameters, timing
+        self.keep_spikes = keep_spikes
+        self._leg_names = tuple(leg.name for leg in legs)
+        self._pattern = self._checked_gait(gait)
+        self.gait = self._pattern.name
+        self._sides = np.array([leg_side(n) for n in self._leg_names])
+        self._geometry = LegGeometry(legs, gait_parameters)
+        self._drive_tau_s = check_number("drive_tau_s", drive_tau_s, low=0.001, high=100.0, unit="s")
+        self._drive_target = Command().drives()
         self.network = network or paper_network()
         self.seed, self.fsr, self.mapping = seed, fsr, mapping
         names = [leg.name for leg in legs]
@@ -128,10 +148,66 @@ class SCPGController:
         self.voltage_v = 0.0 if self.open_loop_voltage_v is None else self.open_loop_voltage_v
         self._rate_hz = float(self.mapping.rate_hz(self.voltage_v))
         self._events: list[tuple[np.ndarray, np.ndarray]] = []
-        self._targets = joint_targets(self.legs, self.groups, self.params, self.motor)
+        self.blend = GaitBlend(self._pattern, self._leg_names)
+        self.drive = DriveFilter(self._drive_tau_s, target=self._drive_target)
+        self.leg_phase = np.zeros(len(self.legs))
+        self._targets = self._joint_targets()
         self.lockups: list[dict] = []
         self._recovered_ms = 0.0
         self._clamp_until_ms = -1.0
+
+    def _checked_gait(self, name: str):
+        pattern = gait_pattern(name)
+        pattern.offsets_of(self._leg_names)                  # every leg has an offset
+        if self.params.mapping == "drive" and pattern.name not in GAITS:
+            raise ConfigError(f"gait = {name!r} needs mapping = 'phase'; the drive mapping has only the "
+                              f"two-group gaits: {', '.join(GAITS)}")
+        return pattern
+
+    @property
+    def groups(self) -> tuple[str, ...]:
+        """Each leg's group: ``A``/``B`` for offsets 0 and 1/2 (the half-centre's two groups), else the offset."""
+        offsets, _ = self.blend.at(self.network_t_ms)
+        return tuple({0.0: HALF_CENTRE[0], 0.5: HALF_CENTRE[1]}.get(round(float(o) % 1.0, 6), f"{o % 1.0:.3g}")
+                     for o in offsets)
+
+    def set_gait(self, name: str, transition_ms: float = GAIT_TRANSITION_MS) -> None:
+        """Switch to gait ``name``, moving the leg offsets over ``transition_ms`` (network ms; phase mapping)."""
+        pattern = self._checked_gait(name)
+        if self.params.mapping == "drive" and pattern.name != self.gait:
+            raise ConfigError("set_gait needs mapping = 'phase'")
+        self.blend.switch(pattern, self.network_t_ms, transition_ms)
+        self._pattern, self.gait = pattern, pattern.name
+
+    def set_drives(self, left: float, right: float) -> None:
+        """The descending drive of the left and right legs (1 nominal stride, 0 stand, < 0 backwards)."""
+        self.drive.set(left, right)
+        self._drive_target = self.drive.target
+
+    def set_command(self, command: Command) -> None:
+        """Speed and turn (:class:`~scpg.robot.pattern.Command`) as the two side drives."""
+        self.set_drives(*command.drives())
+
+    def stand(self) -> None:
+        """Come to the neutral stance and stay there (drive 0 on both sides); the network keeps running."""
+        self.set_drives(0.0, 0.0)
+
+    @property
+    def duty_factor(self) -> float:
+        """The duty factor in use: the gait's (blended while switching) or ``gait_parameters.duty_factor``."""
+        if self.params.duty_factor is not None:
+            return self.params.duty_factor
+        return float(self.blend.at(self.network_t_ms)[1])
+
+    def _joint_targets(self) -> np.ndarray:
+        drives = self.drive.per_leg(self._sides)
+        lift = self.drive.lift_scale
+        if self.params.mapping == "drive":
+            self.leg_phase = np.array([self.motor.phase_rad(g) / (2.0 * math.pi) for g in self.groups])
+            return joint_targets(self.legs, self.groups, self.params, self.motor, drives, lift)
+        offsets, _ = self.blend.at(self.network_t_ms)
+        targets, self.leg_phase = self._geometry.targets(self.motor.phase, offsets, self.duty_factor, drives, lift)
+        return targets
 
     def warm_up(self) -> None:
         """Load whatever the session compiles, so that a real-time loop starts on time."""
@@ -157,6 +233,7 @@ class SCPGController:
         ``voltage_v`` (V) is taken as the reading directly (a real sensor).
         """
         self.t_s += dt_s
+        self.drive.update(dt_s)
         if self.open_loop_voltage_v is None and self.t_s >= self._next_sample_s:
             if voltage_v is None:
                 self.voltage_v = self.sense(foot_forces_n)
@@ -174,12 +251,13 @@ class SCPGController:
             a0, a1 = self._a
             b0, b1 = self._b
             self.motor.update(chunk[:, a0:a1].sum(axis=1), chunk[:, b0:b1].sum(axis=1))
-            step, cell = spike_events(chunk)
-            if step.size:
-                self._events.append((step + self.steps_done, cell))
+            if self.keep_spikes:
+                step, cell = spike_events(chunk)
+                if step.size:
+                    self._events.append((step + self.steps_done, cell))
             self.steps_done = due
             self._check_rhythm()
-            self._targets = joint_targets(self.legs, self.groups, self.params, self.motor)
+        self._targets = self._joint_targets()
         return self._targets
 
     def _check_rhythm(self) -> None:
@@ -206,17 +284,25 @@ class SCPGController:
     def state(self) -> dict:
         """The controller's outputs now: sensor, Ref rate, drives, phases and online frequency."""
         f = self.motor.frequency_hz()
+        swing = self.leg_phase < 1.0 - self.duty_factor
         return {"t_s": self.t_s, "network_t_ms": self.network_t_ms, "voltage_v": float(self.voltage_v),
                 "ref_rate_hz": self.ref_rate_hz,
                 "drive": {g: float(self.motor.drive(g)[0]) for g in HALF_CENTRE},
                 "phase_rad": {g: float(self.motor.phase_rad(g)) for g in HALF_CENTRE},
                 "swing": {g: bool(self.motor.drive(g)[0] > 0) for g in HALF_CENTRE},
+                "network_phase_rad": self.motor.network_phase_rad(),
+                "gait": self.gait, "duty_factor": self.duty_factor,
+                "command_drive": {"left": self.drive.left, "right": self.drive.right},
+                "legs": {n: {"phase_rad": float(2.0 * math.pi * p), "swing": bool(sw)}
+                         for n, p, sw in zip(self._leg_names, self.leg_phase, swing)},
                 "cpg_frequency_hz": None if math.isnan(f) else f,
                 "lockups": len(self.lockups),
                 "step_frequency_hz": None if math.isnan(f) else f / 2.0 / self.timing.time_scale}
 
     def result(self) -> SimulationResult:
         """The network's spikes so far, as a :class:`SimulationResult` (times in network ms)."""
+        if not self.keep_spikes:
+            raise ConfigError("this controller keeps no spikes (keep_spikes=False)")
         if self._events:
             steps = np.concatenate([e[0] for e in self._events])
             cells = np.concatenate([e[1] for e in self._events])
@@ -232,4 +318,4 @@ class SCPGController:
 
 def gait_legs(gait: str) -> tuple[Leg, ...]:
     """Abstract legs of a gait (no joints): for a controller that only reports phases (``scpg live``)."""
-    return tuple(Leg(name, "", "", "") for group in GAITS[gait].values() for name in group)
+    return tuple(Leg(name, "", "", "") for name in gait_pattern(gait).offsets)

@@ -3,9 +3,16 @@
 ``SCPGWrapper(env, spec)`` reads the foot contact forces from the wrapped MuJoCo
 environment, feeds them through the FSR to the sCPG, turns the leg phases into
 joint targets and the targets into motor commands with a PD controller, then
-steps the wrapped environment. Its action is an optional residual added to the
-joint targets (rad; zeros or ``None`` = the pure sCPG gait), so a learning agent
-can sit on top. ``obs, reward, terminated, truncated, info = env.step(action)``:
+steps the wrapped environment. Its action (``action=``):
+
+* ``"residual"`` (default): an optional residual added to the joint targets (rad, within
+  +-:data:`RESIDUAL_RAD`; zeros or ``None`` = the pure sCPG gait), so a learning agent can sit on top;
+* ``"command"``: the descending drive ``[left, right]`` (:mod:`scpg.robot.pattern`: 1 = nominal
+  stride, 0 = stand, < 0 = that side steps backwards, within +-:data:`~scpg.robot.pattern.DRIVE_MAX`);
+  equal drives walk straight, ``right > left`` turns left (+yaw). ``None`` keeps the last drive.
+
+Between steps, :meth:`SCPGWrapper.set_command` sets speed, turn or a held heading and
+:meth:`SCPGWrapper.set_gait` switches gait. ``obs, reward, terminated, truncated, info = env.step(action)``:
 the observation is the wrapped one plus ``[voltage_v, ref_rate_hz, drive_A,
 hip_ramp_A]``; ``info["scpg"]`` holds the controller's state and the foot forces;
 ``terminated`` is the robot's fall rule.
@@ -18,15 +25,20 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.spaces import Box
 
-from scpg.errors import check_number
+from scpg.errors import check_choice, check_number
 from scpg.model.network import HALF_CENTRE
 from scpg.robot.controller import LoopTiming, SCPGController
 from scpg.robot.fsr import FSRModel
 from scpg.robot.models import (RobotSpec, foot_forces_n, foot_ids, is_fallen, make_base_env, nominal_foot_force_n,
                                robot_spec)
+from scpg.robot.pattern import DRIVE_MAX, Steering
 
 #: Bound of the residual action, rad.
 RESIDUAL_RAD = 0.5
+#: ``action`` values of :class:`SCPGWrapper`.
+ACTION_MODES = ("residual", "command")
+#: Geom types whose foot point is the lower end of their axis.
+CAPSULES = (int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_CYLINDER))
 
 
 class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -36,14 +48,18 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     ----------
     env : the robot's Gymnasium environment (``make_base_env``).
     spec : its :class:`RobotSpec` (legs, gait, PD gains, time scale).
+    action : ``"residual"`` or ``"command"`` (see the module docstring).
+    gait : a gait of the robot (:data:`~scpg.robot.pattern.ROBOT_GAITS`; default the spec's).
     controller_options : passed to :class:`SCPGController` (network, seed, fsr, mapping,
-        sensor_feet, open_loop_voltage_v, gait_parameters, timing, backend). Without ``fsr``,
+        sensor_feet, open_loop_voltage_v, gait_parameters, timing, backend, guard). Without ``fsr``,
         every foot gets the default FSR sized for the robot's nominal stance load
         (:meth:`FSRModel.sized_for` of :func:`nominal_foot_force_n`).
     """
 
-    def __init__(self, env: gym.Env, spec: RobotSpec, **controller_options):
-        gym.utils.RecordConstructorArgs.__init__(self, spec=spec, **controller_options)
+    def __init__(self, env: gym.Env, spec: RobotSpec, action: str = "residual", gait: str | None = None,
+                 **controller_options):
+        gym.utils.RecordConstructorArgs.__init__(self, spec=spec, action=action, gait=gait, **controller_options)
+        self.action_mode = check_choice("action", action, list(ACTION_MODES))
         gym.Wrapper.__init__(self, env)
         self.robot = spec
         base = env.unwrapped
@@ -52,7 +68,8 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if controller_options.get("fsr") is None:   # the robot's FSRs, sized for its stance load
             controller_options["fsr"] = FSRModel().sized_for(nominal_foot_force_n(base, spec))
         controller_options.setdefault("timing", LoopTiming(time_scale=spec.time_scale))
-        self.controller = SCPGController(spec.legs, spec.gait, **controller_options)
+        self.controller = SCPGController(spec.legs, gait or spec.gait, **controller_options)
+        self.steering = Steering()
         joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in spec.joint_names]
         self._qadr = m.jnt_qposadr[joints]
         self._vadr = m.jnt_dofadr[joints]
@@ -61,9 +78,13 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._gear = m.actuator_gear[self._act, 0]
         self._ctrl_lo, self._ctrl_hi = m.actuator_ctrlrange[self._act].T
         self._feet = foot_ids(base, spec)
+        self._capsule_half = np.where(np.isin(m.geom_type[self._feet], CAPSULES), m.geom_size[self._feet, 1], 0.0)
         self._body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, spec.body)
         n = len(spec.joint_names)
-        self.action_space = Box(-RESIDUAL_RAD, RESIDUAL_RAD, (n,), np.float64)
+        if action == "residual":
+            self.action_space = Box(-RESIDUAL_RAD, RESIDUAL_RAD, (n,), np.float64)
+        else:
+            self.action_space = Box(-DRIVE_MAX, DRIVE_MAX, (2,), np.float64)
         lo = np.concatenate([env.observation_space.low, [0.0, 0.0, -1.0, -1.0]])
         hi = np.concatenate([env.observation_space.high, [5.0, np.inf, 1.0, 1.0]])
         self.observation_space = Box(lo, hi, dtype=np.float64)
@@ -97,11 +118,39 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.foot_forces = np.zeros(len(self.robot.legs))
         return self._observe(obs), info
 
+    def set_command(self, speed: float | None = None, turn: float | None = None,
+                    heading_deg: float | None = None, hold_heading: bool | None = None) -> None:
+        """Speed (stride scale, 0 stand) and turn (-1..1, > 0 left); a ``heading_deg`` (world yaw, deg) is then held
+        by steering, until ``hold_heading=False``. Applied from the next step (low-passed, ``drive_tau_s``)."""
+        fields_ = {k: v for k, v in (("speed", speed), ("turn", turn)) if v is not None}
+        if heading_deg is not None:
+            fields_["heading"] = heading_deg
+        if hold_heading is False:
+            fields_["heading"] = None
+        self.steering.apply(fields_)
+        self._steer()
+
+    def _steer(self) -> None:
+        s = self.steering
+        self.controller.set_drives(*s.drives(self.body_yaw() if s.heading_deg is not None else None))
+
+    def set_gait(self, name: str, transition_ms: float | None = None) -> None:
+        """Switch gait online (:meth:`SCPGController.set_gait`)."""
+        if transition_ms is None:
+            self.controller.set_gait(name)
+        else:
+            self.controller.set_gait(name, transition_ms)
+
     def step(self, action=None):
         base = self.env.unwrapped
         self.foot_forces = foot_forces_n(base.model, base.data, self._feet)
+        if self.action_mode == "command" and action is not None:
+            left, right = np.clip(np.asarray(action, dtype=float), -DRIVE_MAX, DRIVE_MAX)
+            self.controller.set_drives(float(left), float(right))
+        elif self.steering.heading_deg is not None:
+            self._steer()
         targets = self.controller.step(self.foot_forces, self.dt)
-        if action is not None:
+        if self.action_mode == "residual" and action is not None:
             targets = targets + np.clip(np.asarray(action, dtype=float), -RESIDUAL_RAD, RESIDUAL_RAD)
         self.targets = targets
         obs, reward, terminated, truncated, info = self.env.step(self.pd_control(targets))
@@ -119,8 +168,11 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self.env.unwrapped.data.xpos[self._body].copy()
 
     def foot_positions(self) -> np.ndarray:
-        """World position of every foot geom, (legs, 3) m."""
-        return self.env.unwrapped.data.geom_xpos[self._feet].copy()
+        """World position of every foot, (legs, 3) m: a sphere's centre, a capsule's lower end (the Ant's toes)."""
+        d = self.env.unwrapped.data
+        pos = d.geom_xpos[self._feet].copy()
+        axis = d.geom_xmat[self._feet].reshape(-1, 3, 3)[:, :, 2] * self._capsule_half[:, None]
+        return np.where((axis[:, 2] > 0)[:, None], pos - axis, pos + axis)
 
     def body_yaw(self) -> float:
         """The body's heading about the world z axis, rad."""
@@ -141,11 +193,12 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 def make_robot_env(model: str = "quadruped", payload_kg: float = 0.0, friction: float | None = None,
                    slope_deg: float = 0.0, render_mode: str | None = None, width: int = 480, height: int = 360,
                    time_scale: float | None = None, sensor_rate_hz: float = 100.0, roughness_m: float = 0.0,
-                   terrain_seed: int = 0, **controller_options) -> SCPGWrapper:
+                   terrain_seed: int = 0, action: str = "residual", gait: str | None = None,
+                   **controller_options) -> SCPGWrapper:
     """A robot under closed-loop sCPG control, ready for ``reset``/``step`` (conditions: :func:`make_base_env`)."""
     spec = robot_spec(model)
     if time_scale is not None:
         check_number("time_scale", time_scale, low=0.01, high=100.0)
     timing = LoopTiming(time_scale if time_scale is not None else spec.time_scale, sensor_rate_hz)
     env = make_base_env(model, payload_kg, friction, slope_deg, render_mode, width, height, roughness_m, terrain_seed)
-    return SCPGWrapper(env, spec, timing=timing, **controller_options)
+    return SCPGWrapper(env, spec, action=action, gait=gait, timing=timing, **controller_options)

@@ -1,8 +1,14 @@
 """From the spikes of A and B to leg commands.
 
-The half-centre's two populations drive two leg groups in anti-phase (group ``A``
-and group ``B``). Each group's command is what a pool of motor neurons would make
-of its population's spikes:
+:class:`MotorFilter` reads the half-centre's spikes. It keeps the continuous network phase
+``phi`` (rad), which every gait of :mod:`scpg.robot.pattern` is built from (``mapping =
+"phase"``, the default): a phase-locked tracker that advances at the measured burst rate
+and is pulled, never snapped, toward 0 at each A burst onset and pi at each B onset, so it
+has no jumps and stops when the network stops switching.
+
+The older ``mapping = "drive"`` drives two leg groups in anti-phase (group ``A``
+and group ``B``, the two-group gaits of :data:`GAITS`). Each group's command is what a
+pool of motor neurons would make of its population's spikes:
 
 1. ``m`` : the population rate (Hz per cell) low-passed with ``tau_motor_ms``, the
    motor neurons' membrane/synaptic filter;
@@ -13,29 +19,36 @@ of its population's spikes:
    the hip forward in swing and back in stance.
 
 Joint targets: ``hip = hip_zero + hip_direction * hip_amplitude_rad * v`` and
-``lift = lift_zero + lift_direction * lift_amplitude_rad * max(u, 0)``. The
-continuous phase is ``atan2(u, -v / v_scale)`` in [0, 2 pi): 0 at swing onset,
-pi at stance onset. Time constants are in network time (ms).
+``lift = lift_zero + lift_direction * lift_amplitude_rad * max(u, 0)``. Time constants
+are in network time (ms).
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from scpg.errors import ConfigError, check_choice, check_number
 from scpg.model.network import HALF_CENTRE
+from scpg.robot.pattern import GAIT_PATTERNS, leg_trajectory
 
 _A, _B = HALF_CENTRE
 
-#: Leg groups of each gait: group A follows population A, group B population B.
+#: The two-group gaits (offsets 0 and 1/2 only) as groups: group A follows population A, group B population B.
 GAITS: dict[str, dict[str, tuple[str, ...]]] = {
-    "biped": {_A: ("L",), _B: ("R",)},
-    "trot": {_A: ("LF", "RH"), _B: ("RF", "LH")},
-    "tripod": {_A: ("L1", "R2", "L3"), _B: ("R1", "L2", "R3")},
-}
+    p.name: {_A: tuple(l for l, o in p.offsets.items() if o == 0.0),
+             _B: tuple(l for l, o in p.offsets.items() if o == 0.5)}
+    for p in GAIT_PATTERNS.values() if set(p.offsets.values()) == {0.0, 0.5}}
+#: ``GaitParameters.mapping`` values.
+MAPPINGS = ("phase", "drive")
+#: The phase reference runs on to this many half-turns past an onset while the next onset is awaited,
+#: so that a burst that comes on time (and is detected late) needs no catching up.
+PHASE_RUN_ON = 1.25
+#: Burst onsets kept for the online frequency (bounded, for runs of hours).
+ONSETS_KEPT = 64
 
 
 def group_of(gait: str, leg: str) -> str:
@@ -48,10 +61,6 @@ def group_of(gait: str, leg: str) -> str:
     raise ConfigError(f"leg = {leg!r} is not in gait {gait!r}; allowed: {allowed}")
 
 
-#: Amplitude of ``v`` for a square-wave ``u`` whose half-period is ``tau_hip_ms``; scales the phase.
-V_SCALE = math.tanh(1.0)
-
-
 @dataclass(frozen=True)
 class GaitParameters:
     """Motor filter and joint amplitudes.
@@ -61,8 +70,12 @@ class GaitParameters:
     tau_motor_ms : low-pass of the population rates, ms (network time).
     tau_hip_ms : second low-pass that turns the swing drive into the hip ramp, ms (network time).
     rate_floor_hz : added to the normaliser so that silence gives u = 0, Hz.
-    hip_amplitude_rad : hip excursion for v = +-1, rad.
-    lift_amplitude_rad : lift joint excursion at full swing drive, rad.
+    hip_amplitude_rad : hip excursion for v = +-1 (drive) or x = +-1 (phase), rad.
+    lift_amplitude_rad : lift joint excursion at full swing drive (drive) or at mid-swing (phase), rad.
+    mapping : ``phase`` (any gait from the network phase, :mod:`scpg.robot.pattern`) or ``drive``
+        (two anti-phase groups from the normalised drive, the first mapping).
+    tau_phase_ms : how fast the phase tracker absorbs a burst onset's phase error, ms (network time).
+    duty_factor : overrides the gait's duty factor (fraction of a cycle in stance); ``None`` keeps it.
     """
 
     tau_motor_ms: float = 15.0
@@ -70,8 +83,15 @@ class GaitParameters:
     rate_floor_hz: float = 5.0
     hip_amplitude_rad: float = 0.4
     lift_amplitude_rad: float = 0.4
+    mapping: str = "phase"
+    tau_phase_ms: float = 30.0
+    duty_factor: float | None = None
 
     def __post_init__(self) -> None:
+        check_choice("gait.mapping", self.mapping, list(MAPPINGS))
+        check_number("gait.tau_phase_ms", self.tau_phase_ms, low=1.0, high=10_000.0)
+        if self.duty_factor is not None:
+            check_number("gait.duty_factor", self.duty_factor, low=0.05, high=0.95)
         check_number("gait.tau_motor_ms", self.tau_motor_ms, low=0.1, high=10_000.0)
         check_number("gait.tau_hip_ms", self.tau_hip_ms, low=0.1, high=10_000.0)
         check_number("gait.rate_floor_hz", self.rate_floor_hz, low=0.0, high=1000.0)
@@ -83,13 +103,22 @@ class GaitParameters:
 
 
 class MotorFilter:
-    """Streams A/B spike counts into the group drives ``u``, hip ramps ``v`` and phases.
+    """Streams A/B spike counts into the group drives ``u``, hip ramps ``v`` and the network phase.
 
     ``update`` takes the spikes of A and B per network step and returns the state after
-    the last one; ``onsets_ms`` collects the upward and downward zero crossings of ``u``
-    (burst onsets of A and of B, with hysteresis ``switch``), from which
+    the last one; ``onsets_ms`` keeps the last :data:`ONSETS_KEPT` upward and downward
+    crossings of ``u`` (burst onsets of A and of B, with hysteresis ``switch``), from which
     ``frequency_hz`` gives the online CPG frequency (A plus B bursts per second, the
     paper's measure) in network time.
+
+    The phase tracker: ``phase`` (rad, unwrapped) follows a reference that is set to the
+    nearest ``2 pi k`` at an A onset (``2 pi k + pi`` at a B onset) and then advances at
+    ``pi / h`` (``h``: that population's burst length, a running mean of the measured ones)
+    until it has gained :data:`PHASE_RUN_ON` pi, where it waits for the next onset. The phase moves at the
+    reference's rate plus its lag divided by ``tau_phase_ms``, clipped to [0, 3 pi / h]:
+    continuous, never backwards, and still when the network stops switching. Until the
+    first burst length is known it is set to the reference. An onset is dated back by the
+    filter's detection latency, ``tau_motor_ms ln(2 / (1 - switch))`` (14 ms by default).
     """
 
     def __init__(self, params: GaitParameters, n_a: int, n_b: int, dt_ms: float, switch: float = 0.2):
@@ -101,7 +130,13 @@ class MotorFilter:
         self.m_a = self.m_b = self.u = self.v = 0.0
         self._side = 0           # +1 after A took over, -1 after B took over
         self.t_ms = 0.0
-        self.onsets_ms: list[float] = []
+        self.onsets_ms: deque[float] = deque(maxlen=ONSETS_KEPT)
+        self.phase = 0.0                                   # network phase, rad, unwrapped
+        self._ref, self._ref_t = 0.0, 0.0                  # reference phase at the last onset, and when
+        self._burst_ms: dict[int, float | None] = {1: None, -1: None}   # mean burst length of A (+1), B (-1)
+        self._k_phase = 1.0 / params.tau_phase_ms
+        # Detection latency: after a clean switch u crosses +-switch tau_motor ln(2 / (1 - switch)) late.
+        self.onset_delay_ms = params.tau_motor_ms * math.log(2.0 / (1.0 - switch))
 
     def update(self, count_a: np.ndarray, count_b: np.ndarray) -> None:
         """Advance by one network step per entry of the spike counts of A and of B."""
@@ -115,11 +150,41 @@ class MotorFilter:
             self.u = (self.m_a - self.m_b) / (self.m_a + self.m_b + p.rate_floor_hz)
             self.v += self.k_hip * (self.u - self.v)
             if self.u > self.switch and self._side != 1:
-                self._side = 1
-                self.onsets_ms.append(self.t_ms)
+                self._onset(1)
             elif self.u < -self.switch and self._side != -1:
-                self._side = -1
-                self.onsets_ms.append(self.t_ms)
+                self._onset(-1)
+            self._advance_phase()
+
+    def _onset(self, side: int) -> None:
+        """A burst onset of A (``side`` +1) or B (-1): burst length of the other, new phase reference."""
+        began = self.t_ms - self.onset_delay_ms          # when this burst began
+        if self._side == -side:                      # the other population's burst just ended
+            length = began - self._ref_t
+            mean = self._burst_ms[-side]
+            self._burst_ms[-side] = length if mean is None else mean + 0.3 * (length - mean)
+        self._side = side
+        self.onsets_ms.append(self.t_ms)
+        target = 0.0 if side == 1 else math.pi
+        self._ref = self.phase + (target - self.phase + math.pi) % (2.0 * math.pi) - math.pi
+        self._ref_t = began
+        if self._burst_ms[1] is None and self._burst_ms[-1] is None:
+            self.phase = self._ref
+
+    def _advance_phase(self) -> None:
+        if self._side == 0:
+            return
+        h = self._burst_ms[self._side] or self._burst_ms[-self._side]
+        if h is None:
+            return
+        rate = math.pi / h                            # rad per ms
+        gained = rate * (self.t_ms - self._ref_t)
+        ref_rate = rate if gained < PHASE_RUN_ON * math.pi else 0.0
+        lag = self._ref + min(gained, PHASE_RUN_ON * math.pi) - self.phase
+        self.phase += self.dt_ms * min(3.0 * rate, max(0.0, ref_rate + self._k_phase * lag))
+
+    def network_phase_rad(self) -> float:
+        """The network phase in [0, 2 pi): 0 at A's burst onset, pi at B's."""
+        return self.phase % (2.0 * math.pi)
 
     def drive(self, group: str) -> tuple[float, float]:
         """``(u, v)`` of group ``"A"`` or ``"B"``."""
@@ -127,13 +192,12 @@ class MotorFilter:
         return sign * self.u, sign * self.v
 
     def phase_rad(self, group: str) -> float:
-        """Continuous phase of a group in [0, 2 pi): 0 at swing onset, pi at stance onset."""
-        u, v = self.drive(group)
-        return math.atan2(u, -v / V_SCALE) % (2.0 * math.pi)
+        """Continuous phase of a group in [0, 2 pi): 0 at its population's burst onset (A: the network phase)."""
+        return (self.phase + (0.0 if group == _A else math.pi)) % (2.0 * math.pi)
 
     def frequency_hz(self, n_intervals: int = 4) -> float:
         """Online CPG frequency (bursts of A plus B per s of network time) over the last intervals; NaN if unknown."""
-        on = self.onsets_ms[-(n_intervals + 1):]
+        on = list(self.onsets_ms)[-(n_intervals + 1):]
         if len(on) < 2:
             return float("nan")
         return 1000.0 * (len(on) - 1) / (on[-1] - on[0])
@@ -159,11 +223,40 @@ class Leg:
 
 
 def joint_targets(legs: tuple[Leg, ...], groups: tuple[str, ...], params: GaitParameters,
-                  motor: MotorFilter) -> np.ndarray:
-    """Hip and lift targets (rad) of every leg (``groups[i]`` is leg i's group), ordered ``[hip_0, lift_0, ...]``."""
+                  motor: MotorFilter, drives: np.ndarray | None = None, lift_scale: float = 1.0) -> np.ndarray:
+    """``drive`` mapping: hip and lift targets (rad) of every leg (``groups[i]`` is leg i's group), ``[hip_0, lift_0, ...]``.
+
+    ``drives`` (one per leg, 1 = nominal) scales each hip sweep and ``lift_scale`` every lift.
+    """
     out = np.empty(2 * len(legs))
     for i, leg in enumerate(legs):
         u, v = motor.drive(groups[i])
-        out[2 * i] = leg.hip_zero + leg.hip_direction * params.hip_amplitude_rad * v
-        out[2 * i + 1] = leg.lift_zero + leg.lift_direction * params.lift_amplitude_rad * max(u, 0.0)
+        d = 1.0 if drives is None else float(drives[i])
+        out[2 * i] = leg.hip_zero + leg.hip_direction * params.hip_amplitude_rad * d * v
+        out[2 * i + 1] = leg.lift_zero + leg.lift_direction * params.lift_amplitude_rad * lift_scale * max(u, 0.0)
     return out
+
+
+class LegGeometry:
+    """The legs' joint conventions as arrays, for :meth:`targets` (``phase`` mapping)."""
+
+    def __init__(self, legs: tuple[Leg, ...], params: GaitParameters):
+        self.hip_zero = np.array([l.hip_zero for l in legs])
+        self.lift_zero = np.array([l.lift_zero for l in legs])
+        self.hip_gain = np.array([l.hip_direction for l in legs]) * params.hip_amplitude_rad
+        self.lift_gain = np.array([l.lift_direction for l in legs]) * params.lift_amplitude_rad
+
+    def targets(self, phase_rad: float, offsets: np.ndarray, duty_factor: float, drives: np.ndarray,
+                lift_scale: float) -> tuple[np.ndarray, np.ndarray]:
+        """Joint targets ``[hip_0, lift_0, ...]`` (rad) and each leg's phase (cycle fraction, 0 = swing onset).
+
+        Leg i's phase is the network phase (as a cycle fraction) minus ``offsets[i]``; its hip
+        sweep (scaled by ``drives[i]``) and lift (scaled by ``lift_scale``) follow
+        :func:`~scpg.robot.pattern.leg_trajectory` with ``duty_factor``.
+        """
+        leg_phase = np.mod(phase_rad / (2.0 * math.pi) - offsets, 1.0)
+        x, z = leg_trajectory(leg_phase, duty_factor)
+        out = np.empty(2 * len(offsets))
+        out[0::2] = self.hip_zero + self.hip_gain * drives * x
+        out[1::2] = self.lift_zero + self.lift_gain * lift_scale * z
+        return out, leg_phase

@@ -19,9 +19,10 @@ import numpy as np
 from scpg.analysis.summary import _json_safe, population_bursts, summarize, time_resolved_frequency
 from scpg.robot.config import WalkConfig
 from scpg.robot.controller import lock_guard
+from scpg.robot.pattern import parse_commands
 from scpg.robot.gait_quality import gait_quality
 from scpg.robot.env import make_robot_env
-from scpg.robot.models import ROBOTS
+from scpg.robot.specs import ROBOTS
 from scpg.model.network import HALF_CENTRE
 
 #: Network transient excluded from the whole-run CPG frequency, ms of network time.
@@ -52,6 +53,7 @@ class Walk:
     missed_at_s: list = field(default_factory=list)
     lockups: list = field(default_factory=list)
     mass_kg: float = 0.0
+    gaits: list = field(default_factory=list)
 
 
 def walk(config: WalkConfig, progress: bool = False) -> Walk:
@@ -61,8 +63,10 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
                          height=config.height, time_scale=config.time_scale, sensor_rate_hz=config.sensor_rate_hz,
                          seed=config.seed, open_loop_voltage_v=config.open_loop_voltage_v, backend=config.backend,
                          sensor_feet=config.sensor_feet, roughness_m=config.roughness_m, terrain_seed=config.seed,
-                         guard=lock_guard(config.lock_guard))
+                         guard=lock_guard(config.lock_guard), gait=config.gait)
     ctrl = env.controller
+    env.set_command(config.speed, config.turn, config.heading_deg)
+    schedule = list(parse_commands(config.commands))
     dt = env.dt
     n = max(1, int(round(config.duration_s / dt)))
     n_legs = len(env.robot.legs)
@@ -73,6 +77,7 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
     tr["foot_xyz_m"] = np.zeros((n, n_legs, 3))
     tr["yaw_rad"] = np.zeros(n)
     tr["power_w"] = np.zeros(n)
+    tr["drive_left"], tr["drive_right"] = np.zeros(n), np.zeros(n)
     env.reset(seed=config.seed)
     x_offset, falls = 0.0, 0
     x_start = float(env.body_position()[0])
@@ -87,8 +92,17 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
         from tqdm import tqdm
         bar = tqdm(total=n, unit="step", desc=f"{config.model} walk", leave=False)
     t_wall = time.perf_counter()
+    gaits = [(0.0, ctrl.gait)]
     for k in range(n):
         t_step = time.perf_counter()
+        while schedule and schedule[0][0] <= k * dt + 1e-9:
+            fields_ = schedule.pop(0)[1]
+            if "gait" in fields_:
+                env.set_gait(fields_["gait"])
+                gaits.append((k * dt, fields_["gait"]))
+            if fields_.keys() - {"gait"}:
+                env.steering.apply(fields_)
+                env.set_command()
         _, _, terminated, _, info = env.step(None)
         pos = env.body_position()
         s = info["scpg"]
@@ -102,6 +116,7 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
         tr["foot_xyz_m"][k] = env.foot_positions()
         tr["yaw_rad"][k] = env.body_yaw()
         tr["power_w"][k] = env.actuator_power()
+        tr["drive_left"][k], tr["drive_right"][k] = ctrl.drive.left, ctrl.drive.right
         if config.video and tr["t_s"][k] >= next_frame:
             frames.append(env.render())
             next_frame += 1.0 / config.video_fps
@@ -130,7 +145,7 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
     env.close()
     return Walk(config, tr, ctrl.result(), tuple(l.name for l in env.robot.legs), ctrl.groups,
                 ctrl.timing.time_scale, falls, float(tr["x_m"][-1]), loop_wall, frames, missed, lateness * 1000.0,
-                compute * 1000.0, missed_at, list(ctrl.lockups), env.mass_kg)
+                compute * 1000.0, missed_at, list(ctrl.lockups), env.mass_kg, gaits)
 
 
 def gait_correlations(w: Walk) -> dict[str, float]:
@@ -166,6 +181,9 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
         "closed_loop": cfg.open_loop_voltage_v is None, "open_loop_voltage_v": cfg.open_loop_voltage_v,
         "payload_kg": cfg.payload_kg, "friction": cfg.friction, "slope_deg": cfg.slope_deg,
         "roughness_m": cfg.roughness_m,
+        "gaits": [{"t_s": t, "gait": g} for t, g in w.gaits],
+        "commands": {"speed": cfg.speed, "turn": cfg.turn, "heading_deg": cfg.heading_deg,
+                     "schedule": [{"t_s": t, **f} for t, f in parse_commands(cfg.commands)]},
         "distance_m": w.distance_m, "mean_speed_m_s": w.distance_m / duration,
         "lateral_drift_m": float(w.traces["y_m"][-1] - w.traces["y_m"][0]),
         "falls": w.falls,

@@ -1,0 +1,83 @@
+"""How the sCPG drives each robot: legs, joints, gait, gains and clocks (no MuJoCo needed).
+
+``scpg live`` reads these on a robot's own computer to emit the same joint targets as the
+simulation; :mod:`scpg.robot.models` adds the MuJoCo environments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from scpg.errors import check_choice
+from scpg.robot.gait import GaitParameters, Leg
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """How the sCPG drives one robot.
+
+    Parameters
+    ----------
+    name : ``quadruped``, ``hexapod`` or ``biped``.
+    gait : key of :data:`~scpg.robot.gait.GAITS`.
+    legs : hip/lift joints, foot geom and joint conventions of every leg.
+    gait_parameters : motor filter and amplitudes (rad).
+    kp : PD stiffness, N m / rad; kd : PD damping, N m s / rad.
+    time_scale : robot seconds per network second (1 = the network runs in the robot's time).
+    timestep_s : physics step, s; frame_skip : physics steps per control step.
+    min_height_m : the body is fallen below this height (m) ...
+    min_upright : ... or when the z component of its up axis falls below this.
+    notes : where the model comes from (copied into every walk's summary).
+    """
+
+    name: str
+    gait: str
+    legs: tuple[Leg, ...]
+    gait_parameters: GaitParameters
+    kp: float
+    kd: float
+    time_scale: float
+    timestep_s: float
+    frame_skip: int
+    min_height_m: float
+    min_upright: float = 0.3
+    body: str = "torso"
+    notes: str = ""
+
+    @property
+    def control_dt_s(self) -> float:
+        return self.timestep_s * self.frame_skip
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j for leg in self.legs for j in (leg.hip_joint, leg.lift_joint))
+
+
+# Ant-v5: forward is +x. hip_i rotate about z; ankle_i bend the lower leg down for |angle| up.
+# Leg 1 (+x+y) = LF, 4 (+x-y) = RF, 2 (-x+y) = LH, 3 (-x-y) = RH (checked in docs/model.md).
+_ANT_LEGS = (
+    Leg("LF", "hip_1", "ankle_1", "left_ankle_geom", 0.0, 1.0, -1.0, -1.0),
+    Leg("RF", "hip_4", "ankle_4", "fourth_ankle_geom", 0.0, 1.0, 1.0, -1.0),
+    Leg("LH", "hip_2", "ankle_2", "right_ankle_geom", 0.0, -1.0, -1.0, 1.0),
+    Leg("RH", "hip_3", "ankle_3", "third_ankle_geom", 0.0, -1.0, 1.0, 1.0),
+)
+_HEX_LEGS = tuple(Leg(n, f"hip_{n}", f"lift_{n}", f"foot_{n}", 0.0, 0.0, -1.0 if n[0] == "L" else 1.0, 1.0)
+                  for n in ("L1", "L2", "L3", "R1", "R2", "R3"))
+_BIPED_LEGS = tuple(Leg(n, f"hip_{n}", f"knee_{n}", f"foot_{n}", 0.0, 0.15, 1.0, 1.0) for n in ("L", "R"))
+
+ROBOTS: dict[str, RobotSpec] = {
+    "quadruped": RobotSpec("quadruped", "trot", _ANT_LEGS, GaitParameters(hip_amplitude_rad=0.4, lift_amplitude_rad=0.4),
+                           kp=200.0, kd=20.0, time_scale=2.0, timestep_s=0.005, frame_skip=2, min_height_m=0.26,
+                           notes="Gymnasium MuJoCo Ant-v5 (timestep set to 5 ms, RK4)"),
+    "hexapod": RobotSpec("hexapod", "tripod", _HEX_LEGS, GaitParameters(hip_amplitude_rad=0.35, lift_amplitude_rad=0.5),
+                         kp=4.0, kd=0.08, time_scale=1.0, timestep_s=0.002, frame_skip=5, min_height_m=0.05,
+                         notes="scpg/assets/hexapod.xml"),
+    "biped": RobotSpec("biped", "biped", _BIPED_LEGS, GaitParameters(hip_amplitude_rad=0.35, lift_amplitude_rad=0.8),
+                       kp=60.0, kd=2.0, time_scale=1.0, timestep_s=0.002, frame_skip=5, min_height_m=0.3,
+                       notes="scpg/assets/planar_biped.xml, torso on a planarising boom"),
+}
+
+def robot_spec(name: str) -> RobotSpec:
+    return ROBOTS[check_choice("model", name, list(ROBOTS))]
+
+

@@ -1,0 +1,88 @@
+"""Commanding a walk: turning both ways, stopping, holding a heading, switching gait mid-walk, the command action."""
+
+import numpy as np
+import pytest
+
+from scpg.robot.config import WalkConfig
+from scpg.robot.env import make_robot_env
+from scpg.robot.run import walk
+from scpg.robot.specs import ROBOTS
+
+DT = 0.01   # control period of every robot, s
+
+
+def yaw_change_deg(w, start_s=0.0):
+    yaw = np.degrees(np.unwrap(w.traces["yaw_rad"]))
+    return float(yaw[-1] - yaw[int(start_s / DT)])
+
+
+@pytest.mark.parametrize("model", ["hexapod", "quadruped"])
+def test_the_robot_turns_both_ways_on_command(model):
+    # Measured over 6 s, seed 1: straight 55 deg (hexapod) / 8 deg (quadruped) of drift; turn +-0.6:
+    # +700/-612 deg and +212/-222 deg. The bounds leave 2x margin over the straight walk's drift.
+    left = yaw_change_deg(walk(WalkConfig(model=model, duration_s=6.0, seed=1, turn=0.6)))
+    right = yaw_change_deg(walk(WalkConfig(model=model, duration_s=6.0, seed=1, turn=-0.6)))
+    assert left > 120.0 and right < -120.0
+
+
+def test_stop_brings_the_robot_to_a_standstill_on_its_feet():
+    w = walk(WalkConfig(model="hexapod", duration_s=6.0, seed=1, commands="3:stop"))
+    tr = w.traces
+    late = slice(int(4.5 / DT), None)              # 1.5 s after the command: the drive has decayed (tau 0.3 s)
+    walked = tr["x_m"][int(3.0 / DT)]
+    assert walked > 0.5                            # it walked before
+    assert abs(tr["x_m"][-1] - tr["x_m"][int(4.5 / DT)]) < 0.01          # then stands: < 1 cm in 1.5 s
+    assert np.ptp(tr["lift_q_rad"][late], axis=0).max() < 0.03           # legs still (measured 0.012 rad)
+    assert np.all(tr["foot_force_n"][late] > 0.5)                        # every foot loaded, all the time
+    assert w.falls == 0
+
+
+def test_a_held_heading_walks_straight():
+    free = walk(WalkConfig(model="hexapod", duration_s=6.0, seed=1))
+    held = walk(WalkConfig(model="hexapod", duration_s=6.0, seed=1, heading_deg=0.0))
+    assert abs(yaw_change_deg(free)) > 30.0        # measured 55 deg of drift
+    assert abs(yaw_change_deg(held)) < 10.0        # measured 1 deg
+    assert held.distance_m > 0.8 * free.distance_m
+
+
+@pytest.mark.parametrize("model,to", [("quadruped", "walk"), ("hexapod", "wave")])
+def test_gait_switches_mid_walk_without_a_fall_and_the_legs_follow(model, to):
+    w = walk(WalkConfig(model=model, duration_s=6.0, seed=1, commands=f"2:gait={to}"))
+    assert w.falls == 0 and w.distance_m > 0.3
+    assert [g for _, g in w.gaits] == [w.config.gait or ("trot" if model == "quadruped" else "tripod"), to]
+    # After the switch the lift joints follow the new offsets: in a walk/wave no two legs lift together,
+    # so the strongest pairwise correlation of the (signed) lift angles falls: measured 0.99-1.0 before
+    # (trot/tripod pairs), 0.12 (walk) and 0.55 (wave) after.
+    sign = np.array([leg.lift_direction for leg in ROBOTS[model].legs])
+
+    def max_pair_corr(a, b):
+        c = np.corrcoef((w.traces["lift_q_rad"][int(a / DT):int(b / DT)] * sign).T)
+        return np.max(c[np.triu_indices_from(c, 1)])
+    assert max_pair_corr(1.0, 2.0) > 0.95
+    assert max_pair_corr(4.0, 6.0) < 0.8
+
+
+def test_command_action_space_drives_the_sides():
+    from gymnasium.utils.env_checker import check_env
+
+    env = make_robot_env("hexapod", seed=1, action="command")
+    check_env(env, skip_render_check=True)
+    assert env.action_space.shape == (2,)
+    env.reset(seed=0)
+    yaw = [env.body_yaw()]
+    for _ in range(300):
+        env.step(np.array([0.2, 1.2]))             # right strides longer: turn left
+        yaw.append(env.body_yaw())
+    assert np.unwrap(yaw)[-1] - yaw[0] > 1.0
+    assert env.controller.drive.right > env.controller.drive.left
+
+
+def test_bad_commands_are_refused_before_the_walk():
+    from scpg.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="gait \\(of the hexapod\\) = 'trot'"):
+        WalkConfig(model="hexapod", gait="trot")
+    with pytest.raises(ConfigError, match="commands gait \\(of the biped\\) = 'wave'"):
+        WalkConfig(model="biped", commands="1:gait=wave")
+    with pytest.raises(ConfigError, match="speed = 3"):
+        WalkConfig(speed=3.0)

@@ -242,8 +242,9 @@ def _add_robot_adapt(a) -> None:
 
 
 def _add_live(v) -> None:
-    from scpg.robot.gait import GAITS
-    from scpg.robot.live import LiveConfig, SampleFormat
+    from scpg.robot.config import ROBOT_NAMES
+    from scpg.robot.live import SAFE_STATES, LiveConfig, SampleFormat
+    from scpg.robot.pattern import GAIT_PATTERNS
 
     d = {f.name: f.default for f in fields(LiveConfig)}
     fmt = {f.name: f.default for f in fields(SampleFormat)}
@@ -255,10 +256,22 @@ def _add_live(v) -> None:
                    help=f"ADC count at --adc-ref-v (default {fmt['adc_full_scale']})")
     v.add_argument("--adc-ref-v", type=float, default=fmt["adc_ref_v"],
                    help=f"ADC reference voltage in V (default {fmt['adc_ref_v']:g})")
-    v.add_argument("--gait", default=d["gait"], help=f"leg groups to report: {_names(GAITS)} (default {d['gait']})")
+    v.add_argument("--channels", type=int, default=fmt["channels"],
+                   help=f"comma-separated FSR values per line, one per foot; Ref takes their mean "
+                        f"(default {fmt['channels']})")
+    v.add_argument("--model", default=None,
+                   help=f"emit this robot's joint targets through the simulation's gait mapping: {_names(ROBOT_NAMES)}")
+    v.add_argument("--gait", default=None,
+                   help=f"gait: {_names(GAIT_PATTERNS)} (default: the model's, or trot)")
+    v.add_argument("--speed", type=float, default=d["speed"], help=f"stride scale, 0 stand (default {d['speed']:g})")
+    v.add_argument("--turn", type=float, default=d["turn"], help=f"-1 to 1, > 0 turns left (default {d['turn']:g})")
+    v.add_argument("--commands", default=None, choices=["stdin"],
+                   help="read commands from stdin, one per line: speed=0.5,turn=-0.2 | gait=walk | stop")
+    v.add_argument("--safe-state", default=d["safe_state"],
+                   help=f"legs while no valid sample drives Ref: {_names(SAFE_STATES)} (default {d['safe_state']})")
     v.add_argument("--seed", type=int, default=d["seed"], help=f"network seed (default {d['seed']})")
-    v.add_argument("--time-scale", type=float, default=d["time_scale"],
-                   help=f"wall s per network s (default {d['time_scale']:g}: real time)")
+    v.add_argument("--time-scale", type=float, default=None,
+                   help="wall s per network s (default: the model's, or 1: real time)")
     v.add_argument("--period-ms", type=float, default=d["period_ms"],
                    help=f"control period in ms of wall time (default {d['period_ms']:g})")
     v.add_argument("--output-rate-hz", type=float, default=d["output_rate_hz"],
@@ -479,11 +492,12 @@ def _cmd_robot_adapt(args) -> int:
 def _cmd_live(args) -> int:
     from scpg.robot.live import LiveConfig, SampleFormat, run_live
 
-    fmt = SampleFormat(args.format, args.adc_full_scale, args.adc_ref_v)
+    fmt = SampleFormat(args.format, args.adc_full_scale, args.adc_ref_v, args.channels)
     cfg = LiveConfig(port=args.serial, baud=args.baud, sample_format=fmt, gait=args.gait, seed=args.seed,
                      time_scale=args.time_scale, period_ms=args.period_ms, output_rate_hz=args.output_rate_hz,
                      timeout_s=args.timeout_s, hold_s=args.hold_s, fallback_v=args.fallback_v,
-                     duration_s=args.duration_s, udp=args.udp, lock_guard=args.lock_guard)
+                     duration_s=args.duration_s, udp=args.udp, lock_guard=args.lock_guard, model=args.model,
+                     safe_state=args.safe_state, speed=args.speed, turn=args.turn, commands=args.commands)
     run_live(cfg)
     return 0
 

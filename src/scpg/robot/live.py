@@ -1,11 +1,16 @@
 """``scpg live``: a real FSR over a serial port drives the sCPG in real time.
 
-Input: one sample per line (``\\n`` or ``\\r\\n``), either ADC counts in
-``[0, adc_full_scale]`` (``--format counts``; volts = counts / full scale x
-``adc_ref_v``) or volts in [0, 5] (``--format volts``). A line that is not one
-number is *garbage*; a number outside the range (or NaN/inf) is *out of range*;
-a fragment without its start (the first line after (re)connecting) or without
-its end (when the port drops) is *partial*. All three are counted and skipped.
+Input: one sample per line (``\\n`` or ``\\r\\n``): ``channels`` comma-separated
+values (one FSR per foot, or one), each either ADC counts in ``[0, adc_full_scale]``
+(``--format counts``; volts = counts / full scale x ``adc_ref_v``) or volts in [0, 5]
+(``--format volts``). Ref is driven by the mean of the channels. A line that is not
+``channels`` numbers is *garbage*; a number outside the range (or NaN/inf) is *out of
+range*; a fragment without its start (the first line after (re)connecting) or without its
+end (when the port drops) is *partial*. All three are counted and skipped.
+
+Commands (``--commands stdin``): one per line on standard input, the fields of
+:func:`scpg.robot.pattern.parse_command_fields` (``speed=0.5,turn=-0.2``, ``gait=walk``,
+``stop``); a bad line is counted (``bad_commands``) and reported on stderr, never fatal.
 
 Safe state, when no valid sample arrives (documented in docs/robots.md):
 
@@ -14,6 +19,14 @@ Safe state, when no valid sample arrives (documented in docs/robots.md):
 * ``fallback``  - after that Ref is driven at ``fallback_v`` (0 V: Ref silent, the
   half-centre keeps its intrinsic rhythm);
 * ``waiting``   - no valid sample yet since start: ``fallback_v``.
+
+In ``fallback`` and ``waiting`` the legs stand still (``safe_state = "stand"``, default: drive
+0, neutral stance, feet down) or keep stepping on the network's intrinsic rhythm (``step``).
+
+With ``model`` the JSON lines carry that robot's joint targets (rad), made by the same
+gait mapping as the simulation (:mod:`scpg.robot.specs`; no MuJoCo needed). The
+controller keeps no spikes, so memory stays flat over hours. The wire protocol is in
+docs/robots.md.
 
 A port that fails (unplugged board) is closed and reopened every ``reconnect_s``.
 Each transition is reported on stderr. Output: one JSON object per
@@ -24,36 +37,61 @@ from __future__ import annotations
 
 import json
 import math
+import queue
 import socket
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 
 from scpg.errors import ConfigError, check_choice, check_number
 from scpg.robot.controller import LoopTiming, SCPGController, gait_legs, lock_guard
-from scpg.robot.gait import GAITS
+from scpg.robot.pattern import GAIT_PATTERNS, Command, Steering, parse_command_fields
 from scpg.sensors.mapping import V_MAX, V_MIN
 
+#: ``safe_state`` values: what the legs do while no valid sample drives Ref.
+SAFE_STATES = ("stand", "step")
+
 MAX_LINE_BYTES = 64
+MAX_CHANNELS = 8
 
 
 @dataclass(frozen=True)
 class SampleFormat:
-    """How a line encodes a sample: ``counts`` (with ``adc_full_scale`` and ``adc_ref_v``) or ``volts``."""
+    """How a line encodes a sample: ``channels`` values, ``counts`` (with ``adc_full_scale`` and ``adc_ref_v``) or ``volts``."""
 
     kind: str = "counts"
     adc_full_scale: int = 1023
     adc_ref_v: float = 5.0
+    channels: int = 1
 
     def __post_init__(self) -> None:
         check_choice("format", self.kind, ["counts", "volts"])
         check_number("adc_full_scale", self.adc_full_scale, low=1, high=2**32, integer=True)
         check_number("adc_ref_v", self.adc_ref_v, low=0.1, high=V_MAX)
+        check_number("channels", self.channels, low=1, high=MAX_CHANNELS, integer=True)
 
     def parse(self, line: bytes) -> tuple[str, float | None]:
-        """``("valid", volts)``, ``("garbage", None)`` or ``("out_of_range", None)`` for one line."""
+        """``("valid", volts)`` (the mean of the channels), ``("garbage", None)`` or ``("out_of_range", None)``."""
+        kind, values = self.parse_channels(line)
+        return kind, None if values is None else sum(values) / len(values)
+
+    def parse_channels(self, line: bytes) -> tuple[str, tuple[float, ...] | None]:
+        """``("valid", volts per channel)``, or ``("garbage" | "out_of_range", None)`` for one line."""
+        parts = line.split(b",")
+        if len(parts) != self.channels:
+            return "garbage", None
+        values = []
+        for part in parts:
+            kind, v = self._parse_one(part)
+            if v is None:
+                return kind, None
+            values.append(v)
+        return "valid", tuple(values)
+
+    def _parse_one(self, text: bytes) -> tuple[str, float | None]:
         try:
-            x = float(line.decode("ascii").strip())
+            x = float(text.decode("ascii").strip())
         except (UnicodeDecodeError, ValueError):
             return "garbage", None
         if not math.isfinite(x):
@@ -102,7 +140,8 @@ class LineReader:
 
 def _looks_whole(line: bytes) -> bool:
     try:
-        float(line.decode("ascii").strip())
+        for part in line.split(b","):
+            float(part.decode("ascii").strip())
         return True
     except (UnicodeDecodeError, ValueError):
         return False
@@ -151,12 +190,15 @@ MESSAGES = {
 
 @dataclass(frozen=True)
 class LiveConfig:
+    """``scpg live``'s settings (units in the names; see the module docstring). ``gait`` defaults to the
+    ``model``'s (trot without a model); ``time_scale`` to the model's (1, real time, without)."""
+
     port: str
     baud: int = 115200
     sample_format: SampleFormat = SampleFormat()
-    gait: str = "trot"
+    gait: str | None = None
     seed: int = 1
-    time_scale: float = 1.0
+    time_scale: float | None = None
     period_ms: float = 10.0
     output_rate_hz: float = 50.0
     timeout_s: float = 0.5
@@ -166,10 +208,29 @@ class LiveConfig:
     duration_s: float | None = None
     udp: str | None = None
     lock_guard: str = "reset"
+    model: str | None = None
+    safe_state: str = "stand"
+    speed: float = 1.0
+    turn: float = 0.0
+    commands: str | None = None
 
     def __post_init__(self) -> None:
+        from scpg.robot.config import ROBOT_NAMES
+        from scpg.robot.pattern import ROBOT_GAITS
+
         check_number("baud", self.baud, low=50, high=10_000_000, integer=True)
-        check_choice("gait", self.gait, list(GAITS))
+        if self.model is not None:
+            check_choice("model", self.model, list(ROBOT_NAMES))
+            if self.gait is not None:
+                check_choice(f"gait (of the {self.model})", self.gait, list(ROBOT_GAITS[self.model]))
+        elif self.gait is not None:
+            check_choice("gait", self.gait, list(GAIT_PATTERNS))
+        if self.time_scale is not None:
+            check_number("time_scale", self.time_scale, low=0.01, high=100.0)
+        check_choice("safe_state", self.safe_state, list(SAFE_STATES))
+        Command(self.speed, self.turn)
+        if self.commands is not None:
+            check_choice("commands", self.commands, ["stdin"])
         check_choice("lock_guard", self.lock_guard, ["reset", "clamp", "off"])
         check_number("period_ms", self.period_ms, low=1.0, high=1000.0)
         check_number("output_rate_hz", self.output_rate_hz, low=0.1, high=1000.0)
@@ -242,59 +303,145 @@ class _Port:
             self.serial.close()
 
 
+class LiveLoop:
+    """One live controller without its clock and port: :meth:`feed` lines, :meth:`command`, :meth:`tick` (testable).
+
+    ``tick(now)`` advances the network by one control period and, when ``record`` is set, returns
+    the JSON record of that moment (see docs/robots.md, "Wire protocol").
+    """
+
+    def __init__(self, cfg: LiveConfig, log):
+        self.cfg, self.log = cfg, log
+        self.dt_s = cfg.period_ms / 1000.0
+        if cfg.model is not None:
+            from scpg.robot.specs import robot_spec
+
+            spec = robot_spec(cfg.model)
+            legs, gait, params = spec.legs, cfg.gait or spec.gait, spec.gait_parameters
+            time_scale = cfg.time_scale if cfg.time_scale is not None else spec.time_scale
+            self.joint_names = spec.joint_names
+        else:
+            gait = cfg.gait or "trot"
+            legs, params, time_scale, self.joint_names = gait_legs(gait), None, cfg.time_scale or 1.0, ()
+        options = {} if params is None else {"gait_parameters": params}
+        self.ctrl = SCPGController(legs, gait, timing=LoopTiming(time_scale, 1.0 / self.dt_s), seed=cfg.seed,
+                                   guard=lock_guard(cfg.lock_guard), keep_spikes=False, **options)
+        self.steering = Steering(cfg.speed, cfg.turn)
+        self.ctrl.set_drives(*self.steering.drives())
+        self.safe = SafeState(cfg.timeout_s, cfg.hold_s, cfg.fallback_v)
+        self.counts = {"valid": 0, "garbage": 0, "out_of_range": 0, "partial": 0}
+        self.bad_commands = 0
+        self.foot_v: tuple[float, ...] | None = None
+        self.steps = 0
+        self.standing = False
+        self._apply_safe_state(self.safe.state)
+
+    def feed(self, now: float, lines: list[bytes]) -> None:
+        """Parse sample lines that arrived by wall time ``now`` (s)."""
+        for line in lines:
+            kind, values = self.cfg.sample_format.parse_channels(line)
+            self.counts[kind] += 1
+            if values is not None:
+                self.foot_v = values
+                self.safe.sample(now, sum(values) / len(values))
+
+    def command(self, text: str) -> None:
+        """Apply one command line (``speed=..``, ``turn=..``, ``gait=..``, ``stop``); a bad one is counted and logged."""
+        try:
+            fields_ = parse_command_fields(text)
+            if "heading" in fields_:
+                raise ConfigError("command heading needs the robot's yaw, which scpg live does not have")
+            if "gait" in fields_:
+                self.ctrl.set_gait(fields_["gait"])
+            self.steering.apply(fields_)
+        except ConfigError as exc:
+            self.bad_commands += 1
+            self.log(f"command {text.strip()!r} refused: {exc}")
+            return
+        self._apply_safe_state(self.safe.state)
+
+    def _apply_safe_state(self, state: str) -> None:
+        self.standing = self.cfg.safe_state == "stand" and state in ("fallback", "waiting")
+        self.ctrl.set_drives(*((0.0, 0.0) if self.standing else self.steering.drives()))
+
+    def tick(self, now: float, record: bool = False) -> dict | None:
+        """One control period at wall time ``now`` (s); the record if asked for."""
+        before = self.safe.state
+        state, volts = self.safe.update(now)
+        if state != before:
+            c = self.cfg
+            self.log(MESSAGES[state].format(timeout=c.timeout_s, hold=c.hold_s, v=volts,
+                                            total=c.timeout_s + c.hold_s, fallback=c.fallback_v))
+            self._apply_safe_state(state)
+        targets = self.ctrl.step(None, self.dt_s, voltage_v=volts)
+        self.steps += 1
+        if not record:
+            return None
+        s = self.ctrl.state()
+        groups = self.ctrl.groups
+        legs = {}
+        for i, leg in enumerate(self.ctrl.legs):
+            entry = {"group": groups[i], **s["legs"][leg.name]}
+            if self.joint_names:
+                entry["hip_rad"], entry["lift_rad"] = float(targets[2 * i]), float(targets[2 * i + 1])
+            legs[leg.name] = entry
+        out = {"t_s": round(self.steps * self.dt_s, 6), "state": state, "voltage_v": volts,
+               "foot_voltages_v": list(self.foot_v) if state in ("ok", "hold") and self.foot_v else None,
+               "ref_rate_hz": s["ref_rate_hz"], "cpg_frequency_hz": s["cpg_frequency_hz"],
+               "step_frequency_hz": s["step_frequency_hz"], "phase_rad": s["phase_rad"], "swing": s["swing"],
+               "network_phase_rad": s["network_phase_rad"], "gait": s["gait"], "duty_factor": s["duty_factor"],
+               "standing": self.standing, "command_drive": s["command_drive"], "legs": legs,
+               "counts": dict(self.counts), "bad_commands": self.bad_commands, "lockups": s["lockups"]}
+        if self.joint_names:
+            out["model"] = self.cfg.model
+            out["joints"] = {name: float(x) for name, x in zip(self.joint_names, targets)}
+        return out
+
+
+def _stdin_commands(q: queue.Queue) -> None:
+    for line in sys.stdin:
+        if line.strip():
+            q.put(line)
+
+
 def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
     """Run until ``duration_s`` (or Ctrl-C); write JSON lines to ``out`` (default stdout) or UDP; return the counts."""
     out = out or sys.stdout
     log = log or (lambda m: print(f"scpg live: {m}", file=sys.stderr, flush=True))
-    dt_s = cfg.period_ms / 1000.0
-    ctrl = SCPGController(gait_legs(cfg.gait), cfg.gait, timing=LoopTiming(cfg.time_scale, 1.0 / dt_s),
-                          seed=cfg.seed, guard=lock_guard(cfg.lock_guard))
-    safe = SafeState(cfg.timeout_s, cfg.hold_s, cfg.fallback_v)
+    loop = LiveLoop(cfg, log)
+    dt_s = loop.dt_s
     reader = LineReader()
     port = _Port(cfg, log)
-    counts = {"valid": 0, "garbage": 0, "out_of_range": 0, "partial": 0}
+    commands: queue.Queue = queue.Queue()
+    if cfg.commands == "stdin":
+        threading.Thread(target=_stdin_commands, args=(commands,), daemon=True).start()
     sock = addr = None
     if cfg.udp:
         addr = _udp_address(cfg.udp)
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    missed, k, next_out = 0, 0, 0.0
+    missed, next_out = 0, 0.0
     t0 = time.monotonic()
     port.open_first()
     log(MESSAGES["waiting"])
     try:
-        while cfg.duration_s is None or k * dt_s < cfg.duration_s:
+        while cfg.duration_s is None or loop.steps * dt_s < cfg.duration_s:
             now = time.monotonic() - t0
-            for line in port.read(now, reader):
-                kind, volts = cfg.sample_format.parse(line)
-                counts[kind] += 1
-                if kind == "valid":
-                    safe.sample(now, volts)
-            counts["partial"] = reader.partial
-            before = safe.state
-            state, volts = safe.update(now)
-            if state != before:
-                log(MESSAGES[state].format(timeout=cfg.timeout_s, hold=cfg.hold_s, v=volts,
-                                           total=cfg.timeout_s + cfg.hold_s, fallback=cfg.fallback_v))
-            ctrl.step(None, dt_s, voltage_v=volts)
-            k += 1
-            if k * dt_s >= next_out:
+            loop.feed(now, port.read(now, reader))
+            loop.counts["partial"] = reader.partial
+            while not commands.empty():
+                loop.command(commands.get_nowait())
+            due = (loop.steps + 1) * dt_s >= next_out
+            record = loop.tick(now, record=due)
+            if record is not None:
                 next_out += 1.0 / cfg.output_rate_hz
-                s = ctrl.state()
-                record = {"t_s": round(k * dt_s, 6), "state": state, "voltage_v": volts,
-                          "ref_rate_hz": s["ref_rate_hz"], "cpg_frequency_hz": s["cpg_frequency_hz"],
-                          "step_frequency_hz": s["step_frequency_hz"], "phase_rad": s["phase_rad"],
-                          "swing": s["swing"],
-                          "legs": {leg.name: {"group": g, "phase_rad": s["phase_rad"][g], "swing": s["swing"][g]}
-                                   for leg, g in zip(ctrl.legs, ctrl.groups)},
-                          "counts": dict(counts), "disconnects": port.disconnects, "missed_deadlines": missed,
-                          "lockups": s["lockups"]}
+                record["disconnects"], record["missed_deadlines"] = port.disconnects, missed
                 line = json.dumps(record)
                 if sock is not None:
                     sock.sendto(line.encode(), addr)
                 else:
                     out.write(line + "\n")
                     out.flush()
-            late = time.monotonic() - t0 - k * dt_s
+            late = time.monotonic() - t0 - loop.steps * dt_s
             if late > dt_s:
                 missed += 1
             elif late < 0:
@@ -305,7 +452,7 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
         port.close()
         if sock is not None:
             sock.close()
-    summary = {"counts": counts, "disconnects": port.disconnects, "missed_deadlines": missed,
-               "steps": k, "transitions": [(round(t, 3), a, b) for t, a, b in safe.transitions]}
+    summary = {"counts": loop.counts, "disconnects": port.disconnects, "missed_deadlines": missed,
+               "steps": loop.steps, "transitions": [(round(t, 3), a, b) for t, a, b in loop.safe.transitions]}
     log("done: " + json.dumps(summary))
     return summary

@@ -1,0 +1,165 @@
+"""``scpg live`` as hardware output: the simulation's joint targets, a smooth phase, one FSR per foot,
+commands, a safe state that stands still, and flat memory over a long run (``LiveLoop``, no clock)."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from scpg.robot.controller import LoopTiming, SCPGController
+from scpg.robot.live import LiveConfig, LiveLoop, SampleFormat
+from scpg.robot.specs import robot_spec
+
+DT = 0.01
+
+
+def run_loop(cfg, seconds, volts_line=b"600", record_every=1, start_s=0.0):
+    logs = []
+    loop = LiveLoop(cfg, logs.append)
+    records = []
+    for k in range(int(round(seconds / DT))):
+        now = start_s + k * DT
+        if volts_line is not None:
+            loop.feed(now, [volts_line])
+        r = loop.tick(now, record=k % record_every == 0)
+        if r is not None:
+            records.append(r)
+    return loop, records, logs
+
+
+def test_joint_targets_are_the_simulations_gait_mapping():
+    spec = robot_spec("quadruped")
+    cfg = LiveConfig(port="x", model="quadruped", timeout_s=1.0)
+    loop, records, _ = run_loop(cfg, 3.0)
+    # The simulation's controller, fed the same voltage at the same times.
+    sim = SCPGController(spec.legs, spec.gait, gait_parameters=spec.gait_parameters,
+                         timing=LoopTiming(spec.time_scale, 1.0 / DT), seed=1)
+    volts = 600 / 1023 * 5.0
+    for r in records:
+        targets = sim.step(None, DT, voltage_v=volts)
+        assert [r["joints"][j] for j in spec.joint_names] == pytest.approx(list(targets), abs=1e-12)
+    assert set(records[-1]["joints"]) == set(spec.joint_names)
+    assert np.ptp([r["joints"]["hip_1"] for r in records[-100:]]) > 0.3      # the legs step
+
+
+def test_the_phase_is_smooth_and_the_legs_take_their_gait_offsets():
+    loop, records, _ = run_loop(LiveConfig(port="x", model="hexapod", gait="wave", timeout_s=1.0), 4.0)
+    phase = np.unwrap([r["network_phase_rad"] for r in records[100:]])
+    step = np.diff(phase)
+    # Never backwards and no jump: at ~10 bursts/s the phase gains ~0.3 rad per 10 ms; the old
+    # atan2 phase jumped ~1.6 rad twice per cycle.
+    assert step.min() >= 0.0 and step.max() < 0.6
+    assert (phase[-1] - phase[0]) / (2 * math.pi) / 3.0 == pytest.approx(records[-1]["cpg_frequency_hz"] / 2, rel=0.2)
+    # Leg phases lag the network phase by the wave's offsets (sixths of a cycle).
+    last = records[-1]
+    for leg, offset in {"L3": 0.0, "L2": 1 / 6, "R1": 5 / 6}.items():
+        lag = (last["network_phase_rad"] - last["legs"][leg]["phase_rad"]) / (2 * math.pi)
+        assert (lag - offset + 0.5) % 1.0 - 0.5 == pytest.approx(0.0, abs=1e-9)
+
+
+def test_one_fsr_per_foot_drives_ref_with_their_mean():
+    fmt = SampleFormat("volts", channels=4)
+    assert fmt.parse_channels(b"1.0,2.0,3.0,4.0") == ("valid", (1.0, 2.0, 3.0, 4.0))
+    assert fmt.parse(b"1.0,2.0,3.0,4.0") == ("valid", 2.5)
+    assert fmt.parse_channels(b"1.0,2.0,3.0") == ("garbage", None)
+    assert fmt.parse_channels(b"1.0,2.0,9.0,4.0") == ("out_of_range", None)
+    loop, records, _ = run_loop(LiveConfig(port="x", model="quadruped", sample_format=fmt), 0.5,
+                                volts_line=b"1,2,3,4")
+    assert records[-1]["foot_voltages_v"] == [1.0, 2.0, 3.0, 4.0]
+    assert records[-1]["voltage_v"] == 2.5 and records[-1]["ref_rate_hz"] == pytest.approx(171.0 * 2.5 / 5.0)
+
+
+def test_the_safe_state_stands_still_and_step_keeps_stepping():
+    spec = robot_spec("hexapod")
+    neutral = [x for leg in spec.legs for x in (leg.hip_zero, leg.lift_zero)]
+    for safe, still in (("stand", True), ("step", False)):
+        cfg = LiveConfig(port="x", model="hexapod", safe_state=safe, timeout_s=0.2, hold_s=0.2)
+        loop = LiveLoop(cfg, lambda m: None)
+        for k in range(300):                      # 3 s of samples, then none: hold, then fallback
+            loop.feed(k * DT, [b"600"])
+            loop.tick(k * DT)
+        late = [loop.tick(3.0 + k * DT, record=True) for k in range(600)]   # fallback from 3.4 s
+        assert late[-1]["state"] == "fallback"
+        # The drive decays with tau 0.3 s: 3.6 s after the fallback the legs are within 1e-5 of the stance.
+        joints = np.array([[r["joints"][j] for j in spec.joint_names] for r in late[-100:]])
+        if still:
+            assert late[-1]["standing"] and np.ptp(joints, axis=0).max() < 1e-3
+            assert joints[-1] == pytest.approx(neutral, abs=1e-3)        # the neutral stance, feet down
+        else:
+            assert not late[-1]["standing"] and np.ptp(joints, axis=0).max() > 0.2
+        assert late[-1]["cpg_frequency_hz"] is not None                 # the network runs on either way
+
+
+def test_commands_stop_turn_and_switch_gait_and_bad_ones_are_counted():
+    logs = []
+    loop = LiveLoop(LiveConfig(port="x", model="quadruped"), logs.append)
+    for k in range(100):
+        loop.feed(k * DT, [b"600"])
+        loop.tick(k * DT)
+    loop.command("turn=0.5")
+    loop.command("gait=walk")
+    loop.command("fly=1")
+    loop.command("heading=30")
+    for k in range(100, 300):
+        loop.feed(k * DT, [b"600"])
+        r = loop.tick(k * DT, record=True)
+    assert r["gait"] == "walk" and r["command_drive"]["right"] > r["command_drive"]["left"]
+    assert r["bad_commands"] == 2 and len([m for m in logs if "refused" in m]) == 2
+    loop.command("stop")
+    for k in range(300, 500):
+        loop.feed(k * DT, [b"600"])
+        r = loop.tick(k * DT, record=True)
+    assert abs(r["command_drive"]["left"]) < 0.01 and abs(r["command_drive"]["right"]) < 0.01
+
+
+@pytest.mark.slow
+def test_memory_stays_flat_over_a_long_run():
+    def rss_mb():
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * 4096 / 1e6
+
+    loop = LiveLoop(LiveConfig(port="x", model="quadruped"), lambda m: None)
+    rss = []
+    for k in range(30_000):                      # 300 s of 10 ms periods, a record every other period
+        if k % 10 == 0:
+            loop.feed(k * DT, [b"600"])
+        loop.tick(k * DT, record=k % 2 == 0)
+        if k in (5_000, 29_999):
+            rss.append(rss_mb())
+    # Kept spikes would grow by ~45 kB per s (4000 spikes/s x 12 bytes): ~11 MB over these 250 s.
+    assert rss[1] - rss[0] < 1.0
+    assert loop.ctrl._events == [] and len(loop.ctrl.motor.onsets_ms) <= 64
+
+
+def test_live_cli_takes_commands_on_stdin_and_emits_joint_targets(tmp_path):
+    import os
+    import threading
+    import time
+
+    master, slave = os.openpty()
+    cmd = [sys.executable, "-m", "scpg", "live", "--serial", os.ttyname(slave), "--model", "biped",
+           "--duration-s", "3", "--commands", "stdin", "--output-rate-hz", "20", "--timeout-s", "2"]
+    proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def feed():
+        for _ in range(150):
+            try:
+                os.write(master, b"700\n")
+            except OSError:
+                return
+            time.sleep(0.02)
+    threading.Thread(target=feed, daemon=True).start()
+    time.sleep(1.5)
+    proc.stdin.write("stop\nspeed=oops\n")
+    proc.stdin.flush()
+    out, err = proc.communicate(timeout=60)
+    os.close(master)
+    os.close(slave)
+    assert proc.returncode == 0, err
+    records = [json.loads(line) for line in out.splitlines()]
+    assert set(records[-1]["joints"]) == {"hip_L", "knee_L", "hip_R", "knee_R"}
+    assert records[-1]["command_drive"]["left"] < records[len(records) // 3]["command_drive"]["left"]
+    assert records[-1]["bad_commands"] == 1 and "refused" in err

@@ -199,6 +199,9 @@ def _add_robot(w) -> None:
 
     w.add_argument("--gait", default=None, help="gait: " + "; ".join(
         f"{r} {', '.join(g)}" for r, g in ROBOT_GAITS.items()) + " (default: the first of the robot's)")
+    w.add_argument("--mapping", default=None,
+                   help="gait mapping: phase (any gait, switchable) or drive (two anti-phase groups); default per "
+                        "robot: quadruped drive, hexapod and biped phase (docs/robots.md)")
     w.add_argument("--speed", type=float, default=d["speed"],
                    help=f"stride scale, -{DRIVE_MAX:g} to {DRIVE_MAX:g}: 1 nominal, 0 stand, < 0 backwards "
                         f"(default {d['speed']:g})")
@@ -447,7 +450,7 @@ def _cmd_robot(args) -> int:
                      video_fps=args.video_fps, width=args.width, height=args.height, realtime=args.realtime,
                      backend=args.backend, sensor_feet=_legs(args.sensor_feet), lock_guard=args.lock_guard,
                      gait=args.gait, speed=args.speed, turn=args.turn, heading_deg=args.heading_deg,
-                     commands=args.commands)
+                     commands=args.commands, mapping=args.mapping)
     summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4")
     if args.json:
         print(json.dumps(summary))

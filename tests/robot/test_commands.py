@@ -16,13 +16,15 @@ def yaw_change_deg(w, start_s=0.0):
     return float(yaw[-1] - yaw[int(start_s / DT)])
 
 
-@pytest.mark.parametrize("model", ["hexapod", "quadruped"])
-def test_the_robot_turns_both_ways_on_command(model):
-    # Measured over 6 s, seed 1: straight 55 deg (hexapod) / 8 deg (quadruped) of drift; turn +-0.6:
-    # +700/-612 deg and +212/-222 deg. The bounds leave 2x margin over the straight walk's drift.
-    left = yaw_change_deg(walk(WalkConfig(model=model, duration_s=6.0, seed=1, turn=0.6)))
-    right = yaw_change_deg(walk(WalkConfig(model=model, duration_s=6.0, seed=1, turn=-0.6)))
-    assert left > 120.0 and right < -120.0
+@pytest.mark.parametrize("model,mapping,bound", [("hexapod", None, 120.0), ("quadruped", None, 40.0),
+                                                 ("quadruped", "phase", 120.0)])
+def test_the_robot_turns_both_ways_on_command(model, mapping, bound):
+    # Measured over 6 s, seed 1: straight 55 deg (hexapod), 9 deg (quadruped, drive mapping), 8 deg
+    # (quadruped, phase) of drift; turn +-0.6: +700/-612, +98/-81 and +212/-222 deg. Each bound is over
+    # twice the straight walk's drift and under two thirds of the smaller measured turn.
+    left = yaw_change_deg(walk(WalkConfig(model=model, duration_s=6.0, seed=1, turn=0.6, mapping=mapping)))
+    right = yaw_change_deg(walk(WalkConfig(model=model, duration_s=6.0, seed=1, turn=-0.6, mapping=mapping)))
+    assert left > bound and right < -bound
 
 
 def test_stop_brings_the_robot_to_a_standstill_on_its_feet():
@@ -47,7 +49,7 @@ def test_a_held_heading_walks_straight():
 
 @pytest.mark.parametrize("model,to", [("quadruped", "walk"), ("hexapod", "wave")])
 def test_gait_switches_mid_walk_without_a_fall_and_the_legs_follow(model, to):
-    w = walk(WalkConfig(model=model, duration_s=6.0, seed=1, commands=f"2:gait={to}"))
+    w = walk(WalkConfig(model=model, duration_s=6.0, seed=1, commands=f"2:gait={to}", mapping="phase"))
     assert w.falls == 0 and w.distance_m > 0.3
     assert [g for _, g in w.gaits] == [w.config.gait or ("trot" if model == "quadruped" else "tripod"), to]
     # After the switch the lift joints follow the new offsets: in a walk/wave no two legs lift together,
@@ -86,3 +88,5 @@ def test_bad_commands_are_refused_before_the_walk():
         WalkConfig(model="biped", commands="1:gait=wave")
     with pytest.raises(ConfigError, match="speed = 3"):
         WalkConfig(speed=3.0)
+    with pytest.raises(ConfigError, match="needs mapping = 'phase'"):   # the quadruped's default is drive
+        WalkConfig(model="quadruped", commands="2:gait=walk")

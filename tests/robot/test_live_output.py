@@ -42,7 +42,7 @@ def test_joint_targets_are_the_simulations_gait_mapping():
         targets = sim.step(None, DT, voltage_v=volts)
         assert [r["joints"][j] for j in spec.joint_names] == pytest.approx(list(targets), abs=1e-12)
     assert set(records[-1]["joints"]) == set(spec.joint_names)
-    assert np.ptp([r["joints"]["hip_1"] for r in records[-100:]]) > 0.3      # the legs step
+    assert np.ptp([r["joints"]["hip_1"] for r in records[-100:]]) > 0.2      # the legs step (0.30 rad)
 
 
 def test_the_phase_is_smooth_and_the_legs_take_their_gait_offsets():
@@ -95,18 +95,18 @@ def test_the_safe_state_stands_still_and_step_keeps_stepping():
 
 def test_commands_stop_turn_and_switch_gait_and_bad_ones_are_counted():
     logs = []
-    loop = LiveLoop(LiveConfig(port="x", model="quadruped"), logs.append)
+    loop = LiveLoop(LiveConfig(port="x", model="hexapod"), logs.append)
     for k in range(100):
         loop.feed(k * DT, [b"600"])
         loop.tick(k * DT)
     loop.command("turn=0.5")
-    loop.command("gait=walk")
+    loop.command("gait=wave")
     loop.command("fly=1")
     loop.command("heading=30")
     for k in range(100, 300):
         loop.feed(k * DT, [b"600"])
         r = loop.tick(k * DT, record=True)
-    assert r["gait"] == "walk" and r["command_drive"]["right"] > r["command_drive"]["left"]
+    assert r["gait"] == "wave" and r["command_drive"]["right"] > r["command_drive"]["left"]
     assert r["bad_commands"] == 2 and len([m for m in logs if "refused" in m]) == 2
     loop.command("stop")
     for k in range(300, 500):

@@ -34,6 +34,11 @@ from scpg.robot.run import summarize_walk, walk
 ROW_KEYS = ("condition", "value", "mode", "seed", "mean_total_foot_force_n", "mean_voltage_v", "mean_ref_rate_hz",
             "cpg_frequency_hz", "step_frequency_hz", "alternation", "distance_m", "mean_speed_m_s", "falls",
             "open_loop_voltage_v", "rhythm_healthy", "longest_gap_ms", "tonic")
+#: Whole-robot gait quality in every row (:mod:`scpg.robot.gait_quality`); per-leg columns follow them.
+QUALITY_KEYS = ("cost_of_transport", "slip_fraction", "stall_time_s", "heading_drift_deg")
+#: The closed loop's CPG frequency "follows" the condition when its per-value means span at least this, Hz
+#: (two bursts in the network time of a 20 s quadruped walk) with a positive slope on the foot force.
+FOLLOWS_MIN_RANGE_HZ = 0.3
 
 
 def walk_row(task: tuple[WalkConfig, str, float, str]) -> dict:
@@ -46,6 +51,18 @@ def walk_row(task: tuple[WalkConfig, str, float, str]) -> dict:
     row["rhythm_healthy"] = rhythm.get("healthy")
     row["longest_gap_ms"] = rhythm.get("longest_gap_ms")
     row["tonic"] = ",".join(rhythm.get("tonic", [])) or None
+    q = s["gait_quality"]
+    for key in QUALITY_KEYS:
+        row[key] = q.get(key)
+    row["lockups"] = len(s.get("lockups") or [])
+    legs = q["legs"]
+    row["min_duty_factor"] = min((l["duty_factor"] for l in legs.values() if l["duty_factor"] is not None),
+                                 default=None)
+    row["min_clearance_m"] = min((l["clearance_m"] for l in legs.values() if l["clearance_m"] is not None),
+                                 default=None)
+    for name, leg in legs.items():
+        row[f"duty_{name}"], row[f"clearance_{name}_m"], row[f"slip_{name}_m"] = (
+            leg["duty_factor"], leg["clearance_m"], leg["slip_m"])
     return row
 
 
@@ -87,7 +104,8 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
     rows += run_chunks("robot-adapt", fingerprint, tasks("open", open_loop_voltage_v=v_open), out, scheduler,
                        workers, progress)
     with open(out / "adapt.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(ROW_KEYS))
+        extra = [k for k in rows[0] if k not in ROW_KEYS]
+        w = csv.DictWriter(fh, fieldnames=list(ROW_KEYS) + extra)
         w.writeheader()
         w.writerows(rows)
     report = {"model": model, "condition": condition, "unit": unit, "values": list(values), "seeds": list(seeds),
@@ -111,6 +129,9 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
                               "cpg_frequency_hz": float(np.nanmean(f)), "cpg_frequency_sd_hz": float(np.nanstd(f)),
                               "mean_speed_m_s": float(np.mean([r["mean_speed_m_s"] for r in g])),
                               "falls": int(sum(r["falls"] for r in g)),
+                              "min_duty_factor": _mean(g, "min_duty_factor"),
+                              "min_clearance_m": _mean(g, "min_clearance_m"),
+                              "cost_of_transport": _mean(g, "cost_of_transport"),
                               "rhythm_healthy_fraction": float(np.mean([bool(r.get("rhythm_healthy")) for r in g]))})
         by_seed = {}
         for r in sel:
@@ -118,10 +139,35 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
         change = max(float(np.nanmax(f) - np.nanmin(f)) for f in by_seed.values())
         report["modes"][mode] = {"slope_hz_per_n": slope, "max_change_within_seed_hz": change,
                                  "per_value": per_value}
+    report["verdict"] = _verdict(report)
     (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     (out / "table.md").write_text(_table(report))
     _figure(report, rows, out / "adapt.png")
     return report
+
+
+def _mean(rows: list[dict], key: str) -> float | None:
+    x = [r[key] for r in rows if r.get(key) is not None]
+    return float(np.mean(x)) if x else None
+
+
+def _verdict(report: dict) -> dict:
+    """What the study shows: does the closed loop's frequency follow the foot force, and is it faster than open?"""
+    closed, open_ = report["modes"]["closed"], report["modes"]["open"]
+    f = [p["cpg_frequency_hz"] for p in closed["per_value"]]
+    follows = bool(closed["slope_hz_per_n"] is not None and closed["slope_hz_per_n"] > 0
+                   and np.nanmax(f) - np.nanmin(f) >= FOLLOWS_MIN_RANGE_HZ)
+    faster = [c["mean_speed_m_s"] > o["mean_speed_m_s"] for c, o in zip(closed["per_value"], open_["per_value"])]
+    return {"frequency_follows_force": follows, "closed_frequency_range_hz": float(np.nanmax(f) - np.nanmin(f)),
+            "closed_faster_at": int(sum(faster)), "values": len(faster)}
+
+
+def _title(report: dict) -> str:
+    v = report["verdict"]
+    follows = "follows" if v["frequency_follows_force"] else "does not follow"
+    return (f"{report['model']}, {report['condition']}: the closed-loop CPG frequency {follows} the foot force "
+            f"(range {v['closed_frequency_range_hz']:.2f} Hz); closed loop faster than open at "
+            f"{v['closed_faster_at']} of {v['values']} values")
 
 
 def _table(report: dict) -> str:
@@ -132,15 +178,19 @@ def _table(report: dict) -> str:
              f"{report['open_loop_voltage_v']:g} V (the closed loop's mean at {report['values'][0]:g}{unit}).",
              "",
              f"| {report['condition']}{unit} | mode | total foot force (N) | sensor (V) | CPG frequency (Hz) "
-             "| speed (m/s) | falls | healthy rhythm |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| speed (m/s) | falls | healthy rhythm | duty factor (worst leg) | clearance (worst leg, cm) | CoT |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for i, v in enumerate(report["values"]):
         for mode in ("closed", "open"):
             p = report["modes"][mode]["per_value"][i]
             lines.append(f"| {v:g} | {mode} | {p['foot_force_n']:.2f} | {p['voltage_v']:.2f} | "
                          f"{p['cpg_frequency_hz']:.2f} ± {p['cpg_frequency_sd_hz']:.2f} | "
                          f"{p['mean_speed_m_s']:.3f} | {p['falls']} | "
-                         f"{100 * p.get('rhythm_healthy_fraction', float('nan')):.0f} % |")
+                         f"{100 * p.get('rhythm_healthy_fraction', float('nan')):.0f} % | "
+                         f"{_fmt(p.get('min_duty_factor'), '.2f')} | {_fmt(p.get('min_clearance_m'), '.1f', 100)} | "
+                         f"{_fmt(p.get('cost_of_transport'), '.1f')} |")
+    lines.append("")
+    lines.append(f"**{_title(report)}.**")
     lines.append("")
     for mode in ("closed", "open"):
         s = report["modes"][mode]["slope_hz_per_n"]
@@ -173,5 +223,9 @@ def _figure(report: dict, rows: list[dict], path: Path) -> None:
     ax[1].set_xlabel(f"{report['condition']}{unit}")
     ax[1].set_ylabel("mean forward speed (m/s)")
     ax[1].axhline(0, color="k", lw=0.5)
-    fig.suptitle(f"{report['model']}: sCPG frequency follows the foot force (closed) or not (open)")
+    fig.suptitle(_title(report), fontsize=9)
     save_figure(fig, path)
+
+
+def _fmt(x, spec: str, scale: float = 1.0) -> str:
+    return "n/a" if x is None else format(x * scale, spec)

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from scpg.backends.registry import backends_with
-from scpg.errors import check_choice, check_number
+from scpg.errors import ConfigError, check_choice, check_number
 
 #: The robots (:data:`scpg.robot.models.ROBOTS` describes each).
 ROBOT_NAMES = ("quadruped", "hexapod", "biped")
@@ -31,6 +31,7 @@ class WalkConfig:
     A rough floor (``roughness_m`` > 0) is drawn from ``seed``, like the network. ``gait`` (default:
     the robot's), ``speed``, ``turn`` and ``heading_deg`` (held by steering) are the commands at the
     start; ``commands`` changes them during the walk (:func:`scpg.robot.pattern.parse_commands`).
+    ``mapping`` (``phase`` or ``drive``; default the robot's) chooses the gait mapping.
     """
 
     model: str = "quadruped"
@@ -56,19 +57,28 @@ class WalkConfig:
     turn: float = 0.0
     heading_deg: float | None = None
     commands: str = ""
+    mapping: str | None = None
 
     def __post_init__(self) -> None:
         from scpg.robot.pattern import ROBOT_GAITS, Command, parse_commands
 
         check_choice("model", self.model, list(ROBOT_NAMES))
+        if self.mapping is not None:
+            check_choice("mapping", self.mapping, ["phase", "drive"])
         if self.gait is not None:
             check_choice(f"gait (of the {self.model})", self.gait, list(ROBOT_GAITS[self.model]))
         Command(self.speed, self.turn)
         if self.heading_deg is not None:
             check_number("heading_deg", self.heading_deg, low=-3600.0, high=3600.0, unit="deg")
+        from scpg.robot.specs import ROBOTS
+
+        mapping = self.mapping or ROBOTS[self.model].gait_parameters.mapping
         for _, fields_ in parse_commands(self.commands):
             if "gait" in fields_:
                 check_choice(f"commands gait (of the {self.model})", fields_["gait"], list(ROBOT_GAITS[self.model]))
+                if mapping == "drive":
+                    raise ConfigError(f"commands gait = {fields_['gait']!r}: a gait switch needs mapping = 'phase' "
+                                      "(--mapping phase)")
         check_choice("backend", self.backend, backends_with(streams=True))
         check_choice("lock_guard", self.lock_guard, list(LOCK_GUARDS))
         check_number("duration_s", self.duration_s, low=0.05, high=86_400.0)

@@ -160,8 +160,8 @@ class SCPGController:
         pattern = gait_pattern(name)
         pattern.offsets_of(self._leg_names)                  # every leg has an offset
         if self.params.mapping == "drive" and pattern.name not in GAITS:
-            raise ConfigError(f"gait = {name!r} needs mapping = 'phase'; the drive mapping has only the "
-                              f"two-group gaits: {', '.join(GAITS)}")
+            raise ConfigError(f"gait = {name!r} needs mapping = 'phase' (--mapping phase); the drive mapping has "
+                              f"only the two-group gaits: {', '.join(GAITS)}")
         return pattern
 
     @property
@@ -175,7 +175,7 @@ class SCPGController:
         """Switch to gait ``name``, moving the leg offsets over ``transition_ms`` (network ms; phase mapping)."""
         pattern = self._checked_gait(name)
         if self.params.mapping == "drive" and pattern.name != self.gait:
-            raise ConfigError("set_gait needs mapping = 'phase'")
+            raise ConfigError(f"gait switch to {name!r} needs mapping = 'phase' (--mapping phase)")
         self.blend.switch(pattern, self.network_t_ms, transition_ms)
         self._pattern, self.gait = pattern, pattern.name
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -58,12 +58,15 @@ class Walk:
 
 def walk(config: WalkConfig, progress: bool = False) -> Walk:
     """Run one closed-loop walk and return its recording."""
+    options = {}
+    if config.mapping is not None:
+        options["gait_parameters"] = replace(ROBOTS[config.model].gait_parameters, mapping=config.mapping)
     env = make_robot_env(config.model, config.payload_kg, config.friction, config.slope_deg,
                          render_mode="rgb_array" if config.video else None, width=config.width,
                          height=config.height, time_scale=config.time_scale, sensor_rate_hz=config.sensor_rate_hz,
                          seed=config.seed, open_loop_voltage_v=config.open_loop_voltage_v, backend=config.backend,
                          sensor_feet=config.sensor_feet, roughness_m=config.roughness_m, terrain_seed=config.seed,
-                         guard=lock_guard(config.lock_guard), gait=config.gait)
+                         guard=lock_guard(config.lock_guard), gait=config.gait, **options)
     ctrl = env.controller
     env.set_command(config.speed, config.turn, config.heading_deg)
     schedule = list(parse_commands(config.commands))

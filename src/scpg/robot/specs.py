@@ -66,7 +66,8 @@ _HEX_LEGS = tuple(Leg(n, f"hip_{n}", f"lift_{n}", f"foot_{n}", 0.0, 0.0, -1.0 if
 _BIPED_LEGS = tuple(Leg(n, f"hip_{n}", f"knee_{n}", f"foot_{n}", 0.0, 0.15, 1.0, 1.0) for n in ("L", "R"))
 
 ROBOTS: dict[str, RobotSpec] = {
-    "quadruped": RobotSpec("quadruped", "trot", _ANT_LEGS, GaitParameters(hip_amplitude_rad=0.4, lift_amplitude_rad=0.4),
+    "quadruped": RobotSpec("quadruped", "trot", _ANT_LEGS, GaitParameters(hip_amplitude_rad=0.4, lift_amplitude_rad=0.4,
+                                                                         mapping="drive"),
                            kp=200.0, kd=20.0, time_scale=2.0, timestep_s=0.005, frame_skip=2, min_height_m=0.26,
                            notes="Gymnasium MuJoCo Ant-v5 (timestep set to 5 ms, RK4)"),
     "hexapod": RobotSpec("hexapod", "tripod", _HEX_LEGS, GaitParameters(hip_amplitude_rad=0.35, lift_amplitude_rad=0.5),

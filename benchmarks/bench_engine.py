@@ -2,8 +2,10 @@
 
 Cases (each the median of several repeats, after one warm-up run that loads the
 numba cache): one network with the numba kernel, one with the numpy kernel, and
-a batch of 100 seeded networks (numba, networks in parallel threads). The
-stimulus is the paper's 0 V / 5 V protocol. Prints a table and writes it, with
+a batch of 100 seeded networks (numba) on one thread and on every thread (the
+batch split into thread groups that draw, set up and simulate in parallel),
+interleaved so both see the same machine load. The stimulus is the paper's
+0 V / 5 V protocol. Prints a table and writes it, with
 the machine description, to benchmarks/results/engine.md.
 
     python benchmarks/bench_engine.py [--repeats 5] [--seconds 10]
@@ -39,41 +41,68 @@ def machine() -> str:
             f"numpy {numpy.__version__}, numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads)")
 
 
-def time_case(kernel: str, n_networks: int, seconds: float, repeats: int) -> list[float]:
+def time_case(kernel: str, n_networks: int, seconds: float, repeats: int, threads: int | None = None) -> list[float]:
+    """Wall times of ``repeats`` runs; ``threads``: numba's threads for this case (restored after)."""
+    import numba
+
     net, stim = paper_network(), paper_protocol("paper-steps")
-    be = NativeBackend(kernel)
-    be.run(net, stim, 200.0, list(range(n_networks)))  # warm-up: compile / load cache
-    walls = []
-    for r in range(repeats):
-        seeds = [1000 * r + k for k in range(n_networks)]
-        t0 = time.perf_counter()
-        be.run(net, stim, seconds * 1000.0, seeds)
-        walls.append(time.perf_counter() - t0)
+    be = NativeBackend(kernel, threads=threads)
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads or before)
+    try:
+        be.run(net, stim, 200.0, list(range(n_networks)))  # warm-up: compile / load cache
+        walls = []
+        for r in range(repeats):
+            seeds = [1000 * r + k for k in range(n_networks)]
+            t0 = time.perf_counter()
+            be.run(net, stim, seconds * 1000.0, seeds)
+            walls.append(time.perf_counter() - t0)
+    finally:
+        numba.set_num_threads(before)
     return walls
 
 
-def time_large(size: int = 1600, seconds: int = 3) -> tuple[int, float, float]:
-    """One network of ``size`` cells per LIF population at Ref 90 Hz: (synapses, events per s, ns per event).
+def time_batch_threads(seconds: float, repeats: int) -> tuple[list[float], list[float]]:
+    """A batch of 100 on one thread and on every thread, repeats interleaved: ``(one, all)`` wall times."""
+    one, every = [], []
+    for _ in range(repeats):
+        one += time_case("numba", 100, seconds, 1, threads=1)
+        every += time_case("numba", 100, seconds, 1)
+    return one, every
 
-    The time is that of ``NativeSession.advance`` (neurons, Poisson draws and synapses together), so
-    the ns per synaptic event is an upper bound on the synaptic part.
+
+def time_large(size: int = 1600, seconds: int = 3) -> tuple[int, float, float, float]:
+    """One network of ``size`` cells per LIF population at Ref 90 Hz:
+    ``(synapses, events per s, ns per event, ns per event of the synaptic part)``.
+
+    The first time is that of ``NativeSession.advance`` (neurons, Poisson draws and synapses
+    together), an upper bound on the synaptic part. The synaptic part subtracts the time of the
+    same cells and draws without projections (the neuron update is branch-free, so its cost does
+    not depend on the activity), interleaved with the first.
     """
+    from dataclasses import replace
+
     import numpy as np
 
     from scpg.backends.native.engine import NativeSession
 
     net = paper_network().with_population_size(size, ("A", "B", "P1", "P2"))
     session = NativeSession(net, [1])
+    bare = NativeSession(replace(net, projections=()), [1])
     degree = np.diff(session.batch.indptr[0])
     session.advance(200, rate_hz=90.0)
-    times, events = [], []
+    bare.advance(200, rate_hz=90.0)
+    times, bare_times, events = [], [], []
     for _ in range(seconds):
         t0 = time.perf_counter()
         out = session.advance(1000, rate_hz=90.0)[0]
         times.append(time.perf_counter() - t0)
         events.append(float((out.sum(axis=0) * degree).sum()))
-    t, e = statistics.median(times), statistics.median(events)
-    return len(session.batch.targets), e, t / e * 1e9
+        t0 = time.perf_counter()
+        bare.advance(1000, rate_hz=90.0)
+        bare_times.append(time.perf_counter() - t0)
+    t, e, tb = statistics.median(times), statistics.median(events), statistics.median(bare_times)
+    return len(session.batch.targets), e, t / e * 1e9, (t - tb) / e * 1e9
 
 
 def main() -> None:
@@ -82,21 +111,28 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per network")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "engine.md")
     args = ap.parse_args()
-    cases = [("numba, 1 network", "numba", 1), ("numpy, 1 network", "numpy", 1),
-             ("numba, batch of 100", "numba", 100)]
+    import numba
+
+    cases = [("numba, 1 network", "numba", 1), ("numpy, 1 network", "numpy", 1)]
     rows = []
-    for label, kernel, n in cases:
-        reps = args.repeats if n == 1 else max(3, args.repeats // 2)
-        walls = time_case(kernel, n, args.seconds, reps)
+    one, every = time_batch_threads(args.seconds, max(3, args.repeats // 2 + 1))
+    batch_walls = {"numba, batch of 100, 1 thread": one,
+                   f"numba, batch of 100, {numba.get_num_threads()} threads": every}
+    for label, kernel, n in cases + [(k, "numba", 100) for k in batch_walls]:
+        reps = args.repeats
+        walls = batch_walls[label] if label in batch_walls else time_case(kernel, n, args.seconds, reps)
         med = statistics.median(walls)
         per_net_s = med / (n * args.seconds)
         rows.append((label, n, med, per_net_s * 1e3, args.seconds * n / med, walls))
         print(f"{label:22s} median {med:7.3f} s  {per_net_s * 1e3:7.3f} ms per network-second  "
               f"{args.seconds * n / med:8.1f} x real time", flush=True)
-    n_syn, ev, ns = time_large()
-    print(f"N = 1600 per population: {n_syn} synapses, {ev:.3g} events per s, {ns:.2f} ns per event", flush=True)
+    n_syn, ev, ns, ns_syn = time_large(seconds=5)
+    print(f"N = 1600 per population: {n_syn} synapses, {ev:.3g} events per s, {ns:.2f} ns per event "
+          f"({ns_syn:.2f} the synaptic part)", flush=True)
     by = {r[0]: r for r in rows}
-    study_s = 50_000 * by["numba, batch of 100"][3] * 1e-3
+    batch_all = by[f"numba, batch of 100, {numba.get_num_threads()} threads"]
+    study_s = 50_000 * batch_all[3] * 1e-3
+    scaling = statistics.median(one) / statistics.median(every)
     lines = [
         "# Engine benchmark", "",
         f"Machine: {machine()}", "",
@@ -110,9 +146,12 @@ def main() -> None:
         lines.append(f"| {label} | {n} | {med:.3f} | {ms:.3f} | {rt:.0f} | {', '.join(f'{w:.3f}' for w in walls)} |")
     lines += ["",
               f"numba / numpy speed-up (1 network): {by['numpy, 1 network'][2] / by['numba, 1 network'][2]:.1f}x",
+              f"Batch of 100 on {numba.get_num_threads()} threads against 1 thread: **{scaling:.2f}x** "
+              "(target >= 1.8x on 2 threads).",
               f"N = 1600 cells per population (the large case): {n_syn} synapses, {ev:.3g} synaptic events per "
-              f"simulated s at Ref 90 Hz, {ns:.2f} ns per event (median of 3 simulated s; neurons and draws "
-              "included, so an upper bound on the synaptic part).",
+              f"simulated s at Ref 90 Hz, {ns:.2f} ns per event with the neurons and draws included, "
+              f"**{ns_syn:.2f} ns per event for the synaptic part** (the same cells and draws without projections "
+              "subtracted; medians of 5 simulated s; target <= 1.2 ns).",
               f"Projected population-size study (50,000 network-seconds) at the batch rate: {study_s:.0f} s "
               "(target < 300 s on 2 cores).",
               "Issue targets: one network >= 200x real time (<= 5 ms per simulated second); "

@@ -1,17 +1,27 @@
 """The paper's population-size study at full scale: 10 sizes x 1000 simulations x 5 s (50,000 network-seconds).
 
 Runs ``scpg reproduce population-size`` (embedded Dask LocalCluster, chunks of
-100 networks batched in the engine) into a fresh folder, and writes the wall
-time, the per-size statistics and the machine to benchmarks/results/study.md.
+100 networks batched in the engine) into a fresh folder ``--repeats`` times, and
+writes the median wall time, the per-size statistics and the machine to
+benchmarks/results/study.md.
 
-    python benchmarks/bench_study.py [--workers 2] [--out out/bench-study]
+The share of the wall time spent outside simulating and measuring (cluster
+start-up, worker imports, scheduling, pickling, writing chunks) is estimated from
+a sample: every ``--sample``-th chunk is simulated and measured again in this
+process, one thread, timing the simulation and the measurement separately; scaled
+to all chunks, that is the study's compute in CPU-seconds, against the wall time
+times the workers.
+
+    python benchmarks/bench_study.py [--workers 2] [--repeats 3] [--out out/bench-study]
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import os
 import shutil
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -19,26 +29,67 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_engine import machine  # noqa: E402
 
-from scpg.experiments.reproduce import reproduce  # noqa: E402
+from scpg.experiments.reproduce import Context, Size, population_size_jobs, reproduce  # noqa: E402
+
+
+def sample_compute(sample: int) -> tuple[float, float, int, int]:
+    """Simulate and measure every ``sample``-th chunk here: ``(simulate s, measure s, chunks timed, chunks)``."""
+    import numba
+
+    from scpg.backends.native import NativeBackend
+    from scpg.experiments.chunks import MEASURES
+
+    numba.set_num_threads(1)     # as on a worker (NUMBA_NUM_THREADS=1)
+    _, _, jobs = population_size_jobs(Context(Path("."), Size(False), "inline", None, ("native",), False))
+    backend = NativeBackend()
+    backend.run(jobs[0].network, jobs[0].stimulus, 200.0, list(jobs[0].seeds[:2]))   # warm-up
+    t_sim = t_measure = 0.0
+    picked = jobs[::sample]
+    for job in picked:
+        t0 = time.perf_counter()
+        results = backend.run(job.network, job.stimulus, job.duration_ms, list(job.seeds))
+        t1 = time.perf_counter()
+        for r in results:
+            MEASURES[job.measure](r, job)
+        t_sim += t1 - t0
+        t_measure += time.perf_counter() - t1
+    return t_sim, t_measure, len(picked), len(jobs)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--sample", type=int, default=10, help="time every n-th chunk again in-process")
     ap.add_argument("--out", type=Path, default=Path("out/bench-study"))
     ap.add_argument("--result", type=Path, default=Path(__file__).parent / "results" / "study.md")
     args = ap.parse_args()
-    shutil.rmtree(args.out, ignore_errors=True)
-    t0 = time.perf_counter()
-    done = reproduce("population-size", args.out, quick=False, workers=args.workers, progress=True)
-    wall = time.perf_counter() - t0
+    walls = []
+    for _ in range(args.repeats):
+        shutil.rmtree(args.out, ignore_errors=True)
+        t0 = time.perf_counter()
+        done = reproduce("population-size", args.out, quick=False, workers=args.workers, progress=False)
+        walls.append(time.perf_counter() - t0)
+        print(f"study wall {walls[-1]:.1f} s", flush=True)
+    wall = statistics.median(walls)
+    workers = args.workers or min(2, os.cpu_count() or 1)
+    t_sim, t_measure, n_timed, n_chunks = sample_compute(args.sample)
+    scale = n_chunks / n_timed
+    compute = (t_sim + t_measure) * scale
+    outside = 1.0 - compute / (wall * workers)
     summary = list(csv.DictReader(open(args.out / "summary.csv")))
     n = sum(int(s["n"]) for s in summary)
     lines = ["# Population-size study at full scale", "",
              f"Machine: {machine()}", "",
              f"`scpg reproduce population-size` (full): {len(summary)} sizes, {n} simulations of 5 s "
              f"= {n * 5:,} network-seconds of CPG_AB alone, on an embedded Dask LocalCluster.", "",
-             f"**Wall time: {wall:.0f} s** (target < 300 s), {wall / (n * 5) * 1e3:.2f} ms per network-second.", "",
+             f"**Wall time: {wall:.1f} s** (median of {len(walls)}: {', '.join(f'{w:.1f}' for w in walls)} s; "
+             f"target <= 25 s), {wall / (n * 5) * 1e3:.2f} ms per network-second.", "",
+             f"Compute, from {n_timed} of the {n_chunks} chunks timed again in one thread and scaled: simulating "
+             f"{t_sim * scale:.1f} CPU-s, measuring {t_measure * scale:.1f} CPU-s, {compute:.1f} CPU-s in all, against "
+             f"{wall * workers:.1f} CPU-s of wall time on {workers} workers: **{100 * outside:.0f} % of the study's "
+             "CPU time is spent outside simulating and measuring** (cluster start-up, worker imports, scheduling, "
+             "pickling, writing chunks).", "",
              "| size | simulations | mean (Hz) | min (Hz) | max (Hz) | sd (Hz) |", "|---:|---:|---:|---:|---:|---:|"]
     for s in summary:
         lines.append(f"| {s['size']} | {s['n']} | {float(s['mean_hz']):.2f} | {float(s['min_hz']):.2f} | "

@@ -34,6 +34,20 @@ def test_a_network_does_not_depend_on_its_batch():
 
 
 @pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_a_batch_split_over_threads_gives_each_network_its_own_spikes():
+    # 7 networks over 3 threads: uneven groups, each group simulated by the serial kernel in its own thread
+    seeds = [3, 11, 4, 9, 1, 12, 6]
+    threaded = NativeBackend(threads=3).run(NET, STEPS, 1200, seeds)
+    one = NativeBackend(threads=1).run(NET, STEPS, 1200, seeds)
+    assert threaded[0].info.settings["threads"] == 3 and one[0].info.settings["threads"] == 1
+    assert [r.seed for r in threaded] == seeds
+    assert all(same_spikes(a, b) for a, b in zip(threaded, one))
+    assert same_spikes(threaded[1], NativeBackend().run(NET, STEPS, 1200, [11])[0])
+    with pytest.raises(ConfigError, match="threads"):
+        NativeBackend(threads=0)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
 def test_numba_and_numpy_kernels_give_identical_spikes():
     a = NativeBackend("numba").run(NET, STEPS, 2000, [2, 3])
     b = NativeBackend("numpy").run(NET, STEPS, 2000, [2, 3])

@@ -194,8 +194,8 @@ def cpg_ab(ctx: Context) -> ExperimentResult:
     return ExperimentResult(rows, report, jobs, ["raster_2p2nA.png", "raster_10nA.png"])
 
 
-def population_size(ctx: Context) -> ExperimentResult:
-    """Section 3.1: CPG_AB frequency statistics per population size (1000 simulations per size)."""
+def population_size_jobs(ctx: Context) -> tuple[tuple[int, ...], int, list[Job]]:
+    """The population-size study's ``(sizes, simulations per size, jobs)``: chunks of seeded CPG_AB runs."""
     sizes = ctx.size.pick((10, 40, 100), tuple(range(10, 101, 10)))
     n_sims = ctx.size.pick(24, 1000)
     chunk = ctx.size.pick(12, 100)
@@ -208,6 +208,12 @@ def population_size(ctx: Context) -> ExperimentResult:
             seeds = tuple(range(first + c, first + min(c + chunk, n_sims)))
             jobs.append(Job(f"population-size/n={n}/chunk={c // chunk:04d}", net, constant(0.0), duration, seeds,
                             (("size", n),)))
+    return sizes, n_sims, jobs
+
+
+def population_size(ctx: Context) -> ExperimentResult:
+    """Section 3.1: CPG_AB frequency statistics per population size (1000 simulations per size)."""
+    sizes, n_sims, jobs = population_size_jobs(ctx)
     rows = run_jobs("population-size", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
     summary = []
     for n in sizes:

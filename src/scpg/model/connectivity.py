@@ -142,7 +142,8 @@ def bernoulli_pairs(rng: np.random.Generator, n_pre: int, n_post: int, p: float)
             last = int(pos[-1])
         flat = np.concatenate(blocks)
         flat = flat[: np.searchsorted(flat, total)]
-    return (flat // n_post).astype(np.int32), (flat % n_post).astype(np.int32)
+    pre, post = np.divmod(flat, n_post)
+    return pre.astype(np.int32), post.astype(np.int32)
 
 
 def build_connections(network: Network, seed: int | np.random.SeedSequence) -> Connections:
@@ -169,7 +170,7 @@ def build_connections(network: Network, seed: int | np.random.SeedSequence) -> C
             pre, post = pre[keep], post[keep]
         n = len(pre)
         lists.append(ConnectionList(
-            proj, pre.astype(np.int32), post.astype(np.int32),
+            proj, pre, post,
             np.full(n, proj.weight), np.full(n, network.delay_steps(proj) * network.dt),
         ))
     entropy = seq.entropy if isinstance(seq.entropy, int) else int(np.asarray(seq.entropy).ravel()[0])

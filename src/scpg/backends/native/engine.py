@@ -11,6 +11,8 @@ A network's spikes depend only on its seed, never on the batch it runs in.
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from typing import Sequence
 
 import numpy as np
@@ -20,6 +22,7 @@ from scpg.backends.inputs import bernoulli_probability, chunk_rates_hz, draw_sou
 from scpg.backends.native.compiled import CompiledBatch, compile_batch
 from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel, spike_events
 from scpg.errors import ConfigError, check_choice
+from scpg.jit import HAVE_NUMBA, numba
 from scpg.model.connectivity import Connections, build_connections, check_memory
 from scpg.model.network import Network
 from scpg.results import SimulationResult, SpikeData, Timings
@@ -38,10 +41,12 @@ class NativeSession:
     seeds : one run seed per network.
     connections : optional pre-drawn synapses per network (default: drawn from each seed).
     kernel : ``numba`` (default where installed) or ``numpy``.
+    parallel : the compiled kernel spreads the networks over numba's threads; ``False`` runs them in
+        the calling thread with the GIL released (for callers that run sessions in their own threads).
     """
 
     def __init__(self, network: Network, seeds: Sequence[int], connections: Sequence[Connections] | None = None,
-                 kernel: str | None = None):
+                 kernel: str | None = None, parallel: bool = True):
         self.network = network
         self.seeds = [RunSeeds.from_seed(s) for s in seeds]
         if not self.seeds:
@@ -57,6 +62,8 @@ class NativeSession:
         self.connections = list(connections)
         self.kernel_name = check_choice("kernel", kernel or default_kernel(), list(KERNELS))
         self._kernel = KERNELS[self.kernel_name]
+        if self.kernel_name == "numba" and not parallel:
+            self._kernel = partial(self._kernel, parallel=False)
         self.batch: CompiledBatch = compile_batch(network, self.connections)
         v0 = np.stack([initial_voltages(network, s.initial_voltage) for s in self.seeds])
         self.state = EngineState.initial(self.batch, v0)
@@ -159,11 +166,15 @@ class NativeBackend(BackendBase):
 
     name = "native"
 
-    def __init__(self, kernel: str | None = None):
+    def __init__(self, kernel: str | None = None, threads: int | None = None):
+        """``threads``: thread groups a batch runs in (default: numba's thread count; see :func:`run_threads`)."""
         from scpg.backends.registry import NATIVE
+        from scpg.errors import check_number
 
         self.capabilities = NATIVE.capabilities
         self.kernel = check_choice("kernel", kernel or default_kernel(), list(KERNELS))
+        self.threads = None if threads is None else int(check_number("threads", threads, low=1, high=1024,
+                                                                      integer=True))
 
     def open(self, network: Network, seeds: Sequence[int], connections=None) -> NativeSession:
         """A streaming session of one network per seed."""
@@ -173,14 +184,54 @@ class NativeBackend(BackendBase):
     def run(self, network: Network, stimulus: Stimulus | None, duration_ms: float, seeds: Sequence[int],
             connections: Sequence[Connections] | None = None,
             rates_hz: np.ndarray | None = None) -> list[SimulationResult]:
-        """Simulate ``duration_ms`` for each seed; ``rates_hz`` (B, steps) overrides the stimulus per network."""
+        """Simulate ``duration_ms`` for each seed; ``rates_hz`` (B, steps) overrides the stimulus per network.
+
+        A batch is split into one group per numba thread (:func:`run_threads`); each group draws its
+        synapses and inputs and simulates in its own Python thread, so that one group's setup (Python,
+        which holds the GIL) overlaps another's kernel (which releases it). A network's spikes do not
+        depend on its group.
+        """
         stimulus, n_total = check_run(self, network, stimulus, duration_ms, seeds, connections)
         start = time.perf_counter()
-        session = self.open(network, seeds, connections)
+        if connections is None:
+            n_cells = sum(p.size for p in network.populations)
+            check_memory(network, len(seeds), len(seeds) * n_cells * (48.0 + CHUNK_STEPS))
+        rates_row = stimulus.rate_hz_at(np.arange(n_total) * network.dt) if rates_hz is None else None
+        threads = run_threads(self.kernel, len(seeds), self.threads)
+        groups = np.array_split(np.arange(len(seeds)), min(len(seeds), threads * GROUPS_PER_THREAD) if threads > 1
+                                else 1)
+
+        def run_group(members: np.ndarray):
+            conns = None if connections is None else [connections[i] for i in members]
+            rates = None if rates_hz is None else np.asarray(rates_hz)[members]
+            return self._run_group(network, n_total, [seeds[i] for i in members], conns, rates, rates_row,
+                                   parallel=threads == 1)
+
+        if threads == 1:
+            parts = [run_group(groups[0])]
+        else:
+            with ThreadPoolExecutor(threads) as pool:
+                parts = list(pool.map(run_group, groups))
+        wall = time.perf_counter() - start
+        t_setup = max(p[2] for p in parts)
+        timings = Timings(total_s=wall, setup_s=t_setup, run_s=wall - t_setup)  # for the whole batch
+        info = self.backend_info({"kernel": self.kernel, "threads": threads})
+        results = []
+        for session, events, _ in parts:
+            for b, seed in enumerate(session.seeds):
+                steps = np.concatenate(events[b][0])
+                cells = np.concatenate(events[b][1])
+                spikes = SpikeData((steps + 1) * network.dt, cells, dict(session.slices), n_total * network.dt)
+                results.append(SimulationResult(spikes, network, stimulus, seed.seed, self.name, network.dt,
+                                                wall / len(seeds), connections=session.connections[b],
+                                                timings=timings, info=info, batch_size=len(seeds)))
+        return results
+
+    def _run_group(self, network, n_total, seeds, connections, rates_hz, rates_row, parallel):
+        """One group of a batch: ``(session, events per network, setup seconds)``."""
+        start = time.perf_counter()
+        session = NativeSession(network, seeds, connections, self.kernel, parallel=parallel)
         t_setup = time.perf_counter() - start
-        steps_all = np.arange(n_total)
-        if rates_hz is None:
-            rates_row = stimulus.rate_hz_at(steps_all * network.dt)
         events = [([], []) for _ in range(session.n_networks)]
         for first in range(0, n_total, CHUNK_STEPS):
             k = min(CHUNK_STEPS, n_total - first)
@@ -189,15 +240,18 @@ class NativeBackend(BackendBase):
             for b, (step, cell) in enumerate(lists):
                 events[b][0].append(step + first)
                 events[b][1].append(cell)
-        wall = time.perf_counter() - start
-        timings = Timings(total_s=wall, setup_s=t_setup, run_s=wall - t_setup)  # for the whole batch
-        info = self.backend_info({"kernel": self.kernel})
-        results = []
-        for b, seed in enumerate(session.seeds):
-            steps = np.concatenate(events[b][0])
-            cells = np.concatenate(events[b][1])
-            spikes = SpikeData((steps + 1) * network.dt, cells, dict(session.slices), n_total * network.dt)
-            results.append(SimulationResult(spikes, network, stimulus, seed.seed, self.name, network.dt,
-                                            wall / session.n_networks, connections=session.connections[b],
-                                            timings=timings, info=info, batch_size=session.n_networks))
-        return results
+        return session, events, t_setup
+
+
+#: Groups per thread: while one thread sets a group up (Python, under the GIL), the other simulates.
+GROUPS_PER_THREAD = 4
+#: Fewest networks per thread group: below it, a batch runs as one group (numba's threads still apply).
+MIN_GROUP = 2
+
+
+def run_threads(kernel: str, n_networks: int, threads: int | None = None) -> int:
+    """Threads a batch of ``n_networks`` runs in: ``threads``, or numba's thread count (``NUMBA_NUM_THREADS``,
+    ``numba.set_num_threads``), at most one per :data:`MIN_GROUP` networks; 1 for the numpy kernel."""
+    if kernel != "numba" or not HAVE_NUMBA:
+        return 1
+    return max(1, min(threads or numba.get_num_threads(), n_networks // MIN_GROUP))

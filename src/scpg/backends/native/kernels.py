@@ -204,9 +204,24 @@ if HAVE_NUMBA:
                          drive, decay_e, decay_i, refrac_steps)
 
 
+    @numba.njit(cache=True, nogil=True)
+    def _advance_serial(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
+                        ev_step, ev_cell, ev_count, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, seg_weight, targets, magnitudes,
+                        v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
+                        drive, decay_e, decay_i, refrac_steps):
+        for b in range(v.shape[0]):
+            _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
+                         ev_step, ev_cell, ev_count, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, seg_weight, targets, magnitudes,
+                         v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
+                         drive, decay_e, decay_i, refrac_steps)
+
+
 def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.ndarray,
-                  out: np.ndarray, events: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> None:
-    """Compiled kernel; networks of the batch run in parallel threads (``NUMBA_NUM_THREADS``).
+                  out: np.ndarray, events: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                  parallel: bool = True) -> None:
+    """Compiled kernel; networks of the batch run in parallel threads (``NUMBA_NUM_THREADS``), or one
+    after the other in the calling thread with the GIL released (``parallel=False``: what a caller that
+    runs several batches in its own threads uses, since numba's thread pool must not be entered twice).
 
     ``events``: ``(step (B, cap), cell (B, cap), count (B,))`` int arrays that the kernel also fills with
     the spikes of cells and sources, in step then cell order (``count`` may exceed ``cap``: then the
@@ -222,8 +237,10 @@ def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.nd
             batch.drive, batch.decay_e, batch.decay_i, batch.refrac_steps)
     if batch.n_networks == 1:
         _advance_one(0, *args)  # no thread pool for a single network (lower latency when streaming)
-    else:
+    elif parallel:
         _advance_batch(*args)
+    else:
+        _advance_serial(*args)
     state.step += out.shape[1]
 
 

@@ -38,10 +38,13 @@ calibrate: $(STAMP)
 # The closed-loop results in docs/results/robot (docs/robots.md), about 6 minutes on 2 cores.
 ROBOT_OUT := docs/results/robot
 ADAPT     := $(PY) -m scpg robot-adapt --seeds 5 --duration-s 20 --no-progress
+SWEEP     := --open-voltages 0,1,2,3,4,5
 robot-results: $(STAMP)
-	$(ADAPT) --model quadruped --condition payload --values 0,1,2,4 --out $(ROBOT_OUT)/adapt-quadruped-payload
-	$(ADAPT) --model hexapod --condition payload --values 0,0.5,1,2 --out $(ROBOT_OUT)/adapt-hexapod-payload
-	$(ADAPT) --model biped --condition payload --values 0,1,2,4 --out $(ROBOT_OUT)/adapt-biped-payload
+	$(ADAPT) --model quadruped --condition payload --values 0,1,2,4 $(SWEEP) --out $(ROBOT_OUT)/adapt-quadruped-payload
+	$(ADAPT) --model quadruped --condition payload --values 0,1,2,4 --sensor-gain -4.0539 --sensor-offset-v 6.9228 \
+	  $(SWEEP) --out $(ROBOT_OUT)/adapt-quadruped-payload-inverting
+	$(ADAPT) --model hexapod --condition payload --values 0,0.5,1,2 $(SWEEP) --out $(ROBOT_OUT)/adapt-hexapod-payload
+	$(ADAPT) --model biped --condition payload --values 0,1,2,4 $(SWEEP) --out $(ROBOT_OUT)/adapt-biped-payload
 	$(ADAPT) --model quadruped --condition slope --values 0,-10,10 --out $(ROBOT_OUT)/adapt-quadruped-slope
 	$(ADAPT) --model quadruped --condition friction --values 1.0,0.5,0.25 --out $(ROBOT_OUT)/adapt-quadruped-friction
 	$(ADAPT) --model quadruped --values 0,1,2,4 --sensor-feet LF --out $(ROBOT_OUT)/adapt-quadruped-payload-one-foot

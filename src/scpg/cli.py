@@ -189,6 +189,7 @@ def _add_robot(w) -> None:
                    help=f"FSR sample rate in Hz (default {d['sensor_rate_hz']:g})")
     w.add_argument("--sensor-feet", default=None,
                    help="comma-separated legs whose FSR voltages are averaged into Ref (default: all legs)")
+    _add_sensor_conditioning(w)
     w.add_argument("--backend", default=d["backend"],
                    help=f"network simulator, one that streams: {_names(backends_with(streams=True))} "
                         f"(default {d['backend']})")
@@ -224,6 +225,14 @@ def _add_robot(w) -> None:
     w.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
 
 
+def _add_sensor_conditioning(p) -> None:
+    p.add_argument("--sensor-gain", type=float, default=1.0,
+                   help="conditioning of the FSR reading before Ref: V = offset + gain x FSR, clipped to 0-5 V "
+                        "(default 1: the paper's direct reading; < 0: load lowers the frequency; docs/robots.md)")
+    p.add_argument("--sensor-offset-v", type=float, default=0.0, metavar="V",
+                   help="the conditioning's offset in V (default 0)")
+
+
 def _add_robot_adapt(a) -> None:
     from scpg.experiments.chunks import INLINE
     from scpg.robot.config import CONDITIONS, DEFAULT_VALUES, ROBOT_NAMES
@@ -240,6 +249,10 @@ def _add_robot_adapt(a) -> None:
     a.add_argument("--duration-s", type=float, default=20.0, help="robot time per walk in s (default 20)")
     a.add_argument("--sensor-feet", default=None,
                    help="comma-separated legs whose FSR voltages are averaged into Ref (default: all legs)")
+    _add_sensor_conditioning(a)
+    a.add_argument("--open-voltages", default=None, metavar="V,...",
+                   help="also walk open loop with Ref fixed at each of these voltages (a sweep: which fixed "
+                        "frequency is best at each value, beside the closed loop)")
     a.add_argument("--out", type=Path, default=Path("out/robot-adapt"), help="output folder")
     _add_scheduling(a, INLINE)
 
@@ -450,7 +463,8 @@ def _cmd_robot(args) -> int:
                      video_fps=args.video_fps, width=args.width, height=args.height, realtime=args.realtime,
                      backend=args.backend, sensor_feet=_legs(args.sensor_feet), lock_guard=args.lock_guard,
                      gait=args.gait, speed=args.speed, turn=args.turn, heading_deg=args.heading_deg,
-                     commands=args.commands, mapping=args.mapping)
+                     commands=args.commands, mapping=args.mapping, sensor_gain=args.sensor_gain,
+                     sensor_offset_v=args.sensor_offset_v)
     summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4")
     if args.json:
         print(json.dumps(summary))
@@ -468,6 +482,19 @@ def _cmd_robot(args) -> int:
     return 0
 
 
+def _numbers(field: str, text: str | None) -> tuple[float, ...] | None:
+    """A comma-separated list of numbers (``None`` stays ``None``), or a one-line error naming ``field``."""
+    if text is None:
+        return None
+    try:
+        values = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ConfigError(f"{field} = {text!r} is not a comma-separated list of numbers") from None
+    if not values:
+        raise ConfigError(f"{field} = {text!r} is empty; allowed: at least one number")
+    return values
+
+
 def _cmd_robot_adapt(args) -> int:
     from scpg.errors import check_choice, check_number
     from scpg.robot.adapt import robot_adapt
@@ -475,18 +502,14 @@ def _cmd_robot_adapt(args) -> int:
 
     check_choice("condition", args.condition, list(CONDITIONS))
     n = check_number("seeds", args.seeds, low=1, high=1000, integer=True)
-    text = args.values or ",".join(f"{v:g}" for v in DEFAULT_VALUES[args.condition])
-    try:
-        values = tuple(float(x) for x in text.split(",") if x.strip())
-    except ValueError:
-        raise ConfigError(f"values = {text!r} is not a comma-separated list of numbers") from None
-    if not values:
-        raise ConfigError(f"values = {text!r} is empty; allowed: at least one number")
+    values = _numbers("values", args.values or ",".join(f"{v:g}" for v in DEFAULT_VALUES[args.condition]))
     if args.workers is not None:
         check_number("workers", args.workers, low=1, high=1024, integer=True)
     report = robot_adapt(args.out, args.model, args.condition, values, tuple(range(args.seed, args.seed + n)),
                          args.duration_s, progress=not args.no_progress, scheduler=args.scheduler,
-                         workers=args.workers, sensor_feet=_legs(args.sensor_feet))
+                         workers=args.workers, sensor_feet=_legs(args.sensor_feet), sensor_gain=args.sensor_gain,
+                         sensor_offset_v=args.sensor_offset_v, open_voltages=_numbers("open_voltages",
+                                                                                        args.open_voltages))
     print((args.out / "table.md").read_text(), end="")
     print(f"wrote {args.out}/ (slope closed {report['modes']['closed']['slope_hz_per_n']} Hz/N)")
     return 0

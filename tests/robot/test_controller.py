@@ -39,6 +39,20 @@ def test_more_foot_force_raises_the_cpg_frequency():
     assert freqs[40.0] > freqs[2.0] + 0.4
 
 
+def test_an_inverting_conditioning_stage_makes_more_force_lower_the_cpg_frequency():
+    from scpg.robot.fsr import SensorConditioning
+
+    fsr, inv = FSRModel(), SensorConditioning(gain=-1.0, offset_v=5.0)
+    freqs = {}
+    for force in (0.1, 40.0):
+        ctrl = drive(SCPGController(gait_legs("trot"), "trot", seed=3, conditioning=inv), [force] * 4, 8.0)
+        assert ctrl.state()["fsr_voltage_v"] == pytest.approx(fsr.voltage_v(force))
+        assert ctrl.voltage_v == pytest.approx(5.0 - fsr.voltage_v(force))      # what Ref's mapping is given
+        freqs[force] = summarize(ctrl.result(), 300.0).frequency_hz
+    # the same seed as above with the readings mirrored (5 V and 0.35 V): about 12.6 against 9.6 Hz
+    assert freqs[0.1] > freqs[40.0] + 1.5
+
+
 def test_same_seed_same_spikes_and_open_loop_ignores_the_feet():
     def spikes(forces, open_loop=None):
         c = drive(SCPGController(gait_legs("biped"), "biped", seed=5, open_loop_voltage_v=open_loop), forces, 2.0)

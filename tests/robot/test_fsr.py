@@ -54,3 +54,19 @@ def test_sized_for_puts_half_scale_and_the_steepest_slope_at_the_nominal_load():
     assert f[np.argmax(slope)] == pytest.approx(4.5, rel=0.05)
     with pytest.raises(ConfigError, match="nominal foot force"):
         FSRModel().sized_for(0.0)
+
+
+def test_sensor_conditioning_is_an_affine_stage_clipped_to_the_adc_range():
+    from scpg.robot.fsr import SensorConditioning
+
+    assert SensorConditioning().apply(1.234) == 1.234          # the paper's direct reading
+    inv = SensorConditioning(gain=-4.0, offset_v=6.9)
+    assert inv.apply(0.5) == pytest.approx(4.9)
+    assert inv.apply(1.5) == pytest.approx(0.9)
+    assert inv.apply(0.1) == 5.0 and inv.apply(2.0) == 0.0      # clipped to [0, 5] V
+    fit = SensorConditioning.through(0.72, 1.71, 4.0, 0.0)
+    assert fit.apply(0.72) == pytest.approx(4.0, abs=1e-3) and fit.apply(1.71) == pytest.approx(0.0, abs=1e-3)
+    with pytest.raises(ConfigError, match=r"sensor_gain = 50\.0 is out of range"):
+        SensorConditioning(gain=50.0)
+    with pytest.raises(ConfigError, match="two different readings"):
+        SensorConditioning.through(1.0, 1.0, 0.0, 5.0)

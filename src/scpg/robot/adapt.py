@@ -13,6 +13,16 @@ Writes adapt.csv (one row per walk), table.md (means and sds per value and mode)
 adapt.png (CPG frequency against mean foot force, and walking speed) and
 report.json (per mode: the least-squares slope of CPG frequency on foot force, and
 the largest change of one seed's frequency across the values, exactly 0 in open loop).
+
+``sensor_gain`` and ``sensor_offset_v`` condition the FSR reading before the Ref mapping
+(:class:`~scpg.robot.fsr.SensorConditioning`). ``open_voltages`` adds a sweep: open-loop walks
+with Ref fixed at each of those voltages, at every value and seed, so the report can say which
+fixed frequency is best at each value and how the closed loop compares with it
+(``report["sweep"]``).
+
+The verdict says where the closed loop *beats* the open loop: faster, or a lower cost of
+transport, by more than the larger of the two modes' seed-to-seed sds (:data:`BEATS_MARGIN_SD`)
+and by at least 5 % (:data:`BEATS_MIN_RELATIVE`).
 """
 
 from __future__ import annotations
@@ -27,6 +37,7 @@ from typing import Sequence
 import numpy as np
 
 from scpg.errors import check_choice
+from scpg.sensors.mapping import check_voltage
 from scpg import __version__
 from scpg.experiments.chunks import INLINE, run_chunks
 from scpg.robot.config import CONDITIONS, DEFAULT_VALUES, WalkConfig
@@ -39,6 +50,11 @@ QUALITY_KEYS = ("cost_of_transport", "slip_fraction", "stall_time_s", "heading_d
 #: The closed loop's CPG frequency "follows" the condition when its per-value means span at least this, Hz
 #: (two bursts in the network time of a 20 s quadruped walk) with a positive slope on the foot force.
 FOLLOWS_MIN_RANGE_HZ = 0.3
+#: The closed loop beats the open loop on a measure when the difference of the means exceeds this many of
+#: the larger of the two seed-to-seed sds (1: the difference is bigger than either mode's own spread) and
+#: :data:`BEATS_MIN_RELATIVE` of the open loop's value (so one seed, with no spread, needs 5 %).
+BEATS_MARGIN_SD = 1.0
+BEATS_MIN_RELATIVE = 0.05
 
 
 def walk_row(task: tuple[WalkConfig, str, float, str]) -> dict:
@@ -78,7 +94,9 @@ def study_fingerprint(base: WalkConfig, condition: str, values, seeds) -> str:
 def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "payload",
                 values: Sequence[float] | None = None, seeds: Sequence[int] = (1, 2, 3),
                 duration_s: float = 20.0, progress: bool = False, scheduler: str = INLINE,
-                workers: int | None = None, sensor_feet: tuple[str, ...] | None = None) -> dict:
+                workers: int | None = None, sensor_feet: tuple[str, ...] | None = None,
+                sensor_gain: float = 1.0, sensor_offset_v: float = 0.0,
+                open_voltages: Sequence[float] | None = None) -> dict:
     """Run the study (resuming from ``out``) and write its table, figure and report; return the report.
 
     ``values`` of the condition default to :data:`~scpg.robot.config.DEFAULT_VALUES`.
@@ -90,8 +108,12 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
     values = DEFAULT_VALUES[condition] if values is None else tuple(values)
     field, unit = CONDITIONS[condition]
     out = Path(out)
-    base = WalkConfig(model=model, duration_s=duration_s, sensor_feet=sensor_feet)
-    fingerprint = study_fingerprint(base, condition, values, seeds)
+    base = WalkConfig(model=model, duration_s=duration_s, sensor_feet=sensor_feet, sensor_gain=sensor_gain,
+                      sensor_offset_v=sensor_offset_v)
+    for v in open_voltages or ():
+        check_voltage(v, "open_voltages")
+    sweep = tuple(float(v) for v in (open_voltages or ()))
+    fingerprint = study_fingerprint(base, condition, values, seeds)   # a sweep can be added to a finished study
     plan = [(v, s) for v in values for s in seeds]
 
     def tasks(mode: str, **extra) -> list:
@@ -103,6 +125,11 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
     v_open = round(float(np.mean(nominal)), 4)
     rows += run_chunks("robot-adapt", fingerprint, tasks("open", open_loop_voltage_v=v_open), out, scheduler,
                        workers, progress)
+    for v in sweep:
+        rows += run_chunks("robot-adapt", fingerprint,
+                           [(f"sweep_{k}", fn, (cfg, c, val, "sweep"))
+                            for k, fn, (cfg, c, val, _) in tasks(f"{v:g}V", open_loop_voltage_v=v)],
+                           out, scheduler, workers, progress)
     with open(out / "adapt.csv", "w", newline="") as fh:
         extra = [k for k in rows[0] if k not in ROW_KEYS]
         w = csv.DictWriter(fh, fieldnames=list(ROW_KEYS) + extra)
@@ -110,7 +137,8 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
         w.writerows(rows)
     report = {"model": model, "condition": condition, "unit": unit, "values": list(values), "seeds": list(seeds),
               "duration_s": duration_s, "sensor_feet": list(sensor_feet) if sensor_feet else "all",
-              "open_loop_voltage_v": v_open, "modes": {}}
+              "open_loop_voltage_v": v_open, "sensor_conditioning": {"gain": sensor_gain, "offset_v": sensor_offset_v},
+              "modes": {}}
     for mode in ("closed", "open"):
         sel = [r for r in rows if r["mode"] == mode]
         force = np.array([r["mean_total_foot_force_n"] for r in sel])
@@ -128,6 +156,8 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
                               "voltage_v": float(np.mean([r["mean_voltage_v"] for r in g])),
                               "cpg_frequency_hz": float(np.nanmean(f)), "cpg_frequency_sd_hz": float(np.nanstd(f)),
                               "mean_speed_m_s": float(np.mean([r["mean_speed_m_s"] for r in g])),
+                              "mean_speed_sd_m_s": float(np.std([r["mean_speed_m_s"] for r in g])),
+                              "cost_of_transport_sd": _sd(g, "cost_of_transport"),
                               "falls": int(sum(r["falls"] for r in g)),
                               "min_duty_factor": _mean(g, "min_duty_factor"),
                               "min_clearance_m": _mean(g, "min_clearance_m"),
@@ -139,6 +169,8 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
         change = max(float(np.nanmax(f) - np.nanmin(f)) for f in by_seed.values())
         report["modes"][mode] = {"slope_hz_per_n": slope, "max_change_within_seed_hz": change,
                                  "per_value": per_value}
+    if sweep:
+        report["sweep"] = _sweep(rows, values, sweep, report)
     report["verdict"] = _verdict(report)
     (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     (out / "table.md").write_text(_table(report))
@@ -151,23 +183,85 @@ def _mean(rows: list[dict], key: str) -> float | None:
     return float(np.mean(x)) if x else None
 
 
+def _sd(rows: list[dict], key: str) -> float | None:
+    x = [r[key] for r in rows if r.get(key) is not None]
+    return float(np.std(x)) if x else None
+
+
+def _sweep(rows: list[dict], values, voltages, report: dict) -> dict:
+    """Per value: speed, cost of transport and CPG frequency at each fixed voltage, the best voltage for
+    speed, and the closed loop beside it."""
+    per_value = []
+    for i, v in enumerate(values):
+        at = {}
+        for volt in voltages:
+            g = [r for r in rows if r["mode"] == "sweep" and r["value"] == v and r["open_loop_voltage_v"] == volt]
+            at[f"{volt:g}"] = {"mean_speed_m_s": float(np.mean([r["mean_speed_m_s"] for r in g])),
+                               "cost_of_transport": _mean(g, "cost_of_transport"),
+                               "cpg_frequency_hz": _mean(g, "cpg_frequency_hz")}
+        best = max(at, key=lambda k: at[k]["mean_speed_m_s"])
+        closed = report["modes"]["closed"]["per_value"][i]
+        per_value.append({"value": v, "voltages": at, "fastest_voltage_v": float(best),
+                          "fastest_speed_m_s": at[best]["mean_speed_m_s"],
+                          "closed_speed_m_s": closed["mean_speed_m_s"],
+                          "closed_over_fastest": closed["mean_speed_m_s"] / at[best]["mean_speed_m_s"]
+                          if at[best]["mean_speed_m_s"] > 0 else None})
+    # the one fixed voltage whose slowest value is fastest: what an open loop could do at best over the range
+    worst = {f"{volt:g}": min(p["voltages"][f"{volt:g}"]["mean_speed_m_s"] for p in per_value) for volt in voltages}
+    robust = max(worst, key=worst.get)
+    return {"voltages": list(voltages), "per_value": per_value,
+            "best_single_voltage_v": float(robust), "best_single_voltage_slowest_m_s": worst[robust],
+            "closed_slowest_m_s": min(p["closed_speed_m_s"] for p in per_value)}
+
+
+def _beats(c: float | None, o: float | None, c_sd: float | None, o_sd: float | None, higher_is_better: bool) -> bool:
+    if c is None or o is None:
+        return False
+    margin = max(BEATS_MARGIN_SD * max(c_sd or 0.0, o_sd or 0.0), BEATS_MIN_RELATIVE * abs(o))
+    return bool((c - o if higher_is_better else o - c) > margin)
+
+
 def _verdict(report: dict) -> dict:
-    """What the study shows: does the closed loop's frequency follow the foot force, and is it faster than open?"""
+    """What the study shows: does the closed loop's frequency follow the foot force, is it faster than open,
+    and where does it beat the open loop (speed, cost of transport) by more than the seeds' spread?"""
     closed, open_ = report["modes"]["closed"], report["modes"]["open"]
     f = [p["cpg_frequency_hz"] for p in closed["per_value"]]
     follows = bool(closed["slope_hz_per_n"] is not None and closed["slope_hz_per_n"] > 0
                    and np.nanmax(f) - np.nanmin(f) >= FOLLOWS_MIN_RANGE_HZ)
-    faster = [c["mean_speed_m_s"] > o["mean_speed_m_s"] for c, o in zip(closed["per_value"], open_["per_value"])]
+    pairs = list(zip(closed["per_value"], open_["per_value"]))
+    faster = [c["mean_speed_m_s"] > o["mean_speed_m_s"] for c, o in pairs]
+    beats_speed = [c["value"] for c, o in pairs if _beats(c["mean_speed_m_s"], o["mean_speed_m_s"],
+                                                          c.get("mean_speed_sd_m_s"), o.get("mean_speed_sd_m_s"), True)]
+    beats_cot = [c["value"] for c, o in pairs if _beats(c.get("cost_of_transport"), o.get("cost_of_transport"),
+                                                        c.get("cost_of_transport_sd"), o.get("cost_of_transport_sd"),
+                                                        False)]
+    gain = [c["mean_speed_m_s"] / o["mean_speed_m_s"] - 1.0 for c, o in pairs if o["mean_speed_m_s"] > 0]
     return {"frequency_follows_force": follows, "closed_frequency_range_hz": float(np.nanmax(f) - np.nanmin(f)),
-            "closed_faster_at": int(sum(faster)), "values": len(faster)}
+            "closed_frequency_slope_sign": None if closed["slope_hz_per_n"] is None
+            else int(np.sign(closed["slope_hz_per_n"])),
+            "closed_faster_at": int(sum(faster)), "values": len(faster),
+            "closed_beats_open_speed_at": beats_speed, "closed_beats_open_cot_at": beats_cot,
+            "largest_speed_gain": float(max(gain)) if gain else None,
+            "sensor_helps": bool(beats_speed or beats_cot)}
 
 
 def _title(report: dict) -> str:
     v = report["verdict"]
-    follows = "follows" if v["frequency_follows_force"] else "does not follow"
-    return (f"{report['model']}, {report['condition']}: the closed-loop CPG frequency {follows} the foot force "
-            f"(range {v['closed_frequency_range_hz']:.2f} Hz); closed loop faster than open at "
-            f"{v['closed_faster_at']} of {v['values']} values")
+    if v["frequency_follows_force"]:
+        follows = "follows"
+    elif v.get("closed_frequency_slope_sign") == -1 and v["closed_frequency_range_hz"] >= FOLLOWS_MIN_RANGE_HZ:
+        follows = "falls with"
+    else:
+        follows = "does not follow"
+    title = (f"{report['model']}, {report['condition']}: the closed-loop CPG frequency {follows} the foot force "
+             f"(range {v['closed_frequency_range_hz']:.2f} Hz); closed loop faster than open at "
+             f"{v['closed_faster_at']} of {v['values']} values")
+    if v.get("sensor_helps"):
+        unit = report["unit"]
+        speed = ", ".join(f"{x:g}{unit}" for x in v["closed_beats_open_speed_at"]) or "none"
+        cot = ", ".join(f"{x:g}{unit}" for x in v["closed_beats_open_cot_at"]) or "none"
+        title += f"; it beats the open loop on speed at {speed} and on CoT at {cot}"
+    return title
 
 
 def _table(report: dict) -> str:
@@ -192,6 +286,23 @@ def _table(report: dict) -> str:
     lines.append("")
     lines.append(f"**{_title(report)}.**")
     lines.append("")
+    g = report.get("sensor_conditioning")
+    if g and (g["gain"] != 1.0 or g["offset_v"] != 0.0):
+        lines += [f"Sensor conditioning: Ref's voltage = clip({g['offset_v']:g} V + {g['gain']:g} x FSR, 0, 5 V).", ""]
+    sw = report.get("sweep")
+    if sw:
+        volts = [f"{x:g}" for x in sw["voltages"]]
+        lines += ["Open-loop sweep, speed (m/s) with Ref fixed at each voltage:", "",
+                  f"| {report['condition']}{unit} | " + " | ".join(f"{x} V" for x in volts)
+                  + " | fastest | closed loop | closed / fastest |",
+                  "|---|" + "---|" * (len(volts) + 3)]
+        for p in sw["per_value"]:
+            lines.append(f"| {p['value']:g} | " + " | ".join(f"{p['voltages'][x]['mean_speed_m_s']:.3f}" for x in volts)
+                         + f" | {p['fastest_voltage_v']:g} V | {p['closed_speed_m_s']:.3f} | "
+                         f"{_fmt(p['closed_over_fastest'], '.2f')} |")
+        lines += ["", f"- the one fixed voltage with the fastest slowest value: {sw['best_single_voltage_v']:g} V "
+                  f"(slowest {sw['best_single_voltage_slowest_m_s']:.3f} m/s); the closed loop's slowest: "
+                  f"{sw['closed_slowest_m_s']:.3f} m/s", ""]
     for mode in ("closed", "open"):
         s = report["modes"][mode]["slope_hz_per_n"]
         change = report["modes"][mode]["max_change_within_seed_hz"]
@@ -216,6 +327,13 @@ def _figure(report: dict, rows: list[dict], path: Path) -> None:
         ax[0].errorbar([p["foot_force_n"] for p in pv], [p["cpg_frequency_hz"] for p in pv],
                        yerr=[p["cpg_frequency_sd_hz"] for p in pv], color=colour, marker=marker, label=label)
         ax[1].plot(report["values"], [p["mean_speed_m_s"] for p in pv], color=colour, marker=marker, label=label)
+    sw = report.get("sweep")
+    if sw:
+        cmap = __import__("matplotlib").colormaps["Greys"]
+        for j, volt in enumerate(sw["voltages"]):
+            ax[1].plot(report["values"], [p["voltages"][f"{volt:g}"]["mean_speed_m_s"] for p in sw["per_value"]],
+                       color=cmap(0.3 + 0.6 * j / max(1, len(sw["voltages"]) - 1)), lw=0.8, ls="--",
+                       label=f"open loop at {volt:g} V" if j in (0, len(sw["voltages"]) - 1) else None)
     ax[0].set_xlabel("mean total foot force (N)")
     ax[0].set_ylabel("CPG frequency (Hz, network time)")
     ax[0].legend(fontsize=8)
@@ -223,6 +341,8 @@ def _figure(report: dict, rows: list[dict], path: Path) -> None:
     ax[1].set_xlabel(f"{report['condition']}{unit}")
     ax[1].set_ylabel("mean forward speed (m/s)")
     ax[1].axhline(0, color="k", lw=0.5)
+    if sw:
+        ax[1].legend(fontsize=7)
     fig.suptitle(_title(report), fontsize=9)
     save_figure(fig, path)
 

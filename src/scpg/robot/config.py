@@ -32,6 +32,8 @@ class WalkConfig:
     the robot's), ``speed``, ``turn`` and ``heading_deg`` (held by steering) are the commands at the
     start; ``commands`` changes them during the walk (:func:`scpg.robot.pattern.parse_commands`).
     ``mapping`` (``phase`` or ``drive``; default the robot's) chooses the gait mapping.
+    ``sensor_gain`` and ``sensor_offset_v`` condition the FSR reading before the Ref mapping
+    (:class:`~scpg.robot.fsr.SensorConditioning`; 1 and 0 V: the paper's direct reading).
     """
 
     model: str = "quadruped"
@@ -58,11 +60,20 @@ class WalkConfig:
     heading_deg: float | None = None
     commands: str = ""
     mapping: str | None = None
+    sensor_gain: float = 1.0
+    sensor_offset_v: float = 0.0
+
+    def conditioning(self):
+        """The :class:`~scpg.robot.fsr.SensorConditioning` of ``sensor_gain`` and ``sensor_offset_v``."""
+        from scpg.robot.fsr import SensorConditioning
+
+        return SensorConditioning(self.sensor_gain, self.sensor_offset_v)
 
     def __post_init__(self) -> None:
         from scpg.robot.pattern import ROBOT_GAITS, Command, parse_commands
 
         check_choice("model", self.model, list(ROBOT_NAMES))
+        self.conditioning()
         if self.mapping is not None:
             check_choice("mapping", self.mapping, ["phase", "drive"])
         if self.gait is not None:

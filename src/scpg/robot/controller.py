@@ -24,7 +24,7 @@ from scpg.backends.registry import backends_with, get_backend
 from scpg.errors import ConfigError, check_choice, check_number
 from scpg.model.network import Network
 from scpg.model.presets import paper_network
-from scpg.robot.fsr import FSRModel
+from scpg.robot.fsr import FSRModel, SensorConditioning
 from scpg.results import SimulationResult, SpikeData
 from scpg.robot.gait import GAITS, GaitParameters, Leg, LegGeometry, MotorFilter, joint_targets
 from scpg.robot.pattern import (Command, DriveFilter, GaitBlend, gait_pattern, leg_side)
@@ -95,6 +95,7 @@ class SCPGController:
     network : the description (default: the paper's calibrated network).
     seed : run seed of the network.
     fsr : force-to-voltage model; mapping : voltage-to-Ref-rate map.
+    conditioning : the stage between the FSR reading and the mapping (default: none, the paper's).
     sensor_feet : names of the legs whose FSR voltages are averaged into the one Ref input
         (default: all legs).
     open_loop_voltage_v : if set, the sensor is ignored and Ref is driven at this voltage (V).
@@ -107,7 +108,7 @@ class SCPGController:
     def __init__(self, legs: tuple[Leg, ...], gait: str, gait_parameters: GaitParameters = GaitParameters(),
                  timing: LoopTiming = LoopTiming(), network: Network | None = None, seed: int = 1,
                  fsr: FSRModel = FSRModel(), mapping: SensorMapping = SensorMapping(),
-                 sensor_feet: tuple[str, ...] | None = None, open_loop_voltage_v: float | None = None,
+                 conditioning: SensorConditioning = SensorConditioning(), sensor_feet: tuple[str, ...] | None = None, open_loop_voltage_v: float | None = None,
                  backend: str = "native", guard: LockGuard | None = LockGuard(), keep_spikes: bool = True,
                  drive_tau_s: float = 0.3):
         self.backend = check_choice("backend", backend, streaming_backends())
@@ -121,7 +122,7 @@ class SCPGController:
         self._drive_tau_s = check_number("drive_tau_s", drive_tau_s, low=0.001, high=100.0, unit="s")
         self._drive_target = Command().drives()
         self.network = network or paper_network()
-        self.seed, self.fsr, self.mapping = seed, fsr, mapping
+        self.seed, self.fsr, self.mapping, self.conditioning = seed, fsr, mapping, conditioning
         names = [leg.name for leg in legs]
         feet = tuple(sensor_feet) if sensor_feet else tuple(names)
         for f in feet:
@@ -146,6 +147,7 @@ class SCPGController:
         self.steps_done = 0
         self._next_sample_s = 0.0
         self.voltage_v = 0.0 if self.open_loop_voltage_v is None else self.open_loop_voltage_v
+        self.fsr_voltage_v = 0.0
         self._rate_hz = float(self.mapping.rate_hz(self.voltage_v))
         self._events: list[tuple[np.ndarray, np.ndarray]] = []
         self.blend = GaitBlend(self._pattern, self._leg_names)
@@ -223,7 +225,8 @@ class SCPGController:
         return self._rate_hz
 
     def sense(self, foot_forces_n: np.ndarray) -> float:
-        """The sensor reading (V) for foot forces (N): mean of the FSR voltages of ``sensor_feet``."""
+        """The FSR reading (V) for foot forces (N): mean of the FSR voltages of ``sensor_feet``
+        (before ``conditioning``)."""
         return float(np.mean(self.fsr.voltage_v(np.asarray(foot_forces_n)[self._sensor_index])))
 
     def step(self, foot_forces_n, dt_s: float, voltage_v: float | None = None) -> np.ndarray:
@@ -236,10 +239,11 @@ class SCPGController:
         self.drive.update(dt_s)
         if self.open_loop_voltage_v is None and self.t_s >= self._next_sample_s:
             if voltage_v is None:
-                self.voltage_v = self.sense(foot_forces_n)
+                self.fsr_voltage_v = self.sense(foot_forces_n)
             else:
                 check_voltage(voltage_v)
-                self.voltage_v = float(voltage_v)
+                self.fsr_voltage_v = float(voltage_v)
+            self.voltage_v = self.conditioning.apply(self.fsr_voltage_v)
             self._rate_hz = float(self.mapping.rate_hz(self.voltage_v))
             while self._next_sample_s <= self.t_s:
                 self._next_sample_s += 1.0 / self.timing.sensor_rate_hz
@@ -286,6 +290,7 @@ class SCPGController:
         f = self.motor.frequency_hz()
         swing = self.leg_phase < 1.0 - self.duty_factor
         return {"t_s": self.t_s, "network_t_ms": self.network_t_ms, "voltage_v": float(self.voltage_v),
+                "fsr_voltage_v": float(self.fsr_voltage_v),
                 "ref_rate_hz": self.ref_rate_hz,
                 "drive": {g: float(self.motor.drive(g)[0]) for g in HALF_CENTRE},
                 "phase_rad": {g: float(self.motor.phase_rad(g)) for g in HALF_CENTRE},

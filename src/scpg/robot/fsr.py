@@ -76,3 +76,48 @@ class FSRModel:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+@dataclass(frozen=True)
+class SensorConditioning:
+    """A signal-conditioning stage between the FSR reading and the Ref mapping:
+    ``V_ref = clip(offset_v + gain * V_fsr, 0, supply_v)``.
+
+    The paper feeds the divider's voltage to the mapping directly (``gain = 1``, ``offset_v = 0``,
+    the default). On hardware this is an op-amp stage before the ADC; in software it is applied to
+    every reading, simulated or real. A negative gain makes load *lower* the CPG frequency
+    (docs/robots.md, "Does the sensor help?", measures where that pays).
+
+    Parameters
+    ----------
+    gain : V per V (dimensionless), in [-20, 20].
+    offset_v : V, in [-100, 100].
+    supply_v : the ADC range's top, V (the output is clipped to [0, supply_v]).
+    """
+
+    gain: float = 1.0
+    offset_v: float = 0.0
+    supply_v: float = 5.0
+
+    def __post_init__(self) -> None:
+        check_number("sensor_gain", self.gain, low=-20.0, high=20.0)
+        check_number("sensor_offset_v", self.offset_v, low=-100.0, high=100.0, unit="V")
+        check_number("sensor supply_v", self.supply_v, low=0.1, high=5.0, unit="V")
+
+    @property
+    def is_identity(self) -> bool:
+        return self.gain == 1.0 and self.offset_v == 0.0
+
+    def apply(self, voltage_v: float) -> float:
+        """The conditioned reading (V, in [0, supply_v]) of an FSR reading (V)."""
+        if self.is_identity:
+            return float(voltage_v)
+        return float(min(max(self.offset_v + self.gain * float(voltage_v), 0.0), self.supply_v))
+
+    @classmethod
+    def through(cls, v_low: float, v_high: float, out_low: float, out_high: float) -> "SensorConditioning":
+        """The stage that maps reading ``v_low`` to ``out_low`` and ``v_high`` to ``out_high`` (V)."""
+        if v_high == v_low:
+            raise ConfigError(f"v_high = v_low = {v_low!r} V; allowed: two different readings")
+        gain = (out_high - out_low) / (v_high - v_low)
+        return cls(gain=round(gain, 4), offset_v=round(out_low - gain * v_low, 4))

@@ -66,14 +66,16 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
                          height=config.height, time_scale=config.time_scale, sensor_rate_hz=config.sensor_rate_hz,
                          seed=config.seed, open_loop_voltage_v=config.open_loop_voltage_v, backend=config.backend,
                          sensor_feet=config.sensor_feet, roughness_m=config.roughness_m, terrain_seed=config.seed,
-                         guard=lock_guard(config.lock_guard), gait=config.gait, **options)
+                         guard=lock_guard(config.lock_guard), gait=config.gait, conditioning=config.conditioning(),
+                         **options)
     ctrl = env.controller
     env.set_command(config.speed, config.turn, config.heading_deg)
     schedule = list(parse_commands(config.commands))
     dt = env.dt
     n = max(1, int(round(config.duration_s / dt)))
     n_legs = len(env.robot.legs)
-    tr = {k: np.zeros(n) for k in ("t_s", "x_m", "y_m", "z_m", "voltage_v", "ref_rate_hz", "drive_a", "phase_a_rad")}
+    tr = {k: np.zeros(n) for k in ("t_s", "x_m", "y_m", "z_m", "voltage_v", "fsr_voltage_v", "ref_rate_hz", "drive_a",
+                                   "phase_a_rad")}
     tr["foot_force_n"] = np.zeros((n, n_legs))
     tr["lift_q_rad"] = np.zeros((n, n_legs))
     tr["hip_q_rad"] = np.zeros((n, n_legs))
@@ -112,6 +114,7 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
         tr["t_s"][k] = (k + 1) * dt
         tr["x_m"][k], tr["y_m"][k], tr["z_m"][k] = pos[0] + x_offset - x_start, pos[1], pos[2]
         tr["voltage_v"][k], tr["ref_rate_hz"][k] = s["voltage_v"], s["ref_rate_hz"]
+        tr["fsr_voltage_v"][k] = s["fsr_voltage_v"]
         tr["drive_a"][k], tr["phase_a_rad"][k] = s["drive"][HALF_CENTRE[0]], s["phase_rad"][HALF_CENTRE[0]]
         tr["foot_force_n"][k] = env.foot_forces
         q = env.joint_angles()
@@ -200,6 +203,8 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
         "mean_total_foot_force_n": float(np.mean(w.traces["foot_force_n"][start:].sum(axis=1))),
         "peak_total_foot_force_n": float(np.max(w.traces["foot_force_n"][start:].sum(axis=1))),
         "mean_voltage_v": float(np.mean(w.traces["voltage_v"][start:])),
+        "mean_fsr_voltage_v": float(np.mean(w.traces["fsr_voltage_v"][start:])),
+        "sensor_conditioning": {"gain": cfg.sensor_gain, "offset_v": cfg.sensor_offset_v},
         "mean_ref_rate_hz": float(np.mean(w.traces["ref_rate_hz"][start:])),
         "gait": gait_correlations(w),
         "gait_quality": gait_quality(w.traces, w.leg_names, w.mass_kg, float(w.traces["t_s"][0]), start),
@@ -234,8 +239,15 @@ def plot_walk(w: Walk, path: str | Path, bursts: dict | None = None) -> Path:
         ax[0].plot(t, tr["foot_force_n"][:, i], lw=0.6, label=f"{name} ({w.groups[i]})")
     ax[0].set_ylabel("foot force (N)")
     ax[0].legend(ncol=min(6, len(w.leg_names)), fontsize=7, loc="upper right")
-    ax[1].plot(t, tr["voltage_v"], color="tab:purple", lw=0.8)
-    ax[1].set_ylabel("FSR voltage (V)")
+    if w.config.sensor_gain != 1.0 or w.config.sensor_offset_v != 0.0:
+        ax[1].plot(t, tr["fsr_voltage_v"], color="tab:gray", lw=0.6, label="FSR")
+        ax[1].plot(t, tr["voltage_v"], color="tab:purple", lw=0.8,
+                   label=f"conditioned ({w.config.sensor_offset_v:g} V + {w.config.sensor_gain:g} x FSR)")
+        ax[1].legend(fontsize=7, loc="upper right")
+        ax[1].set_ylabel("sensor (V)")
+    else:
+        ax[1].plot(t, tr["voltage_v"], color="tab:purple", lw=0.8)
+        ax[1].set_ylabel("FSR voltage (V)")
     ax[1].set_ylim(-0.1, 5.1)
     ax[2].plot(t, tr["ref_rate_hz"], color=COLOURS["Ref"], lw=0.8)
     ax[2].set_ylabel("Ref rate (Hz)")
@@ -278,8 +290,8 @@ def write_video(frames: list, path: str | Path, fps: float) -> Path:
 def write_traces(w: Walk, path: str | Path) -> Path:
     """Per-control-step traces as CSV (robot time in s, forces in N, voltage in V, angles in rad)."""
     tr = w.traces
-    cols = {k: tr[k] for k in ("t_s", "x_m", "y_m", "z_m", "yaw_rad", "power_w", "voltage_v", "ref_rate_hz",
-                               "drive_a", "phase_a_rad")}
+    cols = {k: tr[k] for k in ("t_s", "x_m", "y_m", "z_m", "yaw_rad", "power_w", "voltage_v", "fsr_voltage_v",
+                               "ref_rate_hz", "drive_a", "phase_a_rad")}
     for i, name in enumerate(w.leg_names):
         cols[f"force_{name}_n"] = tr["foot_force_n"][:, i]
         cols[f"foot_z_{name}_m"] = tr["foot_xyz_m"][:, i, 2]

@@ -1,0 +1,45 @@
+"""Does the sensor help? On the quadruped under payload, measured with robot-adapt's open-loop sweep.
+
+The Ant's fastest fixed CPG frequency falls with payload (the sweep), while the paper's mapping
+raises the frequency with load: so the paper's closed loop walks slower than the open loop under
+load, and an inverting conditioning stage (load lowers the frequency) makes the closed loop beat it.
+docs/robots.md ("Does the sensor help?") has the 20 s, 5-seed study these 8 s, one-seed walks repeat.
+"""
+
+import pytest
+
+pytest.importorskip("mujoco")
+
+from scpg.robot.adapt import robot_adapt  # noqa: E402
+from scpg.robot.fsr import SensorConditioning  # noqa: E402
+
+#: The stage used in docs/robots.md and `make robot-results`: the closed loop's mean FSR readings at 0 and
+#: 4 kg (0.7210 and 1.7077 V, docs/results/robot/adapt-quadruped-payload/report.json) mapped to 4 V and 0 V.
+INVERTING = SensorConditioning.through(0.72098078803, 1.707692550896, 4.0, 0.0)
+
+
+def test_the_inverting_stage_is_the_one_the_committed_study_uses():
+    assert (INVERTING.gain, INVERTING.offset_v) == (-4.0539, 6.9228)
+
+
+def test_an_inverting_sensor_stage_makes_the_closed_loop_beat_the_open_loop_under_payload(tmp_path):
+    rep = robot_adapt(tmp_path / "inverting", "quadruped", "payload", (0.0, 4.0), (1,), 8.0,
+                      sensor_gain=INVERTING.gain, sensor_offset_v=INVERTING.offset_v, open_voltages=(0.0, 4.0))
+    v = rep["verdict"]
+    closed, open_ = (rep["modes"][m]["per_value"][1] for m in ("closed", "open"))
+    # measured: 0.203 against 0.108 m/s, CoT 8.6 against 17.1
+    assert v["sensor_helps"] and 4.0 in v["closed_beats_open_speed_at"] and 4.0 in v["closed_beats_open_cot_at"]
+    assert closed["mean_speed_m_s"] > 1.5 * open_["mean_speed_m_s"]
+    assert v["closed_frequency_slope_sign"] == -1 and v["closed_frequency_range_hz"] > 1.5   # measured 2.70 Hz
+    sweep = {p["value"]: p for p in rep["sweep"]["per_value"]}
+    assert sweep[0.0]["fastest_voltage_v"] == 4.0 and sweep[4.0]["fastest_voltage_v"] == 0.0   # the reason
+    assert all(p["closed_over_fastest"] > 0.8 for p in sweep.values())                          # measured 0.90, 0.92
+    assert rep["sweep"]["closed_slowest_m_s"] > rep["sweep"]["best_single_voltage_slowest_m_s"]  # 0.203 > 0.187
+    assert "beats the open loop on speed at 4kg" in (tmp_path / "inverting" / "table.md").read_text()
+
+
+def test_with_the_papers_direct_reading_the_closed_loop_is_slower_than_the_open_loop_under_payload(tmp_path):
+    rep = robot_adapt(tmp_path / "paper", "quadruped", "payload", (0.0, 4.0), (1,), 8.0)
+    closed, open_ = (rep["modes"][m]["per_value"][1] for m in ("closed", "open"))
+    assert rep["verdict"]["closed_frequency_slope_sign"] == 1
+    assert closed["mean_speed_m_s"] < open_["mean_speed_m_s"] and not rep["verdict"]["sensor_helps"]

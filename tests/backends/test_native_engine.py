@@ -71,6 +71,14 @@ def test_streaming_in_small_chunks_equals_one_run():
     assert session.t_ms == 1200.0
 
 
+def test_a_scalar_rate_draws_what_a_per_step_rate_draws():
+    # the closed loop passes one float per call (a fast path); the draws and spikes are those of the array path
+    a, b = NativeBackend().open(NET, [4]), NativeBackend().open(NET, [4])
+    for k, rate in ((5, 90.0), (3, 0.0), (7, 171.0), (1, 1000.0)):
+        assert np.array_equal(a.advance(k, rate_hz=rate), b.advance(k, rate_hz=np.full((1, k), rate)))
+    assert a.advance(4, rate_hz=90.0)[0, :, slice(*a.slices["Ref"])].any()
+
+
 def test_streaming_at_per_network_rates_mapped_from_the_sensor_at_the_edge():
     from scpg.sensors.mapping import SensorMapping
 

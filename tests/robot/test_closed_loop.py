@@ -75,6 +75,21 @@ def test_gymnasium_interface_and_residual_action():
     assert base_targets.shape == (12,)
 
 
+@pytest.mark.parametrize("model", ["quadruped", "biped"])
+def test_the_runners_advance_is_step_without_the_gymnasium_outputs(model):
+    # scpg robot steps with advance(): the same physics and controller as step(), bit for bit
+    a, b = make_robot_env(model, seed=2), make_robot_env(model, seed=2)
+    a.reset(seed=5)
+    b.reset(seed=5)
+    for _ in range(150):
+        fallen_a = a.step(None)[4]["scpg"]["fallen"]
+        fallen_b = b.advance()
+        assert fallen_a == fallen_b
+    assert np.array_equal(a.unwrapped.data.qpos, b.unwrapped.data.qpos)
+    assert np.array_equal(a.controller._targets, b.controller._targets)
+    assert a.controller.state() == b.controller.state()
+
+
 def test_conditions_reach_the_physics():
     from scpg.robot.models import make_base_env, nominal_foot_force_n, robot_spec
     import mujoco

@@ -121,6 +121,7 @@ class SCPGController:
         self._geometry = LegGeometry(legs, gait_parameters)
         self._drive_tau_s = check_number("drive_tau_s", drive_tau_s, low=0.001, high=100.0, unit="s")
         self._drive_target = Command().drives()
+        self._groups_of: dict[bytes, tuple[str, ...]] = {}     # leg groups per offsets (every control step asks)
         self.network = network or paper_network()
         self.seed, self.fsr, self.mapping, self.conditioning = seed, fsr, mapping, conditioning
         names = [leg.name for leg in legs]
@@ -170,8 +171,14 @@ class SCPGController:
     def groups(self) -> tuple[str, ...]:
         """Each leg's group: ``A``/``B`` for offsets 0 and 1/2 (the half-centre's two groups), else the offset."""
         offsets, _ = self.blend.at(self.network_t_ms)
-        return tuple({0.0: HALF_CENTRE[0], 0.5: HALF_CENTRE[1]}.get(round(float(o) % 1.0, 6), f"{o % 1.0:.3g}")
-                     for o in offsets)
+        key = offsets.tobytes()
+        if key not in self._groups_of:
+            if len(self._groups_of) > 64:        # a gait switch blends through many offsets: keep it bounded
+                self._groups_of.clear()
+            self._groups_of[key] = tuple({0.0: HALF_CENTRE[0], 0.5: HALF_CENTRE[1]}.get(round(float(o) % 1.0, 6),
+                                                                                        f"{o % 1.0:.3g}")
+                                         for o in offsets)
+        return self._groups_of[key]
 
     def set_gait(self, name: str, transition_ms: float = GAIT_TRANSITION_MS) -> None:
         """Switch to gait ``name``, moving the leg offsets over ``transition_ms`` (network ms; phase mapping)."""
@@ -205,8 +212,9 @@ class SCPGController:
         drives = self.drive.per_leg(self._sides)
         lift = self.drive.lift_scale
         if self.params.mapping == "drive":
-            self.leg_phase = np.array([self.motor.phase_rad(g) / (2.0 * math.pi) for g in self.groups])
-            return joint_targets(self.legs, self.groups, self.params, self.motor, drives, lift)
+            groups = self.groups
+            self.leg_phase = np.array([self.motor.phase_rad(g) / (2.0 * math.pi) for g in groups])
+            return joint_targets(self.legs, groups, self.params, self.motor, drives, lift)
         offsets, _ = self.blend.at(self.network_t_ms)
         targets, self.leg_phase = self._geometry.targets(self.motor.phase, offsets, self.duty_factor, drives, lift)
         return targets

@@ -62,7 +62,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.action_mode = check_choice("action", action, list(ACTION_MODES))
         gym.Wrapper.__init__(self, env)
         self.robot = spec
-        base = env.unwrapped
+        base = self._base = env.unwrapped     # fixed for the wrapper's life; the wrapper chain is walked once
         m = base.model
         controller_options.setdefault("gait_parameters", spec.gait_parameters)
         if controller_options.get("fsr") is None:   # the robot's FSRs, sized for its stance load
@@ -94,7 +94,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     @property
     def dt(self) -> float:
         """Control period, s of robot time."""
-        return float(self.env.unwrapped.dt)
+        return float(self._base.dt)
 
     def _observe(self, obs) -> np.ndarray:
         c = self.controller
@@ -103,9 +103,9 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def pd_control(self, targets: np.ndarray) -> np.ndarray:
         """Motor commands (actuator units) that pull the joints to ``targets`` (rad)."""
-        data = self.env.unwrapped.data
+        data = self._base.data
         torque = self.robot.kp * (targets - data.qpos[self._qadr]) - self.robot.kd * data.qvel[self._vadr]
-        ctrl = np.zeros(self.env.unwrapped.model.nu)
+        ctrl = np.zeros(self._base.model.nu)
         ctrl[self._act] = np.clip(torque / self._gear, self._ctrl_lo, self._ctrl_hi)
         return ctrl
 
@@ -142,7 +142,26 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self.controller.set_gait(name, transition_ms)
 
     def step(self, action=None):
-        base = self.env.unwrapped
+        base = self._base
+        obs, reward, terminated, truncated, info = self.env.step(self.pd_control(self._control(action)))
+        fallen = is_fallen(self.robot, base.data, self._body)
+        info = dict(info)
+        info["scpg"] = {**self.controller.state(), "foot_forces_n": self.foot_forces.tolist(), "fallen": fallen}
+        return self._observe(obs), float(reward), bool(terminated or fallen), truncated, info
+
+    def advance(self, action=None) -> bool:
+        """One control step as :meth:`step` takes it (same physics, same controller), without the
+        Gymnasium observation, reward and wrapper chain: the headless runner's path. Returns whether
+        the robot has fallen (the base environments here never terminate by themselves: the Ant runs
+        with ``terminate_when_unhealthy=False``). Read the controller's :meth:`~SCPGController.state`
+        for the rest."""
+        base = self._base
+        base.do_simulation(self.pd_control(self._control(action)), base.frame_skip)
+        return is_fallen(self.robot, base.data, self._body)
+
+    def _control(self, action) -> np.ndarray:
+        """Read the feet, apply the action, step the controller: the joint targets (rad) of this step."""
+        base = self._base
         self.foot_forces = foot_forces_n(base.model, base.data, self._feet)
         if self.action_mode == "command" and action is not None:
             left, right = np.clip(np.asarray(action, dtype=float), -DRIVE_MAX, DRIVE_MAX)
@@ -153,41 +172,37 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self.action_mode == "residual" and action is not None:
             targets = targets + np.clip(np.asarray(action, dtype=float), -RESIDUAL_RAD, RESIDUAL_RAD)
         self.targets = targets
-        obs, reward, terminated, truncated, info = self.env.step(self.pd_control(targets))
-        fallen = is_fallen(self.robot, base.data, self._body)
-        info = dict(info)
-        info["scpg"] = {**self.controller.state(), "foot_forces_n": self.foot_forces.tolist(), "fallen": fallen}
-        return self._observe(obs), float(reward), bool(terminated or fallen), truncated, info
+        return targets
 
     def joint_angles(self) -> np.ndarray:
         """Measured hip and lift angles (rad), ordered like the targets: ``[hip_0, lift_0, hip_1, ...]``."""
-        return self.env.unwrapped.data.qpos[self._qadr].copy()
+        return self._base.data.qpos[self._qadr].copy()
 
     def body_position(self) -> np.ndarray:
         """The body's position in the world, m."""
-        return self.env.unwrapped.data.xpos[self._body].copy()
+        return self._base.data.xpos[self._body].copy()
 
     def foot_positions(self) -> np.ndarray:
         """World position of every foot, (legs, 3) m: a sphere's centre, a capsule's lower end (the Ant's toes)."""
-        d = self.env.unwrapped.data
+        d = self._base.data
         pos = d.geom_xpos[self._feet].copy()
         axis = d.geom_xmat[self._feet].reshape(-1, 3, 3)[:, :, 2] * self._capsule_half[:, None]
         return np.where((axis[:, 2] > 0)[:, None], pos - axis, pos + axis)
 
     def body_yaw(self) -> float:
         """The body's heading about the world z axis, rad."""
-        r = self.env.unwrapped.data.xmat[self._body]
+        r = self._base.data.xmat[self._body]
         return float(np.arctan2(r[3], r[0]))
 
     def actuator_power(self) -> float:
         """Mechanical power of the leg actuators now, W: sum of |joint torque x joint velocity|."""
-        d = self.env.unwrapped.data
+        d = self._base.data
         return float(np.sum(np.abs(d.qfrc_actuator[self._vadr] * d.qvel[self._vadr])))
 
     @property
     def mass_kg(self) -> float:
         """The robot's total mass (payload included), kg."""
-        return float(np.sum(self.env.unwrapped.model.body_mass))
+        return float(np.sum(self._base.model.body_mass))
 
 
 def make_robot_env(model: str = "quadruped", payload_kg: float = 0.0, friction: float | None = None,

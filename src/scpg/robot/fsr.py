@@ -54,8 +54,8 @@ class FSRModel:
         if np.any(bad):
             value = float(f.ravel()[np.argmax(bad.ravel())])
             raise ConfigError(f"foot force = {value!r} N is invalid; allowed: a finite force >= 0 N")
-        with np.errstate(divide="ignore"):
-            r = self.r_at_1n_ohm * np.power(np.maximum(f, 1e-300), -self.exponent)
+        # the floor keeps the power finite (no divide warning) for a force of 0, which the open branch replaces
+        r = self.r_at_1n_ohm * np.power(np.maximum(f, 1e-30), -self.exponent)
         r = np.where(f < self.activation_force_n, self.r_open_ohm, np.minimum(r, self.r_open_ohm))
         return float(r) if r.ndim == 0 else r
 

@@ -108,14 +108,14 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
             if fields_.keys() - {"gait"}:
                 env.steering.apply(fields_)
                 env.set_command()
-        _, _, terminated, _, info = env.step(None)
+        terminated = env.advance()
         pos = env.body_position()
-        s = info["scpg"]
         tr["t_s"][k] = (k + 1) * dt
         tr["x_m"][k], tr["y_m"][k], tr["z_m"][k] = pos[0] + x_offset - x_start, pos[1], pos[2]
-        tr["voltage_v"][k], tr["ref_rate_hz"][k] = s["voltage_v"], s["ref_rate_hz"]
-        tr["fsr_voltage_v"][k] = s["fsr_voltage_v"]
-        tr["drive_a"][k], tr["phase_a_rad"][k] = s["drive"][HALF_CENTRE[0]], s["phase_rad"][HALF_CENTRE[0]]
+        tr["voltage_v"][k], tr["ref_rate_hz"][k] = ctrl.voltage_v, ctrl.ref_rate_hz    # as ctrl.state() has them
+        tr["fsr_voltage_v"][k] = ctrl.fsr_voltage_v
+        tr["drive_a"][k] = ctrl.motor.drive(HALF_CENTRE[0])[0]
+        tr["phase_a_rad"][k] = ctrl.motor.phase_rad(HALF_CENTRE[0])
         tr["foot_force_n"][k] = env.foot_forces
         q = env.joint_angles()
         tr["hip_q_rad"][k], tr["lift_q_rad"][k] = q[0::2], q[1::2]

@@ -46,6 +46,10 @@ class SensorMapping:
 
     def rate_hz(self, voltage_v):
         """Ref rate in Hz for a voltage (scalar or array) in [0, 5] V; raises on NaN or out of range."""
+        if isinstance(voltage_v, float) and V_MIN <= voltage_v <= V_MAX:   # the control loop's case, per step
+            if self.kind is MappingKind.PAPER_EQ4:
+                return max(0.0, (280.0 * voltage_v - 950.0) / 3.0)
+            return self.rate_at_0v_hz + (voltage_v - V_MIN) / (V_MAX - V_MIN) * (self.rate_at_5v_hz - self.rate_at_0v_hz)
         v = np.asarray(voltage_v, dtype=float)
         check_voltage(v)
         if self.kind is MappingKind.PAPER_EQ4:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Sequence
 
 import numpy as np
@@ -53,9 +54,17 @@ class CompiledBatch:
     compact_targets: np.ndarray   # the targets as uint16 where the cells fit (half the memory traffic)
 
     def __getattr__(self, name):  # the lowering's fields: slices, indptr, targets, seg_ptr, ...
-        if name == "lowered":
+        if name in ("lowered", "kernel_arrays"):
             raise AttributeError(name)
         return getattr(self.lowered, name)
+
+    @cached_property
+    def kernel_arrays(self) -> tuple:
+        """The compiled kernel's read-only arguments, in its order (built once: a streaming loop calls it
+        every control step)."""
+        return (self.seg_ptr, self.seg_start, self.seg_stop, self.seg_receptor, self.seg_delay, self.seg_weight,
+                self.compact_targets, self.magnitudes, self.v_rest, self.v_reset, self.v_thresh, self.p22,
+                self.p21_e, self.p21_i, self.drive, self.decay_e, self.decay_i, self.refrac_steps)
 
 
 def compile_lowered(low: LoweredNetwork) -> CompiledBatch:

@@ -111,14 +111,20 @@ class NativeSession:
         return [(steps[b, :counts[b]].astype(np.int64), cells[b, :counts[b]].copy()) for b in range(self.n_networks)]
 
     def _advance(self, n_steps: int, rate_hz=None, events: bool = False):
-        rates = chunk_rates_hz(self.n_networks, n_steps, rate_hz)
-        n_steps = rates.shape[1]
-        p = bernoulli_probability(rates, self.dt)
         n_src = self.batch.n_sources
-        src = np.zeros((self.n_networks, n_steps, n_src), dtype=np.uint8)
-        if n_src:
+        p_one = self._scalar_probability(n_steps, rate_hz)
+        if p_one is not None:          # a closed loop's call: one rate for every step; the same draws, less work
+            src = np.empty((self.n_networks, n_steps, n_src), dtype=np.uint8)
             for b, rng in enumerate(self._rngs):
-                src[b] = draw_source_block(rng, p[b], n_src)
+                np.less(rng.random((n_steps, n_src)), p_one, out=src[b], casting="unsafe")
+        else:
+            rates = chunk_rates_hz(self.n_networks, n_steps, rate_hz)
+            n_steps = rates.shape[1]
+            p = bernoulli_probability(rates, self.dt)
+            src = np.zeros((self.n_networks, n_steps, n_src), dtype=np.uint8)
+            if n_src:
+                for b, rng in enumerate(self._rngs):
+                    src[b] = draw_source_block(rng, p[b], n_src)
         lists = self._event_buffers(n_steps) if events and self.kernel_name == "numba" else None
         if lists is not None:     # the lists are the record: the dense chunk is a scratch buffer, never read
             self._kernel(self.batch, self.state, src, self._scratch[:, :n_steps], lists)
@@ -127,6 +133,15 @@ class NativeSession:
         self._kernel(self.batch, self.state, src, out[:, :, : self.batch.n_cells])
         out[:, :, self.batch.n_cells:] = src
         return out, None
+
+    def _scalar_probability(self, n_steps, rate_hz) -> float | None:
+        """The per-step spike probability of a plain scalar rate (Hz) in range with a whole ``n_steps``, else
+        ``None`` (the general path then checks and refuses what it must)."""
+        if (type(n_steps) is not int or not 1 <= n_steps <= 10**8 or type(rate_hz) not in (float, int)
+                or not self.batch.n_sources):
+            return None
+        p = rate_hz * self.dt * 1e-3
+        return p if 0.0 <= p <= 1.0 else None
 
     #: Largest event buffers a session keeps (bytes), beyond which the dense chunk is read instead.
     EVENT_BUFFER_LIMIT = 512 * 2**20

@@ -231,10 +231,7 @@ def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.nd
         b = batch.n_networks
         events = (np.zeros((b, 0), np.int32), np.zeros((b, 0), np.int32), np.zeros(b, np.int64))
     args = (state.step, out.shape[1], state.v, state.i_e, state.i_i, state.refrac, state.ring_e,
-            state.ring_i, source_spikes, out, *events, batch.seg_ptr, batch.seg_start, batch.seg_stop,
-            batch.seg_receptor, batch.seg_delay, batch.seg_weight, batch.compact_targets, batch.magnitudes,
-            batch.v_rest, batch.v_reset, batch.v_thresh, batch.p22, batch.p21_e, batch.p21_i,
-            batch.drive, batch.decay_e, batch.decay_i, batch.refrac_steps)
+            state.ring_i, source_spikes, out, *events, *batch.kernel_arrays)
     if batch.n_networks == 1:
         _advance_one(0, *args)  # no thread pool for a single network (lower latency when streaming)
     elif parallel:

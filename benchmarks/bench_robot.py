@@ -2,10 +2,12 @@
 
 For every robot (no video), ``--repeats`` walks of ``--seconds`` of robot time under
 the closed-loop sCPG on the built-in engine, timed around the control loop only
-(environment and network built beforehand). Reported: the real-time factor
-(robot seconds per wall second, median) and, for the same control-step pattern,
-the share of the loop spent in the network (the session's ``advance`` calls) and
-in the physics (the wrapped Gymnasium ``step``).
+(environment and network built beforehand), two ways: through the Gymnasium API
+(``env.step``: observation, reward and the wrapper chain) and through the runner's
+``env.advance`` (what ``scpg robot`` steps with: the same physics and controller).
+Reported: the real-time factor (robot seconds per wall second, median) and, for the
+runner's path, the share of the loop spent in the network (the session's ``advance``
+calls) and in the physics (MuJoCo's ``do_simulation``).
 
 The peer is Brian 2 (runtime, numpy target) in the same loop: ``scpg.backends.brian``'s
 streaming session runs one ``Network.run`` per control step, with exactly the same
@@ -34,8 +36,9 @@ from scpg.robot.specs import ROBOTS  # noqa: E402
 from scpg.robot.run import WalkConfig, walk  # noqa: E402
 
 
-def timed_parts(model: str, seconds: float, backend: str = "native") -> dict:
-    """One walk with the session's advance and the wrapped env's step timed separately."""
+def timed_parts(model: str, seconds: float, backend: str = "native", path: str = "advance") -> dict:
+    """One walk (``path``: ``step``, the Gymnasium API, or ``advance``, the runner's) with the network and
+    the physics timed separately."""
     from scpg.robot.env import make_robot_env
 
     env = make_robot_env(model, seed=1, backend=backend)
@@ -54,11 +57,16 @@ def timed_parts(model: str, seconds: float, backend: str = "native") -> dict:
         return wrapped
 
     session.advance = clock("network", session.advance)
-    env.env.step = clock("physics", env.env.step)
+    base = env.unwrapped
+    if path == "step":
+        env.env.step = clock("physics", env.env.step)
+    else:
+        base.do_simulation = clock("physics", base.do_simulation)
+    step = env.step if path == "step" else env.advance
     n = int(round(seconds / env.dt))
     t0 = time.perf_counter()
     for _ in range(n):
-        env.step(None)
+        step(None)
     wall = time.perf_counter() - t0
     return {"rtf": seconds / wall, "network": spent["network"] / wall, "physics": spent["physics"] / wall,
             "x": float(env.body_position()[0])}
@@ -75,19 +83,25 @@ def main() -> None:
     lines = ["# Closed-loop speed", "", f"Machine: {machine()}.", "",
              f"`python benchmarks/bench_robot.py --repeats {args.repeats} --seconds {args.seconds:g} "
              f"--peer-seconds {args.peer_seconds:g}`; medians of {args.repeats} walks, interleaved by robot.", "",
-             "| robot | control period (ms) | real-time factor, median (min–max) | network share | physics share |",
-             "|---|---|---|---|---|"]
+             "| robot | control period (ms) | real-time factor, runner (`advance`), median (min–max) "
+             "| network share | physics share | real-time factor, Gymnasium `step`, median |",
+             "|---|---|---|---|---|---|"]
     parts = {m: [] for m in ROBOTS}
+    gym_parts = {m: [] for m in ROBOTS}
     for _ in range(args.repeats):
         for model in ROBOTS:
             parts[model].append(timed_parts(model, args.seconds))
+            gym_parts[model].append(timed_parts(model, args.seconds, path="step"))
     for model, runs in parts.items():
         rtf = [r["rtf"] for r in runs]
         row = (f"| {model} | {ROBOTS[model].control_dt_s * 1000:g} | {statistics.median(rtf):.1f}× "
                f"({min(rtf):.1f}–{max(rtf):.1f}) | {100 * statistics.median(r['network'] for r in runs):.0f} % | "
-               f"{100 * statistics.median(r['physics'] for r in runs):.0f} % |")
+               f"{100 * statistics.median(r['physics'] for r in runs):.0f} % | "
+               f"{statistics.median(r['rtf'] for r in gym_parts[model]):.1f}× |")
         print(row, flush=True)
         lines.append(row)
+    lines += ["", "Targets: at least 20× real time headless for every robot (issue 12); at least 60× for the "
+              "quadruped (issue 16)."]
 
     native, brian, same = [], [], []
     for _ in range(max(1, min(args.repeats, 3))):

@@ -43,3 +43,20 @@ def test_with_the_papers_direct_reading_the_closed_loop_is_slower_than_the_open_
     closed, open_ = (rep["modes"][m]["per_value"][1] for m in ("closed", "open"))
     assert rep["verdict"]["closed_frequency_slope_sign"] == 1
     assert closed["mean_speed_m_s"] < open_["mean_speed_m_s"] and not rep["verdict"]["sensor_helps"]
+
+
+def test_only_a_forward_walk_can_beat_on_speed_and_a_margin_is_required():
+    from scpg.robot.adapt import _verdict
+
+    def pv(value, speed, sd=0.0, cot=None):
+        return {"value": value, "cpg_frequency_hz": 10.0, "mean_speed_m_s": speed, "mean_speed_sd_m_s": sd,
+                "cost_of_transport": cot, "cost_of_transport_sd": 0.0}
+
+    report = {"modes": {"closed": {"slope_hz_per_n": 0.0, "per_value": [pv(0, -0.05), pv(1, 0.30, 0.01, 9.0),
+                                                                       pv(2, 0.20, 0.05), pv(3, 0.104)]},
+                        "open": {"slope_hz_per_n": 0.0, "per_value": [pv(0, -0.14), pv(1, 0.20, 0.01, 17.0),
+                                                                     pv(2, 0.17, 0.01), pv(3, 0.100)]}}}
+    v = _verdict(report)
+    # 0: circling less is not walking faster; 2: within the closed loop's own sd; 3: within 5 %
+    assert v["closed_beats_open_speed_at"] == [1] and v["closed_beats_open_cot_at"] == [1]
+    assert v["closed_faster_at"] == 3 and v["sensor_helps"]    # faster means forward too

@@ -20,9 +20,9 @@ with Ref fixed at each of those voltages, at every value and seed, so the report
 fixed frequency is best at each value and how the closed loop compares with it
 (``report["sweep"]``).
 
-The verdict says where the closed loop *beats* the open loop: faster, or a lower cost of
-transport, by more than the larger of the two modes' seed-to-seed sds (:data:`BEATS_MARGIN_SD`)
-and by at least 5 % (:data:`BEATS_MIN_RELATIVE`).
+The verdict says where the closed loop *beats* the open loop: faster (walking forward), or a
+lower cost of transport, by more than the larger of the two modes' seed-to-seed sds
+(:data:`BEATS_MARGIN_SD`) and by at least 5 % (:data:`BEATS_MIN_RELATIVE`).
 """
 
 from __future__ import annotations
@@ -229,9 +229,10 @@ def _verdict(report: dict) -> dict:
     follows = bool(closed["slope_hz_per_n"] is not None and closed["slope_hz_per_n"] > 0
                    and np.nanmax(f) - np.nanmin(f) >= FOLLOWS_MIN_RANGE_HZ)
     pairs = list(zip(closed["per_value"], open_["per_value"]))
-    faster = [c["mean_speed_m_s"] > o["mean_speed_m_s"] for c, o in pairs]
-    beats_speed = [c["value"] for c, o in pairs if _beats(c["mean_speed_m_s"], o["mean_speed_m_s"],
-                                                          c.get("mean_speed_sd_m_s"), o.get("mean_speed_sd_m_s"), True)]
+    faster = [c["mean_speed_m_s"] > max(o["mean_speed_m_s"], 0.0) for c, o in pairs]   # forward, and faster
+    # on speed only a robot that walks forward (> 0 along +x) can beat: less negative is circling or sliding back
+    beats_speed = [c["value"] for c, o in pairs if c["mean_speed_m_s"] > 0 and _beats(
+        c["mean_speed_m_s"], o["mean_speed_m_s"], c.get("mean_speed_sd_m_s"), o.get("mean_speed_sd_m_s"), True)]
     beats_cot = [c["value"] for c, o in pairs if _beats(c.get("cost_of_transport"), o.get("cost_of_transport"),
                                                         c.get("cost_of_transport_sd"), o.get("cost_of_transport_sd"),
                                                         False)]

@@ -235,7 +235,8 @@ class SCPGController:
     def sense(self, foot_forces_n: np.ndarray) -> float:
         """The FSR reading (V) for foot forces (N): mean of the FSR voltages of ``sensor_feet``
         (before ``conditioning``)."""
-        return float(np.mean(self.fsr.voltage_v(np.asarray(foot_forces_n)[self._sensor_index])))
+        v = self.fsr.voltage_v(np.asarray(foot_forces_n)[self._sensor_index])
+        return float(np.add.reduce(v) / v.size)      # np.mean's arithmetic, without its per-call overhead
 
     def step(self, foot_forces_n, dt_s: float, voltage_v: float | None = None) -> np.ndarray:
         """Advance by ``dt_s`` robot seconds and return the joint targets (rad), ``[hip_0, lift_0, ...]``.

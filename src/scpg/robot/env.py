@@ -106,7 +106,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         data = self._base.data
         torque = self.robot.kp * (targets - data.qpos[self._qadr]) - self.robot.kd * data.qvel[self._vadr]
         ctrl = np.zeros(self._base.model.nu)
-        ctrl[self._act] = np.clip(torque / self._gear, self._ctrl_lo, self._ctrl_hi)
+        ctrl[self._act] = np.minimum(np.maximum(torque / self._gear, self._ctrl_lo), self._ctrl_hi)   # a clip
         return ctrl
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

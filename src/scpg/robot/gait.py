@@ -140,18 +140,20 @@ class MotorFilter:
 
     def update(self, count_a: np.ndarray, count_b: np.ndarray) -> None:
         """Advance by one network step per entry of the spike counts of A and of B."""
-        p = self.params
-        for ca, cb in zip(np.asarray(count_a, dtype=float), np.asarray(count_b, dtype=float)):
+        # the same arithmetic as one attribute update per line, on locals (a control step runs it per network step)
+        floor, k_motor, k_hip, switch = self.params.rate_floor_hz, self.k_motor, self.k_hip, self.switch
+        den_a, den_b = self.n_a * self.dt_ms * 1e-3, self.n_b * self.dt_ms * 1e-3
+        m_a, m_b, v = self.m_a, self.m_b, self.v
+        for ca, cb in zip(np.asarray(count_a, dtype=float).tolist(), np.asarray(count_b, dtype=float).tolist()):
             self.t_ms += self.dt_ms
-            ra = ca / (self.n_a * self.dt_ms * 1e-3)
-            rb = cb / (self.n_b * self.dt_ms * 1e-3)
-            self.m_a += self.k_motor * (ra - self.m_a)
-            self.m_b += self.k_motor * (rb - self.m_b)
-            self.u = (self.m_a - self.m_b) / (self.m_a + self.m_b + p.rate_floor_hz)
-            self.v += self.k_hip * (self.u - self.v)
-            if self.u > self.switch and self._side != 1:
+            m_a += k_motor * (ca / den_a - m_a)
+            m_b += k_motor * (cb / den_b - m_b)
+            u = (m_a - m_b) / (m_a + m_b + floor)
+            v += k_hip * (u - v)
+            self.m_a, self.m_b, self.u, self.v = m_a, m_b, u, v
+            if u > switch and self._side != 1:
                 self._onset(1)
-            elif self.u < -self.switch and self._side != -1:
+            elif u < -switch and self._side != -1:
                 self._onset(-1)
             self._advance_phase()
 

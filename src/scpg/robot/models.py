@@ -185,6 +185,7 @@ def foot_forces_n(model, data, feet: np.ndarray) -> np.ndarray:
     out = np.zeros(len(feet))
     wrench = np.zeros(6)   # mj_contactForce writes the contact-frame wrench here, normal force first
     world = model.geom_bodyid
+    index = {int(g): k for k, g in enumerate(feet)}
     for i in range(data.ncon):
         c = data.contact[i]
         g1, g2 = c.geom1, c.geom2
@@ -194,10 +195,10 @@ def foot_forces_n(model, data, feet: np.ndarray) -> np.ndarray:
             other = g1
         else:
             continue
-        hit = np.nonzero(feet == other)[0]
-        if hit.size:
+        k = index.get(int(other))
+        if k is not None:
             mujoco.mj_contactForce(model, data, i, wrench)
-            out[hit[0]] += abs(wrench[0])
+            out[k] += abs(wrench[0])
     return out
 
 

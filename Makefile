@@ -35,7 +35,7 @@ calibrate: $(STAMP)
 	$(PY) -m scpg calibrate --out src/scpg/model/calibration/paper.json --work out/calibration.work \
 	  --report docs/results/calibration
 
-# The closed-loop results in docs/results/robot (docs/robots.md), about 6 minutes on 2 cores.
+# The closed-loop results in docs/results/robot (docs/robots.md), about 12 minutes on 2 cores.
 ROBOT_OUT := docs/results/robot
 ADAPT     := $(PY) -m scpg robot-adapt --seeds 5 --duration-s 20 --no-progress
 SWEEP     := --open-voltages 0,1,2,3,4,5

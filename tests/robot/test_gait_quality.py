@@ -25,6 +25,24 @@ def test_a_leg_with_a_known_step_cycle():
     assert q["slip_m"] == pytest.approx(0.0, abs=1e-12)
 
 
+def test_a_chattering_stance_is_one_stance_not_many_zero_height_steps():
+    """The known cycle with the foot's force dipping under the contact force for 1-3 samples twice in
+    every stance (a planted foot that chatters, as the hexapod's do at slow stepping): still 4 steps
+    of 3 cm and a duty factor of 0.6, where an undebounced count gives 12 steps and a 0 cm median."""
+    dt, cycle = 0.01, 100
+    t = np.arange(5 * cycle)
+    phase = t % cycle
+    force = np.where(phase < 60, 10.0, 0.0)
+    force[(phase >= 15) & (phase < 18)] = 0.1       # 30 ms dip
+    force[phase == 40] = 0.0                        # 10 ms dip
+    z = np.where(phase < 60, 0.02, 0.02 + 0.03 * np.sin(np.pi * (phase - 60) / 40))
+    q = leg_quality(force, np.column_stack([np.zeros(len(t)), np.zeros(len(t)), z]), dt)
+    assert q["steps"] == 4 and q["clearance_m"] == pytest.approx(0.03, abs=1e-3)
+    assert q["duty_factor"] == pytest.approx(0.6) and q["stance_s"] == pytest.approx(0.6)
+    force[(phase >= 15) & (phase < 19)] = 0.1       # 40 ms: MIN_SWING_S, an unloading that counts as a swing
+    assert leg_quality(force, np.column_stack([np.zeros(len(t)), np.zeros(len(t)), z]), dt)["steps"] == 9
+
+
 def test_a_sliding_foot_shows_its_slip():
     dt = 0.01
     n = 200

@@ -87,7 +87,10 @@ def study_fingerprint(base: WalkConfig, condition: str, values, seeds) -> str:
     network description the controller runs (so a folder made with another preset is refused, not mixed)."""
     from scpg.model.presets import paper_network
 
-    study = (__version__, asdict(base), condition, tuple(values), tuple(seeds), repr(paper_network()))
+    from scpg.robot.gait_quality import QUALITY_VERSION
+
+    study = (__version__, asdict(base), condition, tuple(values), tuple(seeds), repr(paper_network()),
+             QUALITY_VERSION)
     return hashlib.sha256(repr(study).encode()).hexdigest()[:16]
 
 

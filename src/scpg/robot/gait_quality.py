@@ -1,7 +1,10 @@
 """Gait quality from a walk's traces, as a roboticist reads it: per leg and for the whole robot.
 
 Every function takes per-control-step traces (one row per step, ``dt_s`` apart) and returns
-plain numbers. A foot is *in stance* when its contact force exceeds ``CONTACT_N``.
+plain numbers. A foot is *in stance* when its contact force exceeds ``CONTACT_N``; an unloaded
+spell shorter than ``MIN_SWING_S`` between two loaded ones is a force dip of a foot that stays
+down (chatter), not a step, and counts as stance (a debounce: without it a foot that chatters
+while it slides scores dozens of zero-height "swings" and a median clearance of 0).
 
 Per leg (:func:`leg_quality`):
 
@@ -26,6 +29,11 @@ import numpy as np
 
 #: A foot carries load (stance) above this contact force, N.
 CONTACT_N = 0.5
+#: An unloaded spell shorter than this between two stances is chatter, not a swing, s (the shortest real
+#: swings here last 0.08-0.3 s; force dips of a planted foot last 1-3 control steps of 10 ms).
+MIN_SWING_S = 0.04
+#: Bumped whenever a measure of this module changes, so that a study's rows made before are not mixed in.
+QUALITY_VERSION = 2
 #: Forward speed (m/s) under which the robot counts as stalled, averaged over STALL_WINDOW_S.
 STALL_SPEED_M_S = 0.02
 STALL_WINDOW_S = 0.5
@@ -38,9 +46,19 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
 
 
+def debounced_stance(loaded: np.ndarray, dt_s: float) -> np.ndarray:
+    """``loaded`` (bool per sample) with every unloaded run shorter than :data:`MIN_SWING_S` that lies
+    between two loaded runs set to stance; runs touching the window's edges are left as they are."""
+    stance = np.array(loaded, dtype=bool)
+    for a, b in _runs(~stance):
+        if a > 0 and b < len(stance) and (b - a) * dt_s < MIN_SWING_S:
+            stance[a:b] = True
+    return stance
+
+
 def leg_quality(force_n: np.ndarray, foot_xyz_m: np.ndarray, dt_s: float) -> dict:
     """Duty factor, clearance, slip and phase timing of one leg (see the module docstring)."""
-    stance = np.asarray(force_n) > CONTACT_N
+    stance = debounced_stance(np.asarray(force_n) > CONTACT_N, dt_s)
     xyz = np.asarray(foot_xyz_m, dtype=float)
     step_xy = np.linalg.norm(np.diff(xyz[:, :2], axis=0), axis=1)          # travel between samples
     both = stance[1:] & stance[:-1]                                         # in stance at both ends

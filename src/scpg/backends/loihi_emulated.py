@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scpg.backends.fixed_point import tick_sender
+from scpg.backends.fixed_point import merged_spikes, tick_sender
 from scpg.backends.inputs import RunInputs
 from scpg.backends.registry import LOIHI_EMULATED
 from scpg.backends.replay import ReplayBackend
@@ -44,7 +44,7 @@ from scpg.errors import ConfigError, check_number
 from scpg.jit import HAVE_NUMBA, numba
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.network import Network
-from scpg.results import SimulationResult, SpikeData, Timings
+from scpg.results import SimulationResult, Timings
 from scpg.sensors.schedule import Stimulus
 
 UV_BITS = 24
@@ -296,11 +296,7 @@ class LoihiEmulatedBackend(ReplayBackend):
             lq.refrac_ticks, low.indptr[0] - lo, low.targets[lo:hi].astype(np.int64),
             low.delays[lo:hi].astype(np.int64), low.projection[lo:hi].astype(np.int64), lq.weight_int,
             lq.weight_exp, lq.projection_receptor, out_steps, out_cells)
-        steps = np.concatenate([out_steps[:n_out], src_steps])
-        cells = np.concatenate([out_cells[:n_out], src_cells + n_cells])
-        order = np.lexsort((cells, steps))
-        spikes = SpikeData((steps[order] + 1) * network.dt, cells[order].astype(np.int32), dict(low.slices),
-                           n * network.dt)
+        spikes = merged_spikes(out_steps, out_cells, n_out, src_steps, src_cells, n_cells, low.slices, n, network.dt)
         wall = time.perf_counter() - t0
         info = self.backend_info({"voltage_scale": lq.voltage_scale},
                                  {"weight_exponents": lq.weight_exp.tolist(),

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scpg.backends.fixed_point import tick_sender
+from scpg.backends.fixed_point import merged_spikes, tick_sender
 from scpg.backends.inputs import RunInputs
 from scpg.backends.registry import SPINNAKER_EMULATED
 from scpg.backends.replay import ReplayBackend
@@ -38,7 +38,7 @@ from scpg.jit import HAVE_NUMBA, numba
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network
-from scpg.results import SimulationResult, SpikeData, Timings
+from scpg.results import SimulationResult, Timings
 from scpg.sensors.schedule import Stimulus
 
 FRACTION_BITS = 15
@@ -306,11 +306,7 @@ class SpiNNakerEmulatedBackend(ReplayBackend):
                                      fx.v_thresh, fx.i_offset, fx.r_membrane, fx.exp_tc, fx.decay, fx.init,
                                      fx.refrac_steps, fx.shifts[0], fx.shifts[1], fx.indptr, fx.targets,
                                      fx.receptor, fx.delays, fx.weight_int, out_steps, out_cells)
-        steps = np.concatenate([out_steps[:n_out], src_steps])
-        cells = np.concatenate([out_cells[:n_out], src_cells + n_cells])
-        order = np.lexsort((cells, steps))
-        spikes = SpikeData((steps[order] + 1) * network.dt, cells[order].astype(np.int32), dict(fx.slices),
-                           n * network.dt)
+        spikes = merged_spikes(out_steps, out_cells, n_out, src_steps, src_cells, n_cells, fx.slices, n, network.dt)
         wall = time.perf_counter() - t0
         info = self.backend_info(diagnostics={"ring_buffer_shifts": list(fx.shifts),
                                               "weight_quantisation_error": fx.quantisation_error,

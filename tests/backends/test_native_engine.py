@@ -187,3 +187,56 @@ def test_listed_events_are_the_dense_chunks_spikes_even_for_cells_firing_every_s
                 step, cell = np.nonzero(dense[k])
                 assert np.array_equal(lists[k][0], step) and np.array_equal(lists[k][1], cell)
     assert len(lists[0][0]) > 0.9 * 493 * 100   # the last chunk: the tonic cells fired (nearly) every step
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+@pytest.mark.parametrize("min_density, kinds", [(0.0, {"dense"}), (2.0, {"uniform"}), (None, {"dense", "uniform"})])
+def test_every_synapse_layout_gives_the_reference_kernels_spikes(monkeypatch, min_density, kinds):
+    """Dense runs (masked adds over a span), sparse runs of one weight, and the default mix of both
+    scatter the same additions in the same order as the numpy reference: identical spikes."""
+    from scpg.backends.native import compiled
+    from scpg.backends.native.engine import NativeSession
+
+    if min_density is not None:
+        monkeypatch.setattr(compiled, "DENSE_MIN_DENSITY", min_density)
+    names = {compiled.RUN_DENSE: "dense", compiled.RUN_UNIFORM: "uniform", compiled.RUN_WEIGHTED: "weighted"}
+    session = NativeSession(NET, [2, 3])
+    assert {names[k] for k in np.unique(compiled.synapse_runs(session.batch).kind)} == kinds
+    a = NativeBackend("numba").run(NET, STEPS, 1500, [2, 3])
+    b = NativeBackend("numpy").run(NET, STEPS, 1500, [2, 3])
+    assert same_spikes(a[0], b[0]) and same_spikes(a[1], b[1])
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_per_synapse_weights_and_cells_of_unequal_constants_give_the_reference_kernels_spikes():
+    """Weights that differ synapse by synapse (weighted runs, merged from runs shorter than MIN_RUN) and
+    populations with their own tau_m (one cell block each) against the numpy reference."""
+    from scpg.backends.native import compiled
+    from scpg.backends.native.engine import NativeSession
+    from scpg.model.connectivity import ConnectionList, Connections
+
+    net = NET.with_parameters(("P1",), tau_m=12.0).with_parameters(("P2",), tau_m=25.0)
+    conns = build_connections(net, 5)
+    rng = np.random.default_rng(0)
+    jittered = Connections(net, conns.seed, tuple(
+        ConnectionList(c.projection, c.pre, c.post, c.weight * rng.uniform(0.5, 1.5, len(c)), c.delay)
+        if k % 2 == 0 else c for k, c in enumerate(conns)))
+    session = NativeSession(net, [5], connections=[jittered])
+    kinds = set(np.unique(compiled.synapse_runs(session.batch).kind).tolist())
+    assert compiled.RUN_WEIGHTED in kinds and compiled.RUN_DENSE in kinds
+    blocks = compiled.cell_blocks(session.batch)
+    assert len(blocks.start) - 1 == 3   # A and B (one driven block), P1, P2
+    a = NativeBackend("numba").run(net, STEPS, 1500, [5], connections=[jittered])[0]
+    b = NativeBackend("numpy").run(net, STEPS, 1500, [5], connections=[jittered])[0]
+    assert len(a.spikes.times_ms) > 1000 and same_spikes(a, b)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_population_sizes_that_are_not_multiples_of_eight_give_the_reference_kernels_spikes():
+    """The threshold scan skips unflagged cells eight at a time; the tail cells (here 187 = 23 * 8 + 3)
+    and chunk rows that start off an 8-byte boundary are handled one by one."""
+    net = NET.with_population_size(37, ("A", "B")).with_population_size(13, ("P1",))
+    a = NativeBackend("numba").run(net, STEPS, 1500, [2, 3])
+    b = NativeBackend("numpy").run(net, STEPS, 1500, [2, 3])
+    assert all(len(x.spikes.times_ms) > 300 for x in a)
+    assert same_spikes(a[0], b[0]) and same_spikes(a[1], b[1])

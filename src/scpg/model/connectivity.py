@@ -83,9 +83,10 @@ class Connections:
 
 
 #: Bytes held per synapse while it is drawn and compiled: the connection list (pre, post int32;
-#: weight, delay float64), the draw's int64 positions, and the engine's CSR (int32 target,
-#: float64 magnitude). Measured peak per synapse is below this.
-BYTES_PER_SYNAPSE = 48
+#: weight, delay float64), the draw's int64 positions, the engine's CSR (int32 target,
+#: float64 magnitude) and the compiled kernel's dense-run masks (at most 4 bytes per synapse,
+#: about 1.5 in the presets). Measured peak per synapse is below this.
+BYTES_PER_SYNAPSE = 52
 
 
 def expected_synapses(network: Network) -> float:

@@ -9,6 +9,16 @@ Brian 2's ``exact`` method): with P22 = exp(-h/tau_m), Ps = exp(-h/tau_s),
     I_s(t+h) = I_s Ps + (weights arriving at t+h).
 
 Numbering, synapse order and delays are those of :mod:`scpg.lowering`.
+
+For the compiled kernel two more layouts are derived (same values, same order of
+additions, so the same spikes):
+
+* cell *blocks*: runs of consecutive cells with one parameter set (a population), so the
+  neuron loop reads its constants once per block and streams only the state;
+* synapse *runs*: a segment (one row, receptor and delay) split where the weight changes
+  or the targets stop rising. A run whose targets are dense in the cells they span is
+  scattered as a masked add over that span (``ring[lo + k] += w * mask[k]``, vectorised;
+  adding ``w * 0 = 0.0`` leaves a value unchanged), a sparse one target by target.
 """
 
 from __future__ import annotations
@@ -20,6 +30,7 @@ from typing import Sequence
 
 import numpy as np
 
+from scpg.jit import HAVE_NUMBA, numba
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network
@@ -50,7 +61,6 @@ class CompiledBatch:
     drive: np.ndarray
     decay_e: np.ndarray
     decay_i: np.ndarray
-    seg_weight: np.ndarray        # the segment's one weight (nA), or -1 where its synapses differ
     compact_targets: np.ndarray   # the targets as uint16 where the cells fit (half the memory traffic)
 
     def __getattr__(self, name):  # the lowering's fields: slices, indptr, targets, seg_ptr, ...
@@ -62,9 +72,118 @@ class CompiledBatch:
     def kernel_arrays(self) -> tuple:
         """The compiled kernel's read-only arguments, in its order (built once: a streaming loop calls it
         every control step)."""
-        return (self.seg_ptr, self.seg_start, self.seg_stop, self.seg_receptor, self.seg_delay, self.seg_weight,
-                self.compact_targets, self.magnitudes, self.v_rest, self.v_reset, self.v_thresh, self.p22,
-                self.p21_e, self.p21_i, self.drive, self.decay_e, self.decay_i, self.refrac_steps)
+        runs = synapse_runs(self)
+        blocks = cell_blocks(self)
+        return (self.seg_ptr, self.seg_receptor, self.seg_delay, runs.seg_run_ptr, runs.kind, runs.weight,
+                runs.lo, runs.offset, runs.length, runs.mask, self.compact_targets, self.magnitudes,
+                blocks.start, blocks.parameters, self.v_thresh, self.v_reset, self.refrac_steps)
+
+
+#: Columns of :attr:`CellBlocks.parameters`, in the kernel's order.
+BLOCK_COLUMNS = ("v_rest", "v_reset", "p22", "drive", "p21_e", "p21_i", "decay_e", "decay_i", "v_thresh")
+
+
+@dataclass(frozen=True)
+class CellBlocks:
+    """Runs of consecutive cells that share their integration constants: cells ``start[k]:start[k + 1]``
+    use row ``k`` (the threshold, reset and refractory period stay per cell)."""
+
+    start: np.ndarray            # (n_blocks + 1,) int64
+    parameters: np.ndarray       # (n_blocks, len(BLOCK_COLUMNS)) float64: mV, mV/nA, decay factors
+
+
+def cell_blocks(batch: CompiledBatch) -> CellBlocks:
+    """Split the cells where any column of :data:`BLOCK_COLUMNS` changes."""
+    table = np.stack([getattr(batch, name) for name in BLOCK_COLUMNS], axis=1) if batch.n_cells \
+        else np.zeros((0, len(BLOCK_COLUMNS)))
+    change = np.any(table[1:] != table[:-1], axis=1)
+    first = np.concatenate([[0], 1 + np.nonzero(change)[0]]) if batch.n_cells else np.zeros(0, np.int64)
+    return CellBlocks(start=np.append(first, batch.n_cells).astype(np.int64),
+                      parameters=np.ascontiguousarray(table[first]))
+
+
+#: A run is scattered densely when its synapses are at least this fraction of the cells it spans
+#: (the mask costs one byte per spanned cell: at most 4 per synapse; a masked add per cell is several
+#: times cheaper than a scattered add per synapse).
+DENSE_MIN_DENSITY = 0.25
+#: Runs of one weight shorter than this (synapses) are merged with their short neighbours into a run
+#: that reads each synapse's weight (segments of per-synapse weights).
+MIN_RUN = 8
+#: :attr:`SynapseRuns.kind` values.
+RUN_DENSE, RUN_UNIFORM, RUN_WEIGHTED = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class SynapseRuns:
+    """Each segment's synapses as runs (segment ``g``: runs ``seg_run_ptr[g]:seg_run_ptr[g + 1]``).
+
+    ``RUN_DENSE``: cells ``lo .. lo + length`` get ``weight * mask[offset + k]``; ``RUN_UNIFORM``: synapses
+    ``offset .. offset + length`` get ``weight``; ``RUN_WEIGHTED``: they get their own magnitude.
+    """
+
+    seg_run_ptr: np.ndarray   # (n_segments + 1,) int64
+    kind: np.ndarray          # int8
+    weight: np.ndarray        # nA (magnitude)
+    lo: np.ndarray            # int64: first target cell (dense runs)
+    offset: np.ndarray        # int64: into ``mask`` (dense) or into the synapse arrays
+    length: np.ndarray        # int64: cells spanned (dense) or synapses
+    mask: np.ndarray          # uint8, 1 where a spanned cell is a target
+
+
+def synapse_runs(batch: CompiledBatch) -> SynapseRuns:
+    """Split every segment into runs and choose each run's layout (module docstring)."""
+    tg = batch.targets
+    mags = batch.magnitudes
+    n_syn = len(tg)
+    seg_start = batch.seg_start
+    if not n_syn:
+        z = np.zeros(0, np.int64)
+        return SynapseRuns(np.zeros(len(seg_start) + 1, np.int64), np.zeros(0, np.int8), np.zeros(0), z, z, z,
+                           np.zeros(0, np.uint8))
+    brk = np.ones(n_syn, bool)
+    brk[1:] = (mags[1:] != mags[:-1]) | (tg[1:] <= tg[:-1])
+    brk[seg_start] = True
+    first = np.nonzero(brk)[0]
+    length = np.diff(np.append(first, n_syn))
+    short = length < MIN_RUN
+    # a short run directly after a short run of its own segment joins it (one weighted run)
+    joins = np.zeros(len(first), bool)
+    joins[1:] = short[1:] & short[:-1]
+    joins[np.searchsorted(first, seg_start)] = False
+    keep = ~joins
+    first, short = first[keep], short[keep]
+    length = np.diff(np.append(first, n_syn))
+    last = first + length - 1
+    lo = tg[first].astype(np.int64)
+    span = tg[last].astype(np.int64) + 1 - lo
+    dense = ~short & (length >= DENSE_MIN_DENSITY * span)
+    kind = np.where(short, RUN_WEIGHTED, np.where(dense, RUN_DENSE, RUN_UNIFORM)).astype(np.int8)
+    mask_len = np.where(dense, span, 0)
+    mask_offset = np.concatenate([[0], np.cumsum(mask_len)[:-1]]) if len(first) else np.zeros(0, np.int64)
+    mask = np.zeros(int(mask_len.sum()), np.uint8)
+    _fill_masks(first, length, lo, mask_offset, dense, tg, mask)
+    return SynapseRuns(
+        seg_run_ptr=np.searchsorted(first, np.append(seg_start, n_syn)).astype(np.int64), kind=kind,
+        weight=mags[first].copy(), lo=lo, offset=np.where(dense, mask_offset, first).astype(np.int64),
+        length=np.where(dense, span, length).astype(np.int64), mask=mask)
+
+
+def _fill_masks(first, length, lo, mask_offset, dense, targets, mask):
+    """Set ``mask[mask_offset[r] + target - lo[r]] = 1`` for every synapse of every dense run ``r``."""
+    if HAVE_NUMBA:
+        return _fill_masks_numba(first, length, lo, mask_offset, dense, targets, mask)
+    for r in np.nonzero(dense)[0]:  # pragma: no cover - without numba there is no compiled kernel to use it
+        mask[mask_offset[r] + targets[first[r]:first[r] + length[r]] - lo[r]] = 1
+
+
+if HAVE_NUMBA:
+
+    @numba.njit(cache=True, nogil=True)
+    def _fill_masks_numba(first, length, lo, mask_offset, dense, targets, mask):
+        for r in range(len(first)):
+            if dense[r]:
+                for j in range(first[r], first[r] + length[r]):
+                    mask[mask_offset[r] + targets[j] - lo[r]] = 1
 
 
 def compile_lowered(low: LoweredNetwork) -> CompiledBatch:
@@ -76,25 +195,13 @@ def compile_lowered(low: LoweredNetwork) -> CompiledBatch:
     if not low.n_cells:
         exp = p21 = lambda *a: np.zeros(0)  # noqa: E731 - np.vectorize refuses empty input
     tau_m, cm = q["tau_m"], q["cm"]
-    seg_weight = segment_weights(low)
     compact = low.targets.astype(np.uint16) if low.n_cells < 2**16 else low.targets
     return CompiledBatch(
         lowered=low, v_rest=q["v_rest"], v_reset=q["v_reset"], v_thresh=q["v_thresh"], p22=exp(-h / tau_m),
         p21_e=p21(tau_m, q["tau_syn_E"], cm), p21_i=p21(tau_m, q["tau_syn_I"], cm),
         drive=q["i_offset"] * (tau_m / cm) * (1.0 - exp(-h / tau_m)),
-        decay_e=exp(-h / q["tau_syn_E"]), decay_i=exp(-h / q["tau_syn_I"]), seg_weight=seg_weight,
+        decay_e=exp(-h / q["tau_syn_E"]), decay_i=exp(-h / q["tau_syn_I"]),
         compact_targets=compact)
-
-
-def segment_weights(low: LoweredNetwork) -> np.ndarray:
-    """Per segment: the weight magnitude (nA) all its synapses share, or -1 where they differ."""
-    if not len(low.seg_start):
-        return np.zeros(0)
-    mags = low.magnitudes
-    first = mags[low.seg_start]
-    lo = np.minimum.reduceat(mags, low.seg_start) if len(mags) else first
-    hi = np.maximum.reduceat(mags, low.seg_start) if len(mags) else first
-    return np.where(lo == hi, first, -1.0)
 
 
 def compile_batch(network: Network, connections: Sequence[Connections]) -> CompiledBatch:

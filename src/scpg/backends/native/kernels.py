@@ -14,7 +14,9 @@ schedule groups -> thresholds -> synapses -> resets):
 3. cells with V >= v_thresh spike, are reset, start the refractory countdown,
    and schedule their weights ``delay`` steps ahead; then the Poisson sources do.
 
-``numba`` compiles a loop over cells and synapses (networks in parallel);
+``numba`` compiles a loop over cells and synapses (networks in parallel): the neurons block
+by block of shared constants, the synapses run by run (dense runs as a masked add over the
+cells they span; see :mod:`scpg.backends.native.compiled`), in the same order of additions;
 ``numpy`` is the vectorised reference, one sparse product per receptor and delay.
 """
 
@@ -24,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from scpg.backends.native.compiled import CompiledBatch
+from scpg.backends.native.compiled import RUN_DENSE, RUN_UNIFORM, CompiledBatch
 from scpg.jit import HAVE_NUMBA, numba
 
 
@@ -122,34 +124,38 @@ def _sparse_by_delay(batch: CompiledBatch) -> dict:
 if HAVE_NUMBA:
 
     @numba.njit(cache=True, nogil=True, inline="always")
-    def _push(b, pre, slot, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, seg_weight, targets, magnitudes,
-              ring_e, ring_i):
-        """Schedule cell ``pre``'s weights into their delay slots, one receptor/delay segment at a time.
-
-        A segment whose synapses share one weight (``seg_weight >= 0``, every preset's case) adds that
-        value without reading a weight per synapse; otherwise each synapse's magnitude is read.
-        """
+    def _push(b, pre, slot, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo, run_offset,
+              run_length, mask, targets, magnitudes, ring_e, ring_i):
+        """Schedule cell ``pre``'s weights into their delay slots: per segment (receptor, delay), per run
+        (:class:`~scpg.backends.native.compiled.SynapseRuns`), in synapse order."""
         d_ring = ring_e.shape[1]
         for g in range(seg_ptr[b, pre], seg_ptr[b, pre + 1]):
             dst = slot + seg_delay[g]  # delays < d_ring: one subtraction, no modulo
             if dst >= d_ring:
                 dst -= d_ring
             row = ring_e[b, dst] if seg_receptor[g] == 0 else ring_i[b, dst]
-            w = seg_weight[g]
-            if w >= 0.0:
-                for j in range(seg_start[g], seg_stop[g]):
-                    row[targets[j]] += w
-            else:
-                for j in range(seg_start[g], seg_stop[g]):
-                    row[targets[j]] += magnitudes[j]
+            for r in range(seg_run_ptr[g], seg_run_ptr[g + 1]):
+                w, a, n_k, kind = run_weight[r], run_offset[r], run_length[r], run_kind[r]
+                if kind == RUN_DENSE:      # slices: indices LLVM knows are >= 0, so the loop vectorises
+                    lo = run_lo[r]
+                    cells = row[lo:lo + n_k]
+                    m = mask[a:a + n_k]
+                    for k in range(n_k):
+                        cells[k] += w * m[k]
+                elif kind == RUN_UNIFORM:
+                    for j in range(a, a + n_k):
+                        row[targets[j]] += w
+                else:
+                    for j in range(a, a + n_k):
+                        row[targets[j]] += magnitudes[j]
 
     @numba.njit(cache=True, nogil=True)
     def _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
-                     ev_step, ev_cell, ev_count,
-                     seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, seg_weight, targets, magnitudes,
-                     v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
-                     drive, decay_e, decay_i, refrac_steps):
+                     ev_step, ev_cell, ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight,
+                     run_lo, run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
+                     v_thresh, v_reset, refrac_steps):
         n = v.shape[1]
+        n8 = n - n % 8
         d_ring = ring_e.shape[1]
         n_src = source_spikes.shape[2]
         vb, ieb, iib, rb = v[b], i_e[b], i_i[b], refrac[b]
@@ -159,28 +165,44 @@ if HAVE_NUMBA:
             t = t0 + s
             slot = t % d_ring
             re, ri, ob = ring_e[b, slot], ring_i[b, slot], out[b, s]
-            for k in range(n):   # integrate and update the currents: branch-free selects, vectorised by LLVM
-                v_int = v_rest[k] + (vb[k] - v_rest[k]) * p22[k] + drive[k] + ieb[k] * p21_e[k] - iib[k] * p21_i[k]
-                held = rb[k] > 0
-                vb[k] = v_reset[k] if held else v_int
-                rb[k] -= held
-                x = ieb[k] * decay_e[k] + re[k]
-                ieb[k] = x if x >= FLUSH_NA else 0.0
-                x = iib[k] * decay_i[k] + ri[k]
-                iib[k] = x if x >= FLUSH_NA else 0.0
-                re[k] = 0.0
-                ri[k] = 0.0
-            for k in range(n):   # threshold, reset, push
-                if vb[k] >= v_thresh[k]:
-                    vb[k] = v_reset[k]
-                    rb[k] = refrac_steps[k]
-                    ob[k] = 1
-                    if c < cap:
-                        ev_step[b, c] = s
-                        ev_cell[b, c] = k
-                    c += 1
-                    _push(b, k, slot, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, seg_weight, targets,
-                          magnitudes, ring_e, ring_i)
+            for q in range(block_start.shape[0] - 1):   # integrate, update the currents, flag threshold crossings,
+                lo, hi = block_start[q], block_start[q + 1]   # block by block: constants in registers, slices
+                rest, reset, p22, drive = block_par[q, 0], block_par[q, 1], block_par[q, 2], block_par[q, 3]
+                p21_e, p21_i, decay_e, decay_i = block_par[q, 4], block_par[q, 5], block_par[q, 6], block_par[q, 7]
+                thresh = block_par[q, 8]
+                vv, ie, ii, rr, ee, jj = vb[lo:hi], ieb[lo:hi], iib[lo:hi], rb[lo:hi], re[lo:hi], ri[lo:hi]
+                oo = ob[lo:hi]
+                for k in range(hi - lo):   # branch-free: LLVM vectorises it
+                    v_int = rest + (vv[k] - rest) * p22 + drive + ie[k] * p21_e - ii[k] * p21_i
+                    held = rr[k] > 0
+                    v_new = reset if held else v_int
+                    vv[k] = v_new
+                    rr[k] -= held
+                    oo[k] = v_new >= thresh
+                    x = ie[k] * decay_e + ee[k]
+                    ie[k] = x if x >= FLUSH_NA else 0.0
+                    x = ii[k] * decay_i + jj[k]
+                    ii[k] = x if x >= FLUSH_NA else 0.0
+                ee[:] = 0.0
+                jj[:] = 0.0
+            words = ob[:n8].view(np.uint64)
+            for w8 in range(n8 // 8 + 1):   # reset and push the flagged cells, skipping 8 unflagged at a time
+                if w8 < n8 // 8:
+                    if words[w8] == 0:
+                        continue
+                    first, last = 8 * w8, 8 * w8 + 8
+                else:
+                    first, last = n8, n
+                for k in range(first, last):
+                    if ob[k]:
+                        vb[k] = v_reset[k]
+                        rb[k] = refrac_steps[k]
+                        if c < cap:
+                            ev_step[b, c] = s
+                            ev_cell[b, c] = k
+                        c += 1
+                        _push(b, k, slot, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
+                              run_offset, run_length, mask, targets, magnitudes, ring_e, ring_i)
             src = source_spikes[b, s]
             for k in range(n_src):
                 if src[k]:
@@ -188,32 +210,31 @@ if HAVE_NUMBA:
                         ev_step[b, c] = s
                         ev_cell[b, c] = n + k
                     c += 1
-                    _push(b, n + k, slot, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, seg_weight, targets,
-                          magnitudes, ring_e, ring_i)
+                    _push(b, n + k, slot, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
+                          run_offset, run_length, mask, targets, magnitudes, ring_e, ring_i)
         ev_count[b] = c
 
     @numba.njit(cache=True, parallel=True)
-    def _advance_batch(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
-                       ev_step, ev_cell, ev_count, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, seg_weight, targets, magnitudes,
-                       v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
-                       drive, decay_e, decay_i, refrac_steps):
+    def _advance_batch(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
+                       ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
+                       run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
+                       v_thresh, v_reset, refrac_steps):
         for b in numba.prange(v.shape[0]):
-            _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
-                         ev_step, ev_cell, ev_count, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, seg_weight, targets, magnitudes,
-                         v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
-                         drive, decay_e, decay_i, refrac_steps)
-
+            _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
+                         ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
+                         run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
+                         v_thresh, v_reset, refrac_steps)
 
     @numba.njit(cache=True, nogil=True)
-    def _advance_serial(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
-                        ev_step, ev_cell, ev_count, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, seg_weight, targets, magnitudes,
-                        v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
-                        drive, decay_e, decay_i, refrac_steps):
+    def _advance_serial(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
+                        ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
+                        run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
+                       v_thresh, v_reset, refrac_steps):
         for b in range(v.shape[0]):
-            _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
-                         ev_step, ev_cell, ev_count, seg_ptr, seg_start, seg_stop, seg_receptor, seg_delay, seg_weight, targets, magnitudes,
-                         v_rest, v_reset, v_thresh, p22, p21_e, p21_i,
-                         drive, decay_e, decay_i, refrac_steps)
+            _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
+                         ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
+                         run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
+                         v_thresh, v_reset, refrac_steps)
 
 
 def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.ndarray,

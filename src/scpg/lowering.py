@@ -206,7 +206,7 @@ def stable_counting_sort(keys: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.
 
 if HAVE_NUMBA:
 
-    @numba.njit(cache=True)
+    @numba.njit(cache=True, nogil=True)
     def _counting_sort(keys, n_keys):
         bounds = np.zeros(n_keys + 1, np.int64)
         for k in keys:

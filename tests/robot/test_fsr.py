@@ -70,3 +70,19 @@ def test_sensor_conditioning_is_an_affine_stage_clipped_to_the_adc_range():
         SensorConditioning(gain=50.0)
     with pytest.raises(ConfigError, match="two different readings"):
         SensorConditioning.through(1.0, 1.0, 0.0, 5.0)
+
+
+def test_a_few_feet_read_exactly_what_the_array_formula_gives():
+    """A controller's few feet take an element-by-element path (every control step); it must give the
+    array formula's numbers bit for bit: the same ``np.power`` on the same array, exact arithmetic for the rest."""
+    from scpg.robot.fsr import SMALL
+
+    rng = np.random.default_rng(3)
+    for m in (FSRModel(), FSRModel(exponent=0.7, activation_force_n=0.5), FSRModel().sized_for(20.0)):
+        for n in (1, 2, 4, 6, SMALL):
+            for _ in range(200):
+                f = rng.exponential(5.0, n) * (rng.random(n) > 0.2)   # some unloaded feet
+                r = m.r_at_1n_ohm * np.power(np.maximum(f, 1e-30), -m.exponent)
+                r = np.where(f < m.activation_force_n, m.r_open_ohm, np.minimum(r, m.r_open_ohm))
+                v = m.supply_v * m.r_divider_ohm / (m.r_divider_ohm + r)
+                assert np.array_equal(m.resistance_ohm(f), r) and np.array_equal(m.voltage_v(f), v)

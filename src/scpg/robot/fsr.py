@@ -11,11 +11,19 @@ grows. docs/robots.md gives the reasons for the default values; a robot's FSRs a
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
 from scpg.errors import ConfigError, check_number
+
+#: Arrays of at most this many forces take the element-by-element path (same numbers, less overhead).
+SMALL = 16
+
+
+def _refuse(value: float):
+    raise ConfigError(f"foot force = {value!r} N is invalid; allowed: a finite force >= 0 N")
 
 
 @dataclass(frozen=True)
@@ -50,10 +58,11 @@ class FSRModel:
     def resistance_ohm(self, force_n):
         """FSR resistance (ohm) at a normal force (N, >= 0; scalar or array)."""
         f = np.asarray(force_n, dtype=float)
+        if f.ndim == 1 and f.size <= SMALL:
+            return np.array(self._resistances(f))
         bad = ~np.isfinite(f) | (f < 0)
         if np.any(bad):
-            value = float(f.ravel()[np.argmax(bad.ravel())])
-            raise ConfigError(f"foot force = {value!r} N is invalid; allowed: a finite force >= 0 N")
+            _refuse(float(f.ravel()[np.argmax(bad.ravel())]))
         # the floor keeps the power finite (no divide warning) for a force of 0, which the open branch replaces
         r = self.r_at_1n_ohm * np.power(np.maximum(f, 1e-30), -self.exponent)
         r = np.where(f < self.activation_force_n, self.r_open_ohm, np.minimum(r, self.r_open_ohm))
@@ -61,9 +70,24 @@ class FSRModel:
 
     def voltage_v(self, force_n):
         """Divider output (V, in [0, supply_v]) at a normal force (N)."""
-        r = np.asarray(self.resistance_ohm(force_n))
+        f = np.asarray(force_n, dtype=float)
+        if f.ndim == 1 and f.size <= SMALL:
+            top, rd = self.supply_v * self.r_divider_ohm, self.r_divider_ohm
+            return np.array([top / (rd + r) for r in self._resistances(f)])
+        r = np.asarray(self.resistance_ohm(f))
         v = self.supply_v * self.r_divider_ohm / (self.r_divider_ohm + r)
         return float(v) if v.ndim == 0 else v
+
+    def _resistances(self, f: np.ndarray) -> list[float]:
+        """The array path's numbers for a few forces (a controller's feet, every control step), element by
+        element: the same ``np.power`` on the same array, the rest in exact float arithmetic, no masks."""
+        values = f.tolist()
+        for x in values:
+            if not 0.0 <= x < math.inf:
+                _refuse(x)
+        powers = np.power(np.maximum(f, 1e-30), -self.exponent).tolist()
+        r1, r_open, active = self.r_at_1n_ohm, self.r_open_ohm, self.activation_force_n
+        return [r_open if x < active else min(r1 * q, r_open) for x, q in zip(values, powers)]
 
     def sized_for(self, force_n: float) -> "FSRModel":
         """The same FSR with the divider resistor equal to R(force_n): that force reads supply_v / 2.

@@ -143,9 +143,10 @@ class MotorFilter:
         # the same arithmetic as one attribute update per line, on locals (a control step runs it per network step)
         floor, k_motor, k_hip, switch = self.params.rate_floor_hz, self.k_motor, self.k_hip, self.switch
         den_a, den_b = self.n_a * self.dt_ms * 1e-3, self.n_b * self.dt_ms * 1e-3
-        m_a, m_b, v = self.m_a, self.m_b, self.v
+        m_a, m_b, v, dt = self.m_a, self.m_b, self.v, self.dt_ms
+        burst, k_phase, run_on = self._burst_ms, self._k_phase, PHASE_RUN_ON * math.pi
         for ca, cb in zip(np.asarray(count_a, dtype=float).tolist(), np.asarray(count_b, dtype=float).tolist()):
-            self.t_ms += self.dt_ms
+            t = self.t_ms = self.t_ms + dt
             m_a += k_motor * (ca / den_a - m_a)
             m_b += k_motor * (cb / den_b - m_b)
             u = (m_a - m_b) / (m_a + m_b + floor)
@@ -155,7 +156,17 @@ class MotorFilter:
                 self._onset(1)
             elif u < -switch and self._side != -1:
                 self._onset(-1)
-            self._advance_phase()
+            side = self._side     # the phase follows its reference (inlined: a call per network step costs)
+            if side == 0:
+                continue
+            h = burst[side] or burst[-side]
+            if h is None:
+                continue
+            rate = math.pi / h                            # rad per ms
+            gained = rate * (t - self._ref_t)
+            ref_rate = rate if gained < run_on else 0.0
+            lag = self._ref + min(gained, run_on) - self.phase
+            self.phase += dt * min(3.0 * rate, max(0.0, ref_rate + k_phase * lag))
 
     def _onset(self, side: int) -> None:
         """A burst onset of A (``side`` +1) or B (-1): burst length of the other, new phase reference."""
@@ -171,18 +182,6 @@ class MotorFilter:
         self._ref_t = began
         if self._burst_ms[1] is None and self._burst_ms[-1] is None:
             self.phase = self._ref
-
-    def _advance_phase(self) -> None:
-        if self._side == 0:
-            return
-        h = self._burst_ms[self._side] or self._burst_ms[-self._side]
-        if h is None:
-            return
-        rate = math.pi / h                            # rad per ms
-        gained = rate * (self.t_ms - self._ref_t)
-        ref_rate = rate if gained < PHASE_RUN_ON * math.pi else 0.0
-        lag = self._ref + min(gained, PHASE_RUN_ON * math.pi) - self.phase
-        self.phase += self.dt_ms * min(3.0 * rate, max(0.0, ref_rate + self._k_phase * lag))
 
     def network_phase_rad(self) -> float:
         """The network phase in [0, 2 pi): 0 at A's burst onset, pi at B's."""

@@ -68,6 +68,8 @@ class NativeSession:
         v0 = np.stack([initial_voltages(network, s.initial_voltage) for s in self.seeds])
         self.state = EngineState.initial(self.batch, v0)
         self._rngs = [np.random.default_rng(s.input_spikes) for s in self.seeds]
+        b = len(self.seeds)   # event buffers of capacity 0 for the dense path (nothing listed; count not read)
+        self._no_events = (np.zeros((b, 0), np.int32), np.zeros((b, 0), np.int32), np.zeros(b, np.int64))
 
     @property
     def dt(self) -> float:
@@ -130,7 +132,7 @@ class NativeSession:
             self._kernel(self.batch, self.state, src, self._scratch[:, :n_steps], lists)
             return None, lists
         out = np.zeros((self.n_networks, n_steps, self.batch.n_cells + n_src), dtype=np.uint8)
-        self._kernel(self.batch, self.state, src, out[:, :, : self.batch.n_cells])
+        self._kernel(self.batch, self.state, src, out[:, :, : self.batch.n_cells], self._no_events)
         out[:, :, self.batch.n_cells:] = src
         return out, None
 

@@ -27,6 +27,18 @@ def test_every_pair_is_an_independent_trial_of_probability_p(p):
     assert abs(np.corrcoef(counts[0], counts[1])[0, 1]) < 0.5
 
 
+def test_the_pairs_are_the_cumulated_geometric_gaps_of_the_seed():
+    """The pairs are the positions ``cumsum(gaps) - 1`` below n_pre * n_post, gaps geometric(p) drawn from
+    the generator in order: what any faster drawing must keep."""
+    for n_pre, n_post, p, seed in [(20, 30, 0.25, 1), (100, 100, 0.75, 2), (3, 1000, 0.01, 3), (400, 50, 0.5, 4)]:
+        gaps = np.random.default_rng(seed).geometric(p, size=2 * n_pre * n_post)
+        flat = np.cumsum(gaps) - 1
+        flat = flat[flat < n_pre * n_post]
+        pre, post = bernoulli_pairs(np.random.default_rng(seed), n_pre, n_post, p)
+        assert pre.dtype == np.int32 and post.dtype == np.int32
+        assert np.array_equal(pre, flat // n_post) and np.array_equal(post, flat % n_post)
+
+
 def test_edge_probabilities_and_self_connections():
     rng = np.random.default_rng(0)
     assert len(bernoulli_pairs(rng, 10, 10, 0.0)[0]) == 0

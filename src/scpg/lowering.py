@@ -144,38 +144,34 @@ def lower(network: Network, connections: Sequence[Connections]) -> LoweredNetwor
         if [p.label for p in conns.network.projections] != [p.label for p in network.projections]:
             raise ConfigError(f"connections[{b}] were drawn for a different network")
     max_delay = max([1] + [int(np.rint(c.delay.max() / h)) for conns in connections for c in conns if len(c)])
-    n_slots = max_delay + 1                 # delay values 0..max_delay index the key
-    n_keys = n_pre * 2 * n_slots           # key = (pre * 2 + receptor) * n_slots + delay
+    n_slots = max_delay + 1                 # delay values 0..max_delay index the key: (pre * 2 + receptor) * n_slots + d
     indptr = np.zeros((len(connections), n_pre + 1), dtype=np.int64)
     seg_ptr = np.zeros((len(connections), n_pre + 1), dtype=np.int64)
     parts = {name: [] for name in ("targets", "weights", "delays", "seg_start", "seg_stop", "seg_receptor",
                                    "seg_delay", "projection")}
     base = seg_base = 0
+    sort_member = _sort_member_numba if HAVE_NUMBA else _sort_member_numpy
     for b, conns in enumerate(connections):
-        lists = [c for c in conns if len(c)]
-        proj = _cat([np.full(len(c), k, np.int16) for k, c in enumerate(conns) if len(c)], np.int16)
-        pre = _cat([c.pre.astype(np.int64) + slices[c.projection.pre][0] for c in lists], np.int64)
-        post = _cat([c.post.astype(np.int32) + slices[c.projection.post][0] for c in lists], np.int32)
-        w = _cat([np.asarray(c.weight, float) * (1.0 if c.projection.receptor is Receptor.EXCITATORY else -1.0)
-                  for c in lists], np.float64)
-        d = _cat([delay_steps(c.delay, h) for c in lists], np.int32)
-        keep = w != 0.0
-        if not keep.all():
-            pre, post, w, d, proj = pre[keep], post[keep], w[keep], d[keep], proj[keep]
-        key = (pre * 2 + (w < 0)) * n_slots + d
-        order, bounds = stable_counting_sort(key, n_keys)
-        parts["targets"].append(post[order])
-        parts["weights"].append(w[order])
-        parts["delays"].append(d[order])
-        parts["projection"].append(proj[order])
+        lists = [(k, c) for k, c in enumerate(conns) if len(c)]
+        lengths = np.array([len(c) for _, c in lists], np.int64)
+        columns = (
+            _cat([c.pre for _, c in lists], np.int32), _cat([c.post for _, c in lists], np.int32),
+            _cat([c.weight for _, c in lists], np.float64), _cat([c.delay for _, c in lists], np.float64),
+            lengths, np.array([slices[c.projection.pre][0] for _, c in lists], np.int64),
+            np.array([slices[c.projection.post][0] for _, c in lists], np.int64),
+            np.array([1.0 if c.projection.receptor is Receptor.EXCITATORY else -1.0 for _, c in lists]),
+            np.array([k for k, _ in lists], np.int16))
+        member = sort_member(*columns, h, n_pre, n_slots)
+        for name, values in zip(("targets", "weights", "delays", "projection"), member[:4]):
+            parts[name].append(values)
+        bounds, used = member[4], member[5]
         indptr[b] = base + bounds[::2 * n_slots]
-        used = np.nonzero(bounds[1:] > bounds[:-1])[0]          # keys holding at least one synapse
         parts["seg_start"].append(base + bounds[used])
         parts["seg_stop"].append(base + bounds[used + 1])
         parts["seg_receptor"].append(((used // n_slots) % 2).astype(np.int8))
         parts["seg_delay"].append((used % n_slots).astype(np.int32))
-        seg_ptr[b] = seg_base + np.searchsorted(used // (2 * n_slots), np.arange(n_pre + 1))
-        base += len(post)
+        seg_ptr[b] = seg_base + member[6]
+        base += len(member[0])
         seg_base += len(used)
     dtypes = {"targets": np.int32, "weights": np.float64, "delays": np.int32, "seg_start": np.int64,
               "seg_stop": np.int64, "seg_receptor": np.int8, "seg_delay": np.int32, "projection": np.int16}
@@ -192,6 +188,90 @@ def _cat(arrays: list, dtype) -> np.ndarray:
     if len(arrays) == 1:
         return np.asarray(arrays[0]).astype(dtype, copy=False)
     return np.concatenate(arrays).astype(dtype, copy=False) if arrays else np.zeros(0, dtype)
+
+
+def _sort_member_numpy(pre_local, post_local, weight, delay_ms, lengths, pre_offset, post_offset, sign,
+                       projection, h, n_pre, n_slots):
+    """One batch member's synapses in the lowered order (numpy; :func:`_sort_member_numba` is the same).
+
+    In: the member's connection lists concatenated (local indices, weights nA >= 0, delays ms), and per
+    list its length, the offsets of its populations, its sign (+1 excitatory) and its projection index.
+    Out: ``(targets, signed weights, delay steps, projection, bounds, used, seg_ptr_local)``: the synapses
+    sorted stably by key ``(pre * 2 + receptor) * n_slots + delay`` (zero weights dropped), the start of
+    each key, the keys that hold synapses (the segments) and each presynaptic cell's first segment.
+    """
+    pre = pre_local.astype(np.int64) + np.repeat(pre_offset, lengths)
+    post = post_local + np.repeat(post_offset, lengths).astype(np.int32)
+    w = weight * np.repeat(sign, lengths)
+    d = delay_steps(delay_ms, h)
+    proj = np.repeat(projection, lengths)
+    keep = w != 0.0
+    if not keep.all():
+        pre, post, w, d, proj = pre[keep], post[keep], w[keep], d[keep], proj[keep]
+    key = (pre * 2 + (w < 0)) * n_slots + d
+    order, bounds = stable_counting_sort(key, n_pre * 2 * n_slots)
+    used = np.nonzero(bounds[1:] > bounds[:-1])[0]          # keys holding at least one synapse
+    seg_ptr = np.searchsorted(used // (2 * n_slots), np.arange(n_pre + 1))
+    return post[order], w[order], d[order], proj[order], bounds, used, seg_ptr
+
+
+if HAVE_NUMBA:
+
+    @numba.njit(cache=True, nogil=True)
+    def _sort_member_numba(pre_local, post_local, weight, delay_ms, lengths, pre_offset, post_offset, sign,
+                           projection, h, n_pre, n_slots):
+        """:func:`_sort_member_numpy` in one compiled pass that releases the GIL (a batch's thread groups
+        lower their members in parallel); the same arrays, element for element."""
+        n = pre_local.shape[0]
+        n_keys = n_pre * 2 * n_slots
+        key = np.empty(n, np.int64)
+        keep = np.empty(n, np.bool_)
+        d = np.empty(n, np.int32)
+        bounds = np.zeros(n_keys + 1, np.int64)
+        j = 0
+        for li in range(lengths.shape[0]):
+            for _ in range(lengths[li]):
+                w = weight[j] * sign[li]
+                steps = np.rint(delay_ms[j] / h)
+                d[j] = np.int32(max(1.0, steps))
+                keep[j] = w != 0.0
+                key[j] = ((pre_local[j] + pre_offset[li]) * 2 + (1 if w < 0 else 0)) * n_slots + d[j]
+                if keep[j]:
+                    bounds[key[j] + 1] += 1
+                j += 1
+        for k in range(n_keys):
+            bounds[k + 1] += bounds[k]
+        m = bounds[n_keys]
+        fill = bounds[:-1].copy()
+        targets = np.empty(m, np.int32)
+        weights = np.empty(m, np.float64)
+        delays = np.empty(m, np.int32)
+        proj = np.empty(m, np.int16)
+        j = 0
+        for li in range(lengths.shape[0]):
+            for _ in range(lengths[li]):
+                if keep[j]:
+                    at = fill[key[j]]
+                    fill[key[j]] += 1
+                    targets[at] = post_local[j] + post_offset[li]
+                    weights[at] = weight[j] * sign[li]
+                    delays[at] = d[j]
+                    proj[at] = projection[li]
+                j += 1
+        n_used = 0
+        for k in range(n_keys):
+            n_used += bounds[k + 1] > bounds[k]
+        used = np.empty(n_used, np.int64)
+        seg_ptr = np.zeros(n_pre + 1, np.int64)
+        u = 0
+        for k in range(n_keys):
+            if bounds[k + 1] > bounds[k]:
+                used[u] = k
+                u += 1
+                seg_ptr[k // (2 * n_slots) + 1] += 1
+        for i in range(n_pre):
+            seg_ptr[i + 1] += seg_ptr[i]
+        return targets, weights, delays, proj, bounds, used, seg_ptr
 
 
 def stable_counting_sort(keys: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.ndarray]:

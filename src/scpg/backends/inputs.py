@@ -74,9 +74,12 @@ def chunk_rates_hz(n_networks: int, n_steps: int, rate_hz=None) -> np.ndarray:
     raise ConfigError(f"rate_hz has shape {r.shape}; allowed: scalar, ({n_networks},) or ({n_networks}, {n_steps})")
 
 
-def draw_source_block(rng: np.random.Generator, p: np.ndarray, n_sources: int) -> np.ndarray:
-    """Bool (steps, n_sources): one Bernoulli trial per step and source with probability ``p[step]``."""
-    return rng.random((len(p), n_sources)) < p[:, None]
+def draw_source_block(rng: np.random.Generator, p: np.ndarray, n_sources: int, out: np.ndarray | None = None):
+    """Bool (steps, n_sources): one Bernoulli trial per step and source with probability ``p[step]``
+    (written into ``out``, e.g. a uint8 chunk, and returned, if given)."""
+    if out is None:
+        return rng.random((len(p), n_sources)) < p[:, None]
+    return np.less(rng.random((len(p), n_sources)), p[:, None], out=out, casting="unsafe")
 
 
 @dataclass(frozen=True)

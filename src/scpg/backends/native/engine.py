@@ -126,7 +126,7 @@ class NativeSession:
             src = np.zeros((self.n_networks, n_steps, n_src), dtype=np.uint8)
             if n_src:
                 for b, rng in enumerate(self._rngs):
-                    src[b] = draw_source_block(rng, p[b], n_src)
+                    draw_source_block(rng, p[b], n_src, out=src[b])
         lists = self._event_buffers(n_steps) if events and self.kernel_name == "numba" else None
         if lists is not None:     # the lists are the record: the dense chunk is a scratch buffer, never read
             self._kernel(self.batch, self.state, src, self._scratch[:, :n_steps], lists)
@@ -152,7 +152,11 @@ class NativeSession:
         """``(step, cell, count)`` buffers for a chunk of ``n_steps``: room for every spike the refractory
         periods allow (a cell spikes at most once per ``refrac + 1`` steps, a source once per step); kept
         between calls, so their pages are touched once. ``None`` where they would be too large."""
-        cap = int(np.sum(np.ceil(n_steps / (self.batch.refrac_steps + 1.0)))) + n_steps * self.batch.n_sources
+        caps = self.__dict__.setdefault("_caps", {})
+        cap = caps.get(n_steps)
+        if cap is None:
+            cap = caps[n_steps] = (int(np.sum(np.ceil(n_steps / (self.batch.refrac_steps + 1.0))))
+                                   + n_steps * self.batch.n_sources)
         if self.n_networks * cap * 8 > self.EVENT_BUFFER_LIMIT:
             return None
         buf = getattr(self, "_events", None)
@@ -213,6 +217,7 @@ class NativeBackend(BackendBase):
         if connections is None:
             n_cells = sum(p.size for p in network.populations)
             check_memory(network, len(seeds), len(seeds) * n_cells * (48.0 + CHUNK_STEPS))
+        t_check = time.perf_counter() - start     # part of the setup (it asks the OS for free memory)
         rates_row = stimulus.rate_hz_at(np.arange(n_total) * network.dt) if rates_hz is None else None
         threads = run_threads(self.kernel, len(seeds), self.threads)
         groups = np.array_split(np.arange(len(seeds)), min(len(seeds), threads * GROUPS_PER_THREAD) if threads > 1
@@ -230,7 +235,7 @@ class NativeBackend(BackendBase):
             with ThreadPoolExecutor(threads) as pool:
                 parts = list(pool.map(run_group, groups))
         wall = time.perf_counter() - start
-        t_setup = max(p[2] for p in parts)
+        t_setup = t_check + max(p[2] for p in parts)
         timings = Timings(total_s=wall, setup_s=t_setup, run_s=wall - t_setup)  # for the whole batch
         info = self.backend_info({"kernel": self.kernel, "threads": threads})
         results = []

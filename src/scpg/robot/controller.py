@@ -263,7 +263,8 @@ class SCPGController:
             chunk = self.session.advance(n, rate_hz=rate)[0]
             a0, a1 = self._a
             b0, b1 = self._b
-            self.motor.update(chunk[:, a0:a1].sum(axis=1), chunk[:, b0:b1].sum(axis=1))
+            self.motor.update(np.add.reduce(chunk[:, a0:a1], axis=1, dtype=np.int64),
+                              np.add.reduce(chunk[:, b0:b1], axis=1, dtype=np.int64))
             if self.keep_spikes:
                 step, cell = spike_events(chunk)
                 if step.size:

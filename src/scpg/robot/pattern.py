@@ -195,15 +195,10 @@ class DriveFilter:
         return min(1.0, max(abs(self.left), abs(self.right)) / STEP_DRIVE)
 
     def per_leg(self, sides: np.ndarray) -> np.ndarray:
-        """The drive of each leg (``sides``: -1 left, +1 right, 0 centre: the mean); read-only, and the same
-        array while the drives and ``sides`` are (the drives settle, and a control step asks every time)."""
-        last = self.__dict__.get("_per_leg")
-        if last is not None and last[0] == self.left and last[1] == self.right and last[2] is sides:
-            return last[3]
-        out = np.where(sides < 0, self.left, np.where(sides > 0, self.right, 0.5 * (self.left + self.right)))
-        out.flags.writeable = False
-        self.__dict__["_per_leg"] = (self.left, self.right, sides, out)
-        return out
+        """The drive of each leg (``sides``: -1 left, +1 right, 0 centre: the mean)."""
+        left, right = self.left, self.right   # a few legs, every control step: a list beats two np.where
+        mid = 0.5 * (left + right)
+        return np.array([left if s < 0 else (right if s > 0 else mid) for s in sides.tolist()])
 
 
 def leg_side(name: str) -> int:

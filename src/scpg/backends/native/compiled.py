@@ -66,7 +66,9 @@ class CompiledBatch:
     def __getattr__(self, name):  # the lowering's fields: slices, indptr, targets, seg_ptr, ...
         if name in ("lowered", "kernel_arrays"):
             raise AttributeError(name)
-        return getattr(self.lowered, name)
+        value = getattr(self.lowered, name)
+        object.__setattr__(self, name, value)   # kept (the lowering is frozen): a streaming loop asks every step
+        return value
 
     @cached_property
     def kernel_arrays(self) -> tuple:

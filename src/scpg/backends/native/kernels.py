@@ -249,11 +249,11 @@ def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.nd
     list is incomplete and the caller reads ``out`` instead).
     """
     if events is None:
-        b = batch.n_networks
+        b = state.v.shape[0]
         events = (np.zeros((b, 0), np.int32), np.zeros((b, 0), np.int32), np.zeros(b, np.int64))
     args = (state.step, out.shape[1], state.v, state.i_e, state.i_i, state.refrac, state.ring_e,
             state.ring_i, source_spikes, out, *events, *batch.kernel_arrays)
-    if batch.n_networks == 1:
+    if state.v.shape[0] == 1:
         _advance_one(0, *args)  # no thread pool for a single network (lower latency when streaming)
     elif parallel:
         _advance_batch(*args)

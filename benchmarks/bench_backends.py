@@ -41,6 +41,10 @@ from scpg.model import paper_network  # noqa: E402
 from scpg.sensors import paper_protocol  # noqa: E402
 
 
+#: Pause before each timed run (s): an isolated backend's process may still be exiting.
+SETTLE_S = 1.0
+
+
 def versions() -> str:
     out = []
     for mod in ("brian2", "nest", "pyNN"):
@@ -81,6 +85,7 @@ def main() -> None:
     samples = {label: [] for label, _, _ in cases}
     for rep in range(args.repeats):
         for label, make, phase in cases:
+            time.sleep(SETTLE_S)   # let the previous case's process exit before this one is timed
             t0 = time.perf_counter()
             r = make().run(net, stim, ms, [seed])[0]
             wall = time.perf_counter() - t0
@@ -101,7 +106,7 @@ def main() -> None:
     lines = ["# Backends benchmark: one network, every simulator, one run", "",
              f"Machine: {machine()}; {versions()}", "",
              f"Network: paper preset, 450 neurons, dt = 1 ms, paper-steps, {args.seconds:g} simulated s, seed {seed}, "
-             f"identical draws on every backend; median of {args.repeats} interleaved repeats.", "",
+             f"identical draws on every backend; median of {args.repeats} interleaved repeats, each run after a {SETTLE_S:g} s pause.", "",
              "| backend | phase ms / sim-s | total ms / sim-s | compile s | native speed-up (phase vs phase) "
              "| native speed-up (total vs total) | spikes | repeats of the phase (s) |",
              "|---|---:|---:|---:|---:|---:|---:|---|"]

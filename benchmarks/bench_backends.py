@@ -42,7 +42,18 @@ from scpg.sensors import paper_protocol  # noqa: E402
 
 
 #: Pause before each timed run (s): an isolated backend's process may still be exiting.
-SETTLE_S = 1.0
+SETTLE_S = 0.5
+#: Busy time after the pause (s): an idle virtual CPU runs a short phase up to 1.5x slower
+#: (measured: native's 7 ms phase 1.17 ms/sim-s back to back, 1.75 after a 1 s sleep).
+SPIN_S = 0.3
+
+
+def settle() -> None:
+    """Before every timed run, whatever the backend: let the previous process exit, then wake the core."""
+    time.sleep(SETTLE_S)
+    end = time.perf_counter() + SPIN_S
+    while time.perf_counter() < end:
+        pass
 
 
 def versions() -> str:
@@ -85,7 +96,7 @@ def main() -> None:
     samples = {label: [] for label, _, _ in cases}
     for rep in range(args.repeats):
         for label, make, phase in cases:
-            time.sleep(SETTLE_S)   # let the previous case's process exit before this one is timed
+            settle()
             t0 = time.perf_counter()
             r = make().run(net, stim, ms, [seed])[0]
             wall = time.perf_counter() - t0
@@ -106,7 +117,8 @@ def main() -> None:
     lines = ["# Backends benchmark: one network, every simulator, one run", "",
              f"Machine: {machine()}; {versions()}", "",
              f"Network: paper preset, 450 neurons, dt = 1 ms, paper-steps, {args.seconds:g} simulated s, seed {seed}, "
-             f"identical draws on every backend; median of {args.repeats} interleaved repeats, each run after a {SETTLE_S:g} s pause.", "",
+             f"identical draws on every backend; median of {args.repeats} interleaved repeats, each run after a {SETTLE_S:g} s "
+             f"pause and {SPIN_S:g} s of busy waiting (an idle virtual CPU starts slow).", "",
              "| backend | phase ms / sim-s | total ms / sim-s | compile s | native speed-up (phase vs phase) "
              "| native speed-up (total vs total) | spikes | repeats of the phase (s) |",
              "|---|---:|---:|---:|---:|---:|---:|---|"]

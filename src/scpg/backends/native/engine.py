@@ -65,6 +65,8 @@ class NativeSession:
         if self.kernel_name == "numba" and not parallel:
             self._kernel = partial(self._kernel, parallel=False)
         self.batch: CompiledBatch = compile_batch(network, self.connections)
+        if self.kernel_name == "numba":
+            self.batch.kernel_arrays    # the compiled kernel's layouts (cell blocks, synapse runs): setup, not run
         v0 = np.stack([initial_voltages(network, s.initial_voltage) for s in self.seeds])
         self.state = EngineState.initial(self.batch, v0)
         self._rngs = [np.random.default_rng(s.input_spikes) for s in self.seeds]

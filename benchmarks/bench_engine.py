@@ -71,6 +71,35 @@ def time_batch_threads(seconds: float, repeats: int) -> tuple[list[float], list[
     return one, every
 
 
+def kernel_scaling(repeats: int = 5) -> tuple[float, float]:
+    """The compiled kernel alone on a batch of 100 (fixed input spikes, no Python between networks:
+    numba's ``prange``), 1 thread against every thread: ``(one, every)`` median seconds for 3000 steps.
+    The ceiling that no batch with its drawing and setup can pass on this machine."""
+    import numba
+    import numpy as np
+
+    from scpg.backends.native.engine import NativeSession
+    from scpg.backends.native.kernels import advance_numba
+
+    session = NativeSession(paper_network(), list(range(100)))
+    src = (np.random.default_rng(0).random((100, 1000, session.batch.n_sources)) < 0.09).astype(np.uint8)
+    events = session._event_buffers(1000)
+    before = numba.get_num_threads()
+    times = {1: [], before: []}
+    try:
+        for _ in range(repeats + 1):
+            for th in times:
+                numba.set_num_threads(th)
+                t0 = time.perf_counter()
+                for _ in range(3):
+                    events[2][:] = 0
+                    advance_numba(session.batch, session.state, src, session._scratch[:, :1000], events)
+                times[th].append(time.perf_counter() - t0)
+    finally:
+        numba.set_num_threads(before)
+    return statistics.median(times[1][1:]), statistics.median(times[before][1:])
+
+
 def time_large(size: int = 1600, seconds: int = 3) -> tuple[int, float, float, float]:
     """One network of ``size`` cells per LIF population at Ref 90 Hz:
     ``(synapses, events per s, ns per event, ns per event of the synaptic part)``.
@@ -126,6 +155,9 @@ def main() -> None:
         rows.append((label, n, med, per_net_s * 1e3, args.seconds * n / med, walls))
         print(f"{label:22s} median {med:7.3f} s  {per_net_s * 1e3:7.3f} ms per network-second  "
               f"{args.seconds * n / med:8.1f} x real time", flush=True)
+    k_one, k_every = kernel_scaling()
+    print(f"kernel alone, batch of 100: {k_one:.3f} s on 1 thread, {k_every:.3f} s on {numba.get_num_threads()}: "
+          f"{k_one / k_every:.2f}x", flush=True)
     n_syn, ev, ns, ns_syn = time_large(seconds=5)
     print(f"N = 1600 per population: {n_syn} synapses, {ev:.3g} events per s, {ns:.2f} ns per event "
           f"({ns_syn:.2f} the synaptic part)", flush=True)
@@ -147,7 +179,10 @@ def main() -> None:
     lines += ["",
               f"numba / numpy speed-up (1 network): {by['numpy, 1 network'][2] / by['numba, 1 network'][2]:.1f}x",
               f"Batch of 100 on {numba.get_num_threads()} threads against 1 thread: **{scaling:.2f}x** "
-              "(target >= 1.8x on 2 threads).",
+              "(target >= 1.8x on 2 threads). "
+              f"The ceiling on this machine: the compiled kernel alone on the same batch (fixed input spikes, "
+              f"numba's prange, no Python) runs {k_one / k_every:.2f}x faster on {numba.get_num_threads()} threads "
+              "than on 1.",
               f"N = 1600 cells per population (the large case): {n_syn} synapses, {ev:.3g} synaptic events per "
               f"simulated s at Ref 90 Hz, {ns:.2f} ns per event with the neurons and draws included, "
               f"**{ns_syn:.2f} ns per event for the synaptic part** (the same cells and draws without projections "

@@ -20,7 +20,7 @@ Times per simulated second (median of ``--repeats``):
 Ratios are native's speed over each. Output: a table on stdout and
 benchmarks/results/backends.md with the machine described.
 
-    python benchmarks/bench_backends.py [--repeats 5] [--seconds 5] [--cython]
+    python benchmarks/bench_backends.py [--repeats 5] [--seconds 10] [--cython]
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def versions() -> str:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--seconds", type=float, default=5.0)
+    ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--cython", action="store_true", help="also time Brian 2's cython target (slow first compile)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "backends.md")
     args = ap.parse_args()
@@ -133,7 +133,8 @@ def main() -> None:
               "sim.run. Total: everything from the description to spikes in Python (standalone: with its "
               "C++ compile).",
               "Targets (issue 3): native >= 50x faster than Brian 2 runtime; >= 2x faster than Brian 2 "
-              "standalone's run phase (its compile excluded).", "",
+              "standalone's run phase (its compile excluded). Issue 16: native's phase <= 1.5 ms per simulated s "
+              "and >= 10x NEST's and Brian 2 standalone's.", "",
               "Command: `python benchmarks/bench_backends.py`"]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")

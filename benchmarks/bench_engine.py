@@ -74,7 +74,7 @@ def time_batch_threads(seconds: float, repeats: int) -> tuple[list[float], list[
 def kernel_scaling(repeats: int = 5) -> tuple[float, float]:
     """The compiled kernel alone on a batch of 100 (fixed input spikes, no Python between networks:
     numba's ``prange``), 1 thread against every thread: ``(one, every)`` median seconds for 3000 steps.
-    The ceiling that no batch with its drawing and setup can pass on this machine."""
+    How far the memory system lets two cores go on the kernel alone."""
     import numba
     import numpy as np
 
@@ -180,9 +180,10 @@ def main() -> None:
               f"numba / numpy speed-up (1 network): {by['numpy, 1 network'][2] / by['numba, 1 network'][2]:.1f}x",
               f"Batch of 100 on {numba.get_num_threads()} threads against 1 thread: **{scaling:.2f}x** "
               "(target >= 1.8x on 2 threads). "
-              f"The ceiling on this machine: the compiled kernel alone on the same batch (fixed input spikes, "
-              f"numba's prange, no Python) runs {k_one / k_every:.2f}x faster on {numba.get_num_threads()} threads "
-              "than on 1.",
+              f"For comparison, the compiled kernel alone on the same batch (fixed input spikes, numba's prange, "
+              f"no Python) runs {k_one / k_every:.2f}x faster on {numba.get_num_threads()} threads than on 1: the "
+              "two cores share the memory system, and the batch gains more only because one thread's setup "
+              "overlaps the other's kernel.",
               f"N = 1600 cells per population (the large case): {n_syn} synapses, {ev:.3g} synaptic events per "
               f"simulated s at Ref 90 Hz, {ns:.2f} ns per event with the neurons and draws included, "
               f"**{ns_syn:.2f} ns per event for the synaptic part** (the same cells and draws without projections "

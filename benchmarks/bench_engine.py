@@ -74,7 +74,7 @@ def time_batch_threads(seconds: float, repeats: int) -> tuple[list[float], list[
 def kernel_scaling(repeats: int = 5) -> tuple[float, float]:
     """The compiled kernel alone on a batch of 100 (fixed input spikes, no Python between networks:
     numba's ``prange``), 1 thread against every thread: ``(one, every)`` median seconds for 3000 steps.
-    How far the memory system lets two cores go on the kernel alone."""
+    How far two virtual cores go on the kernel alone."""
     import numba
     import numpy as np
 
@@ -181,9 +181,9 @@ def main() -> None:
               f"Batch of 100 on {numba.get_num_threads()} threads against 1 thread: **{scaling:.2f}x** "
               "(target >= 1.8x on 2 threads). "
               f"For comparison, the compiled kernel alone on the same batch (fixed input spikes, numba's prange, "
-              f"no Python) runs {k_one / k_every:.2f}x faster on {numba.get_num_threads()} threads than on 1: the "
-              "two cores share the memory system, and the batch gains more only because one thread's setup "
-              "overlaps the other's kernel.",
+              f"no Python) runs {k_one / k_every:.2f}x faster on {numba.get_num_threads()} threads than on 1: two "
+              "virtual cores do not double even the kernel (shared caches and memory, or the host), and the batch "
+              "gains more only because one thread's setup overlaps the other's kernel.",
               f"N = 1600 cells per population (the large case): {n_syn} synapses, {ev:.3g} synaptic events per "
               f"simulated s at Ref 90 Hz, {ns:.2f} ns per event with the neurons and draws included, "
               f"**{ns_syn:.2f} ns per event for the synaptic part** (the same cells and draws without projections "

@@ -21,6 +21,8 @@ Ratios are native's speed over each. Output: a table on stdout and
 benchmarks/results/backends.md with the machine described.
 
     python benchmarks/bench_backends.py [--repeats 5] [--seconds 10] [--cython]
+    python benchmarks/bench_backends.py --population-size 1600 --seconds 2 --repeats 3 \
+        --peers brian2-standalone --out benchmarks/results/backends-n1600.md
 """
 
 from __future__ import annotations
@@ -74,19 +76,26 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--cython", action="store_true", help="also time Brian 2's cython target (slow first compile)")
+    ap.add_argument("--population-size", type=int, default=100,
+                    help="cells per LIF population (the paper: 100; the large case: 1600)")
+    ap.add_argument("--peers", default="brian2,brian2-standalone,nest",
+                    help="comma-separated peers to time beside native (brian2, brian2-standalone, nest)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "backends.md")
     args = ap.parse_args()
-    net, stim = paper_network(), paper_protocol("paper-steps")
+    net, stim = paper_network(n=args.population_size), paper_protocol("paper-steps")
     ms = args.seconds * 1000.0
     seed = 1
+    peers = set(args.peers.split(",")) if args.peers else set()
 
     cases = [("native (numba)", lambda: get_backend("native"), "run_s")]
     if importlib.util.find_spec("brian2"):
-        cases += [("brian2 runtime numpy", lambda: get_backend("brian2"), "run_s")]
+        if "brian2" in peers:
+            cases += [("brian2 runtime numpy", lambda: get_backend("brian2"), "run_s")]
         if args.cython:
             cases += [("brian2 runtime cython", lambda: get_backend("brian2-cython"), "run_s")]
-        cases += [("brian2 cpp_standalone", lambda: IsolatedBackend("brian2-standalone"), "run_s")]
-    if importlib.util.find_spec("nest") and importlib.util.find_spec("pyNN"):
+        if "brian2-standalone" in peers:
+            cases += [("brian2 cpp_standalone", lambda: IsolatedBackend("brian2-standalone"), "run_s")]
+    if importlib.util.find_spec("nest") and importlib.util.find_spec("pyNN") and "nest" in peers:
         cases += [("nest (pyNN.nest)", lambda: IsolatedBackend("nest"), "run_s")]
 
     get_backend("native").run(net, stim, 200.0, [seed])  # warm-up: numba cache
@@ -116,7 +125,8 @@ def main() -> None:
     native = rows[0][2]
     lines = ["# Backends benchmark: one network, every simulator, one run", "",
              f"Machine: {machine()}; {versions()}", "",
-             f"Network: paper preset, 450 neurons, dt = 1 ms, paper-steps, {args.seconds:g} simulated s, seed {seed}, "
+             f"Network: paper preset, {sum(p.size for p in net.populations)} neurons "
+             f"({args.population_size} per LIF population), dt = 1 ms, paper-steps, {args.seconds:g} simulated s, seed {seed}, "
              f"identical draws on every backend; median of {args.repeats} interleaved repeats, each run after a {SETTLE_S:g} s "
              f"pause and {SPIN_S:g} s of busy waiting (an idle virtual CPU starts slow).", "",
              "| backend | phase ms / sim-s | total ms / sim-s | compile s | native speed-up (phase vs phase) "
@@ -135,7 +145,9 @@ def main() -> None:
               "Targets (issue 3): native >= 50x faster than Brian 2 runtime; >= 2x faster than Brian 2 "
               "standalone's run phase (its compile excluded). Issue 16: native's phase <= 1.5 ms per simulated s "
               "and >= 10x NEST's and Brian 2 standalone's.", "",
-              "Command: `python benchmarks/bench_backends.py`"]
+              f"Command: `python benchmarks/bench_backends.py --seconds {args.seconds:g} --repeats {args.repeats} "
+              f"--population-size {args.population_size} --peers {args.peers}" + (" --cython" if args.cython else "")
+              + "`"]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}")

@@ -274,6 +274,15 @@ if HAVE_NUMBA:
         return targets, weights, delays, proj, bounds, used, seg_ptr
 
 
+def split_pairs(flat: np.ndarray, n_post: int) -> tuple[np.ndarray, np.ndarray]:
+    """``divmod(flat, n_post)`` as int32 ``(pre, post)`` for row-major pair positions ``flat >= 0`` (compiled,
+    releasing the GIL, where numba is installed)."""
+    if HAVE_NUMBA:
+        return _split_pairs(flat, n_post)
+    pre, post = np.divmod(flat, n_post)
+    return pre.astype(np.int32), post.astype(np.int32)
+
+
 def stable_counting_sort(keys: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.ndarray]:
     """``(order, bounds)``: a stable order of ``keys`` (ints in [0, n_keys)) and the start of each key's run."""
     if HAVE_NUMBA:
@@ -285,6 +294,16 @@ def stable_counting_sort(keys: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.
 
 
 if HAVE_NUMBA:
+
+    @numba.njit(cache=True, nogil=True)
+    def _split_pairs(flat, n_post):
+        pre = np.empty(flat.shape[0], np.int32)
+        post = np.empty(flat.shape[0], np.int32)
+        for i in range(flat.shape[0]):
+            q = flat[i] // n_post
+            pre[i] = q
+            post[i] = flat[i] - q * n_post
+        return pre, post
 
     @numba.njit(cache=True, nogil=True)
     def _counting_sort(keys, n_keys):

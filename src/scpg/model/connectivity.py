@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from scpg.errors import ConfigError
-from scpg.jit import HAVE_NUMBA, numba
 from scpg.model.network import Network, Projection, Receptor
 
 
@@ -144,24 +143,9 @@ def bernoulli_pairs(rng: np.random.Generator, n_pre: int, n_post: int, p: float)
             last = int(pos[-1])
         flat = np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
         flat = flat[: np.searchsorted(flat, total)]
-    if HAVE_NUMBA:
-        return _split_pairs(flat, n_post)
-    pre, post = np.divmod(flat, n_post)
-    return pre.astype(np.int32), post.astype(np.int32)
+    from scpg.lowering import split_pairs   # here, not at import: describing a network loads no numba
 
-
-if HAVE_NUMBA:
-
-    @numba.njit(cache=True, nogil=True)
-    def _split_pairs(flat, n_post):
-        """``divmod(flat, n_post)`` as int32 (flat >= 0), in one pass that releases the GIL."""
-        pre = np.empty(flat.shape[0], np.int32)
-        post = np.empty(flat.shape[0], np.int32)
-        for i in range(flat.shape[0]):
-            q = flat[i] // n_post
-            pre[i] = q
-            post[i] = flat[i] - q * n_post
-        return pre, post
+    return split_pairs(flat, n_post)
 
 
 def build_connections(network: Network, seed: int | np.random.SeedSequence) -> Connections:

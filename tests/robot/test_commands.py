@@ -16,12 +16,13 @@ def yaw_change_deg(w, start_s=0.0):
     return float(yaw[-1] - yaw[int(start_s / DT)])
 
 
-@pytest.mark.parametrize("model,mapping,bound", [("hexapod", None, 120.0), ("quadruped", None, 40.0),
-                                                 ("quadruped", "phase", 120.0)])
+@pytest.mark.parametrize("model,mapping,bound", [("hexapod", None, 100.0), ("quadruped", None, 15.0),
+                                                 ("ant", None, 40.0), ("ant", "phase", 120.0)])
 def test_the_robot_turns_both_ways_on_command(model, mapping, bound):
-    # Measured over 6 s, seed 1: straight 55 deg (hexapod), 9 deg (quadruped, drive mapping), 8 deg
-    # (quadruped, phase) of drift; turn +-0.6: +700/-612, +98/-81 and +212/-222 deg. Each bound is over
-    # twice the straight walk's drift and under two thirds of the smaller measured turn.
+    # Measured over 6 s, seed 1: straight 3 deg (hexapod), 1 deg (quadruped), 9 deg (Ant, drive mapping),
+    # 0.5 deg (Ant, phase) of drift; turn +-0.6: +163/-162, +33/-26, +98/-81 and +200/-205 deg (the
+    # quadruped's sagittal legs can only skid-steer). Each bound is over twice the straight walk's drift
+    # and under two thirds of the smaller measured turn.
     left = yaw_change_deg(walk(WalkConfig(model=model, duration_s=6.0, seed=1, turn=0.6, mapping=mapping)))
     right = yaw_change_deg(walk(WalkConfig(model=model, duration_s=6.0, seed=1, turn=-0.6, mapping=mapping)))
     assert left > bound and right < -bound
@@ -39,12 +40,15 @@ def test_stop_brings_the_robot_to_a_standstill_on_its_feet():
     assert w.falls == 0
 
 
-def test_a_held_heading_walks_straight():
+def test_a_held_heading_is_reached_and_kept():
     free = walk(WalkConfig(model="hexapod", duration_s=6.0, seed=1))
-    held = walk(WalkConfig(model="hexapod", duration_s=6.0, seed=1, heading_deg=0.0))
-    assert abs(yaw_change_deg(free)) > 30.0        # measured 55 deg of drift
-    assert abs(yaw_change_deg(held)) < 10.0        # measured 1 deg
-    assert held.distance_m > 0.8 * free.distance_m
+    left = walk(WalkConfig(model="hexapod", duration_s=6.0, seed=1, heading_deg=30.0))
+    right = walk(WalkConfig(model="hexapod", duration_s=6.0, seed=1, heading_deg=-30.0))
+    assert abs(yaw_change_deg(free)) < 10.0                     # measured 3 deg of drift
+    assert abs(yaw_change_deg(left, 3.0)) < 5.0                 # turned in the first 3 s, then held
+    assert yaw_change_deg(left) == pytest.approx(30.0, abs=5.0)   # measured 30.2 and -29.7 deg
+    assert yaw_change_deg(right) == pytest.approx(-30.0, abs=5.0)
+    assert left.distance_m > 0.6 * free.distance_m              # measured 1.13 m against 1.33 m
 
 
 @pytest.mark.parametrize("model,to", [("quadruped", "walk"), ("hexapod", "wave")])
@@ -88,5 +92,5 @@ def test_bad_commands_are_refused_before_the_walk():
         WalkConfig(model="biped", commands="1:gait=wave")
     with pytest.raises(ConfigError, match="speed = 3"):
         WalkConfig(speed=3.0)
-    with pytest.raises(ConfigError, match="needs mapping = 'phase'"):   # the quadruped's default is drive
-        WalkConfig(model="quadruped", commands="2:gait=walk")
+    with pytest.raises(ConfigError, match="needs mapping = 'phase'"):   # the Ant's default is drive
+        WalkConfig(model="ant", commands="2:gait=walk")

@@ -42,7 +42,7 @@ def test_joint_targets_are_the_simulations_gait_mapping():
         targets = sim.step(None, DT, voltage_v=volts)
         assert [r["joints"][j] for j in spec.joint_names] == pytest.approx(list(targets), abs=1e-12)
     assert set(records[-1]["joints"]) == set(spec.joint_names)
-    assert np.ptp([r["joints"]["hip_1"] for r in records[-100:]]) > 0.2      # the legs step (0.30 rad)
+    assert np.ptp([r["joints"]["hip_LF"] for r in records[-100:]]) > 0.2     # the legs step (0.51 rad)
 
 
 def test_the_phase_is_smooth_and_the_legs_take_their_gait_offsets():
@@ -52,7 +52,9 @@ def test_the_phase_is_smooth_and_the_legs_take_their_gait_offsets():
     # Never backwards and no jump: at ~10 bursts/s the phase gains ~0.3 rad per 10 ms; the old
     # atan2 phase jumped ~1.6 rad twice per cycle.
     assert step.min() >= 0.0 and step.max() < 0.6
-    assert (phase[-1] - phase[0]) / (2 * math.pi) / 3.0 == pytest.approx(records[-1]["cpg_frequency_hz"] / 2, rel=0.2)
+    network_s = 3.0 / robot_spec("hexapod").time_scale           # 3 s of robot time
+    assert (phase[-1] - phase[0]) / (2 * math.pi) / network_s == pytest.approx(records[-1]["cpg_frequency_hz"] / 2,
+                                                                               rel=0.2)
     # Leg phases lag the network phase by the wave's offsets (sixths of a cycle).
     last = records[-1]
     for leg, offset in {"L3": 0.0, "L2": 1 / 6, "R1": 5 / 6}.items():

@@ -77,7 +77,8 @@ def test_every_robot_has_its_gaits_and_every_gait_covers_the_legs():
     from scpg.robot.specs import ROBOTS
 
     assert ROBOT_GAITS == {"quadruped": ("trot", "walk", "pace", "bound"),
-                           "hexapod": ("tripod", "tetrapod", "wave"), "biped": ("biped",)}
+                           "hexapod": ("tripod", "tetrapod", "wave"), "biped": ("biped",),
+                           "ant": ("trot", "walk", "pace", "bound")}
     for spec in ROBOTS.values():
         assert spec.gait == ROBOT_GAITS[spec.name][0]
         for name in ROBOT_GAITS[spec.name]:
@@ -103,7 +104,7 @@ def test_gait_switch_moves_every_offset_the_short_way_without_jumps():
     assert np.all(offs[ts <= 1000] == gait_pattern("trot").offsets_of(legs))
     assert np.allclose(offs[-1] % 1.0, gait_pattern("walk").offsets_of(legs))
     assert np.max(np.abs(np.diff(offs, axis=0))) <= 0.25 / 500 + 1e-12    # the largest move is a quarter cycle
-    assert duty[0] == 0.6 and duty[-1] == 0.75 and np.all(np.diff(duty) >= 0)
+    assert duty[0] == 0.65 and duty[-1] == 0.75 and np.all(np.diff(duty) >= 0)
 
 
 def test_command_drives_turn_and_stand():

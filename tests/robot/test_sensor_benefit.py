@@ -1,4 +1,4 @@
-"""Does the sensor help? On the quadruped under payload, measured with robot-adapt's open-loop sweep.
+"""Does the sensor help? On the Ant (Gymnasium's Ant-v5) under payload, measured with robot-adapt's open-loop sweep.
 
 The Ant's fastest fixed CPG frequency falls with payload (the sweep), while the paper's mapping
 raises the frequency with load: so the paper's closed loop walks slower than the open loop under
@@ -14,7 +14,7 @@ from scpg.robot.adapt import robot_adapt  # noqa: E402
 from scpg.robot.fsr import SensorConditioning  # noqa: E402
 
 #: The stage used in docs/robots.md and `make robot-results`: the closed loop's mean FSR readings at 0 and
-#: 4 kg (0.7210 and 1.7077 V, docs/results/robot/adapt-quadruped-payload/report.json) mapped to 4 V and 0 V.
+#: 4 kg (0.7210 and 1.7077 V, docs/results/robot/adapt-ant-payload/report.json) mapped to 4 V and 0 V.
 INVERTING = SensorConditioning.through(0.72098078803, 1.707692550896, 4.0, 0.0)
 
 
@@ -23,7 +23,7 @@ def test_the_inverting_stage_is_the_one_the_committed_study_uses():
 
 
 def test_an_inverting_sensor_stage_makes_the_closed_loop_beat_the_open_loop_under_payload(tmp_path):
-    rep = robot_adapt(tmp_path / "inverting", "quadruped", "payload", (0.0, 4.0), (1,), 8.0,
+    rep = robot_adapt(tmp_path / "inverting", "ant", "payload", (0.0, 4.0), (1,), 8.0,
                       sensor_gain=INVERTING.gain, sensor_offset_v=INVERTING.offset_v, open_voltages=(0.0, 4.0))
     v = rep["verdict"]
     closed, open_ = (rep["modes"][m]["per_value"][1] for m in ("closed", "open"))
@@ -39,7 +39,7 @@ def test_an_inverting_sensor_stage_makes_the_closed_loop_beat_the_open_loop_unde
 
 
 def test_with_the_papers_direct_reading_the_closed_loop_is_slower_than_the_open_loop_under_payload(tmp_path):
-    rep = robot_adapt(tmp_path / "paper", "quadruped", "payload", (0.0, 4.0), (1,), 8.0)
+    rep = robot_adapt(tmp_path / "paper", "ant", "payload", (0.0, 4.0), (1,), 8.0)
     closed, open_ = (rep["modes"][m]["per_value"][1] for m in ("closed", "open"))
     assert rep["verdict"]["closed_frequency_slope_sign"] == 1
     assert closed["mean_speed_m_s"] < open_["mean_speed_m_s"] and not rep["verdict"]["sensor_helps"]

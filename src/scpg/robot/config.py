@@ -11,7 +11,7 @@ from scpg.backends.registry import backends_with
 from scpg.errors import ConfigError, check_choice, check_number
 
 #: The robots (:data:`scpg.robot.models.ROBOTS` describes each).
-ROBOT_NAMES = ("quadruped", "hexapod", "biped")
+ROBOT_NAMES = ("quadruped", "hexapod", "biped", "ant")
 
 #: ``lock_guard`` values: the guard's recovery action, or ``off`` (:class:`scpg.robot.controller.LockGuard`).
 LOCK_GUARDS = ("reset", "clamp", "off")

@@ -90,6 +90,9 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.observation_space = Box(lo, hi, dtype=np.float64)
         self.foot_forces = np.zeros(len(spec.legs))
         self.targets = np.zeros(n)
+        self._kp, self._kd = np.full(n, float(spec.kp)), np.full(n, float(spec.kd))
+        self._m_diag = (m.M_rowadr + m.M_rownnz - 1)[self._vadr]    # the joints' diagonal entries of data.M (CSR)
+        self._last_targets = self._last_velocity = None     # for the feedforward's derivatives
 
     @property
     def dt(self) -> float:
@@ -102,9 +105,34 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return np.concatenate([np.asarray(obs, dtype=float), [c.voltage_v, c.ref_rate_hz, u, v]])
 
     def pd_control(self, targets: np.ndarray) -> np.ndarray:
-        """Motor commands (actuator units) that pull the joints to ``targets`` (rad)."""
+        """Motor commands (actuator units) that pull the joints to ``targets`` (rad).
+
+        torque = kp (q* - q) + kd (f_v dq*/dt - dq/dt) + f_i M_jj d2q*/dt2, with ``(f_v, f_i)`` the
+        spec's ``feedforward``, ``M_jj`` each joint's diagonal of the mass matrix (its inertia, armature
+        included) and the target's derivatives taken over the control period; with
+        ``load_acceptance`` the lift joints' gains ramp up over early stance.
+        """
         data = self._base.data
-        torque = self.robot.kp * (targets - data.qpos[self._qadr]) - self.robot.kd * data.qvel[self._vadr]
+        robot, kp, kd = self.robot, self._kp, self._kd
+        if robot.load_acceptance is not None and self.controller.params.mapping == "phase":
+            c = self.controller
+            gain, fraction = robot.load_acceptance
+            duty = c.duty_factor
+            into_stance = (c.leg_phase - (1.0 - duty)) / (duty * fraction)
+            g = np.where(into_stance >= 0.0, gain + (1.0 - gain) * np.minimum(into_stance, 1.0), 1.0)
+            kp, kd = kp.copy(), kd.copy()
+            kp[1::2] *= g
+            kd[1::2] *= np.sqrt(g)
+        torque = kp * (targets - data.qpos[self._qadr])
+        f_velocity, f_inertia = robot.feedforward
+        if f_velocity or f_inertia:
+            dt, last = self.dt, self._last_targets
+            velocity = (targets - last) / dt if last is not None else np.zeros_like(targets)
+            accel = (velocity - self._last_velocity) / dt if last is not None else np.zeros_like(targets)
+            self._last_targets, self._last_velocity = targets.copy(), velocity
+            torque += kd * (f_velocity * velocity - data.qvel[self._vadr]) + f_inertia * data.M[self._m_diag] * accel
+        else:
+            torque -= kd * data.qvel[self._vadr]
         ctrl = np.zeros(self._base.model.nu)
         ctrl[self._act] = np.minimum(np.maximum(torque / self._gear, self._ctrl_lo), self._ctrl_hi)   # a clip
         return ctrl
@@ -116,6 +144,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if not fresh and not (options or {}).get("keep_network"):
             self.controller.reset()
         self.foot_forces = np.zeros(len(self.robot.legs))
+        self._last_targets = self._last_velocity = None
         return self._observe(obs), info
 
     def set_command(self, speed: float | None = None, turn: float | None = None,

@@ -33,7 +33,7 @@ import numpy as np
 
 from scpg.errors import ConfigError, check_choice, check_number
 from scpg.model.network import HALF_CENTRE
-from scpg.robot.pattern import GAIT_PATTERNS, leg_trajectory
+from scpg.robot.pattern import DRIVE_MAX, GAIT_PATTERNS, LIFT_PROFILES, leg_trajectory
 
 _A, _B = HALF_CENTRE
 
@@ -62,6 +62,51 @@ def group_of(gait: str, leg: str) -> str:
 
 
 @dataclass(frozen=True)
+class LegIK:
+    """A sagittal leg (hip pitch + knee) driven in foot coordinates, for robots whose hip sweep moves the foot up.
+
+    With a hip that pitches, sweeping a straight leg lifts the foot at the ends of the stroke,
+    so a joint-space sweep walks on a circular arc and the trailing foot leaves the ground early.
+    Instead the foot follows a flat stance line ``depth_m`` below the hip, from ``+stride_m``
+    (front) to ``-stride_m`` (back), and rises by up to ``clearance_m`` in swing; the hip and knee
+    angles come from the two-link inverse kinematics (knee folding the shank backwards).
+
+    Parameters
+    ----------
+    thigh_m, shank_m : link lengths, hip to knee and knee to the foot's centre, m.
+    depth_m : foot centre below the hip in stance, m (less than ``thigh_m + shank_m``).
+    stride_m : half stroke of the foot along the body, m (scaled by the drive).
+    clearance_m : foot lift at mid-swing, m (scaled by the lift scale).
+    """
+
+    thigh_m: float
+    shank_m: float
+    depth_m: float
+    stride_m: float
+    clearance_m: float
+
+    def __post_init__(self) -> None:
+        for name in ("thigh_m", "shank_m", "depth_m"):
+            check_number(f"leg_ik.{name}", getattr(self, name), low=1e-3, high=10.0, unit="m")
+        check_number("leg_ik.stride_m", self.stride_m, low=0.0, high=10.0, unit="m")
+        check_number("leg_ik.clearance_m", self.clearance_m, low=0.0, high=self.depth_m, unit="m")
+        reach = self.thigh_m + self.shank_m
+        if math.hypot(self.stride_m * DRIVE_MAX, self.depth_m) >= reach:
+            raise ConfigError(f"leg_ik: a foot {self.depth_m:g} m down and {self.stride_m * DRIVE_MAX:g} m along "
+                              f"(stride_m at the largest drive) is out of reach of the {reach:g} m leg; "
+                              "allowed: hypot(stride, depth) < thigh_m + shank_m")
+
+    def angles(self, x_m: np.ndarray, depth_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Hip angle (rad, positive: thigh forward) and knee flexion (rad, >= 0) that put the foot
+        ``x_m`` ahead of the hip and ``depth_m`` below it."""
+        a, b = self.thigh_m, self.shank_m
+        d = np.hypot(x_m, depth_m)
+        knee = np.arccos(np.clip((d * d - a * a - b * b) / (2.0 * a * b), -1.0, 1.0))
+        hip = np.arctan2(x_m, depth_m) + np.arccos(np.clip((a * a + d * d - b * b) / (2.0 * a * d), -1.0, 1.0))
+        return hip, knee
+
+
+@dataclass(frozen=True)
 class GaitParameters:
     """Motor filter and joint amplitudes.
 
@@ -76,6 +121,10 @@ class GaitParameters:
         (two anti-phase groups from the normalised drive, the first mapping).
     tau_phase_ms : how fast the phase tracker absorbs a burst onset's phase error, ms (network time).
     duty_factor : overrides the gait's duty factor (fraction of a cycle in stance); ``None`` keeps it.
+    lift_profile : the swing lift of the ``phase`` mapping, ``smooth`` (sin^2) or ``sine``
+        (:func:`~scpg.robot.pattern.leg_trajectory`).
+    leg_ik : a :class:`LegIK` to drive sagittal legs in foot coordinates (``phase`` mapping; the
+        amplitudes and ``lift_zero`` are then unused); ``None``: joint space.
     """
 
     tau_motor_ms: float = 15.0
@@ -86,9 +135,12 @@ class GaitParameters:
     mapping: str = "phase"
     tau_phase_ms: float = 30.0
     duty_factor: float | None = None
+    lift_profile: str = "smooth"
+    leg_ik: LegIK | None = None
 
     def __post_init__(self) -> None:
         check_choice("gait.mapping", self.mapping, list(MAPPINGS))
+        check_choice("gait.lift_profile", self.lift_profile, list(LIFT_PROFILES))
         check_number("gait.tau_phase_ms", self.tau_phase_ms, low=1.0, high=10_000.0)
         if self.duty_factor is not None:
             check_number("gait.duty_factor", self.duty_factor, low=0.05, high=0.95)
@@ -244,8 +296,12 @@ class LegGeometry:
     def __init__(self, legs: tuple[Leg, ...], params: GaitParameters):
         self.hip_zero = np.array([l.hip_zero for l in legs])
         self.lift_zero = np.array([l.lift_zero for l in legs])
-        self.hip_gain = np.array([l.hip_direction for l in legs]) * params.hip_amplitude_rad
-        self.lift_gain = np.array([l.lift_direction for l in legs]) * params.lift_amplitude_rad
+        self.hip_direction = np.array([l.hip_direction for l in legs])
+        self.lift_direction = np.array([l.lift_direction for l in legs])
+        self.hip_gain = self.hip_direction * params.hip_amplitude_rad
+        self.lift_gain = self.lift_direction * params.lift_amplitude_rad
+        self.profile = params.lift_profile
+        self.ik = params.leg_ik
 
     def targets(self, phase_rad: float, offsets: np.ndarray, duty_factor: float, drives: np.ndarray,
                 lift_scale: float) -> tuple[np.ndarray, np.ndarray]:
@@ -253,11 +309,18 @@ class LegGeometry:
 
         Leg i's phase is the network phase (as a cycle fraction) minus ``offsets[i]``; its hip
         sweep (scaled by ``drives[i]``) and lift (scaled by ``lift_scale``) follow
-        :func:`~scpg.robot.pattern.leg_trajectory` with ``duty_factor``.
+        :func:`~scpg.robot.pattern.leg_trajectory` with ``duty_factor``. With a :class:`LegIK`
+        they are the foot's stroke and height, and the joint angles come from its inverse kinematics.
         """
         leg_phase = np.mod(phase_rad / (2.0 * math.pi) - offsets, 1.0)
-        x, z = leg_trajectory(leg_phase, duty_factor)
+        x, z = leg_trajectory(leg_phase, duty_factor, self.profile)
         out = np.empty(2 * len(offsets))
+        if self.ik is not None:
+            ik = self.ik
+            hip, knee = ik.angles(ik.stride_m * drives * x, ik.depth_m - ik.clearance_m * lift_scale * z)
+            out[0::2] = self.hip_zero + self.hip_direction * hip
+            out[1::2] = self.lift_direction * knee
+            return out, leg_phase
         out[0::2] = self.hip_zero + self.hip_gain * drives * x
         out[1::2] = self.lift_zero + self.lift_gain * lift_scale * z
         return out, leg_phase

@@ -1,4 +1,4 @@
-"""The robots' MuJoCo side: Gymnasium's Ant-v5 quadruped and two project models (hexapod, planar biped).
+"""The robots' MuJoCo side: three project models (quadruped, hexapod, planar biped) and Gymnasium's Ant-v5.
 
 Each robot is a Gymnasium MuJoCo environment plus a :class:`~scpg.robot.specs.RobotSpec`
 (:mod:`scpg.robot.specs`, free of MuJoCo). ``make_base_env`` builds the environment
@@ -71,6 +71,12 @@ class WalkerEnv(MujocoEnv):
         return self._get_obs()
 
 
+class QuadrupedEnv(WalkerEnv):
+    """The project's quadruped (``assets/quadruped.xml``): a free-floating body on four sagittal 2-joint legs."""
+
+    xml_file = "quadruped.xml"
+
+
 class HexapodEnv(WalkerEnv):
     """The project's hexapod (``assets/hexapod.xml``): a free-floating body on six 2-joint legs."""
 
@@ -84,11 +90,13 @@ class PlanarBipedEnv(WalkerEnv):
     _n_excluded = 1
 
 
+gym.register(id="scpg/Quadruped-v0", entry_point="scpg.robot.models:QuadrupedEnv")
 gym.register(id="scpg/Hexapod-v0", entry_point="scpg.robot.models:HexapodEnv")
 gym.register(id="scpg/PlanarBiped-v0", entry_point="scpg.robot.models:PlanarBipedEnv")
 
-ENV_IDS = {"quadruped": "Ant-v5", "hexapod": "scpg/Hexapod-v0", "biped": "scpg/PlanarBiped-v0"}
-XML_FILES = {"quadruped": None, "hexapod": "hexapod.xml", "biped": "planar_biped.xml"}
+ENV_IDS = {"quadruped": "scpg/Quadruped-v0", "hexapod": "scpg/Hexapod-v0", "biped": "scpg/PlanarBiped-v0",
+           "ant": "Ant-v5"}
+XML_FILES = {"quadruped": "quadruped.xml", "hexapod": "hexapod.xml", "biped": "planar_biped.xml", "ant": None}
 
 
 def rough_floor_xml(xml_path: str, roughness_m: float, seed: int, extent_m: float = 24.0,
@@ -132,7 +140,7 @@ def make_base_env(model: str, payload_kg: float = 0.0, friction: float | None = 
     if friction is not None:
         check_number("friction", friction, low=0.01, high=5.0)
     kwargs = dict(render_mode=render_mode, width=width, height=height, frame_skip=spec.frame_skip)
-    if model == "quadruped":
+    if model == "ant":
         kwargs.update(terminate_when_unhealthy=False, reset_noise_scale=0.01)
     tmp = None
     if roughness_m > 0:

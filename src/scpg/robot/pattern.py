@@ -73,18 +73,18 @@ def _pattern(name, robot, duty, description, **offsets) -> GaitPattern:
 
 #: The gaits, by name. The first gait of each robot in :data:`ROBOT_GAITS` is its default.
 GAIT_PATTERNS: dict[str, GaitPattern] = {p.name: p for p in (
-    _pattern("trot", "quadruped", 0.6, "diagonal pairs in anti-phase", LF=0.0, RH=0.0, RF=0.5, LH=0.5),
+    _pattern("trot", "quadruped", 0.65, "diagonal pairs in anti-phase", LF=0.0, RH=0.0, RF=0.5, LH=0.5),
     _pattern("walk", "quadruped", 0.75, "lateral-sequence walk: LF, RH, RF, LH a quarter cycle apart",
              LF=0.0, RH=0.25, RF=0.5, LH=0.75),
     _pattern("pace", "quadruped", 0.6, "lateral pairs in anti-phase", LF=0.0, LH=0.0, RF=0.5, RH=0.5),
     _pattern("bound", "quadruped", 0.6, "front pair, then hind pair", LF=0.0, RF=0.0, LH=0.5, RH=0.5),
-    _pattern("tripod", "hexapod", 0.55, "alternating tripods L1-R2-L3 and R1-L2-R3",
+    _pattern("tripod", "hexapod", 0.65, "alternating tripods L1-R2-L3 and R1-L2-R3",
              L1=0.0, R2=0.0, L3=0.0, R1=0.5, L2=0.5, R3=0.5),
     _pattern("tetrapod", "hexapod", 2.0 / 3.0, "three contralateral pairs a third of a cycle apart",
              L3=0.0, R1=0.0, L2=1.0 / 3.0, R3=1.0 / 3.0, L1=2.0 / 3.0, R2=2.0 / 3.0),
     _pattern("wave", "hexapod", 5.0 / 6.0, "metachronal wave, back to front, left side then right",
              L3=0.0, L2=1.0 / 6.0, L1=2.0 / 6.0, R3=3.0 / 6.0, R2=4.0 / 6.0, R1=5.0 / 6.0),
-    _pattern("biped", "biped", 0.6, "walk: left and right legs in anti-phase", L=0.0, R=0.5),
+    _pattern("biped", "biped", 0.65, "walk: left and right legs in anti-phase", L=0.0, R=0.5),
 )}
 
 #: Each robot's gaits; the first is its default.
@@ -92,6 +92,7 @@ ROBOT_GAITS: dict[str, tuple[str, ...]] = {}
 for _p in GAIT_PATTERNS.values():
     ROBOT_GAITS.setdefault(_p.robot, ())
     ROBOT_GAITS[_p.robot] += (_p.name,)
+ROBOT_GAITS["ant"] = ROBOT_GAITS["quadruped"]     # the same four legs (LF, RF, LH, RH)
 
 
 def gait_pattern(name: str) -> GaitPattern:
@@ -99,12 +100,20 @@ def gait_pattern(name: str) -> GaitPattern:
     return GAIT_PATTERNS[check_choice("gait", name, list(GAIT_PATTERNS))]
 
 
-def leg_trajectory(phase: np.ndarray, duty_factor: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+#: Swing lift profiles of :func:`leg_trajectory`: ``smooth`` (sin^2: the foot leaves and meets the ground
+#: at zero vertical speed) or ``sine`` (a half sine: full speed at touch-down, the first mapping).
+LIFT_PROFILES = ("smooth", "sine")
+
+
+def leg_trajectory(phase: np.ndarray, duty_factor: float | np.ndarray,
+                   profile: str = "smooth") -> tuple[np.ndarray, np.ndarray]:
     """Normalised hip sweep ``x`` (-1 back, +1 front) and lift ``z`` (0..1) at leg phases (cycle fractions).
 
     A leg swings for the first ``1 - duty_factor`` of its cycle (``x`` from -1 to +1 on a half
-    cosine, ``z`` a half sine) and stands for the rest (``x`` from +1 to -1 at constant speed,
-    ``z = 0``). Both are continuous over the whole cycle.
+    cosine, ``z`` = sin^2 of the swing's progress for ``profile="smooth"``, a half sine for
+    ``"sine"``) and stands for the rest (``x`` from +1 to -1 at constant speed, ``z = 0``).
+    Both are continuous over the whole cycle; the smooth lift also has a continuous velocity,
+    so a tracking servo sets the foot down instead of striking the ground.
     """
     p = np.mod(phase, 1.0)
     swing_len = 1.0 - np.asarray(duty_factor, dtype=float)
@@ -112,7 +121,8 @@ def leg_trajectory(phase: np.ndarray, duty_factor: float | np.ndarray) -> tuple[
     s_swing = np.clip(p / swing_len, 0.0, 1.0)
     s_stance = np.clip((p - swing_len) / (1.0 - swing_len), 0.0, 1.0)
     x = np.where(in_swing, -np.cos(np.pi * s_swing), 1.0 - 2.0 * s_stance)
-    z = np.where(in_swing, np.sin(np.pi * s_swing), 0.0)
+    lift = np.sin(np.pi * s_swing)
+    z = np.where(in_swing, lift * lift if profile == "smooth" else lift, 0.0)
     return x, z
 
 

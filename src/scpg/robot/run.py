@@ -155,15 +155,14 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
 
 
 def gait_correlations(w: Walk) -> dict[str, float]:
-    """Mean correlation of the measured lift-joint motion within each leg group and across groups.
+    """Mean correlation of the feet's heights within each leg group and across groups.
 
-    Lift joints are compared after multiplying by each leg's lift direction, so a
-    positive value means "raised together". A working gait has within > 0 > across.
+    The feet's heights (m, MuJoCo's world z) are what a leg's lift does, whatever joints make
+    it (a hip-yaw leg's lift joint, or a sagittal leg's knee that also bends in stance). A
+    positive value means "raised together". A working two-group gait has within > 0 > across.
     """
-    spec = ROBOTS[w.config.model]
     half = len(w.traces["t_s"]) // 4   # skip the first quarter: start-up
-    lift = w.traces["lift_q_rad"][half:] * np.array([leg.lift_direction for leg in spec.legs])
-    c = np.corrcoef(lift.T)
+    c = np.corrcoef(w.traces["foot_xyz_m"][half:, :, 2].T)
     within, across = [], []
     for i in range(len(w.groups)):
         for j in range(i + 1, len(w.groups)):

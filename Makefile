@@ -40,9 +40,11 @@ ROBOT_OUT := docs/results/robot
 ADAPT     := $(PY) -m scpg robot-adapt --seeds 5 --duration-s 20 --no-progress
 SWEEP     := --open-voltages 0,1,2,3,4,5
 robot-results: $(STAMP)
+	$(PY) -m scpg.robot.targets --seeds 31-60 --out $(ROBOT_OUT)/gait-targets
 	$(ADAPT) --model quadruped --condition payload --values 0,1,2,4 $(SWEEP) --out $(ROBOT_OUT)/adapt-quadruped-payload
-	$(ADAPT) --model quadruped --condition payload --values 0,1,2,4 --sensor-gain -4.0539 --sensor-offset-v 6.9228 \
-	  $(SWEEP) --out $(ROBOT_OUT)/adapt-quadruped-payload-inverting
+	$(ADAPT) --model ant --condition payload --values 0,1,2,4 $(SWEEP) --out $(ROBOT_OUT)/adapt-ant-payload
+	$(ADAPT) --model ant --condition payload --values 0,1,2,4 --sensor-gain -4.0539 --sensor-offset-v 6.9228 \
+	  $(SWEEP) --out $(ROBOT_OUT)/adapt-ant-payload-inverting
 	$(ADAPT) --model hexapod --condition payload --values 0,0.5,1,2 $(SWEEP) --out $(ROBOT_OUT)/adapt-hexapod-payload
 	$(ADAPT) --model biped --condition payload --values 0,1,2,4 $(SWEEP) --out $(ROBOT_OUT)/adapt-biped-payload
 	$(ADAPT) --model quadruped --condition slope --values 0,-10,10 --out $(ROBOT_OUT)/adapt-quadruped-slope
@@ -52,7 +54,7 @@ robot-results: $(STAMP)
 	$(ADAPT) --model biped --values 0,1,2,4 --sensor-feet L --out $(ROBOT_OUT)/adapt-biped-payload-one-foot
 	for m in quadruped hexapod biped; do \
 	  $(ADAPT) --model $$m --condition roughness --values 0,0.005,0.01,0.02 --out $(ROBOT_OUT)/adapt-$$m-roughness; done
-	for m in quadruped hexapod biped; do \
+	for m in quadruped hexapod biped ant; do \
 	  $(PY) -m scpg robot --model $$m --duration-s 10 --no-video --json --out $(ROBOT_OUT)/walk-$$m > /dev/null; \
 	  $(PY) -m scpg robot --model $$m --duration-s 4 --gif --video-fps 12 --width 320 --height 240 \
 	    --out $(ROBOT_OUT)/video-$$m; done

@@ -171,7 +171,7 @@ def _add_robot(w) -> None:
 
     d = {f.name: f.default for f in fields(WalkConfig)}
     w.add_argument("--model", default=d["model"], help=f"robot: {_names(ROBOT_NAMES)} (default {d['model']}; "
-                                                         "the quadruped is Gymnasium's Ant-v5)")
+                                                         "ant is Gymnasium's Ant-v5)")
     w.add_argument("--duration-s", type=float, default=d["duration_s"],
                    help=f"robot time in s (default {d['duration_s']:g})")
     w.add_argument("--seed", type=int, default=d["seed"], help=f"network and reset-noise seed (default {d['seed']})")
@@ -184,7 +184,8 @@ def _add_robot(w) -> None:
     w.add_argument("--open-loop-voltage", type=float, default=d["open_loop_voltage_v"], metavar="V",
                    help="ignore the feet and drive Ref at this sensor voltage (open loop)")
     w.add_argument("--time-scale", type=float, default=d["time_scale"],
-                   help="robot s per network s (default per robot: quadruped 2, hexapod and biped 1; docs/robots.md)")
+                   help="robot s per network s (default per robot: quadruped 1.5, hexapod 2.5, biped 3, ant 2; "
+                        "docs/robots.md)")
     w.add_argument("--sensor-rate-hz", type=float, default=d["sensor_rate_hz"],
                    help=f"FSR sample rate in Hz (default {d['sensor_rate_hz']:g})")
     w.add_argument("--sensor-feet", default=None,
@@ -202,7 +203,7 @@ def _add_robot(w) -> None:
         f"{r} {', '.join(g)}" for r, g in ROBOT_GAITS.items()) + " (default: the first of the robot's)")
     w.add_argument("--mapping", default=None,
                    help="gait mapping: phase (any gait, switchable) or drive (two anti-phase groups); default per "
-                        "robot: quadruped drive, hexapod and biped phase (docs/robots.md)")
+                        "robot: ant drive, the others phase (docs/robots.md)")
     w.add_argument("--speed", type=float, default=d["speed"],
                    help=f"stride scale, -{DRIVE_MAX:g} to {DRIVE_MAX:g}: 1 nominal, 0 stand, < 0 backwards "
                         f"(default {d['speed']:g})")

@@ -143,3 +143,37 @@ def test_command_schedules_parse_and_bad_ones_are_named():
                          ("5:stop;4:stop", "comes before"), ("4:gait=gallop", "gait = 'gallop'"), ("stop", "no 'T:'")]:
         with pytest.raises(ConfigError, match=needle):
             parse_commands(text)
+
+
+def test_the_smooth_lift_leaves_and_meets_the_ground_at_zero_vertical_speed():
+    duty, n = 0.65, 70001
+    p = np.linspace(0.0, 1.0, n)
+    dp = p[1] - p[0]
+    z = {profile: leg_trajectory(p, duty, profile)[1] for profile in ("smooth", "sine")}
+    speed = {k: np.abs(np.diff(v)) / dp for k, v in z.items()}        # dz per cycle
+    swing = 1.0 - duty
+    ends = (p[1:] < 0.01 * swing) | ((p[1:] > 0.99 * swing) & (p[1:] <= swing))
+    # over the first and last 1 % of the swing the half sine moves at up to pi / swing = 9.0 per cycle,
+    # sin^2 at pi sin(2 pi s) / swing: at most 0.56
+    assert speed["sine"][ends].max() > 8.5
+    assert speed["smooth"][ends].max() < 0.6
+    assert z["smooth"].max() == pytest.approx(1.0) and np.mean(z["smooth"] == 0.0) == pytest.approx(duty, abs=1e-3)
+    with pytest.raises(ConfigError, match="gait.lift_profile = 'cosine'"):
+        GaitParameters(lift_profile="cosine")
+
+
+def test_leg_ik_puts_the_foot_on_a_flat_stance_line_and_refuses_what_it_cannot_reach():
+    from scpg.robot.gait import LegIK
+
+    ik = LegIK(0.24, 0.24, 0.42, 0.12, 0.06)
+    x = np.linspace(-0.12, 0.12, 25)
+    hip, knee = ik.angles(x, np.full_like(x, 0.42))
+    # forward kinematics: thigh at `hip` from the vertical (forward positive), shank folded back by `knee`
+    foot_x = 0.24 * np.sin(hip) + 0.24 * np.sin(hip - knee)
+    foot_depth = 0.24 * np.cos(hip) + 0.24 * np.cos(hip - knee)
+    assert np.allclose(foot_x, x, atol=1e-12) and np.allclose(foot_depth, 0.42, atol=1e-12)
+    assert np.all(knee > 0.3)                       # always bent: no straight-knee singularity in stance
+    # the joint-space sweep of the old mapping, for contrast: a straight leg's foot rises 1.6 cm at +-0.35 rad
+    assert 0.48 * (1 - np.cos(0.35)) > 0.015
+    with pytest.raises(ConfigError, match="out of reach"):
+        LegIK(0.24, 0.24, 0.46, 0.12, 0.06)         # hypot(1.5 x 0.12, 0.46) > 0.48

@@ -1,0 +1,127 @@
+"""The gait targets, checked on many seeds: ``python -m scpg.robot.targets --seeds 31-60``.
+
+A walk *meets the targets* (docs/robots.md, "Gait quality, measured") when, on a flat floor with
+the robot's defaults, every leg's duty factor lies in :data:`TARGETS` (``duty_min``..``duty_max``),
+every foot lifts at least ``clearance_m`` in swing (the median over its swings), the worst leg's
+slip is under ``slip_fraction`` of the distance walked, and the robot neither stalls nor falls.
+The gains of :data:`~scpg.robot.specs.ROBOTS` were tuned on seeds 1-15; the report is meant for
+seeds the tuning never saw, and gives the fraction of seeds that meet every target and the worst
+seed of each measure, not a mean.
+"""
+
+from __future__ import annotations
+
+import argparse
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from scpg.errors import ConfigError, check_choice
+
+#: The targets per robot: duty factor range, clearance (m), slip (fraction of the distance walked).
+TARGETS = {
+    "quadruped": {"duty_min": 0.5, "duty_max": 0.75, "clearance_m": 0.02, "slip_fraction": 0.10},
+    "hexapod": {"duty_min": 0.5, "duty_max": 0.75, "clearance_m": 0.02, "slip_fraction": 0.10},
+    "biped": {"duty_min": 0.5, "duty_max": None, "clearance_m": 0.02, "slip_fraction": 0.10},
+    "ant": {"duty_min": 0.5, "duty_max": 0.75, "clearance_m": 0.02, "slip_fraction": 0.10},
+}
+
+
+def walk_quality(model: str, seed: int, duration_s: float = 10.0) -> dict:
+    """One flat-floor walk with the robot's defaults: its per-leg extremes and whether it meets the targets."""
+    from scpg.robot.run import summarize_walk, walk
+    from scpg.robot.config import WalkConfig
+
+    s = summarize_walk(walk(WalkConfig(model=model, duration_s=duration_s, seed=seed)))
+    q, t = s["gait_quality"], TARGETS[model]
+    legs = q["legs"].values()
+    duty = [leg["duty_factor"] for leg in legs]
+    clearance = [leg["clearance_m"] or 0.0 for leg in legs]
+    slip = q["slip_fraction"] if q["slip_fraction"] is not None else float("inf")
+    checks = {"duty_min": min(duty) >= t["duty_min"],
+              "duty_max": t["duty_max"] is None or max(duty) <= t["duty_max"],
+              "clearance": min(clearance) >= t["clearance_m"], "slip": slip < t["slip_fraction"],
+              "stall": q["stall_time_s"] == 0.0, "falls": s["falls"] == 0}
+    return {"model": model, "seed": seed, "duty_min": min(duty), "duty_max": max(duty),
+            "clearance_min_m": min(clearance), "slip_fraction": slip, "stall_time_s": q["stall_time_s"],
+            "falls": s["falls"], "speed_m_s": s["mean_speed_m_s"], "cost_of_transport": q["cost_of_transport"],
+            "checks": checks, "meets_targets": all(checks.values())}
+
+
+def check_targets(models, seeds, duration_s: float = 10.0, workers: int = 2) -> dict:
+    """Every model on every seed (in ``workers`` processes): per-seed rows and, per model, the fraction
+    of seeds that meet the targets and the worst seed of each measure."""
+    for m in models:
+        check_choice("model", m, list(TARGETS))
+    jobs = [(m, s, duration_s) for m in models for s in seeds]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        rows = list(pool.map(walk_quality, *zip(*jobs)))
+    out = {"seeds": list(seeds), "duration_s": duration_s, "targets": {m: TARGETS[m] for m in models}, "models": {}}
+    for m in models:
+        mine = [r for r in rows if r["model"] == m]
+        worst = lambda key, pick: pick(mine, key=lambda r: r[key])  # noqa: E731
+        out["models"][m] = {
+            "fraction_meeting": sum(r["meets_targets"] for r in mine) / len(mine),
+            "failed_seeds": [r["seed"] for r in mine if not r["meets_targets"]],
+            "worst": {"duty_min": worst("duty_min", min), "duty_max": worst("duty_max", max),
+                      "clearance_min_m": worst("clearance_min_m", min), "slip_fraction": worst("slip_fraction", max),
+                      "stall_time_s": worst("stall_time_s", max)},
+            "rows": mine}
+    return out
+
+
+def markdown(report: dict) -> str:
+    """The report as a table: per robot, the fraction of seeds meeting the targets and each measure's worst seed."""
+    lines = [f"Flat floor, the robots' defaults, {report['duration_s']:g} s per walk, seeds "
+             f"{report['seeds'][0]}-{report['seeds'][-1]} ({len(report['seeds'])} seeds; the gains were tuned "
+             "on seeds 1-15). Each cell is the worst seed (seed in brackets).", "",
+             "| robot | seeds meeting every target | duty factor, lowest leg | highest leg | clearance, lowest foot "
+             "| slip, worst leg | stall | falls |", "|---|---|---|---|---|---|---|---|"]
+    for m, r in report["models"].items():
+        t, w = report["targets"][m], r["worst"]
+        high = f"{w['duty_max']['duty_max']:.3f} ({w['duty_max']['seed']})"
+        lines.append(
+            f"| {m} | {r['fraction_meeting']:.0%} | {w['duty_min']['duty_min']:.3f} ({w['duty_min']['seed']}) "
+            f"| {high}{'' if t['duty_max'] else ' (no upper target)'} "
+            f"| {100 * w['clearance_min_m']['clearance_min_m']:.1f} cm ({w['clearance_min_m']['seed']}) "
+            f"| {100 * w['slip_fraction']['slip_fraction']:.1f} % ({w['slip_fraction']['seed']}) "
+            f"| {w['stall_time_s']['stall_time_s']:.2f} s | {sum(x['falls'] for x in r['rows'])} |")
+    lines += ["", "Targets: duty factor " + "; ".join(
+        f"{m} {t['duty_min']}-{t['duty_max'] or 'any'}" for m, t in report["targets"].items())
+        + ", every foot >= 2 cm, slip < 10 % of the distance, no stall, no fall."]
+    return "\n".join(lines) + "\n"
+
+
+def _seeds(text: str) -> list[int]:
+    lo, sep, hi = text.partition("-")
+    try:
+        seeds = list(range(int(lo), int(hi) + 1)) if sep else [int(s) for s in text.split(",")]
+    except ValueError:
+        raise ConfigError(f"seeds = {text!r} is not a range A-B or a list A,B,...") from None
+    if not seeds or min(seeds) < 0:
+        raise ConfigError(f"seeds = {text!r}: allowed: non-negative seeds, at least one")
+    return seeds
+
+
+def main(argv=None) -> int:
+    import json
+
+    p = argparse.ArgumentParser(prog="python -m scpg.robot.targets", description=__doc__.splitlines()[0])
+    p.add_argument("--models", default="quadruped,hexapod,biped,ant")
+    p.add_argument("--seeds", default="31-60", help="A-B or A,B,... (default 31-60: seeds the tuning never saw)")
+    p.add_argument("--duration-s", type=float, default=10.0)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", default=None, help="folder for report.json and table.md")
+    a = p.parse_args(argv)
+    report = check_targets(a.models.split(","), _seeds(a.seeds), a.duration_s, a.workers)
+    table = markdown(report)
+    print(table, end="")
+    if a.out:
+        out = Path(a.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "report.json").write_text(json.dumps(report, indent=1) + "\n")
+        (out / "table.md").write_text(table)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

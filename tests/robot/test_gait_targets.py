@@ -1,0 +1,37 @@
+"""The gait targets on seeds the tuning never saw: every leg loaded 0.5-0.75 of the time, every foot
+lifting 2 cm, slip under 10 %, no stall, no fall (docs/robots.md; ``python -m scpg.robot.targets``)."""
+
+import pytest
+
+from scpg.errors import ConfigError
+from scpg.robot.targets import _seeds, check_targets, markdown, walk_quality
+
+pytestmark = pytest.mark.robot
+
+#: Fresh seeds: the gains were tuned on 1-15 and the committed report uses 31-60.
+SEEDS = (61, 62, 63)
+
+
+@pytest.mark.parametrize("model", ["quadruped", "hexapod", "biped"])
+def test_each_robot_meets_the_gait_targets_on_unseen_seeds(model):
+    for seed in SEEDS:
+        r = walk_quality(model, seed)
+        assert r["meets_targets"], r          # every check, named in r["checks"]
+        assert r["duty_min"] >= 0.5 and r["clearance_min_m"] >= 0.02 and r["slip_fraction"] < 0.10
+
+
+def test_the_ant_misses_them_and_the_report_says_so():
+    # Ant-v5's sprawled legs hop: the worst leg is loaded under a third of the time (measured 0.17-0.19)
+    report = check_targets(["ant", "hexapod"], (61, 62), duration_s=6.0, workers=2)
+    ant, hexapod = report["models"]["ant"], report["models"]["hexapod"]
+    assert ant["fraction_meeting"] == 0.0 and ant["failed_seeds"] == [61, 62]
+    assert ant["worst"]["duty_min"]["duty_min"] < 0.35
+    assert hexapod["fraction_meeting"] == 1.0
+    table = markdown(report)
+    assert "| ant | 0% |" in table and "| hexapod | 100% |" in table
+
+
+def test_seed_lists_are_checked():
+    assert _seeds("3-5") == [3, 4, 5] and _seeds("7,9") == [7, 9]
+    with pytest.raises(ConfigError, match="seeds = 'x-y'"):
+        _seeds("x-y")

@@ -1,0 +1,49 @@
+"""The joint servo: PD with feedforward of the gait's velocity and acceleration, and load acceptance in early stance."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from scpg.robot.env import SCPGWrapper
+from scpg.robot.models import make_base_env
+from scpg.robot.specs import robot_spec
+
+pytestmark = pytest.mark.robot
+
+
+def tracking_error_rad(spec, steps=300):
+    """RMS of (measured - commanded) lift-joint angle over a walk, each sample against the targets sent."""
+    env = SCPGWrapper(make_base_env(spec.name), spec, seed=1)
+    env.reset(seed=1)
+    env.controller.warm_up()
+    err = []
+    for _ in range(steps):
+        env.advance()
+        err.append(env.joint_angles()[1::2] - env.targets[1::2])
+    return float(np.sqrt(np.mean(np.square(err[50:]))))
+
+
+@pytest.mark.parametrize("model", ["hexapod", "quadruped"])
+def test_feedforward_makes_the_joints_follow_the_gait(model):
+    spec = robot_spec(model)
+    assert spec.feedforward != (0.0, 0.0)
+    with_ff = tracking_error_rad(spec)
+    without = tracking_error_rad(replace(spec, feedforward=(0.0, 0.0), load_acceptance=None))
+    # measured: hexapod 0.049 against 0.095 rad, quadruped 0.086 against 0.131 rad
+    assert with_ff < 0.8 * without
+
+
+def test_load_acceptance_ramps_the_lift_gains_over_early_stance():
+    spec = replace(robot_spec("hexapod"), feedforward=(0.0, 0.0), load_acceptance=(0.2, 0.4))
+    env = SCPGWrapper(make_base_env("hexapod"), spec, seed=1)
+    env.reset(seed=1)
+    c, data = env.controller, env.unwrapped.data
+    duty = c.duty_factor
+    # legs at: mid-swing, touch-down, 20 % and 40 % into stance, late stance, and lift-off
+    c.leg_phase = np.array([0.5 * (1 - duty), 1 - duty, 1 - duty + 0.2 * duty, 1 - duty + 0.4 * duty, 0.95, 0.0])
+    data.qvel[env._vadr] = 0.0
+    targets = data.qpos[env._qadr] + 0.1                      # 0.1 rad short on every joint, at rest
+    torque = env.pd_control(targets)[env._act] * env._gear
+    assert np.allclose(torque[0::2], spec.kp * 0.1)          # the hips keep their gain
+    assert np.allclose(torque[1::2] / (spec.kp * 0.1), [1.0, 0.2, 0.6, 1.0, 1.0, 1.0])

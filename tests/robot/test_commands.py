@@ -57,8 +57,8 @@ def test_gait_switches_mid_walk_without_a_fall_and_the_legs_follow(model, to):
     assert w.falls == 0 and w.distance_m > 0.3
     assert [g for _, g in w.gaits] == [w.config.gait or ("trot" if model == "quadruped" else "tripod"), to]
     # After the switch the lift joints follow the new offsets: in a walk/wave no two legs lift together,
-    # so the strongest pairwise correlation of the (signed) lift angles falls: measured 0.99-1.0 before
-    # (trot/tripod pairs), 0.12 (walk) and 0.55 (wave) after.
+    # so the strongest pairwise correlation of the (signed) lift angles falls: measured 1.0 before
+    # (trot/tripod pairs), -0.03 (walk) and 0.22 (wave) after.
     sign = np.array([leg.lift_direction for leg in ROBOTS[model].legs])
 
     def max_pair_corr(a, b):

@@ -60,3 +60,23 @@ def test_only_a_forward_walk_can_beat_on_speed_and_a_margin_is_required():
     # 0: circling less is not walking faster; 2: within the closed loop's own sd; 3: within 5 %
     assert v["closed_beats_open_speed_at"] == [1] and v["closed_beats_open_cot_at"] == [1]
     assert v["closed_faster_at"] == 3 and v["sensor_helps"]    # faster means forward too
+
+
+def test_a_closed_loop_that_falls_more_does_not_beat_the_open_loop():
+    from scpg.robot.adapt import _title, _verdict
+
+    def pv(value, speed, falls, cot=5.0):
+        return {"value": value, "cpg_frequency_hz": 10.0, "mean_speed_m_s": speed, "mean_speed_sd_m_s": 0.0,
+                "cost_of_transport": cot, "cost_of_transport_sd": 0.0, "falls": falls}
+
+    # as measured on the quadruped at 4 kg: faster (0.595 against 0.530 m/s) but 7 falls against 2
+    report = {"model": "quadruped", "condition": "payload", "unit": "kg",
+              "modes": {"closed": {"slope_hz_per_n": 0.04, "per_value": [pv(0, 0.53, 0), pv(2, 0.59, 0, 2.2),
+                                                                         pv(4, 0.595, 7, 1.8)]},
+                        "open": {"slope_hz_per_n": 0.0, "per_value": [pv(0, 0.53, 0), pv(2, 0.52, 0, 2.0),
+                                                                      pv(4, 0.530, 2, 1.5)]}}}
+    v = _verdict(report)
+    assert v["closed_beats_open_speed_at"] == [2] and v["closed_falls_more_at"] == [4]
+    assert v["closed_beats_open_cot_at"] == []
+    report["verdict"] = v
+    assert "falls more often than the open loop at 4kg" in _title(report)

@@ -233,12 +233,15 @@ def _verdict(report: dict) -> dict:
                    and np.nanmax(f) - np.nanmin(f) >= FOLLOWS_MIN_RANGE_HZ)
     pairs = list(zip(closed["per_value"], open_["per_value"]))
     faster = [c["mean_speed_m_s"] > max(o["mean_speed_m_s"], 0.0) for c, o in pairs]   # forward, and faster
+    # a closed loop that falls more often than the open loop does not beat it there, however far it gets
+    # (a walk's distance adds up the walking before and after each fall)
+    falls_more = [c["value"] for c, o in pairs if c.get("falls", 0) > o.get("falls", 0)]
     # on speed only a robot that walks forward (> 0 along +x) can beat: less negative is circling or sliding back
-    beats_speed = [c["value"] for c, o in pairs if c["mean_speed_m_s"] > 0 and _beats(
+    beats_speed = [c["value"] for c, o in pairs if c["mean_speed_m_s"] > 0 and c["value"] not in falls_more and _beats(
         c["mean_speed_m_s"], o["mean_speed_m_s"], c.get("mean_speed_sd_m_s"), o.get("mean_speed_sd_m_s"), True)]
-    beats_cot = [c["value"] for c, o in pairs if _beats(c.get("cost_of_transport"), o.get("cost_of_transport"),
-                                                        c.get("cost_of_transport_sd"), o.get("cost_of_transport_sd"),
-                                                        False)]
+    beats_cot = [c["value"] for c, o in pairs if c["value"] not in falls_more and _beats(
+        c.get("cost_of_transport"), o.get("cost_of_transport"), c.get("cost_of_transport_sd"),
+        o.get("cost_of_transport_sd"), False)]
     gain = [c["mean_speed_m_s"] / o["mean_speed_m_s"] - 1.0 for c, o in pairs if o["mean_speed_m_s"] > 0]
     return {"frequency_follows_force": follows, "closed_frequency_range_hz": float(np.nanmax(f) - np.nanmin(f)),
             "closed_frequency_slope_sign": None if closed["slope_hz_per_n"] is None
@@ -246,6 +249,7 @@ def _verdict(report: dict) -> dict:
             "closed_faster_at": int(sum(faster)), "values": len(faster),
             "closed_beats_open_speed_at": beats_speed, "closed_beats_open_cot_at": beats_cot,
             "largest_speed_gain": float(max(gain)) if gain else None,
+            "closed_falls_more_at": falls_more,
             "sensor_helps": bool(beats_speed or beats_cot)}
 
 
@@ -265,6 +269,9 @@ def _title(report: dict) -> str:
         speed = ", ".join(f"{x:g}{unit}" for x in v["closed_beats_open_speed_at"]) or "none"
         cot = ", ".join(f"{x:g}{unit}" for x in v["closed_beats_open_cot_at"]) or "none"
         title += f"; it beats the open loop on speed at {speed} and on CoT at {cot}"
+    if v.get("closed_falls_more_at"):
+        title += "; it falls more often than the open loop at " + ", ".join(
+            f"{x:g}{report['unit']}" for x in v["closed_falls_more_at"])
     return title
 
 

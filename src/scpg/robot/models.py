@@ -99,13 +99,14 @@ ENV_IDS = {"quadruped": "scpg/Quadruped-v0", "hexapod": "scpg/Hexapod-v0", "bipe
 XML_FILES = {"quadruped": "quadruped.xml", "hexapod": "hexapod.xml", "biped": "planar_biped.xml", "ant": None}
 
 
-def rough_floor_xml(xml_path: str, roughness_m: float, seed: int, extent_m: float = 24.0,
-                    cell_m: float = 0.06, correlation_m: float = 0.1) -> str:
+def rough_floor_xml(xml_path: str, roughness_m: float, seed: int, extent_m: float = 40.0,
+                    cell_m: float = 0.06, correlation_m: float = 0.1, behind_m: float = 4.0) -> str:
     """The model of ``xml_path`` with its plane floor replaced by a random height field.
 
     Heights are white noise smoothed with a Gaussian of ``correlation_m`` (m), scaled to an
     RMS height of ``roughness_m`` (m) about z = 0 and clipped at 3 RMS, over a square of
-    ``extent_m`` (m) centred on the start with ``cell_m`` (m) cells; ``seed`` draws them.
+    ``extent_m`` (m) with ``cell_m`` (m) cells that starts ``behind_m`` behind the start (the
+    robots walk along +x: 36 m of rough floor ahead, +-20 m to the sides); ``seed`` draws them.
     """
     from scipy.ndimage import gaussian_filter
 
@@ -118,7 +119,7 @@ def rough_floor_xml(xml_path: str, roughness_m: float, seed: int, extent_m: floa
     floor = spec.geom("floor")
     floor.type = mujoco.mjtGeom.mjGEOM_HFIELD
     floor.hfieldname = "rough"
-    floor.pos = [0.0, 0.0, -3.0 * roughness_m]
+    floor.pos = [extent_m / 2 - behind_m, 0.0, -3.0 * roughness_m]
     return spec.to_xml()
 
 

@@ -101,7 +101,7 @@ def main() -> None:
         print(row, flush=True)
         lines.append(row)
     lines += ["", "Targets: at least 20× real time headless for every robot (issue 12); at least 60× for the "
-              "quadruped (issue 16)."]
+              "Ant (issue 16, when it was `--model quadruped`)."]
 
     native, brian, same = [], [], []
     for _ in range(max(1, min(args.repeats, 3))):

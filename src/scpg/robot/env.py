@@ -92,6 +92,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.targets = np.zeros(n)
         self._kp, self._kd = np.full(n, float(spec.kp)), np.full(n, float(spec.kd))
         self._m_diag = (m.M_rowadr + m.M_rownnz - 1)[self._vadr]    # the joints' diagonal entries of data.M (CSR)
+        self._phase_mapping = self.controller.params.mapping == "phase"
         self._last_targets = self._last_velocity = None     # for the feedforward's derivatives
 
     @property
@@ -114,7 +115,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         """
         data = self._base.data
         robot, kp, kd = self.robot, self._kp, self._kd
-        if robot.load_acceptance is not None and self.controller.params.mapping == "phase":
+        if robot.load_acceptance is not None and self._phase_mapping:
             c = self.controller
             gain, fraction = robot.load_acceptance
             duty = c.duty_factor

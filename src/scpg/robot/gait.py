@@ -101,8 +101,9 @@ class LegIK:
         ``x_m`` ahead of the hip and ``depth_m`` below it."""
         a, b = self.thigh_m, self.shank_m
         d = np.hypot(x_m, depth_m)
-        knee = np.arccos(np.clip((d * d - a * a - b * b) / (2.0 * a * b), -1.0, 1.0))
-        hip = np.arctan2(x_m, depth_m) + np.arccos(np.clip((a * a + d * d - b * b) / (2.0 * a * d), -1.0, 1.0))
+        knee = np.arccos(np.minimum(np.maximum((d * d - a * a - b * b) / (2.0 * a * b), -1.0), 1.0))
+        hip = np.arctan2(x_m, depth_m) + np.arccos(np.minimum(np.maximum((a * a + d * d - b * b) / (2.0 * a * d),
+                                                                         -1.0), 1.0))
         return hip, knee
 
 

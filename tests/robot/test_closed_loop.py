@@ -14,7 +14,7 @@ pytestmark = pytest.mark.robot
 def test_each_robot_walks_forward_in_its_gait(model, min_speed):
     w = walk(WalkConfig(model=model, duration_s=6.0, seed=2))
     s = summarize_walk(w)
-    # Measured at seed 2: quadruped 0.53, hexapod 0.23, biped 0.58 m/s; the bounds are about half.
+    # Measured at seed 2: quadruped 0.50, hexapod 0.23, biped 0.58 m/s; the bounds are about half.
     assert s["falls"] == 0
     assert s["mean_speed_m_s"] > min_speed
     assert abs(s["lateral_drift_m"]) < s["distance_m"]       # forward, not sideways
@@ -33,9 +33,9 @@ def test_payload_raises_the_cpg_frequency_in_closed_loop_only():
 
     f0, force0, v0 = freq(0.0)
     f4, force4, v4 = freq(4.0)
-    assert force4 > 2.3 * force0              # 2.44 kg robot + 4 kg (x 2.64): the feet feel it (measured x 2.67)
-    assert v4 > 1.5 * v0                      # measured 1.31 -> 2.18 V (seeds 1-3: 1.31 -> 2.07-2.19 V)
-    # Measured 10.26 -> 12.21 Hz (seeds 1-3: +1.56 to +1.95 Hz); the network runs 8 s of its time here
+    assert force4 > 2.3 * force0              # 2.44 kg robot + 4 kg (x 2.64): the feet feel it (measured x 2.66)
+    assert v4 > 1.5 * v0                      # measured 1.30 -> 2.19 V (seeds 1-3 alike)
+    # Measured 10.13 -> 12.47 Hz (seeds 1-3: +1.69 to +2.34 Hz); the network runs 8 s of its time here
     # (time scale 1.5), so one burst more is 0.125 Hz: the rise must be at least one burst.
     assert f4 >= f0 + 0.125
     o0, _, _ = freq(0.0, open_loop=0.75)

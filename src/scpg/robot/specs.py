@@ -89,7 +89,7 @@ ROBOTS: dict[str, RobotSpec] = {
     "quadruped": RobotSpec("quadruped", "trot", _QUAD_LEGS,
                            GaitParameters(leg_ik=LegIK(0.16, 0.16, 0.27, 0.045, 0.06)),
                            kp=15.0, kd=0.5, time_scale=1.5, timestep_s=0.002, frame_skip=5, min_height_m=0.12,
-                           feedforward=(0.3, 0.15), load_acceptance=(0.2, 0.4),
+                           feedforward=(0.3, 0.15), load_acceptance=(0.5, 0.4),
                            notes="scpg/assets/quadruped.xml"),
     "hexapod": RobotSpec("hexapod", "tripod", _HEX_LEGS,
                          GaitParameters(hip_amplitude_rad=0.35, lift_amplitude_rad=0.5),

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
+import math
 import sys
 from dataclasses import fields, replace
 from pathlib import Path
@@ -159,8 +160,9 @@ def _add_calibrate(c) -> None:
     c.add_argument("--work", type=Path, default=None,
                    help="folder of finished trials, for resuming (default: --out with .work)")
     c.add_argument("--trials", type=int, default=None,
-                   help=f"trials of the NSGA-II search (default {_field_default(Settings, 'trials')}, then "
-                        f"{_field_default(Settings, 'refine_trials')} of CMA-ES refinement)")
+                   help=f"trials of the graded CMA-ES leg, in whole generations of {_field_default(Settings, 'popsize')} "
+                        f"(default {Settings().legs[0].generations * Settings().popsize}; the 8 Hz leg adds "
+                        f"{Settings().legs[1].generations * Settings().popsize})")
     c.add_argument("--quick", action="store_true", help="tiny search (for tests): a few trials, seeds and seconds")
     _add_scheduling(c, LOCAL)
 
@@ -435,7 +437,8 @@ def _cmd_calibrate(args) -> int:
     settings = Settings.quick() if args.quick else Settings()
     if args.trials is not None:
         check_number("trials", args.trials, low=1, high=100_000, integer=True)
-        settings = replace(settings, trials=args.trials)
+        first = replace(settings.legs[0], generations=math.ceil(args.trials / settings.popsize))
+        settings = replace(settings, legs=(first,) + settings.legs[1:])
     if args.workers is not None:
         check_number("workers", args.workers, low=1, high=1024, integer=True)
     report = args.report or args.out.parent

@@ -97,6 +97,13 @@ def test_spinnaker_virtual_board_builds_maps_and_generates_data(spinnaker_home):
     assert r.info.get("n_cores") >= 5
     assert r.info.get("data_spec_bytes") > 100_000  # synaptic matrices of ~60k synapses were written
     assert r.spikes.count("A") == 0  # a virtual board returns no spikes: said, not hidden
+    # the ring-buffer statistic reaches the board as a sPyNNaker user sets it, on every LIF population
+    from scpg.backends.spinnaker_emulated import DEFAULT_SPIKES_PER_SECOND, ring_buffer_shift
+
+    ring = r.info.get("ring_buffers")
+    assert set(ring) == {"A", "B", "P1", "P2"}
+    assert all(v["spikes_per_second"] == DEFAULT_SPIKES_PER_SECOND != 30.0 for v in ring.values())
+    assert all(len(v["shifts"]) == 2 and max(v["shifts"]) >= ring_buffer_shift(4.0) for v in ring.values())
 
 
 @needs_pynn

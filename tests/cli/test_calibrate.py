@@ -3,12 +3,12 @@
 import json
 
 from scpg.cli import main
-from scpg.experiments.calibration import SPACE, Settings
+from scpg.experiments.calibration import PAPER_DIRECTIONS, SPACE, Settings
 
 
-def calibrate(tmp_path, capsys):
+def calibrate(tmp_path, capsys, *extra):
     assert main(["calibrate", "--quick", "--scheduler", "inline", "--no-progress",
-                 "--out", str(tmp_path / "cal.json")]) == 0
+                 "--out", str(tmp_path / "cal.json"), *extra]) == 0
     capsys.readouterr()
     return json.loads((tmp_path / "cal.json").read_text())
 
@@ -16,30 +16,42 @@ def calibrate(tmp_path, capsys):
 def test_quick_calibration_writes_record_front_and_tables(tmp_path, capsys):
     rec = calibrate(tmp_path, capsys)
     quick = Settings.quick()
-    assert len(rec["trials"]) == quick.trials + quick.refine_trials
-    assert {t["phase"] for t in rec["trials"]} == {"nsga-ii", "cma-es"}
-    assert set(rec["parameters"]) == set(SPACE)
-    for name, (lo, hi, _) in SPACE.items():
+    assert len(rec["trials"]) == quick.trials
+    assert [t["leg"] for t in rec["trials"]] == [leg.name for leg in quick.legs
+                                                 for _ in range(leg.generations * quick.popsize)]
+    assert set(rec["parameters"]) == set(SPACE) | {"delay", "tau_refrac"}
+    for name, (lo, hi) in SPACE.items():
         assert lo <= rec["parameters"][name] <= hi
-    assert rec["chosen_trial"] in [t["trial"] for t in rec["trials"]]
+    assert rec["parameters"]["delay"] == quick.delay and rec["parameters"]["tau_refrac"] == quick.tau_refrac
+    # the preset comes from the graded leg, never from the 8 Hz leg
+    chosen = next(t for t in rec["trials"] if t["trial"] == rec["chosen_trial"])
+    assert chosen["leg"] == "graded"
     # The validation ran on held-out seeds only, every condition on all of them.
     assert rec["validation"]["n_seeds"] == len(quick.validation_seeds)
     assert all(c["n"] == len(quick.validation_seeds) for c in rec["validation"]["sweep"].values())
-    assert {r["removed"] for r in rec["ablation"]} >= {"nothing", "2 excites CPG_AB", "(part) 2 excites A", "Ref inhibits 1"}
+    assert len(rec["validation"]["sweep_steps_hz"]) == len(quick.validation_rates_hz) - 1
+    roles = {r["removed"]: r for r in rec["ablation"]}
+    assert set(roles) >= {"nothing", "(part) 2 excites A"} | set(PAPER_DIRECTIONS)
+    assert all("effect_hz" in roles[name] for name in PAPER_DIRECTIONS)
     assert (tmp_path / "pareto.png").stat().st_size > 20_000
     md = (tmp_path / "calibration.md").read_text()
-    assert "held-out seeds" in md and "Ablation" in md
+    assert "held-out seeds" in md and "Ablation" in md and "Pareto front" in md and "R²" in md
 
 
 def test_a_killed_calibration_resumes_to_the_same_record(tmp_path, capsys):
     first = calibrate(tmp_path, capsys)
-    chunks = sorted((tmp_path / "cal.work" / "chunks").glob("trial-*.json"))
-    assert len(chunks) == len(first["trials"])
+    chunks = sorted((tmp_path / "cal.work" / "chunks").glob("*gen*.json"))
+    assert len(chunks) == Settings.quick().trials // Settings.quick().chunk_candidates
     for path in chunks[len(chunks) // 2:]:   # as if killed half way
         path.unlink()
     (tmp_path / "cal.json").unlink()
     again = calibrate(tmp_path, capsys)
     assert again == first
+
+
+def test_trials_sets_the_graded_leg_in_whole_generations(tmp_path, capsys):
+    rec = calibrate(tmp_path, capsys, "--trials", "5")      # 5 trials: two generations of 4
+    assert sum(t["leg"] == "graded" for t in rec["trials"]) == 8
 
 
 def test_bad_trials_is_refused(tmp_path, capsys):

@@ -6,8 +6,9 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from scpg.experiments.calibration import (SPACE, Settings, decode, encode, evaluate_trial, pareto_front,
-                                          validation_checks)
+from scpg.experiments.calibration import (SPACE, PAPER_DIRECTIONS, Settings, Targets, decode, encode,
+                                          evaluate_generation, graded_errors, pareto_front, r_squared, role_effect,
+                                          roles_act, score, validation_checks)
 from scpg.model.presets import PAPER_FREE_PARAMETERS, calibrated_parameters, paper_network, preset
 
 
@@ -26,51 +27,91 @@ def test_preset_uses_the_saved_parameters():
     assert w[("A", "B")] == p["w_cross"] and w[("P1", "A")] == p["w_1_a"] and w[("P1", "B")] == p["w_1_b"]
     assert w[("P2", "A")] == p["w_2_a"] and w[("P2", "B")] == p["w_2_b"]
     assert paper_network().population("A").parameters.tau_refrac == p["tau_refrac"]
+    assert {proj.delay for proj in paper_network().projections} == {p["delay"]}
 
 
-def test_the_first_calibration_stays_loadable_as_paper_v1():
-    """paper-v1 tied P1->A,B (``w_1_ab``) and P2->A,B (``w_2_ab``); both weights take the tied value."""
+def test_the_earlier_calibrations_stay_loadable_as_paper_v1_and_paper_v2():
+    """paper-v1 tied P1->A,B (``w_1_ab``) and P2->A,B (``w_2_ab``); paper-v2 is the robust preset before
+    the graded one (its weights, delay 2 ms, tau_refrac 5 ms)."""
     v1 = saved("paper-v1.json")["parameters"]
     net = preset("paper-v1")
     w = {(p.pre, p.post): p.weight for p in net.projections}
     assert w[("P1", "A")] == w[("P1", "B")] == v1["w_1_ab"]
     assert w[("P2", "A")] == w[("P2", "B")] == v1["w_2_ab"]
     assert w[("A", "B")] == v1["w_cross"] and net.name == "paper-v1"
-    assert net != paper_network()
+    v2 = saved("paper-v2.json")["parameters"]
+    net2 = preset("paper-v2")
+    w2 = {(p.pre, p.post): p.weight for p in net2.projections}
+    assert w2[("P2", "A")] == v2["w_2_a"] == 0.0042 and w2[("B", "P2")] == v2["w_b_2"]
+    assert net2.name == "paper-v2" and {p.delay for p in net2.projections} == {2.0}
+    assert len({net, net2, paper_network()}) == 3
 
 
 def test_saved_fit_scores_are_reproducible():
-    settings = Settings.from_dict(SAVED["settings"])
-    rec = evaluate_trial((SAVED["parameters"], SAVED["settings"]))
-    assert rec["paper_error"] == pytest.approx(SAVED["fit"]["paper_error"])
-    assert rec["failure"] == pytest.approx(SAVED["fit"]["failure"])
-    for condition, saved_values in SAVED["fit"]["metrics"].items():
-        fresh = rec["metrics"][condition]
-        assert {k: fresh[k] for k in saved_values} == pytest.approx(saved_values), condition
-    assert set(settings.fit_seeds).isdisjoint(settings.validation_seeds)
+    """The chosen trial's fit metrics, recomputed from its weights on the fit seeds, are the saved ones."""
+    s = Settings.from_dict(SAVED["settings"])
+    weights = {k: SAVED["parameters"][k] for k in SPACE}
+    m = evaluate_generation(([weights], s.to_dict(), list(s.fit_seeds), list(s.size40_seeds)))[0]
+    assert m == pytest.approx(SAVED["fit"]["metrics"])
+    assert score(m, s)["graded_error"] == pytest.approx(SAVED["fit"]["graded_error"])
+    assert set(s.fit_seeds).isdisjoint(s.validation_seeds)
 
 
 def test_the_saved_record_is_consistent():
-    """The front is non-dominated, the checks follow from the validation, the preset met its targets."""
+    """The front is non-dominated, the checks follow from the validation, the preset met every target."""
+    s = Settings.from_dict(SAVED["settings"])
+    trials = SAVED["trials"]
+    assert len(trials) == s.trials and {t["leg"] for t in trials} == {leg.name for leg in s.legs}
     front = SAVED["pareto_front"]
-    for r in front:
-        assert not any(o["paper_error"] < r["paper_error"] and o["failure"] < r["failure"] for o in SAVED["trials"])
-    assert SAVED["checks"] == validation_checks(SAVED["validation"])
-    settings = Settings.from_dict(SAVED["settings"])
-    assert SAVED["validation"]["n_seeds"] >= 100
-    assert set(settings.validation_seeds).isdisjoint(settings.fit_seeds + settings.size40_seeds)
-    assert len(SAVED["trials"]) == settings.trials + settings.refine_trials
+    assert [t["trial"] for t in front] == [t["trial"] for t in pareto_front(trials, s)]
+    assert SAVED["checks"] == validation_checks(SAVED["validation"], SAVED["ablation"])
+    assert SAVED["validation"]["n_seeds"] >= 200
+    held_out = set(s.validation_seeds)
+    for seen in (s.fit_seeds, s.size40_seeds, s.selection_seeds, s.selection_size40_seeds, s.ablation_seeds):
+        assert held_out.isdisjoint(seen)
+    assert all(SAVED["checks"].values()), [k for k, ok in SAVED["checks"].items() if not ok]
 
 
 def test_unit_cube_round_trip():
     rng = np.random.default_rng(0)
     for _ in range(20):
         p = decode(rng.uniform(0, 1, len(SPACE)))
-        for name, (lo, hi, kind) in SPACE.items():
+        for name, (lo, hi) in SPACE.items():
             assert lo <= p[name] <= hi
         assert decode(encode(p)) == pytest.approx(p, rel=2e-4)
 
 
 def test_pareto_front_keeps_only_non_dominated_trials():
-    recs = [{"paper_error": e, "failure": f} for e, f in [(1, 0.5), (2, 0.0), (0.5, 1.0), (2, 0.5), (3, 0.0)]]
-    assert [(r["paper_error"], r["failure"]) for r in pareto_front(recs)] == [(2, 0.0), (1, 0.5), (0.5, 1.0)]
+    s = Settings(failure_weight=10.0)
+    recs = [{"graded_error": g, "failure": 0.0, "eight_hz_error": e}
+            for g, e in [(1, 0.5), (2, 0.0), (0.5, 1.0), (2, 0.5), (3, 0.0), (0.4, -2.0)]]
+    assert [(r["graded_error"], r["eight_hz_error"]) for r in pareto_front(recs, s)] == [
+        (0.4, -2.0), (0.5, 1.0), (1, 0.5), (2, 0.0)]
+    failing = {"graded_error": 0.1, "failure": 0.5, "eight_hz_error": 0.0}   # 0.1 + 10 * 0.5 = 5.1: dominated
+    assert failing not in pareto_front(recs + [failing], s)
+
+
+def test_the_shape_terms_see_a_plateau_that_the_two_ends_miss():
+    """paper-v2's sweep (9.7 Hz to 40 Hz, 12.4 Hz from 70 to 140 Hz) meets both ends within 0.5 Hz
+    and is still penalised: six of its nine steps leave the 0.38-1.05 Hz band of the fit."""
+    s, t = Settings(), Targets()
+    plateau = [9.65, 9.72, 10.14, 11.14, 12.39, 12.46, 12.45, 12.62, 13.77, 14.9]
+    ramp = list(np.linspace(9.5, 14.9, 10))
+    m = {"sweep_hz": plateau, "ab_hz": 11.6, "ab40_sd_hz": 0.5, "steps_high_hz": 15.0,
+         "role_1_hz": [20.0, 20.0], "role_2_hz": [0.0, 0.0]}
+    e_plateau = graded_errors(m, s, t)
+    e_ramp = graded_errors({**m, "sweep_hz": ramp}, s, t)
+    assert abs(e_plateau["sweep_low"]) <= 1 and abs(e_plateau["sweep_high"]) <= 1
+    assert e_plateau["steps"] > 1.0 and e_plateau["linearity"] > 0.5
+    assert e_ramp["steps"] == 0.0 and e_ramp["linearity"] == 0.0 and e_ramp["sweep_low"] == pytest.approx(0.0)
+    assert r_squared(range(10), ramp) == pytest.approx(1.0) and r_squared(range(10), plateau) < 0.99
+
+
+def test_a_role_acts_only_in_the_papers_direction():
+    intact, slower = [10.0, 12.0, 14.0], [10.0, 11.0, 12.5]
+    assert role_effect(intact, slower, -1) == pytest.approx(1.5)
+    assert role_effect(intact, slower, +1) == pytest.approx(0.0)
+    rows = [{"removed": name, "effect_hz": 0.5} for name in PAPER_DIRECTIONS]
+    assert roles_act(rows)
+    rows[-1]["effect_hz"] = 0.29           # one role below 0.3 Hz: the set does not count
+    assert not roles_act(rows) and not roles_act(rows[:-1])

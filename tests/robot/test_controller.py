@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from scpg.analysis.summary import summarize
+from scpg.errors import ConfigError
 from scpg.robot.controller import SCPGController, gait_legs
 from scpg.robot.fsr import FSRModel
 from scpg.sensors.mapping import SensorMapping
@@ -111,6 +112,40 @@ def test_a_locked_network_is_detected_reported_and_recovered():
         first = ctrl.lockups[0]
         assert first["action"] == action and first["state"] == "A tonic" and 1000.0 < first["network_t_ms"] < 2000.0
         assert first["since_switch_ms"] > 500.0 and ctrl.state()["lockups"] == len(ctrl.lockups)
+
+
+def test_a_reset_that_re_enters_the_lock_escalates_to_clamping():
+    """paper-v2, validation seed 50088, 5 V held: A and B burst in phase, so the motor never switches.
+    A reset brings one switch and the lock again; the second loss within ``relock_ms`` resets and clamps
+    Ref to 0 Hz for 300 ms, and the rhythm stays. The online frequency of the frozen network reads what
+    it is (a few switches per second), not the last healthy value."""
+    from scpg.model.presets import preset
+    from scpg.robot.controller import LockGuard
+
+    kw = dict(network=preset("paper-v2"), seed=50088, open_loop_voltage_v=5.0)
+    frozen = drive(SCPGController(gait_legs("trot"), "trot", guard=None, **kw), [0.0] * 4, 10.0)
+    on = np.array(frozen.motor.onsets_ms)
+    assert np.sum(on > 2000.0) < 30 and frozen.state()["cpg_frequency_hz"] < 5.0
+    ctrl = drive(SCPGController(gait_legs("trot"), "trot", guard=LockGuard(), **kw), [0.0] * 4, 10.0)
+    actions = [(e["action"], e["level"]) for e in ctrl.lockups]
+    assert actions[:2] == [("reset", 0), ("reset+clamp", 1)], actions
+    assert ctrl.lockups[1]["clamp_ms"] == 300.0
+    last = ctrl.lockups[-1]["network_t_ms"] + ctrl.lockups[-1]["clamp_ms"]
+    late = np.array(ctrl.motor.onsets_ms)
+    late = late[late > last]
+    assert len(late) > 40 and np.diff(late).max() < 400.0               # alternating again, for good
+    assert 10.0 < ctrl.state()["cpg_frequency_hz"] < 16.0
+
+
+def test_the_escalation_ladder_doubles_the_clamp_up_to_its_cap():
+    from scpg.robot.controller import LockGuard
+
+    g = LockGuard(clamp_ms=300.0, max_clamp_ms=1000.0)
+    assert g.recovery(0, True) == (True, 0.0) and g.recovery(0, False) == (False, 300.0)
+    assert [g.recovery(k, True)[1] for k in (1, 2, 3, 4)] == [300.0, 600.0, 1000.0, 1000.0]
+    assert LockGuard(action="clamp").recovery(0, True) == (False, 300.0)
+    with pytest.raises(ConfigError, match="max_clamp_ms"):
+        LockGuard(clamp_ms=500.0, max_clamp_ms=100.0)
 
 
 def test_the_guard_stays_quiet_on_a_healthy_rhythm():

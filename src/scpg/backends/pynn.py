@@ -71,7 +71,14 @@ def spinnaker_mapping() -> dict:
     placements = list(PacmanDataView.iterate_placemements())
     with sqlite3.connect(FecDataView.get_ds_database_path()) as db:  # deleted by sim.end() in production mode
         n_regions, n_bytes = db.execute("SELECT COUNT(*), COALESCE(SUM(size), 0) FROM region").fetchone()
-    return {"virtual_board": virtual, "n_cores": len(placements),
+    ring = {}
+    for p in placements:          # the ring-buffer statistic and shifts sPyNNaker chose, per LIF population
+        app = getattr(p.vertex, "app_vertex", None)
+        if app is not None and hasattr(app, "get_ring_buffer_shifts") and app.label not in ring:
+            ring[app.label] = {"spikes_per_second": float(app.spikes_per_second),
+                               "ring_buffer_sigma": float(app.ring_buffer_sigma),
+                               "shifts": [int(x) for x in app.get_ring_buffer_shifts()]}
+    return {"virtual_board": virtual, "n_cores": len(placements), "ring_buffers": ring,
             "vertices": sorted({p.vertex.label for p in placements if p.vertex.label}),
             "data_spec_regions": int(n_regions), "data_spec_bytes": int(n_bytes),
             "spikes_valid": not virtual}
@@ -85,9 +92,19 @@ class PyNNBackend(ReplayBackend):
     simulator : ``nest`` | ``neuron`` | ``spiNNaker``.
     input_mode : ``replay`` (``SpikeSourceArray`` of the shared draws) | ``poisson`` (``SpikeSourcePoisson``).
     setup_options : extra keyword arguments for ``sim.setup`` (e.g. a SpiNNaker board address is in its config file).
+    spikes_per_second, ring_buffer_sigma : sPyNNaker's ring-buffer statistic, given to every LIF population
+        (``additional_parameters``); the defaults are those of ``spinnaker-emulated``. Other simulators ignore them.
     """
 
-    def __init__(self, simulator: str = "nest", input_mode: str = "replay", setup_options: dict | None = None):
+    def __init__(self, simulator: str = "nest", input_mode: str = "replay", setup_options: dict | None = None,
+                 spikes_per_second: float | None = None, ring_buffer_sigma: float | None = None):
+        from scpg.backends.spinnaker_emulated import DEFAULT_RING_BUFFER_SIGMA, DEFAULT_SPIKES_PER_SECOND
+        from scpg.errors import check_number
+
+        self.spikes_per_second = check_number("spikes_per_second", DEFAULT_SPIKES_PER_SECOND if spikes_per_second
+                                              is None else spikes_per_second, low=0.0, low_open=True, high=1e4)
+        self.ring_buffer_sigma = check_number("ring_buffer_sigma", DEFAULT_RING_BUFFER_SIGMA if ring_buffer_sigma
+                                              is None else ring_buffer_sigma, low=0.0, high=100.0)
         from scpg.backends.registry import NEST, NEURON, SPINNAKER
 
         self.simulator = check_choice("simulator", simulator, list(SIMULATORS))
@@ -137,7 +154,9 @@ class PyNNBackend(ReplayBackend):
                     pops[pop.name].record("spikes")
             else:
                 cell = {TRANSLATION[k][0]: v for k, v in pop.parameters.to_dict().items()}
-                p = sim.Population(pop.size, sim.IF_curr_exp(**cell), label=pop.name)
+                extra = ({"additional_parameters": self.population_parameters()} if self.simulator == "spiNNaker"
+                         else {})
+                p = sim.Population(pop.size, sim.IF_curr_exp(**cell), label=pop.name, **extra)
                 p.initialize(v=inputs.v_init_mv[v_offset:v_offset + pop.size])
                 v_offset += pop.size
                 p.record("spikes")
@@ -158,6 +177,10 @@ class PyNNBackend(ReplayBackend):
                            receptor_type="excitatory" if proj.receptor is Receptor.EXCITATORY else "inhibitory",
                            label=proj.label)
         return pops
+
+    def population_parameters(self) -> dict:
+        """sPyNNaker's per-population ring-buffer statistic (its ``additional_parameters``)."""
+        return {"spikes_per_second": self.spikes_per_second, "ring_buffer_sigma": self.ring_buffer_sigma}
 
     def _source_shift_ms(self, network: Network, inputs: RunInputs) -> float:
         """dt when every projection from a source has a delay of at least 2 steps (NEST replay), else 0."""

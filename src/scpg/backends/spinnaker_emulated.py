@@ -49,8 +49,14 @@ U032_ONE = 1 << 32
 RING_MAX = (1 << 16) - 1                      # 16-bit ring-buffer entries
 
 #: sPyNNaker's defaults for the expected-input statistic behind the ring-buffer shifts.
-DEFAULT_SPIKES_PER_SECOND = 30.0
+SPYNNAKER_SPIKES_PER_SECOND = 30.0
 DEFAULT_RING_BUFFER_SIGMA = 5.0
+#: The project's setting of that statistic (Hz), as a sPyNNaker user sets it on each LIF population
+#: (``additional_parameters={"spikes_per_second": ...}``; the ``spinnaker`` backend passes the same):
+#: sPyNNaker's 30 Hz assumes asynchronous input, and the CPG's synchronous bursts then saturate the
+#: 16-bit ring buffers (P1's burst onto A). Chosen as the smallest setting of a sweep whose runs
+#: saturate no ring buffer and keep the rhythm at Ref 0 Hz (docs/spinnaker.md, ``scpg reproduce spinnaker``).
+DEFAULT_SPIKES_PER_SECOND = 100.0
 
 
 # ----------------------------------------------------------------------------- fixed-point arithmetic
@@ -276,7 +282,7 @@ class SpiNNakerEmulatedBackend(ReplayBackend):
     Parameters
     ----------
     spikes_per_second, ring_buffer_sigma : the statistic that chooses the ring-buffer shifts
-        (sPyNNaker's defaults 30 Hz and 5).
+        (default :data:`DEFAULT_SPIKES_PER_SECOND` and 5; sPyNNaker's own defaults are 30 Hz and 5).
     """
 
     name = "spinnaker-emulated"

@@ -1,30 +1,39 @@
-"""Calibration of what the paper lost: the weights of its network figure, the refractory period, the delay.
+"""Calibration of what the paper lost: the weights of its network figure, scored on the *shape* of the response.
 
-1. **Search** over :data:`SPACE`: exploration by optuna's NSGA-II (seeded, multi-objective),
-   then refinement by multi-start CMA-ES (Hansen's ``cma``, seeded) from the best trials of
-   distinct basins (:func:`starts`). Every trial is scored on the fit seeds on two objectives:
+The paper's point is that the CPG frequency follows the sensor. A preset whose sweep has
+plateaus (the ``paper-v2`` preset: 9.7 Hz from 0 to 40 Hz, 12.4 Hz from 70 to 140 Hz) meets the
+two ends and still does not adapt where a robot operates, so the search scores the whole
+sweep, 0-180 Hz on a 20 Hz grid, not only its ends.
 
-   * ``paper_error``: the weighted RMS of every paper number's error in units of its tolerance
-     (:func:`paper_errors`; numbers, tolerances and weights in :class:`Targets`): CPG_AB alone
-     at 2.2 nA, faster at 10 nA, the Ref sweep 0 -> 180 Hz and rising, the 0 V / 5 V steps,
-     the population-size sd at 40 cells;
-   * ``failure``: the worst fraction, over the conditions, of seeds whose rhythm is not healthy
-     (:func:`scpg.analysis.bursts.rhythm_health`, with the stricter ``Settings.fit_criteria``).
+1. **Search**: CMA-ES (Hansen's ``cma``, seeded) over the nine inter-population weights in log
+   space (:data:`SPACE`), from :attr:`Settings.start`; the refractory period and the delay are
+   fixed settings (:attr:`Settings.tau_refrac`, :attr:`Settings.delay`). A generation is scored as
+   one batched native run per condition kind, each seed's connection pairs drawn once and
+   re-weighted (:func:`evaluate_generation`). The objective (:func:`graded_errors`) is the
+   weighted RMS, in tolerances, of: the sweep's two ends, every 20 Hz step inside a band, the
+   linearity (R²), CPG_AB alone at 2.2 nA, the population-size sd at 40 cells, the 5 V steps,
+   and the two CPG-side roles of the paper (1 inhibits CPG_AB, 2 excites CPG_AB) each acting by
+   a margin; plus ``failure_weight`` times the worst unhealthy fraction of the fit seeds.
+2. **The 8 Hz leg**: the paper's 8 Hz at 0 V (its steps figure) contradicts its 9.5 Hz at the
+   same 0 Hz input (its sweep). A second CMA-ES leg starts from the graded leg's best and also
+   weighs the 0 V steps' distance from 8 Hz; the Pareto front of all trials on
+   (graded error, 8 Hz error) says what 8 Hz costs (:func:`pareto_front`).
+3. **Choice** (:func:`choose`): the graded leg's best trials are scored again on separate
+   selection seeds (against the winner's curse); in that order, the first whose four roles the
+   paper names act in the paper's direction by ``min_role_effect_hz`` (:func:`ablation`).
+4. **Validation** (:func:`validation`) on held-out seeds against the acceptance targets
+   (:func:`validation_checks`).
 
-2. **Choice** (:func:`choose`): the best trials are scored again on separate selection seeds
-   (against the winner's curse), and the first in that order whose every role the paper names
-   acts (:func:`ablation`, :func:`role_effect_hz`) is the preset, else the best.
-3. **Validation** (:func:`validation`) on held-out seeds against the acceptance targets
-   (:func:`validation_checks`), with the acceptance ``Settings.criteria``.
-
-Every stage runs as chunks on Dask through :func:`scpg.experiments.chunks.run_chunks`: each
-finished trial or condition is on disk at once, a rerun replays the seeded samplers and reads
-them back, so a killed calibration resumes to exactly the record of an uninterrupted one.
-``scpg calibrate`` writes the record (JSON), the Pareto front figure and calibration.md.
+Every stage runs as chunks through :func:`scpg.experiments.chunks.run_chunks` (inline or on
+Dask): each finished part of a generation is on disk at once, and a rerun replays the seeded
+CMA-ES and reads the finished parts back, so a killed calibration resumes to exactly the record
+of an uninterrupted one. ``scpg calibrate`` writes the record (JSON), the front figure and
+calibration.md.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -34,128 +43,192 @@ from typing import Callable
 import numpy as np
 
 from scpg import __version__
-from scpg.analysis.bursts import RhythmCriteria, burst_frequency_hz, rhythm_health
-from scpg.analysis.summary import population_bursts
-from scpg.model.network import HALF_CENTRE
+from scpg.analysis.bursts import (BurstParameters, RhythmCriteria, burst_frequency_hz, detect_bursts,
+                                  merged_onsets, rhythm_health)
+from scpg.model.network import HALF_CENTRE, Network
 from scpg.model.presets import PAPER_FREE_PARAMETERS, cpg_ab_network, paper_network
 from scpg.sensors.mapping import SensorMapping
 from scpg.sensors.schedule import paper_protocol
 
-#: The search space: name -> (low, high, kind). Weights in nA, searched in log space; the
-#: refractory period and the delay in whole ms (sPyNNaker rounds both to steps of 1 ms).
-SPACE: dict[str, tuple[float, float, str]] = {
-    "w_cross": (0.1, 4.0, "log"),
-    "w_a_1": (0.5, 60.0, "log"),
-    "w_b_2": (0.1, 60.0, "log"),
-    "w_ref_1": (0.1, 60.0, "log"),
-    "w_ref_2": (0.005, 20.0, "log"),
-    "w_1_a": (0.5, 60.0, "log"),
-    "w_1_b": (0.5, 60.0, "log"),
-    "w_2_a": (0.002, 20.0, "log"),
-    "w_2_b": (0.002, 20.0, "log"),
-    "tau_refrac": (1, 5, "int"),
-    "delay": (1, 2, "int"),
+#: The search space: weight name -> (low, high) in nA, searched in log space.
+SPACE: dict[str, tuple[float, float]] = {
+    "w_cross": (0.1, 4.0),
+    "w_a_1": (0.5, 200.0),
+    "w_b_2": (0.1, 60.0),
+    "w_ref_1": (0.1, 60.0),
+    "w_ref_2": (0.05, 30.0),
+    "w_1_a": (0.5, 200.0),
+    "w_1_b": (0.1, 60.0),
+    "w_2_a": (0.05, 20.0),
+    "w_2_b": (0.05, 20.0),
 }
+
+#: Where the search starts (nA). An exploratory CMA-ES (30 generations of 12, this objective) from the
+#: point an earlier exploration reached (tau_refrac 5 ms, delay 1 ms, w_cross 0.68 nA, P2 -> A, B 0.002 nA:
+#: docs/model.md), with P2 -> A, B raised to 0.1 nA and Ref -> P2 lowered to 0.8 nA, ended here but with
+#: the low end stuck at 10.2 Hz; a one-weight scan then showed P1 -> B as its lever (x2: 10.17 -> 9.93 Hz),
+#: so P1 -> B starts doubled.
+START = (("w_cross", 0.6423), ("w_a_1", 65.454), ("w_b_2", 3.3241), ("w_ref_1", 3.5129), ("w_ref_2", 0.4231),
+         ("w_1_a", 42.9857), ("w_1_b", 7.0304), ("w_2_a", 0.0546), ("w_2_b", 0.0508))
 
 
 @dataclass(frozen=True)
 class Targets:
-    """The paper's Brian 2 numbers (Hz) and the tolerance (Hz) that scales each error."""
+    """The paper's numbers (Hz) and the acceptance targets of the graded preset."""
 
     f_ab_2p2na: float = 11.6        # section 3.1.1: CPG_AB alone, A+B bursts per second
     tol_ab_2p2na: float = 1.16      # 10 %
-    f_ref0: float = 9.5             # section 3.3, the sweep's low end
-    f_ref180: float = 14.9          # section 3.3, the sweep's high end
-    tol_sweep: float = 1.0
-    f_steps_0v: float = 8.0         # section 3.1.2, "minimum frequencies of 8 Hz"
+    f_ref0: float = 9.5             # section 3.3, the sweep's low end (Ref 0 Hz)
+    f_ref180: float = 14.9          # section 3.3, the sweep's high end (Ref 180 Hz)
+    end_tol: float = 0.5            # the ends within 0.5 Hz
+    step_min_hz: float = 0.3        # every 20 Hz step of Ref raises the frequency by 0.3-1.2 Hz
+    step_max_hz: float = 1.2
+    min_r2: float = 0.98            # R² of a straight line through the mean sweep
+    f_steps_0v: float = 8.0         # section 3.1.2, "minimum frequencies of 8 Hz" (its figure)
     f_steps_5v: float = 15.0        # section 3.1.2, "maximum frequencies of 15 Hz"
     tol_steps: float = 1.0
     max_sd_40: float = 1.5          # section 3.1: sd below 1.5 Hz from 40 cells per population
-    tol_sd: float = 0.5
-    min_speedup_10na_hz: float = 0.0  # section 3.1.1: "increased oscillation frequency" at 10 nA
-    #: Weight of each error in ``paper_error``. The numbers the paper's text states (11.6 Hz, 9.5 and
-    #: 14.9 Hz, sd < 1.5 Hz, a rising curve) weigh 1. The protocols' 8 / 15 Hz weigh 0.5: they are
-    #: read off figures, and 8 Hz at 0 V contradicts the sweep's 9.5 Hz at the same 0 Hz input.
-    #: The 10 nA caption ("increased oscillation frequency", qualitative; no other experiment runs
-    #: at 10 nA) weighs 0.25: it conflicts with reaching 14.9 Hz at 180 Hz (docs/model.md).
-    weights: tuple[tuple[str, float], ...] = (
-        ("ab_2p2na", 1.0), ("ab_10na_faster", 0.25), ("sweep_low", 1.0), ("sweep_high", 1.0),
-        ("sweep_rising", 1.0), ("steps_0v", 0.5), ("steps_5v", 0.5), ("size40_sd", 1.0))
+    min_role_effect_hz: float = 0.3  # each role the paper names acts by at least this, somewhere
+
+
+#: The objective's terms and weights. The numbers the paper states and the shape weigh 1; the
+#: 5 V steps (read off a figure) 0.5. The roles weigh 1: a set whose P2 -> A, B is vestigial
+#: meets the sweep without the paper's mechanism.
+WEIGHTS: dict[str, float] = {
+    "sweep_low": 1.0, "sweep_high": 1.0, "steps": 2.0, "linearity": 1.0, "ab_2p2na": 1.0,
+    "size40_sd": 1.0, "steps_5v": 0.5, "role_1": 1.0, "role_2": 1.0,
+}
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One CMA-ES run: ``generations`` of the settings' population; ``eight_hz_weight`` weighs the
+    0 V steps' distance from 8 Hz (0: the graded preset's leg). ``start``: ``"settings"`` or ``"best"``
+    (the best trial of the legs before)."""
+
+    name: str
+    generations: int
+    eight_hz_weight: float = 0.0
+    start: str = "settings"
+    sigma: float = 0.08
 
 
 @dataclass(frozen=True)
 class Settings:
-    """Sizes of the search and of the validation. Fit and validation seeds never overlap."""
+    """Sizes of the search and of the validation. Fit, selection and validation seeds never overlap."""
 
-    fit_seeds: tuple[int, ...] = tuple(range(1000, 1012))
-    size40_seeds: tuple[int, ...] = tuple(range(2000, 2024))
-    duration_ms: float = 3000.0
+    tau_refrac: float = 5.0         # ms (docs/model.md: fixed, not searched)
+    delay: float = 1.0              # ms, every projection
+    start: tuple[tuple[str, float], ...] = START
+    legs: tuple[Leg, ...] = (Leg("graded", 16), Leg("eight-hz", 5, eight_hz_weight=2.0, start="best"))
+    popsize: int = 12
+    search_seed: int = 11
+    fit_seeds: tuple[int, ...] = tuple(range(1000, 1004))
+    size40_seeds: tuple[int, ...] = tuple(range(2000, 2012))
+    duration_ms: float = 2500.0
     transient_ms: float = 300.0
-    rates_hz: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0, 180.0)
-    trials: int = 256
-    generation: int = 32
-    search_seed: int = 7
-    refine_trials: int = 384
-    refine_starts: int = 3
-    refine_popsize: int = 16
-    refine_sigma: float = 0.12
-    refine_min_distance: float = 0.3
+    rates_hz: tuple[float, ...] = tuple(float(r) for r in range(0, 181, 20))
+    #: The fit keeps a margin inside the acceptance band of each 20 Hz step, and on linearity.
+    fit_step_band_hz: tuple[float, float] = (0.38, 1.05)
+    fit_min_r2: float = 0.99
+    fit_role_margin_hz: float = 0.6
+    #: Ref rates (Hz) where the two CPG-side roles are measured in the fit: P2 fires with Ref, P1 without.
+    role_rates_hz: tuple[float, ...] = (60.0, 180.0)
     failure_weight: float = 10.0
-    #: What a healthy rhythm is in the validation (the acceptance criteria) ...
-    criteria: RhythmCriteria = field(default_factory=RhythmCriteria)
-    #: ... and, stricter, in the fit: the margin keeps the search off sets that pass on the fit
-    #: seeds by luck and fail on others (alternation 0.95 against 0.9, 300 ms gap against 400).
+    #: Candidates per chunk (a chunk is one task on the runner; two workers take two chunks).
+    chunk_candidates: int = 6
     fit_criteria: RhythmCriteria = field(default_factory=lambda: RhythmCriteria(min_alternation=0.95,
                                                                                 max_gap_ms=300.0))
-    #: Seeds on which the best trials are scored again before one is chosen (the winner's curse:
-    #: the best of 640 trials on 12 seeds is partly the luckiest), disjoint from fit and validation.
-    selection_seeds: tuple[int, ...] = tuple(range(40_000, 40_048))
-    selection_size40_seeds: tuple[int, ...] = tuple(range(41_000, 41_048))
-    ablation_tries: int = 4
-    # validation on held-out seeds
-    validation_seeds: tuple[int, ...] = tuple(range(50_000, 50_100))
+    #: What a healthy rhythm is in the validation (the acceptance criteria).
+    criteria: RhythmCriteria = field(default_factory=RhythmCriteria)
+    shortlist: int = 6
+    selection_seeds: tuple[int, ...] = tuple(range(40_000, 40_024))
+    selection_size40_seeds: tuple[int, ...] = tuple(range(41_000, 41_024))
+    ablation_seeds: tuple[int, ...] = tuple(range(60_000, 60_020))
+    ablation_rates_hz: tuple[float, ...] = (0.0, 60.0, 120.0, 180.0)
+    ablation_tries: int = 3
+    validation_seeds: tuple[int, ...] = tuple(range(50_000, 50_200))
     validation_rates_hz: tuple[float, ...] = tuple(float(r) for r in range(0, 181, 20))
-    validation_duration_ms: float = 5000.0
-    lockup_voltages: tuple[float, ...] = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
+    validation_duration_ms: float = 4000.0
+    lockup_voltages: tuple[float, ...] = (0.0, 1.0, 2.5, 4.0, 5.0)
     lockup_duration_ms: float = 10000.0
     validation_sizes: tuple[int, ...] = (40, 60, 80, 100)
-    ablation_seeds: tuple[int, ...] = tuple(range(60_000, 60_020))
-    min_role_effect_hz: float = 0.3
-    shortlist: int = 12
+
+    @property
+    def trials(self) -> int:
+        return sum(leg.generations for leg in self.legs) * self.popsize
 
     @classmethod
     def quick(cls) -> "Settings":
         """A search of seconds, for tests: every stage runs, nothing is meant to be met."""
-        return cls(fit_seeds=(1000, 1001), size40_seeds=(2000, 2001, 2002), duration_ms=1200.0, rates_hz=(0.0, 180.0),
-                   trials=8, generation=4, refine_trials=4, refine_starts=1, refine_popsize=4, validation_seeds=(50_000, 50_001), validation_rates_hz=(0.0, 180.0),
+        return cls(legs=(Leg("graded", 2), Leg("eight-hz", 1, eight_hz_weight=2.0, start="best")), popsize=4,
+                   fit_seeds=(1000, 1001), size40_seeds=(2000, 2001, 2002), duration_ms=1200.0,
+                   rates_hz=(0.0, 90.0, 180.0), role_rates_hz=(0.0, 180.0), chunk_candidates=2,
+                   shortlist=2, selection_seeds=(40_000, 40_001), selection_size40_seeds=(41_000, 41_001),
+                   ablation_seeds=(60_000,), ablation_rates_hz=(0.0, 180.0), ablation_tries=2,
+                   validation_seeds=(50_000, 50_001), validation_rates_hz=(0.0, 90.0, 180.0),
                    validation_duration_ms=1500.0, lockup_voltages=(0.0, 5.0), lockup_duration_ms=1500.0,
-                   validation_sizes=(40,), ablation_seeds=(60_000,), shortlist=2,
-                   selection_seeds=(40_000, 40_001, 40_002), selection_size40_seeds=(41_000, 41_001, 41_002),
-                   ablation_tries=2)
+                   validation_sizes=(40,))
 
     @classmethod
     def from_dict(cls, d: dict) -> "Settings":
-        d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+        d = dict(d)
         for key in ("criteria", "fit_criteria"):
             if isinstance(d.get(key), dict):
                 d[key] = RhythmCriteria(**d[key])
+        if "legs" in d:
+            d["legs"] = tuple(Leg(**x) if isinstance(x, dict) else x for x in d["legs"])
+        if "start" in d:
+            d["start"] = tuple(tuple(x) for x in d["start"])
+        for key, value in d.items():
+            if isinstance(value, list):
+                d[key] = tuple(value)
         return cls(**d)
+
+    def to_dict(self) -> dict:
+        return json.loads(json.dumps(asdict(self)))
+
+    def fixed(self) -> dict[str, float]:
+        """The free parameters that are not searched."""
+        return {"tau_refrac": float(self.tau_refrac), "delay": float(self.delay)}
 
 
 # --------------------------------------------------------------------------- measuring
 
+_AB_BURSTS = BurstParameters()
+
+
+def ab_bursts(spikes):
+    """Bursts of A and B only (what every calibration measure reads)."""
+    return [detect_bursts(spikes.population(p)[0], spikes.size(p), spikes.duration_ms, _AB_BURSTS)
+            for p in HALF_CENTRE]
+
+
+def interval_frequency_hz(a, b, start_ms: float, stop_ms: float) -> float:
+    """A+B bursts per second from the onsets in ``[start_ms, stop_ms)``: (n - 1) / (last - first).
+
+    Finer than counting bursts in a short window (a count moves in steps of 1 / window); the same
+    quantity (bursts per second of A and B together). Falls back to the count with under 3 onsets.
+    """
+    on = merged_onsets(a, b)
+    on = on[(on >= start_ms) & (on < stop_ms)]
+    if len(on) < 3 or on[-1] <= on[0]:
+        return burst_frequency_hz(a, start_ms, stop_ms) + burst_frequency_hz(b, start_ms, stop_ms)
+    return float((len(on) - 1) / ((on[-1] - on[0]) * 1e-3))
+
+
 def measure(result, start_ms: float, criteria: RhythmCriteria, windows=None) -> dict:
-    """One run: A+B bursts per second after ``start_ms``, rhythm health, and per-window frequencies."""
-    bursts = population_bursts(result.spikes)
+    """One run: A+B bursts per second after ``start_ms`` (counted, and from the intervals), health, windows."""
+    a, b = ab_bursts(result.spikes)
     stop = result.spikes.duration_ms
-    ab = [bursts[p] for p in HALF_CENTRE]
-    f = sum(burst_frequency_hz(x, start_ms, stop) for x in ab)
-    health = rhythm_health(*ab, start_ms, stop, criteria)
+    f = burst_frequency_hz(a, start_ms, stop) + burst_frequency_hz(b, start_ms, stop)
+    health = rhythm_health(a, b, start_ms, stop, criteria)
     locked = bool(health.tonic or health.silent or health.longest_gap_ms > criteria.max_gap_ms)
-    row = {"seed": result.seed, "frequency_hz": f, "healthy": health.healthy, "locked": locked,
-           "alternation": health.alternation, "longest_gap_ms": health.longest_gap_ms}
+    row = {"seed": result.seed, "frequency_hz": f, "interval_hz": interval_frequency_hz(a, b, start_ms, stop),
+           "healthy": health.healthy, "locked": locked, "alternation": health.alternation,
+           "longest_gap_ms": health.longest_gap_ms}
     if windows:
-        row["windows_hz"] = [sum(burst_frequency_hz(x, lo, hi) for x in ab) for lo, hi in windows]
+        row["windows_hz"] = [interval_frequency_hz(a, b, lo, hi) for lo, hi in windows]
     return row
 
 
@@ -164,228 +237,68 @@ def _condition(rows: list[dict]) -> dict:
     worst = min(rows, key=lambda r: (r["healthy"], r["alternation"], -r["longest_gap_ms"]))
     return {"mean_hz": float(f.mean()), "sd_hz": float(f.std(ddof=1)) if len(f) > 1 else 0.0,
             "min_hz": float(f.min()), "max_hz": float(f.max()),
+            "interval_mean_hz": float(np.mean([r["interval_hz"] for r in rows])),
             "healthy_fraction": float(np.mean([r["healthy"] for r in rows])),
             "locked_fraction": float(np.mean([r["locked"] for r in rows])), "n": len(rows),
+            "locked_seeds": [int(r["seed"]) for r in rows if r["locked"]],
             "worst_seed": int(worst["seed"]), "worst_alternation": float(worst["alternation"]),
             "worst_gap_ms": float(worst["longest_gap_ms"])}
 
 
-def _run_rates(network, seeds, rates_hz, duration_ms):
-    """One batched run: every seed at every constant Ref rate (Hz); results in rate-major order."""
-    from scpg.backends.native import NativeBackend
-
-    n_steps = int(round(duration_ms / network.dt))
-    per_net = np.repeat(np.asarray(rates_hz, float), len(seeds))[:, None] * np.ones((1, n_steps))
-    return NativeBackend().run(network, None, duration_ms, [s for _ in rates_hz for s in seeds], rates_hz=per_net)
+#: Each process keeps the connection pairs of the seeds it has drawn: a weight change never changes
+#: which pairs are connected (scpg.model.connectivity), so a generation re-weights them.
+_PAIRS: dict = {}
 
 
-def _run_steps(network, seeds, duration_ms=5000.0):
-    from scpg.backends.native import NativeBackend
+def _connections(network: Network, seed: int):
+    from scpg.backends.base import RunSeeds
+    from scpg.model.connectivity import build_connections, with_weights
 
-    return NativeBackend().run(network, paper_protocol("paper-steps"), duration_ms, list(seeds))
-
-
-#: The paper-steps windows (ms) of 0 V and of 5 V, the first 100 ms of each skipped as transient.
-STEPS_0V = ((300.0, 1000.0), (2100.0, 3000.0), (4100.0, 5000.0))
-STEPS_5V = ((1100.0, 2000.0), (3100.0, 4000.0))
-
-
-def evaluate(params: dict, settings: Settings) -> dict:
-    """Every condition of the objective for one parameter set, on the fit seeds."""
-    c, t0 = settings.fit_criteria, settings.transient_ms
-    seeds, dur = list(settings.fit_seeds), settings.duration_ms
-    from scpg.backends.native import NativeBackend
-
-    backend = NativeBackend()
-    out = {}
-    rows = [measure(r, t0, c) for r in backend.run(cpg_ab_network(**params), None, dur, seeds)]
-    out["ab_2p2na"] = _condition(rows)
-    rows = [measure(r, t0, c) for r in backend.run(cpg_ab_network(i_st=10.0, **params), None, dur, seeds[:6])]
-    out["ab_10na"] = _condition(rows)
-    rows = [measure(r, t0, c) for r in backend.run(cpg_ab_network(n=40, **params), None, dur,
-                                                   list(settings.size40_seeds))]
-    out["ab_n40"] = _condition(rows)
-    net = paper_network(**params)
-    results = _run_rates(net, seeds, settings.rates_hz, dur)
-    k = len(seeds)
-    for j, rate in enumerate(settings.rates_hz):
-        out[f"ref{rate:g}"] = _condition([measure(r, t0, c) for r in results[j * k:(j + 1) * k]])
-    rows = [measure(r, t0, c, STEPS_0V + STEPS_5V) for r in _run_steps(net, seeds)]
-    out["steps"] = _condition(rows)
-    out["steps"]["low_hz"] = float(np.mean([np.mean(r["windows_hz"][:3]) for r in rows]))
-    out["steps"]["high_hz"] = float(np.mean([np.mean(r["windows_hz"][3:]) for r in rows]))
-    return out
+    shape = tuple((p.pre, p.post, p.probability, network.population(p.pre).size, network.population(p.post).size)
+                  for p in network.projections)
+    key = (shape, int(seed))
+    drawn = _PAIRS.get(key)
+    if drawn is None:
+        if len(_PAIRS) > 4096:
+            _PAIRS.clear()
+        drawn = _PAIRS[key] = build_connections(network, RunSeeds.from_seed(seed).connectivity)
+    return with_weights(drawn, network)
 
 
-def paper_errors(m: dict, settings: Settings, targets: Targets = Targets()) -> dict[str, float]:
-    """Each paper number's error in units of its tolerance (|e| <= 1: within the band)."""
-    rates = settings.rates_hz
-    e = {
-        "ab_2p2na": (m["ab_2p2na"]["mean_hz"] - targets.f_ab_2p2na) / targets.tol_ab_2p2na,
-        "ab_10na_faster": max(0.0, m["ab_2p2na"]["mean_hz"] + targets.min_speedup_10na_hz
-                              - m["ab_10na"]["mean_hz"]) / 1.0,
-        "sweep_low": (m[f"ref{rates[0]:g}"]["mean_hz"] - targets.f_ref0) / targets.tol_sweep,
-        "sweep_high": (m[f"ref{rates[-1]:g}"]["mean_hz"] - targets.f_ref180) / targets.tol_sweep,
-        "sweep_rising": sum(max(0.0, m[f"ref{a:g}"]["mean_hz"] - m[f"ref{b:g}"]["mean_hz"])
-                            for a, b in zip(rates, rates[1:])) / 0.5,
-        "steps_0v": (m["steps"]["low_hz"] - targets.f_steps_0v) / targets.tol_steps,
-        "steps_5v": (m["steps"]["high_hz"] - targets.f_steps_5v) / targets.tol_steps,
-        "size40_sd": max(0.0, m["ab_n40"]["sd_hz"] - targets.max_sd_40) / targets.tol_sd,
-    }
-    return {k: float(v) for k, v in e.items()}
+def run_batch(networks: list[Network], seeds: list[int], rates_hz: np.ndarray | None, duration_ms: float):
+    """One batched native run of several networks of one description (weights may differ), one per seed.
 
-
-def objectives(m: dict, settings: Settings, targets: Targets = Targets()) -> tuple[float, float]:
-    """``(paper_error, failure)``: weighted RMS of :func:`paper_errors`; worst unhealthy fraction over conditions."""
-    e = paper_errors(m, settings, targets)
-    w = dict(targets.weights)
-    paper = math.sqrt(sum(w[k] * v * v for k, v in e.items()) / sum(w.values()))
-    failure = max(1.0 - v["healthy_fraction"] for k, v in m.items() if k != "ab_10na")
-    return float(paper), float(failure)
-
-
-def evaluate_trial(arg: tuple[dict, dict]) -> dict:
-    """A Dask task: evaluate one trial's parameters (``(params, settings as a dict)``)."""
-    params, settings = arg
-    settings = Settings.from_dict(settings)
-    m = evaluate(params, settings)
-    paper, failure = objectives(m, settings)
-    return {"params": params, "metrics": m, "errors": paper_errors(m, settings), "paper_error": paper,
-            "failure": failure}
-
-
-# --------------------------------------------------------------------------- searching
-
-def _suggest(trial) -> dict:
-    p = {}
-    for name, (lo, hi, kind) in SPACE.items():
-        if kind == "int":
-            p[name] = float(trial.suggest_int(name, int(lo), int(hi)))
-        else:
-            p[name] = round(trial.suggest_float(name, lo, hi, log=True), 4)
-    return p
-
-
-def search(settings: Settings, work: Path, scheduler: str, workers: int | None, progress: bool,
-           say: Callable[[str], None], client=None) -> list[dict]:
-    """NSGA-II in generations of ``settings.generation`` trials; returns every trial's record."""
-    import optuna
-
-    from scpg.experiments.chunks import run_chunks
-
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    sampler = optuna.samplers.NSGAIISampler(population_size=settings.generation, seed=settings.search_seed)
-    study = optuna.create_study(directions=["minimize", "minimize"], sampler=sampler)
-    fingerprint = _fingerprint(settings)
-    s_dict = json.loads(json.dumps(asdict(settings)))
-    records = []
-    for g in range(math.ceil(settings.trials / settings.generation)):
-        n = min(settings.generation, settings.trials - g * settings.generation)
-        trials = [study.ask() for _ in range(n)]
-        params = [{**PAPER_FREE_PARAMETERS, **_suggest(t)} for t in trials]
-        tasks = [(f"trial-{t.number:05d}", evaluate_trial, (p, s_dict)) for t, p in zip(trials, params)]
-        done = run_chunks("calibrate", fingerprint, tasks, work, scheduler, workers, progress, client=client)
-        for t, rec in zip(trials, done):
-            study.tell(t, [rec["paper_error"], rec["failure"]])
-            records.append({"trial": t.number, "phase": "nsga-ii", **rec})
-        best = min(records, key=lambda r: (r["failure"], r["paper_error"]))
-        say(f"generation {g + 1}: {len(records)} trials; best trial {best['trial']}: failure {best['failure']:.3f} "
-            f"paper_error {best['paper_error']:.3f}")
-    return records
-
-
-def scalar(rec: dict, settings: Settings) -> float:
-    """The refinement's one number: ``paper_error + failure_weight * failure``."""
-    return rec["paper_error"] + settings.failure_weight * rec["failure"]
-
-
-def encode(params: dict) -> np.ndarray:
-    """Free parameters -> the unit cube of :data:`SPACE` (log space for weights)."""
-    x = []
-    for name, (lo, hi, kind) in SPACE.items():
-        v = params[name]
-        x.append((v - lo + 0.5) / (hi - lo + 1) if kind == "int" else math.log(v / lo) / math.log(hi / lo))
-    return np.clip(np.array(x), 0.0, 1.0)
-
-
-def decode(x) -> dict:
-    """The unit cube -> free parameters (weights rounded to 4 decimals, whole ms for ints)."""
-    p = {}
-    for u, (name, (lo, hi, kind)) in zip(np.clip(np.asarray(x, float), 0.0, 1.0), SPACE.items()):
-        if kind == "int":
-            p[name] = float(min(hi, lo + math.floor(u * (hi - lo + 1))))
-        else:
-            p[name] = round(lo * (hi / lo) ** u, 4)
-    return p
-
-
-def starts(records: list[dict], settings: Settings) -> list[dict]:
-    """Up to ``refine_starts`` best trials by :func:`scalar`, each at least ``refine_min_distance``
-    (unit cube, Euclidean) from the ones before: one per basin of the exploration."""
-    chosen = []
-    for rec in sorted(records, key=lambda r: scalar(r, settings)):
-        x = encode(rec["params"])
-        if all(np.linalg.norm(x - encode(c["params"])) >= settings.refine_min_distance for c in chosen):
-            chosen.append(rec)
-        if len(chosen) == settings.refine_starts:
-            break
-    return chosen
-
-
-def refine(records: list[dict], settings: Settings, work: Path, scheduler: str, workers: int | None,
-           progress: bool, say: Callable[[str], None], client=None) -> list[dict]:
-    """CMA-ES (seeded) on :func:`scalar` from each of :func:`starts`; returns the new trials' records.
-
-    The refinement budget is split evenly between the starts (multi-start CMA-ES).
+    ``rates_hz``: (B, steps) Ref rates per member, or None. Every network's spikes are those it has
+    alone (the same seed gives the same synapses, voltages and input in any batch).
     """
-    import cma
+    from scpg.backends.registry import get_backend
 
-    from scpg.experiments.chunks import run_chunks
-
-    s_dict = json.loads(json.dumps(asdict(settings)))
-    fingerprint = _fingerprint(settings)
-    new, n0 = [], len(records)
-    origins = starts(records, settings)
-    budget = settings.refine_trials // len(origins)
-    for k, origin in enumerate(origins):
-        es = cma.CMAEvolutionStrategy(list(encode(origin["params"])), settings.refine_sigma,
-                                      {"seed": settings.search_seed + k, "popsize": settings.refine_popsize,
-                                       "bounds": [0.0, 1.0], "verbose": -9})
-        mine = []
-        limit = budget if k < len(origins) - 1 else settings.refine_trials - len(new)
-        while len(mine) < limit:
-            xs = es.ask()[: limit - len(mine)]
-            params = [{**PAPER_FREE_PARAMETERS, **decode(x)} for x in xs]
-            numbers = range(n0 + len(new), n0 + len(new) + len(xs))
-            tasks = [(f"trial-{n:05d}", evaluate_trial, (p, s_dict)) for n, p in zip(numbers, params)]
-            done = run_chunks("calibrate", fingerprint, tasks, work, scheduler, workers, progress, client=client)
-            if len(xs) == settings.refine_popsize:
-                es.tell(xs, [scalar(r, settings) for r in done])
-            recs = [{"trial": n, "phase": "cma-es", "start": origin["trial"], **r} for n, r in zip(numbers, done)]
-            mine += recs
-            new += recs
-        best = min(mine, key=lambda r: scalar(r, settings))
-        say(f"refinement from trial {origin['trial']} ({len(mine)} trials): best trial {best['trial']}: "
-            f"failure {best['failure']:.3f} paper_error {best['paper_error']:.3f}")
-    return new
+    conns = [_connections(net, s) for net, s in zip(networks, seeds)]
+    return get_backend("native").run(networks[0], None, duration_ms, list(seeds), connections=conns,
+                                     rates_hz=rates_hz)
 
 
-def pareto_front(records: list[dict]) -> list[dict]:
-    """The trials no other trial beats on both objectives, by ``failure``."""
-    front = [r for r in records
-             if not any(o["paper_error"] <= r["paper_error"] and o["failure"] <= r["failure"]
-                        and (o["paper_error"] < r["paper_error"] or o["failure"] < r["failure"]) for o in records)]
-    return sorted(front, key=lambda r: (r["failure"], r["paper_error"]))
+def _rates(values, n_steps: int) -> np.ndarray:
+    return np.asarray(values, float)[:, None] * np.ones((1, n_steps))
 
 
-def _fingerprint(settings: Settings) -> str:
-    import hashlib
-
-    text = repr((asdict(settings), SPACE, asdict(Targets())))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+def network(params: dict, settings: Settings, **overrides) -> Network:
+    """The full network for one candidate (its weights, the settings' refractory period and delay)."""
+    return paper_network(**{**params, **settings.fixed(), **overrides})
 
 
-# --------------------------------------------------------------------------- ablation and validation
+def ablated(net: Network, projections) -> Network:
+    for pre, post in projections:
+        net = net.with_projection(pre, post, weight=0.0)
+    return net
+
+
+#: The paper's four roles and the sign of the frequency change their removal must make somewhere on
+#: the sweep (docs/model.md): Ref and P2 raise the rhythm, P1 lowers it. Removing "Ref inhibits 1"
+#: frees P1 (slower), "Ref excites 2" and "2 excites CPG_AB" silence P2's push (slower), "1 inhibits
+#: CPG_AB" lifts the brake (faster).
+PAPER_DIRECTIONS: dict[str, int] = {"Ref inhibits 1": -1, "Ref excites 2": -1, "1 inhibits CPG_AB": +1,
+                                    "2 excites CPG_AB": -1}
 
 #: The roles the paper names (section 2.2.2), each with the projections that carry it.
 ROLES: dict[str, tuple[tuple[str, str], ...]] = {
@@ -407,78 +320,269 @@ PARTS: dict[str, tuple[tuple[str, str], ...]] = {
     "(part) 2 excites B": (("P2", "B"),),
 }
 
+#: The paper-steps windows (ms) of 0 V and of 5 V, the first 100 ms of each skipped as transient.
+STEPS_0V = ((300.0, 1000.0), (2100.0, 3000.0), (4100.0, 5000.0))
+STEPS_5V = ((1100.0, 2000.0), (3100.0, 4000.0))
+STEPS_MS = 5000.0
 
-def ablation(params: dict, seeds, duration_ms: float = 3000.0, rates_hz=(0.0, 90.0, 180.0),
-             criteria: RhythmCriteria = RhythmCriteria(), calibration: str = "paper") -> list[dict]:
+
+def evaluate_generation(arg: tuple[list[dict], dict, list[int], list[int]]) -> list[dict]:
+    """A task: every fit condition of several candidates, as four batched runs; one metrics dict each.
+
+    ``arg`` = ``(candidates' weights, settings as a dict, seeds, 40-cell seeds)``. Conditions: the
+    full network at every sweep rate; with P1 -> A, B or P2 -> A, B removed at the role rates; under
+    the paper steps; CPG_AB alone (100 cells, 2.2 nA) and at 40 cells.
+    """
+    cands, s, seeds, seeds40 = arg
+    s = Settings.from_dict(s)
+    c, t0 = s.fit_criteria, s.transient_ms
+    n_steps = int(round(s.duration_ms))
+    roles = {"role_1": ROLES["1 inhibits CPG_AB"], "role_2": ROLES["2 excites CPG_AB"]}
+    # 1. the sweep and the two CPG-side role ablations, every candidate, one batch
+    members, labels = [], []
+    for i, p in enumerate(cands):
+        base = network(p, s)
+        for r in s.rates_hz:
+            members += [(base, seed, r) for seed in seeds]
+            labels += [(i, "sweep", r)] * len(seeds)
+        for role, projections in roles.items():
+            net = ablated(base, projections)
+            for r in s.role_rates_hz:
+                members += [(net, seed, r) for seed in seeds]
+                labels += [(i, role, r)] * len(seeds)
+    res = run_batch([m[0] for m in members], [m[1] for m in members], _rates([m[2] for m in members], n_steps),
+                    s.duration_ms)
+    rows: dict = {}
+    for (i, kind, r), x in zip(labels, res):
+        rows.setdefault((i, kind, r), []).append(measure(x, t0, c))
+    # 2. the paper steps
+    steps = paper_protocol("paper-steps")
+    per = steps.rate_hz_at(np.arange(int(STEPS_MS)) * 1.0)
+    nets = [network(p, s) for p in cands for _ in seeds]
+    res = run_batch(nets, [seed for _ in cands for seed in seeds], np.broadcast_to(per, (len(nets), len(per))),
+                    STEPS_MS)
+    steps_rows = [measure(x, t0, c, STEPS_0V + STEPS_5V) for x in res]
+    # 3. CPG_AB alone at 100 and 40 cells
+    ab = {}
+    for n, ss in ((100, seeds), (40, seeds40)):
+        nets = [cpg_ab_network(n=n, **{**p, **s.fixed()}) for p in cands for _ in ss]
+        res = run_batch(nets, [seed for _ in cands for seed in ss], None, s.duration_ms)
+        ab[n] = [measure(x, t0, c) for x in res]
+    out = []
+    k, k40 = len(seeds), len(seeds40)
+    for i, p in enumerate(cands):
+        sweep = [rows[(i, "sweep", r)] for r in s.rates_hz]
+        m = {
+            "sweep_hz": [float(np.mean([x["interval_hz"] for x in rs])) for rs in sweep],
+            "sweep_sd_hz": [float(np.std([x["interval_hz"] for x in rs])) for rs in sweep],
+            "sweep_healthy": [float(np.mean([x["healthy"] for x in rs])) for rs in sweep],
+        }
+        for role in roles:
+            m[role + "_hz"] = [float(np.mean([x["interval_hz"] for x in rows[(i, role, r)]])) for r in s.role_rates_hz]
+        st = steps_rows[i * k:(i + 1) * k]
+        m["steps_low_hz"] = float(np.mean([np.mean(x["windows_hz"][:3]) for x in st]))
+        m["steps_high_hz"] = float(np.mean([np.mean(x["windows_hz"][3:]) for x in st]))
+        m["steps_healthy"] = float(np.mean([x["healthy"] for x in st]))
+        a100, a40 = ab[100][i * k:(i + 1) * k], ab[40][i * k40:(i + 1) * k40]
+        m["ab_hz"] = float(np.mean([x["interval_hz"] for x in a100]))
+        m["ab_healthy"] = float(np.mean([x["healthy"] for x in a100]))
+        m["ab40_sd_hz"] = float(np.std([x["interval_hz"] for x in a40], ddof=1)) if k40 > 1 else 0.0
+        m["ab40_healthy"] = float(np.mean([x["healthy"] for x in a40]))
+        out.append(m)
+    return out
+
+
+def r_squared(x, y) -> float:
+    """R² of the least-squares line through ``(x, y)``."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ss = float(np.sum((y - y.mean()) ** 2))
+    if ss == 0.0:
+        return 0.0
+    slope, icept = np.polyfit(x, y, 1)
+    return 1.0 - float(np.sum((y - (slope * x + icept)) ** 2)) / ss
+
+
+def role_effect(intact: list[float], removed: list[float], direction: int) -> float:
+    """The largest change (Hz) that removing a role makes in the paper's ``direction`` (+1 faster, -1 slower)."""
+    return float(max(direction * (b - a) for a, b in zip(intact, removed)))
+
+
+def graded_errors(m: dict, s: Settings, t: Targets = Targets()) -> dict[str, float]:
+    """Each term of the objective in units of its tolerance (|e| <= 1: within the fit's band)."""
+    f = np.asarray(m["sweep_hz"])
+    lo, hi = s.fit_step_band_hz
+    steps = np.diff(f)
+    step_err = (np.maximum(0.0, lo - steps) + np.maximum(0.0, steps - hi)) / 0.3
+    intact = [f[list(s.rates_hz).index(r)] for r in s.role_rates_hz]
+    e = {
+        "sweep_low": (f[0] - t.f_ref0) / t.end_tol,
+        "sweep_high": (f[-1] - t.f_ref180) / t.end_tol,
+        "steps": float(np.sqrt(np.mean(step_err ** 2))) if len(steps) else 0.0,
+        "linearity": max(0.0, s.fit_min_r2 - r_squared(s.rates_hz, f)) / 0.02,
+        "ab_2p2na": (m["ab_hz"] - t.f_ab_2p2na) / t.tol_ab_2p2na,
+        "size40_sd": max(0.0, m["ab40_sd_hz"] - 1.0) / 0.5,
+        "steps_5v": (m["steps_high_hz"] - t.f_steps_5v) / t.tol_steps,
+        "role_1": max(0.0, s.fit_role_margin_hz - role_effect(intact, m["role_1_hz"], +1)) / 0.3,
+        "role_2": max(0.0, s.fit_role_margin_hz - role_effect(intact, m["role_2_hz"], -1)) / 0.3,
+    }
+    return {k: float(v) for k, v in e.items()}
+
+
+def score(m: dict, s: Settings, t: Targets = Targets()) -> dict:
+    """``graded_error`` (weighted RMS of :func:`graded_errors`), ``failure`` (worst unhealthy fraction)
+    and ``eight_hz_error`` (0 V steps' distance from 8 Hz, in tolerances)."""
+    e = graded_errors(m, s, t)
+    graded = math.sqrt(sum(WEIGHTS[k] * v * v for k, v in e.items()) / sum(WEIGHTS.values()))
+    healthy = m["sweep_healthy"] + [m["steps_healthy"], m["ab_healthy"], m["ab40_healthy"]]
+    return {"errors": e, "graded_error": float(graded), "failure": float(1.0 - min(healthy)),
+            "eight_hz_error": float((m["steps_low_hz"] - t.f_steps_0v) / t.tol_steps)}
+
+
+def scalar(rec: dict, s: Settings, leg: Leg | None = None) -> float:
+    """What a leg's CMA-ES minimises: ``graded_error + failure_weight * failure (+ w8 * |eight_hz_error|)``."""
+    w8 = 0.0 if leg is None else leg.eight_hz_weight
+    return rec["graded_error"] + s.failure_weight * rec["failure"] + w8 * abs(rec["eight_hz_error"])
+
+
+# --------------------------------------------------------------------------- searching
+
+def encode(params: dict) -> np.ndarray:
+    """Weights -> the unit cube of :data:`SPACE` (log space)."""
+    return np.clip(np.array([math.log(params[k] / lo) / math.log(hi / lo) for k, (lo, hi) in SPACE.items()]), 0, 1)
+
+
+def decode(x) -> dict:
+    """The unit cube -> weights in nA (rounded to 4 significant decimals)."""
+    return {k: round(lo * (hi / lo) ** float(u), 4)
+            for u, (k, (lo, hi)) in zip(np.clip(np.asarray(x, float), 0.0, 1.0), SPACE.items())}
+
+
+def _fingerprint(settings: Settings, *extra) -> str:
+    text = repr((settings.to_dict(), SPACE, WEIGHTS, asdict(Targets()), extra))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _score_candidates(name: str, params: list[dict], settings: Settings, seeds, seeds40, work: Path, scheduler,
+                      workers, progress, client, prefix: str) -> list[dict]:
+    """Score ``params`` in chunks of ``chunk_candidates`` (one runner task each); records in order."""
+    from scpg.experiments.chunks import run_chunks
+
+    s = settings.to_dict()
+    k = settings.chunk_candidates
+    parts = [params[i:i + k] for i in range(0, len(params), k)]
+    tasks = [(f"{prefix}-part{j}", evaluate_generation, (part, s, list(seeds), list(seeds40)))
+             for j, part in enumerate(parts)]
+    done = run_chunks(name, _fingerprint(settings, name), tasks, work, scheduler, workers, progress, client=client)
+    return [{"params": p, "metrics": m, **score(m, settings)} for p, m in zip(params, [m for d in done for m in d])]
+
+
+def search(settings: Settings, work: Path, scheduler: str, workers: int | None, progress: bool,
+           say: Callable[[str], None], client=None) -> list[dict]:
+    """Every leg's CMA-ES, generation by generation; returns every trial's record."""
+    import cma
+
+    records: list[dict] = []
+    for k, leg in enumerate(settings.legs):
+        if leg.start == "best" and records:
+            x0 = encode(min(records, key=lambda r: scalar(r, settings))["params"])
+        else:
+            x0 = encode(dict(settings.start))
+        es = cma.CMAEvolutionStrategy(list(x0), leg.sigma, {"seed": settings.search_seed + k, "verbose": -9,
+                                                            "popsize": settings.popsize, "bounds": [0.0, 1.0]})
+        for g in range(leg.generations):
+            xs = es.ask()
+            params = [decode(x) for x in xs]
+            recs = _score_candidates("calibrate", params, settings, settings.fit_seeds, settings.size40_seeds,
+                                     work, scheduler, workers, progress, client, f"{leg.name}-gen{g:03d}")
+            es.tell(xs, [scalar(r, settings, leg) for r in recs])
+            n0 = len(records)
+            records += [{"trial": n0 + j, "leg": leg.name, "generation": g, **r} for j, r in enumerate(recs)]
+            best = min((r for r in records if r["leg"] == leg.name), key=lambda r: scalar(r, settings, leg))
+            say(f"{leg.name} generation {g + 1}/{leg.generations}: best trial {best['trial']}: graded error "
+                f"{best['graded_error']:.3f}, failure {best['failure']:.3f}, 0 V steps "
+                f"{best['metrics']['steps_low_hz']:.2f} Hz")
+    return records
+
+
+def pareto_front(records: list[dict], s: Settings | None = None) -> list[dict]:
+    """The trials no other trial beats on both (graded error + failure penalty, |8 Hz error|), by the first."""
+    s = s or Settings()
+
+    def key(r):
+        return scalar(r, s), abs(r["eight_hz_error"])
+
+    keys = [key(r) for r in records]
+    front = [r for r, (a, b) in zip(records, keys)
+             if not any(x <= a and y <= b and (x < a or y < b) for x, y in keys)]
+    return sorted(front, key=key)
+
+
+# --------------------------------------------------------------------------- ablation and validation
+
+def ablation(params: dict, settings: Settings, seeds=None, rates_hz=None) -> list[dict]:
     """CPG_AB frequency at each Ref rate with each role's projections removed (weight 0), against intact.
 
-    Rows of :data:`ROLES` have ``kind`` ``role``; those of :data:`PARTS` ``part``.
+    One batched run. Rows of :data:`ROLES` have ``kind`` ``role``; those of :data:`PARTS` ``part``;
+    each row of a role in :data:`PAPER_DIRECTIONS` has ``effect_hz``, the largest change in the
+    paper's direction.
     """
-    seeds = list(seeds)
-    base = paper_network(calibration=calibration, **params)
-
-    def run(net):
-        res = _run_rates(net, seeds, rates_hz, duration_ms)
-        k = len(seeds)
-        return [_condition([measure(r, 300.0, criteria) for r in res[j * k:(j + 1) * k]])
-                for j in range(len(rates_hz))]
-
-    intact = run(base)
-    rows = [{"removed": "nothing", "kind": "intact",
-             **{f"f_ref{r:g}_hz": c["mean_hz"] for r, c in zip(rates_hz, intact)},
-             **{f"healthy_ref{r:g}": c["healthy_fraction"] for r, c in zip(rates_hz, intact)}}]
-    for kind, table in (("role", ROLES), ("part", PARTS)):
-        for role, projections in table.items():
-            net = base
-            for pre, post in projections:
-                net = net.with_projection(pre, post, weight=0.0)
-            row = {"removed": role, "kind": kind}
-            for r, c, c0 in zip(rates_hz, run(net), intact):
-                row[f"f_ref{r:g}_hz"] = c["mean_hz"]
-                row[f"delta_ref{r:g}_hz"] = c["mean_hz"] - c0["mean_hz"]
-                row[f"healthy_ref{r:g}"] = c["healthy_fraction"]
-            rows.append(row)
+    seeds = list(settings.ablation_seeds if seeds is None else seeds)
+    rates = list(settings.ablation_rates_hz if rates_hz is None else rates_hz)
+    n_steps = int(round(settings.duration_ms))
+    base = network(params, settings)
+    variants = [("nothing", "intact", base)] + [
+        (name, kind, ablated(base, projections))
+        for kind, table in (("role", ROLES), ("part", PARTS)) for name, projections in table.items()]
+    members = [(net, seed, r) for _, _, net in variants for r in rates for seed in seeds]
+    res = run_batch([m[0] for m in members], [m[1] for m in members], _rates([m[2] for m in members], n_steps),
+                    settings.duration_ms)
+    k = len(seeds)
+    rows, at = [], 0
+    for name, kind, _ in variants:
+        row = {"removed": name, "kind": kind}
+        for r in rates:
+            c = _condition([measure(x, settings.transient_ms, settings.criteria) for x in res[at:at + k]])
+            at += k
+            row[f"f_ref{r:g}_hz"] = c["interval_mean_hz"]
+            row[f"healthy_ref{r:g}"] = c["healthy_fraction"]
+        rows.append(row)
+    intact = rows[0]
+    for row in rows[1:]:
+        for r in rates:
+            row[f"delta_ref{r:g}_hz"] = row[f"f_ref{r:g}_hz"] - intact[f"f_ref{r:g}_hz"]
+        if row["removed"] in PAPER_DIRECTIONS:
+            d = PAPER_DIRECTIONS[row["removed"]]
+            row["direction"] = "faster" if d > 0 else "slower"
+            row["effect_hz"] = max(d * row[f"delta_ref{r:g}_hz"] for r in rates)
     return rows
 
 
-def role_effect_hz(rows: list[dict], health_weight_hz: float = 4.0) -> float:
-    """The smallest, over the paper's roles, of the largest effect of removing the role, in Hz.
-
-    An effect is the frequency change, or the change of the healthy fraction times
-    ``health_weight_hz`` (removing B -> P2 may leave the frequency but destroy the rhythm).
-    """
-    effects = []
-    for r in rows:
-        if r["kind"] != "role":
-            continue
-        rates = [k[len("delta_ref"):-len("_hz")] for k in r if k.startswith("delta_ref")]
-        intact = next(x for x in rows if x["kind"] == "intact")
-        effects.append(max(max(abs(r[f"delta_ref{q}_hz"]),
-                               health_weight_hz * abs(r[f"healthy_ref{q}"] - intact[f"healthy_ref{q}"]))
-                           for q in rates))
-    return float(min(effects)) if effects else float("nan")
+def roles_act(rows: list[dict], t: Targets = Targets()) -> bool:
+    """Every role of :data:`PAPER_DIRECTIONS` changes the frequency by ``min_role_effect_hz`` in its direction."""
+    effects = [r["effect_hz"] for r in rows if "effect_hz" in r]
+    return len(effects) == len(PAPER_DIRECTIONS) and min(effects) >= t.min_role_effect_hz
 
 
 def _validation_task(arg) -> dict:
-    """A Dask task: one validation condition on the held-out seeds."""
-    kind, params, value, settings = arg
-    settings = Settings.from_dict(settings)
-    c, t0, seeds = settings.criteria, settings.transient_ms, list(settings.validation_seeds)
-    if kind == "rate":
-        res = _run_rates(paper_network(**params), seeds, (value,), settings.validation_duration_ms)
-        return _condition([measure(r, t0, c) for r in res])
-    if kind == "voltage":
-        rate = SensorMapping().rate_hz(value)
-        res = _run_rates(paper_network(**params), seeds, (rate,), settings.lockup_duration_ms)
+    """A task: one validation condition on the held-out seeds."""
+    kind, params, value, s = arg
+    s = Settings.from_dict(s)
+    c, t0, seeds = s.criteria, s.transient_ms, list(s.validation_seeds)
+    net = network(params, s)
+    if kind in ("rate", "voltage"):
+        rate = value if kind == "rate" else SensorMapping().rate_hz(value)
+        dur = s.validation_duration_ms if kind == "rate" else s.lockup_duration_ms
+        res = run_batch([net] * len(seeds), seeds, _rates([rate] * len(seeds), int(round(dur))), dur)
         return {"ref_rate_hz": rate, **_condition([measure(r, t0, c) for r in res])}
     if kind == "steps":
-        rows = [measure(r, t0, c, STEPS_0V + STEPS_5V) for r in _run_steps(paper_network(**params), seeds)]
+        per = paper_protocol("paper-steps").rate_hz_at(np.arange(int(STEPS_MS)) * 1.0)
+        res = run_batch([net] * len(seeds), seeds, np.broadcast_to(per, (len(seeds), len(per))), STEPS_MS)
+        rows = [measure(r, t0, c, STEPS_0V + STEPS_5V) for r in res]
         return {**_condition(rows), "low_hz": float(np.mean([np.mean(r["windows_hz"][:3]) for r in rows])),
                 "high_hz": float(np.mean([np.mean(r["windows_hz"][3:]) for r in rows]))}
-    from scpg.backends.native import NativeBackend
-
     n, i_st = value
-    res = NativeBackend().run(cpg_ab_network(n=n, i_st=i_st, **params), None, settings.validation_duration_ms, seeds)
+    ab = cpg_ab_network(n=n, i_st=i_st, **{**params, **s.fixed()})
+    res = run_batch([ab] * len(seeds), seeds, None, s.validation_duration_ms)
     return _condition([measure(r, t0, c) for r in res])
 
 
@@ -486,21 +590,23 @@ def validation(params: dict, settings: Settings, work: Path, scheduler: str, wor
     """Every target on the held-out seeds: the sweep, the steps, 10 s holds over 0-5 V, CPG_AB, sizes."""
     from scpg.experiments.chunks import run_chunks
 
-    s = json.loads(json.dumps(asdict(settings)))
+    s = settings.to_dict()
     tasks = [(f"validate-rate={r:g}", _validation_task, ("rate", params, r, s)) for r in settings.validation_rates_hz]
     tasks += [(f"validate-volt={v:g}", _validation_task, ("voltage", params, v, s)) for v in settings.lockup_voltages]
     tasks += [("validate-steps", _validation_task, ("steps", params, None, s))]
     tasks += [(f"validate-ab-n={n}", _validation_task, ("ab", params, (n, 2.2), s)) for n in settings.validation_sizes]
     tasks += [("validate-ab-10na", _validation_task, ("ab", params, (100, 10.0), s))]
-    import hashlib
-
     fp = hashlib.sha256(repr((params, s)).encode()).hexdigest()[:16]
     done = dict(zip([t[0] for t in tasks], run_chunks("calibrate-validation", fp, tasks, work / "validation",
                                                        scheduler, workers, progress, client=client)))
+    sweep = {f"{r:g}": done[f"validate-rate={r:g}"] for r in settings.validation_rates_hz}
+    means = [c["mean_hz"] for c in sweep.values()]
     return {
         "seeds": [min(settings.validation_seeds), max(settings.validation_seeds)],
         "n_seeds": len(settings.validation_seeds),
-        "sweep": {f"{r:g}": done[f"validate-rate={r:g}"] for r in settings.validation_rates_hz},
+        "sweep": sweep,
+        "sweep_steps_hz": [float(x) for x in np.diff(means)],
+        "sweep_r2": r_squared(settings.validation_rates_hz, means),
         "hold": {f"{v:g}": done[f"validate-volt={v:g}"] for v in settings.lockup_voltages},
         "steps": done["validate-steps"],
         "cpg_ab": {f"{n}": done[f"validate-ab-n={n}"] for n in settings.validation_sizes},
@@ -508,20 +614,24 @@ def validation(params: dict, settings: Settings, work: Path, scheduler: str, wor
     }
 
 
-def validation_checks(v: dict, targets: Targets = Targets()) -> dict[str, bool]:
-    """The preset's acceptance targets (issue of the robust preset) on the validation record."""
+def validation_checks(v: dict, ablation_rows: list[dict], t: Targets = Targets()) -> dict[str, bool]:
+    """The graded preset's acceptance targets on the validation record and the ablation."""
     sweep = list(v["sweep"].values())
+    steps = v["sweep_steps_hz"]
     sizes = {int(k): c for k, c in v["cpg_ab"].items()}
     return {
-        "alternate >= 98 % at every Ref rate": all(c["healthy_fraction"] >= 0.98 for c in sweep),
-        "alternate >= 98 % under the steps": v["steps"]["healthy_fraction"] >= 0.98,
-        "no lock-up over 0-5 V held": all(c["locked_fraction"] == 0.0 for c in v["hold"].values()),
-        "population-size sd < 1.5 Hz from 40": all(c["sd_hz"] < targets.max_sd_40 for n, c in sizes.items() if n >= 40),
-        "CPG_AB alone within 10 % of 11.6 Hz": abs(sizes[max(sizes)]["mean_hz"] - targets.f_ab_2p2na)
-        <= 0.1 * targets.f_ab_2p2na if 100 in sizes else False,
-        "sweep low end within 1 Hz of 9.5": abs(sweep[0]["mean_hz"] - targets.f_ref0) <= 1.0,
-        "sweep high end within 1 Hz of 14.9": abs(sweep[-1]["mean_hz"] - targets.f_ref180) <= 1.0,
-        "sweep rises": sweep[-1]["mean_hz"] > sweep[0]["mean_hz"],
+        "mean sweep strictly rising": all(d > 0 for d in steps),
+        f"every step {t.step_min_hz:g}-{t.step_max_hz:g} Hz": all(t.step_min_hz <= d <= t.step_max_hz for d in steps),
+        f"sweep R² >= {t.min_r2:g}": v["sweep_r2"] >= t.min_r2,
+        f"sweep low end within {t.end_tol:g} Hz of {t.f_ref0:g}": abs(sweep[0]["mean_hz"] - t.f_ref0) <= t.end_tol,
+        f"sweep high end within {t.end_tol:g} Hz of {t.f_ref180:g}":
+            abs(sweep[-1]["mean_hz"] - t.f_ref180) <= t.end_tol,
+        "100 % healthy at every Ref rate": all(c["healthy_fraction"] == 1.0 for c in sweep),
+        "no lock-up in 10 s holds": all(c["locked_fraction"] == 0.0 for c in v["hold"].values()),
+        f"population-size sd < {t.max_sd_40:g} Hz from 40": all(c["sd_hz"] < t.max_sd_40 for c in sizes.values()),
+        "CPG_AB alone within 10 % of 11.6 Hz": 100 in sizes and abs(sizes[100]["mean_hz"] - t.f_ab_2p2na)
+        <= 0.1 * t.f_ab_2p2na,
+        f"the paper's four roles act by >= {t.min_role_effect_hz:g} Hz": roles_act(ablation_rows, t),
     }
 
 
@@ -529,40 +639,51 @@ def validation_checks(v: dict, targets: Targets = Targets()) -> dict[str, bool]:
 
 def choose(records: list[dict], settings: Settings, work: Path, scheduler: str, workers: int | None,
            progress: bool, say: Callable[[str], None], client=None) -> tuple[dict, list[dict], list[dict]]:
-    """The preset: the ``shortlist`` best trials by :func:`scalar` are scored again on the selection
-    seeds; in that order, the first whose every role acts (:func:`role_effect_hz`), else the best.
+    """The preset: the graded leg's ``shortlist`` best trials scored again on the selection seeds; in that
+    order, the first whose four roles act (:func:`ablation`, :func:`roles_act`), else the best.
 
     Returns the chosen trial's record, its ablation rows, and the selection table.
     """
-    from scpg.experiments.chunks import run_chunks
-
-    shortlist = sorted(records, key=lambda r: scalar(r, settings))[: settings.shortlist]
-    again = json.loads(json.dumps(asdict(settings)))
-    again["fit_seeds"], again["size40_seeds"] = list(settings.selection_seeds), list(settings.selection_size40_seeds)
-    tasks = [(f"select-trial-{r['trial']:05d}", evaluate_trial, (r["params"], again)) for r in shortlist]
-    rescored = run_chunks("calibrate-selection", _fingerprint(settings), tasks, work / "selection", scheduler,
-                          workers, progress, client=client)
-    table = sorted(({"trial": r["trial"], "fit_paper_error": r["paper_error"], "fit_failure": r["failure"],
-                     "paper_error": x["paper_error"], "failure": x["failure"], "errors": x["errors"],
-                     "scalar": scalar(x, settings)} for r, x in zip(shortlist, rescored)),
-                   key=lambda t: t["scalar"])
+    graded = [r for r in records if r["leg"] == settings.legs[0].name]
+    shortlist = sorted(graded, key=lambda r: scalar(r, settings))[: settings.shortlist]
+    again = _score_candidates("calibrate-selection", [r["params"] for r in shortlist], settings,
+                              settings.selection_seeds, settings.selection_size40_seeds, work / "selection",
+                              scheduler, workers, progress, client, "select")
+    table = sorted(({"trial": r["trial"], "fit_graded_error": r["graded_error"], "fit_failure": r["failure"],
+                     "graded_error": x["graded_error"], "failure": x["failure"], "errors": x["errors"],
+                     "eight_hz_error": x["eight_hz_error"], "scalar": scalar(x, settings)}
+                    for r, x in zip(shortlist, again)), key=lambda t: t["scalar"])
     by_trial = {r["trial"]: r for r in records}
     chosen = None
     for row in table[: settings.ablation_tries]:
         rec = by_trial[row["trial"]]
-        rows = ablation(rec["params"], settings.ablation_seeds, settings.duration_ms, criteria=settings.criteria)
-        row["role_effect_hz"] = role_effect_hz(rows)
-        say(f"trial {rec['trial']}: on the selection seeds failure {row['failure']:.3f} paper_error "
-            f"{row['paper_error']:.3f}; smallest role effect {row['role_effect_hz']:.2f} Hz")
+        rows = _ablation_chunk(rec["params"], settings, work, scheduler, workers, progress, client)
+        row["role_effects_hz"] = {r["removed"]: r["effect_hz"] for r in rows if "effect_hz" in r}
+        say(f"trial {rec['trial']}: on the selection seeds graded error {row['graded_error']:.3f}, failure "
+            f"{row['failure']:.3f}; smallest role effect {min(row['role_effects_hz'].values()):.2f} Hz")
         if chosen is None:
-            chosen = (rec, rows, row)
-        if row["role_effect_hz"] >= settings.min_role_effect_hz:
-            chosen = (rec, rows, row)
+            chosen = (rec, rows)
+        if roles_act(rows):
+            chosen = (rec, rows)
             break
     return chosen[0], chosen[1], table
 
 
-def calibrate(settings: Settings = Settings(), work: str | Path = "out/calibration.work", scheduler: str = "local",
+def _ablation_task(arg) -> list[dict]:
+    params, s = arg
+    return ablation(params, Settings.from_dict(s))
+
+
+def _ablation_chunk(params, settings, work, scheduler, workers, progress, client) -> list[dict]:
+    from scpg.experiments.chunks import run_chunks
+
+    key = hashlib.sha256(repr(sorted(params.items())).encode()).hexdigest()[:12]
+    return run_chunks("calibrate-ablation", _fingerprint(settings, "ablation"),
+                      [(f"ablation-{key}", _ablation_task, (params, settings.to_dict()))], work / "ablation",
+                      scheduler, workers, progress, client=client)[0]
+
+
+def calibrate(settings: Settings = Settings(), work: str | Path = "out/calibration.work", scheduler: str = "inline",
               workers: int | None = None, progress: bool = True,
               say: Callable[[str], None] | None = None) -> dict:
     """Search, choose, ablate and validate; returns the record that ``scpg calibrate`` saves."""
@@ -573,119 +694,134 @@ def calibrate(settings: Settings = Settings(), work: str | Path = "out/calibrati
     client = None if scheduler == INLINE else connect(scheduler, workers)
     try:
         records = search(settings, work, scheduler, workers, progress, say, client)
-        records += refine(records, settings, work, scheduler, workers, progress, say, client)
         chosen, ablation_rows, selection = choose(records, settings, work, scheduler, workers, progress, say, client)
-        params = {k: chosen["params"][k] for k in PAPER_FREE_PARAMETERS}
+        params = {**{k: chosen["params"][k] for k in SPACE}, **settings.fixed()}
         say("validating on held-out seeds")
         valid = validation(params, settings, work, scheduler, workers, progress, client)
     finally:
         if client is not None:
             close(client, scheduler)
-    front = pareto_front(records)
+    front = pareto_front(records, settings)
     return {
-        "parameters": params,
+        "parameters": {k: params[k] for k in PAPER_FREE_PARAMETERS},
         "chosen_trial": chosen["trial"],
-        "fit": {"metrics": chosen["metrics"], "errors": chosen["errors"], "paper_error": chosen["paper_error"],
-                "failure": chosen["failure"]},
+        "fit": {k: chosen[k] for k in ("metrics", "errors", "graded_error", "failure", "eight_hz_error")},
         "selection": selection,
         "validation": valid,
-        "checks": validation_checks(valid),
+        "checks": validation_checks(valid, ablation_rows),
         "ablation": ablation_rows,
-        "pareto_front": [{"trial": r["trial"], "paper_error": r["paper_error"], "failure": r["failure"],
-                          "errors": r["errors"], "params": r["params"]} for r in front],
-        "trials": [{"trial": r["trial"], "phase": r["phase"], "paper_error": r["paper_error"],
-                    "failure": r["failure"], "errors": r["errors"]} for r in records],
+        "pareto_front": [{"trial": r["trial"], "leg": r["leg"], "graded_error": r["graded_error"],
+                          "failure": r["failure"], "eight_hz_error": r["eight_hz_error"], "errors": r["errors"],
+                          "steps_low_hz": r["metrics"]["steps_low_hz"], "sweep_hz": r["metrics"]["sweep_hz"],
+                          "params": r["params"]} for r in front],
+        "trials": [{"trial": r["trial"], "leg": r["leg"], "generation": r["generation"],
+                    "graded_error": r["graded_error"], "failure": r["failure"],
+                    "eight_hz_error": r["eight_hz_error"], "errors": r["errors"]} for r in records],
         "space": {k: list(v) for k, v in SPACE.items()},
-        "settings": json.loads(json.dumps(asdict(settings))),
+        "weights": dict(WEIGHTS),
+        "settings": settings.to_dict(),
         "targets": asdict(Targets()),
-        "optimiser": "optuna NSGAIISampler, then cma CMAEvolutionStrategy",
+        "optimiser": "cma CMAEvolutionStrategy (two legs: graded, eight-hz)",
         "scpg_version": __version__,
         "command": "scpg calibrate",
     }
 
 
 def plot_front(record: dict, path: Path) -> None:
-    """The trade-off: every trial's two objectives, the Pareto front, and each paper error along the front."""
-
+    """The trade-off (graded error against the 0 V steps' distance from 8 Hz), and the front's sweeps."""
     from scpg.plotting import figure, save_figure
 
     trials, front = record["trials"], record["pareto_front"]
+    s = Settings.from_dict(record["settings"])
     fig, (ax, ax2) = figure(1, 2, figsize=(12, 4.6))
-    for phase, colour in (("nsga-ii", "0.65"), ("cma-es", "tab:blue")):
-        sel = [t for t in trials if t.get("phase") == phase]
-        ax.scatter([t["paper_error"] for t in sel], [t["failure"] for t in sel], s=8, c=colour, alpha=0.6,
-                   label=f"{phase} trials")
-    ax.plot([t["paper_error"] for t in front], [t["failure"] for t in front], "o-", color="tab:red", ms=4,
+    for leg, colour in zip([leg.name for leg in s.legs], ("tab:blue", "tab:orange", "tab:green")):
+        sel = [t for t in trials if t["leg"] == leg]
+        ax.scatter([scalar(t, s) for t in sel], [abs(t["eight_hz_error"]) for t in sel], s=8, c=colour,
+                   alpha=0.6, label=f"{leg} leg")
+    ax.plot([scalar(t, s) for t in front], [abs(t["eight_hz_error"]) for t in front], "o-", color="tab:red", ms=4,
             label="Pareto front")
     chosen = next(t for t in trials if t["trial"] == record["chosen_trial"])
-    ax.plot([chosen["paper_error"]], [chosen["failure"]], "*", color="k", ms=14, label="preset")
-    ax.axvline(1.0, color="k", ls=":", lw=1)
+    ax.plot([scalar(chosen, s)], [abs(chosen["eight_hz_error"])], "*", color="k", ms=14, label="preset")
     ax.set_xscale("log")
-    ax.set_xlabel("paper error (RMS, in tolerances; < 1: every number near its band)")
-    ax.set_ylabel("failure (worst unhealthy fraction of fit seeds)")
-    ax.set_title(f"{len(trials)} trials: NSGA-II, then CMA-ES")
+    ax.set_xlabel("graded error + failure penalty (RMS, in tolerances)")
+    ax.set_ylabel("|0 V steps - 8 Hz| (Hz)")
+    ax.set_title(f"{len(trials)} trials of CMA-ES")
     ax.legend(fontsize=8)
-    keys = list(front[0]["errors"]) if front else []
-    members = sorted(front, key=lambda t: t["paper_error"])[:12]
-    grid = np.array([[abs(t["errors"][k]) for k in keys] for t in members])
-    im = ax2.imshow(np.minimum(grid, 5.0), aspect="auto", cmap="RdYlGn_r", vmin=0, vmax=3)
-    ax2.set_xticks(range(len(keys)), keys, rotation=45, ha="right", fontsize=8)
-    ax2.set_yticks(range(len(members)), [f"trial {t['trial']} (fail {t['failure']:.2f})" for t in members],
-                   fontsize=7)
-    for (i, j), v in np.ndenumerate(grid):
-        ax2.text(j, i, f"{v:.1f}", ha="center", va="center", fontsize=6)
-    ax2.set_title("|error| per paper number along the front (<= 1: met)")
-    fig.colorbar(im, ax=ax2, shrink=0.8)
+    for t in front:
+        ax2.plot(s.rates_hz, t["sweep_hz"], "-", lw=1, alpha=0.7,
+                 label=f"trial {t['trial']} (0 V steps {t['steps_low_hz']:.1f} Hz)")
+    v = record["validation"]
+    ax2.plot([float(r) for r in v["sweep"]], [c["mean_hz"] for c in v["sweep"].values()], "k-o", lw=2, ms=4,
+             label=f"preset, {v['n_seeds']} held-out seeds")
+    ax2.set_xlabel("Ref rate (Hz)")
+    ax2.set_ylabel("CPG frequency (Hz)")
+    ax2.set_title("sweeps along the front (fit seeds) and the preset")
+    ax2.legend(fontsize=6)
     save_figure(fig, path)
 
 
 def write_markdown(record: dict, path: Path) -> None:
-    """The validation and the ablation as tables (docs/model.md quotes them)."""
+    """The validation, the selection, the ablation and the front as tables (docs/model.md quotes them)."""
     v = record["validation"]
     lines = [f"# Calibration of the `paper` preset (trial {record['chosen_trial']})", "",
              "Parameters: " + ", ".join(f"`{k}` = {x:g}" for k, x in record["parameters"].items()), "",
              f"## Validation on {v['n_seeds']} held-out seeds ({v['seeds'][0]}–{v['seeds'][1]})", "",
-             "| condition | mean Hz | sd | min | max | healthy | worst seed (alternation, longest gap ms) |",
-             "|---|---:|---:|---:|---:|---:|---|"]
+             "| condition | mean Hz | step Hz | sd | min | max | healthy | locked | worst seed (alternation, "
+             "longest gap ms) |", "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
 
-    def row(name, c):
-        lines.append(f"| {name} | {c['mean_hz']:.2f} | {c['sd_hz']:.2f} | {c['min_hz']:.2f} | {c['max_hz']:.2f} | "
-                     f"{100 * c['healthy_fraction']:.0f} % | {c['worst_seed']} ({c['worst_alternation']:.2f}, "
-                     f"{c['worst_gap_ms']:.0f}) |")
+    def row(name, c, step=""):
+        lines.append(f"| {name} | {c['mean_hz']:.2f} | {step} | {c['sd_hz']:.2f} | {c['min_hz']:.2f} | "
+                     f"{c['max_hz']:.2f} | {100 * c['healthy_fraction']:.1f} % | {100 * c['locked_fraction']:.1f} % "
+                     f"| {c['worst_seed']} ({c['worst_alternation']:.2f}, {c['worst_gap_ms']:.0f}) |")
 
-    for r, c in v["sweep"].items():
-        row(f"Ref {r} Hz", c)
+    steps = [""] + [f"{d:+.2f}" for d in v["sweep_steps_hz"]]
+    for (r, c), d in zip(v["sweep"].items(), steps):
+        row(f"Ref {r} Hz", c, d)
+    lines += ["", f"R² of a straight line through the mean sweep: {v['sweep_r2']:.4f}.", ""]
+    lines += ["| held 10 s | mean Hz | step Hz | sd | min | max | healthy | locked | worst seed |",
+              "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for volt, c in v["hold"].items():
-        row(f"{volt} V held ({c['ref_rate_hz']:.0f} Hz)", c)
+        row(f"{volt} V ({c['ref_rate_hz']:.0f} Hz)", c)
     row(f"paper steps (0 V {v['steps']['low_hz']:.2f} Hz, 5 V {v['steps']['high_hz']:.2f} Hz)", v["steps"])
-    locked = {k: c["locked_fraction"] for k, c in v["hold"].items()}
-    lines.append("")
-    lines.append("Locked (tonic or silent half-centre, or 400 ms without a switch) while held: "
-                 + ", ".join(f"{k} V {100 * x:.0f} %" for k, x in locked.items()))
-    lines.append("")
-    lines += ["| condition | mean Hz | sd | min | max | healthy | worst seed (alternation, longest gap ms) |",
-              "|---|---:|---:|---:|---:|---:|---|"]
+    lines += ["", "| CPG_AB alone | mean Hz | | sd | min | max | healthy | locked | worst seed |",
+              "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for n, c in v["cpg_ab"].items():
-        row(f"CPG_AB alone, {n} cells, 2.2 nA", c)
-    row("CPG_AB alone, 100 cells, 10 nA", v["cpg_ab_10na"])
+        row(f"{n} cells, 2.2 nA", c)
+    row("100 cells, 10 nA", v["cpg_ab_10na"])
     lines += ["", "## Targets", ""] + [f"- {'met' if ok else '**not met**'}: {name}"
                                         for name, ok in record["checks"].items()]
-    lines += ["", f"Selection: the {len(record['selection'])} best trials scored again on "
-              f"{len(record['settings']['selection_seeds'])} other seeds; trial {record['chosen_trial']} chosen.", ""]
-    lines += ["| trial | fit: paper error | fit: failure | selection: paper error | selection: failure | "
+    s = record["settings"]
+    lines += ["", f"## Selection: the {len(record['selection'])} best trials of the graded leg scored again on "
+              f"{len(s['selection_seeds'])} other seeds", "",
+              "| trial | fit: graded error | fit: failure | selection: graded error | selection: failure | "
               "smallest role effect (Hz) |", "|---:|---:|---:|---:|---:|---:|"]
     for t in record["selection"]:
-        effect = t.get("role_effect_hz")
-        lines.append(f"| {t['trial']} | {t['fit_paper_error']:.3f} | {t['fit_failure']:.3f} | {t['paper_error']:.3f} | "
-                     f"{t['failure']:.3f} | {'' if effect is None else f'{effect:.2f}'} |")
-    lines += ["", "## Ablation (each role's projections removed; Hz)", ""]
-    keys = [k for k in record["ablation"][1] if k not in ("removed", "kind")]
-    lines += ["| removed | " + " | ".join(keys) + " |", "|---|" + "---:|" * len(keys)]
+        eff = t.get("role_effects_hz")
+        lines.append(f"| {t['trial']} | {t['fit_graded_error']:.3f} | {t['fit_failure']:.3f} | "
+                     f"{t['graded_error']:.3f} | {t['failure']:.3f} | {'' if not eff else f'{min(eff.values()):.2f}'} |")
+    rates = [k[len("f_ref"):-len("_hz")] for k in record["ablation"][0] if k.startswith("f_ref")]
+    lines += ["", f"## Ablation ({len(s['ablation_seeds'])} other seeds; each role's projections removed; "
+              "Hz from the burst intervals)", "",
+              "| removed | " + " | ".join(f"Ref {r} Hz" for r in rates) + " | paper's direction | effect Hz |",
+              "|---|" + "---:|" * len(rates) + "---|---:|"]
     for r in record["ablation"]:
-        lines.append(f"| {r['removed']} | " + " | ".join(f"{r[k]:.2f}" if k in r else "" for k in keys) + " |")
+        cells = [f"{r[f'f_ref{q}_hz']:.2f}" + ("" if r["kind"] == "intact" else f" ({r[f'delta_ref{q}_hz']:+.2f})")
+                 for q in rates]
+        lines.append(f"| {r['removed']} | " + " | ".join(cells) + f" | {r.get('direction', '')} | "
+                     + (f"{r['effect_hz']:.2f}" if "effect_hz" in r else "") + " |")
+    lines += ["", "## Pareto front: graded error against the 0 V steps' 8 Hz", "",
+              "| trial | leg | graded error | failure | 0 V steps Hz | Ref 0 Hz | Ref 180 Hz | worst term |",
+              "|---:|---|---:|---:|---:|---:|---:|---|"]
+    for t in record["pareto_front"]:
+        worst = max(t["errors"], key=lambda k: abs(t["errors"][k]))
+        lines.append(f"| {t['trial']} | {t['leg']} | {t['graded_error']:.3f} | {t['failure']:.3f} | "
+                     f"{t['steps_low_hz']:.2f} | {t['sweep_hz'][0]:.2f} | {t['sweep_hz'][-1]:.2f} | "
+                     f"{worst} {t['errors'][worst]:+.2f} |")
     path.write_text("\n".join(lines) + "\n")
 
 
 def save(record: dict, path: str | Path) -> None:
+    from scpg.experiments.chunks import write_atomic
+
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(record, indent=1) + "\n")
+    write_atomic(Path(path), json.dumps(record, indent=1) + "\n")

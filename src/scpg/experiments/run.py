@@ -32,7 +32,8 @@ from scpg.plotting import plot_run
 
 
 #: ``--isolate-ab`` is ``--preset`` of the CPG_AB-alone counterpart of the chosen preset.
-ISOLATED_PRESET = {"paper": "cpg-ab", "cpg-ab": "cpg-ab", "paper-v1": "cpg-ab-v1", "cpg-ab-v1": "cpg-ab-v1"}
+ISOLATED_PRESET = {"paper": "cpg-ab", "cpg-ab": "cpg-ab", "paper-v2": "cpg-ab-v2", "cpg-ab-v2": "cpg-ab-v2",
+                   "paper-v1": "cpg-ab-v1", "cpg-ab-v1": "cpg-ab-v1"}
 
 
 @dataclass(frozen=True)

@@ -43,10 +43,11 @@ PAPER_FREE_PARAMETERS = {
 #: Parameter names of earlier calibration files, and the names they stand for now.
 _ALIASES = {"w_1_ab": ("w_1_a", "w_1_b"), "w_2_ab": ("w_2_a", "w_2_b")}
 
-#: Calibrated presets: preset name -> file in ``calibration/``. ``paper-v1`` is the first
-#: calibration (tied P1->A,B and P2->A,B; tau_refrac in {1, 2} ms), kept so that results made
-#: with it stay reproducible.
-CALIBRATIONS = {"paper": "paper.json", "paper-v1": "paper-v1.json"}
+#: Calibrated presets: preset name -> file in ``calibration/``, kept so that results made with each
+#: stay reproducible. ``paper-v1`` is the first calibration (tied P1->A,B and P2->A,B; tau_refrac in
+#: {1, 2} ms); ``paper-v2`` the robust one, scored on the sweep's two ends (its sweep has plateaus);
+#: ``paper`` the graded one, scored on the shape of the whole sweep (docs/model.md).
+CALIBRATIONS = {"paper": "paper.json", "paper-v2": "paper-v2.json", "paper-v1": "paper-v1.json"}
 
 
 def _expand_aliases(params: dict, where: str) -> dict:
@@ -62,7 +63,7 @@ def _expand_aliases(params: dict, where: str) -> dict:
 
 
 def calibrated_parameters(calibration: str = "paper") -> dict[str, float]:
-    """The free parameters of a calibrated preset (``paper`` or ``paper-v1``), from its saved file."""
+    """The free parameters of a calibrated preset (``paper``, ``paper-v2``, ``paper-v1``), from its saved file."""
     check_choice("calibration", calibration, list(CALIBRATIONS))
     params = dict(PAPER_FREE_PARAMETERS)
     try:
@@ -79,7 +80,7 @@ def paper_network(n: int = N_CPG, n_ref: int = N_REF, i_st: float = I_ST, calibr
                   **free: float) -> Network:
     """The full sCPG of the paper (populations A, B, 1, 2 of ``n`` cells, Ref of ``n_ref``).
 
-    ``calibration`` picks the saved free parameters (``paper``, or the earlier ``paper-v1``);
+    ``calibration`` picks the saved free parameters (``paper``, or the earlier ``paper-v2``, ``paper-v1``);
     ``free`` overrides entries of :data:`PAPER_FREE_PARAMETERS` (weights in nA, delay and
     tau_refrac in ms; ``w_1_ab`` / ``w_2_ab`` set both P1->A,B / P2->A,B weights).
     """
@@ -126,6 +127,8 @@ def cpg_ab_network(n: int = N_CPG, i_st: float = I_ST, calibration: str = "paper
 PRESETS = {
     "paper": paper_network,
     "cpg-ab": cpg_ab_network,
+    "paper-v2": partial(paper_network, calibration="paper-v2"),
+    "cpg-ab-v2": partial(cpg_ab_network, calibration="paper-v2"),
     "paper-v1": partial(paper_network, calibration="paper-v1"),
     "cpg-ab-v1": partial(cpg_ab_network, calibration="paper-v1"),
 }

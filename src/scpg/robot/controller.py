@@ -52,17 +52,35 @@ class LockGuard:
                flight; the clock, synapses and Poisson streams go on); sessions that cannot reset clamp;
     ``clamp``  Ref is held at 0 Hz (the 0 V safe sensor value) for ``clamp_ms``.
 
-    Each event is reported (:attr:`SCPGController.lockups`) with its time and what was locked.
+    A recovery that does not take (the rhythm is lost again within ``relock_ms`` of it: a reset can
+    put the network straight back into the lock that the sensor holds it in, after a switch or two)
+    escalates: the next event resets *and* clamps, for ``clamp_ms`` doubled at every further
+    failure, up to ``max_clamp_ms``. A loss later than ``relock_ms`` after the last recovery starts
+    again at the guard's own action.
+
+    Each event is reported (:attr:`SCPGController.lockups`) with its time, what was locked, the
+    action and its escalation ``level`` (0: the guard's own action).
     """
 
     lost_after_ms: float = 500.0
     action: str = "reset"
     clamp_ms: float = 300.0
+    max_clamp_ms: float = 2400.0
+    relock_ms: float = 2000.0
 
     def __post_init__(self) -> None:
         check_number("lost_after_ms", self.lost_after_ms, low=50.0, high=1e6, unit="ms")
         check_choice("lock action", self.action, ["reset", "clamp"])
         check_number("clamp_ms", self.clamp_ms, low=1.0, high=1e5, unit="ms")
+        check_number("max_clamp_ms", self.max_clamp_ms, low=self.clamp_ms, high=1e6, unit="ms")
+        check_number("relock_ms", self.relock_ms, low=0.0, high=1e6, unit="ms")
+
+    def recovery(self, level: int, can_reset: bool) -> tuple[bool, float]:
+        """``(reset, clamp_ms)`` for escalation ``level`` (0: ``action``; >= 1: reset where the session can,
+        and clamp ``clamp_ms * 2**(level - 1)``, at most ``max_clamp_ms``)."""
+        if level == 0:
+            return (True, 0.0) if self.action == "reset" and can_reset else (False, self.clamp_ms)
+        return can_reset, min(self.max_clamp_ms, self.clamp_ms * 2.0 ** (level - 1))
 
 
 def lock_guard(action: str) -> LockGuard | None:
@@ -158,6 +176,7 @@ class SCPGController:
         self.lockups: list[dict] = []
         self._recovered_ms = 0.0
         self._clamp_until_ms = -1.0
+        self._escalation = 0
 
     def _checked_gait(self, name: str):
         pattern = gait_pattern(name)
@@ -286,14 +305,18 @@ class SCPGController:
         m_a, m_b = self.motor.m_a, self.motor.m_b
         state = "silent" if max(m_a, m_b) < 1.0 else (f"{HALF_CENTRE[0]} tonic" if m_a > m_b else
                                                        f"{HALF_CENTRE[1]} tonic")
-        action = g.action if g.action == "clamp" or hasattr(self.session, "reset_state") else "clamp"
-        if action == "reset":
+        # the last recovery did not take when no switch came after it: escalate
+        relocked = self.lockups and now - self._recovered_ms <= g.lost_after_ms + g.relock_ms
+        self._escalation = self._escalation + 1 if relocked else 0
+        reset, clamp_ms = g.recovery(self._escalation, hasattr(self.session, "reset_state"))
+        if reset:
             self.session.reset_state()
-        else:
-            self._clamp_until_ms = now + g.clamp_ms
-        self._recovered_ms = now
+        if clamp_ms:
+            self._clamp_until_ms = now + clamp_ms
+        self._recovered_ms = now + clamp_ms
+        action = "+".join(a for a, on in (("reset", reset), ("clamp", clamp_ms > 0)) if on)
         self.lockups.append({"t_s": self.t_s, "network_t_ms": now, "state": state, "action": action,
-                             "since_switch_ms": now - last})
+                             "level": self._escalation, "clamp_ms": clamp_ms, "since_switch_ms": now - last})
 
     def state(self) -> dict:
         """The controller's outputs now: sensor, Ref rate, drives, phases and online frequency."""

@@ -250,11 +250,17 @@ class MotorFilter:
         return (self.phase + (0.0 if group == _A else math.pi)) % (2.0 * math.pi)
 
     def frequency_hz(self, n_intervals: int = 4) -> float:
-        """Online CPG frequency (bursts of A plus B per s of network time) over the last intervals; NaN if unknown."""
+        """Online CPG frequency (bursts of A plus B per s of network time) over the last intervals; NaN if unknown.
+
+        An interval still open now counts once it is longer than the mean of the closed ones: a rhythm
+        that stops switching reads a frequency falling towards 0, not the last one it had.
+        """
         on = list(self.onsets_ms)[-(n_intervals + 1):]
         if len(on) < 2:
             return float("nan")
-        return 1000.0 * (len(on) - 1) / (on[-1] - on[0])
+        span = on[-1] - on[0]
+        overdue = (self.t_ms - on[-1]) - span / (len(on) - 1)
+        return 1000.0 * (len(on) - 1) / (span + max(0.0, overdue))
 
 
 @dataclass(frozen=True)

@@ -152,7 +152,7 @@ def _add_reproduce(e) -> None:
 
 def _add_calibrate(c) -> None:
     from scpg.experiments.calibration import Settings
-    from scpg.experiments.chunks import LOCAL
+    from scpg.experiments.chunks import INLINE
 
     c.add_argument("--out", type=Path, default=Path("out/calibration.json"), help="result file")
     c.add_argument("--report", type=Path, default=None,
@@ -163,8 +163,11 @@ def _add_calibrate(c) -> None:
                    help=f"trials of the graded CMA-ES leg, in whole generations of {_field_default(Settings, 'popsize')} "
                         f"(default {Settings().legs[0].generations * Settings().popsize}; the 8 Hz leg adds "
                         f"{Settings().legs[1].generations * Settings().popsize})")
+    c.add_argument("--start", default=None, metavar="PRESET|FILE",
+                   help="where the search starts: a preset (paper, paper-v2, paper-v1) or a calibration record "
+                        "(its 'parameters'); default the documented start point (docs/model.md)")
     c.add_argument("--quick", action="store_true", help="tiny search (for tests): a few trials, seeds and seconds")
-    _add_scheduling(c, LOCAL)
+    _add_scheduling(c, INLINE)   # a generation is one batched run on the engine's threads
 
 
 def _add_robot(w) -> None:
@@ -196,6 +199,10 @@ def _add_robot(w) -> None:
     w.add_argument("--backend", default=d["backend"],
                    help=f"network simulator, one that streams: {_names(backends_with(streams=True))} "
                         f"(default {d['backend']})")
+    from scpg.robot.config import NETWORK_PRESETS
+
+    w.add_argument("--preset", default=d["preset"],
+                   help=f"network preset: {_names(NETWORK_PRESETS)} (default {d['preset']}; docs/model.md)")
     w.add_argument("--lock-guard", default=d["lock_guard"],
                    help=f"when the rhythm is lost (no A/B switch for 500 ms): {_names(LOCK_GUARDS)} "
                         f"(default {d['lock_guard']}; docs/robots.md)")
@@ -432,7 +439,7 @@ def _cmd_reproduce(args) -> int:
 
 def _cmd_calibrate(args) -> int:
     from scpg.errors import check_number
-    from scpg.experiments.calibration import Settings, calibrate, plot_front, save, write_markdown
+    from scpg.experiments.calibration import Settings, calibrate, plot_front, save, start_point, write_markdown
 
     settings = Settings.quick() if args.quick else Settings()
     if args.trials is not None:
@@ -441,6 +448,8 @@ def _cmd_calibrate(args) -> int:
         settings = replace(settings, legs=(first,) + settings.legs[1:])
     if args.workers is not None:
         check_number("workers", args.workers, low=1, high=1024, integer=True)
+    if args.start is not None:
+        settings = replace(settings, start=start_point(args.start))
     report = args.report or args.out.parent
     work = args.work or args.out.with_suffix(".work")
     record = calibrate(settings, work, args.scheduler, args.workers, progress=not args.no_progress,
@@ -468,7 +477,7 @@ def _cmd_robot(args) -> int:
                      backend=args.backend, sensor_feet=_legs(args.sensor_feet), lock_guard=args.lock_guard,
                      gait=args.gait, speed=args.speed, turn=args.turn, heading_deg=args.heading_deg,
                      commands=args.commands, mapping=args.mapping, sensor_gain=args.sensor_gain,
-                     sensor_offset_v=args.sensor_offset_v)
+                     sensor_offset_v=args.sensor_offset_v, preset=args.preset)
     summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4")
     if args.json:
         print(json.dumps(summary))

@@ -58,3 +58,18 @@ def test_bad_trials_is_refused(tmp_path, capsys):
     assert main(["calibrate", "--quick", "--trials", "0", "--out", str(tmp_path / "c.json")]) == 2
     err = capsys.readouterr().err
     assert "trials" in err and "0" in err
+
+
+def test_start_takes_a_preset_or_a_record_and_refuses_anything_else(tmp_path, capsys):
+    from scpg.experiments.calibration import start_point
+    from scpg.model.presets import calibrated_parameters
+
+    v2 = dict(start_point("paper-v2"))
+    assert v2["w_b_2"] == calibrated_parameters("paper-v2")["w_b_2"]
+    assert v2["w_2_a"] == SPACE["w_2_a"][0]                 # 0.0042 nA, clipped into the space
+    (tmp_path / "rec.json").write_text(json.dumps({"parameters": {**v2, "w_cross": 0.5}}))
+    assert dict(start_point(str(tmp_path / "rec.json")))["w_cross"] == 0.5
+    (tmp_path / "bad.json").write_text(json.dumps({"parameters": {"w_cross": 0.5}}))
+    for bad, words in (("nowhere.json", "neither a preset"), (str(tmp_path / "bad.json"), "no number for")):
+        assert main(["calibrate", "--quick", "--start", bad, "--out", str(tmp_path / "c.json")]) == 2
+        assert words in capsys.readouterr().err

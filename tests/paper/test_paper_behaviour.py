@@ -69,3 +69,31 @@ def test_zero_and_five_volt_steps_lower_and_raise_the_frequency():
     # Most 5 V segments are faster than the 0 V segment before them (a rhythm can stall once).
     pairs = [x.segments[k + 1].frequency_hz > x.segments[k].frequency_hz for x in s for k in (0, 2)]
     assert np.mean(pairs) >= 0.75
+
+
+UNSEEN_SWEEP = list(range(71_000, 71_012))   # no calibration stage used these seeds (docs/model.md)
+
+
+def test_the_rhythm_follows_the_sensor_in_graded_steps_on_unseen_seeds():
+    """The graded preset's point: every 20 Hz of Ref moves the rhythm, with no plateau. The calibration's
+    validation (200 held-out seeds) has every step in 0.3-1.2 Hz; here 12 other unseen seeds, 3 s each.
+    A step's mean over 12 seeds has a standard error of about 0.07 Hz (per-seed sd 0.15-0.3 Hz), so a
+    step is asserted in [0.15, 1.5] Hz: the plateaus of ``paper-v2`` (steps of 0.0-0.1 Hz over 70-140 Hz)
+    fail it, a graded curve does not. The two ends are the paper's 9.5 and 14.9 Hz within 0.7 Hz."""
+    rates = [float(r) for r in range(0, 181, 20)]
+    n_steps = 3000
+    per = np.repeat(rates, len(UNSEEN_SWEEP))[:, None] * np.ones((1, n_steps))
+    res = NativeBackend().run(paper_network(), None, 3000.0, UNSEEN_SWEEP * len(rates), rates_hz=per)
+    f = np.array([summarize(r, 300.0).frequency_hz for r in res]).reshape(len(rates), len(UNSEEN_SWEEP)).mean(1)
+    steps = np.diff(f)
+    assert np.all(steps >= 0.15) and np.all(steps <= 1.5), np.round(steps, 2)
+    assert f[0] == pytest.approx(9.5, abs=0.7) and f[-1] == pytest.approx(14.9, abs=0.7)
+
+
+def test_p2_excites_cpg_ab_measurably():
+    """"2 excites CPG_AB" (section 2.2.2) is not vestigial: without P2 -> A, B the rhythm at Ref 180 Hz
+    is slower by more than 0.3 Hz (the calibration's ablation measures the effect on 20 held-out seeds)."""
+    net = paper_network()
+    cut = net.with_projection("P2", "A", weight=0.0).with_projection("P2", "B", weight=0.0)
+    f = [np.mean([x.frequency_hz for x in measure(n, constant(180.0, "Hz"), 3000)]) for n in (net, cut)]
+    assert f[0] - f[1] > 0.3, f

@@ -97,7 +97,7 @@ def test_the_shape_terms_see_a_plateau_that_the_two_ends_miss():
     s, t = Settings(), Targets()
     plateau = [9.65, 9.72, 10.14, 11.14, 12.39, 12.46, 12.45, 12.62, 13.77, 14.9]
     ramp = list(np.linspace(9.5, 14.9, 10))
-    m = {"sweep_hz": plateau, "ab_hz": 11.6, "ab40_sd_hz": 0.5, "steps_high_hz": 15.0,
+    m = {"sweep_hz": plateau, "ab_hz": 11.6, "ab_10na_hz": 30.0, "ab40_sd_hz": 0.5, "steps_high_hz": 15.0,
          "role_1_hz": [20.0, 20.0], "role_2_hz": [0.0, 0.0]}
     e_plateau = graded_errors(m, s, t)
     e_ramp = graded_errors({**m, "sweep_hz": ramp}, s, t)

@@ -59,17 +59,18 @@ SPACE: dict[str, tuple[float, float]] = {
     "w_ref_2": (0.05, 30.0),
     "w_1_a": (0.5, 200.0),
     "w_1_b": (0.1, 60.0),
-    "w_2_a": (0.05, 20.0),
-    "w_2_b": (0.05, 20.0),
+    "w_2_a": (0.01, 20.0),
+    "w_2_b": (0.01, 20.0),
 }
 
-#: Where the search starts (nA). An exploratory CMA-ES (30 generations of 12, this objective) from the
-#: point an earlier exploration reached (tau_refrac 5 ms, delay 1 ms, w_cross 0.68 nA, P2 -> A, B 0.002 nA:
-#: docs/model.md), with P2 -> A, B raised to 0.1 nA and Ref -> P2 lowered to 0.8 nA, ended here but with
-#: the low end stuck at 10.2 Hz; a one-weight scan then showed P1 -> B as its lever (x2: 10.17 -> 9.93 Hz),
-#: so P1 -> B starts doubled.
-START = (("w_cross", 0.6423), ("w_a_1", 65.454), ("w_b_2", 3.3241), ("w_ref_1", 3.5129), ("w_ref_2", 0.4231),
-         ("w_1_a", 42.9857), ("w_1_b", 7.0304), ("w_2_a", 0.0546), ("w_2_b", 0.0508))
+#: Where the search starts (nA): the end of an exploration with this objective (docs/model.md, "How the
+#: start was found"). A CMA-ES from the point an earlier search reached (tau_refrac 5 ms, delay 1 ms) left
+#: the first 20 Hz of the sweep flat; one-weight scans showed P1 -> B as the lever of the low end and
+#: Ref -> P2 as that of the first steps (P2 must answer weak Ref); a CMA-ES of 30 generations of 10 from
+#: there and a calibration from its end (trial 75) met every target but the 10 nA caption (CPG_AB alone
+#: locks at 10 nA once w_cross > 0.7 nA); w_cross 0.6 and P1 -> B 8.5 nA restore it and keep the low end.
+START = (("w_cross", 0.6), ("w_a_1", 119.6285), ("w_b_2", 4.2504), ("w_ref_1", 11.8123), ("w_ref_2", 2.2489),
+         ("w_1_a", 60.0425), ("w_1_b", 8.5), ("w_2_a", 0.01), ("w_2_b", 0.0101))
 
 
 @dataclass(frozen=True)
@@ -89,14 +90,15 @@ class Targets:
     tol_steps: float = 1.0
     max_sd_40: float = 1.5          # section 3.1: sd below 1.5 Hz from 40 cells per population
     min_role_effect_hz: float = 0.3  # each role the paper names acts by at least this, somewhere
+    min_speedup_10na: float = 1.5   # section 3.1.1: at 10 nA "increased oscillation frequency" (counted bursts)
 
 
-#: The objective's terms and weights. The numbers the paper states and the shape weigh 1; the
-#: 5 V steps (read off a figure) 0.5. The roles weigh 1: a set whose P2 -> A, B is vestigial
-#: meets the sweep without the paper's mechanism.
+#: The objective's terms and weights. The numbers the paper states and the shape weigh 1 (the steps of
+#: the sweep 2); the 5 V steps (read off a figure) and the 10 nA caption (qualitative) 0.5. The roles
+#: weigh 1: a set whose P2 -> A, B is vestigial meets the sweep without the paper's mechanism.
 WEIGHTS: dict[str, float] = {
     "sweep_low": 1.0, "sweep_high": 1.0, "steps": 2.0, "linearity": 1.0, "ab_2p2na": 1.0,
-    "size40_sd": 1.0, "steps_5v": 0.5, "role_1": 1.0, "role_2": 1.0,
+    "size40_sd": 1.0, "steps_5v": 0.5, "role_1": 1.0, "role_2": 1.0, "ab_10na_faster": 0.5,
 }
 
 
@@ -120,12 +122,13 @@ class Settings:
     tau_refrac: float = 5.0         # ms (docs/model.md: fixed, not searched)
     delay: float = 1.0              # ms, every projection
     start: tuple[tuple[str, float], ...] = START
-    legs: tuple[Leg, ...] = (Leg("graded", 16), Leg("eight-hz", 5, eight_hz_weight=2.0, start="best"))
-    popsize: int = 12
+    legs: tuple[Leg, ...] = (Leg("graded", 10, sigma=0.04),
+                             Leg("eight-hz", 3, eight_hz_weight=2.0, start="best", sigma=0.15))
+    popsize: int = 10
     search_seed: int = 11
-    fit_seeds: tuple[int, ...] = tuple(range(1000, 1004))
+    fit_seeds: tuple[int, ...] = tuple(range(1000, 1006))
     size40_seeds: tuple[int, ...] = tuple(range(2000, 2012))
-    duration_ms: float = 2500.0
+    duration_ms: float = 3000.0
     transient_ms: float = 300.0
     rates_hz: tuple[float, ...] = tuple(float(r) for r in range(0, 181, 20))
     #: The fit keeps a margin inside the acceptance band of each 20 Hz step, and on linearity.
@@ -136,7 +139,7 @@ class Settings:
     role_rates_hz: tuple[float, ...] = (60.0, 180.0)
     failure_weight: float = 10.0
     #: Candidates per chunk (a chunk is one task on the runner; two workers take two chunks).
-    chunk_candidates: int = 6
+    chunk_candidates: int = 5
     fit_criteria: RhythmCriteria = field(default_factory=lambda: RhythmCriteria(min_alternation=0.95,
                                                                                 max_gap_ms=300.0))
     #: What a healthy rhythm is in the validation (the acceptance criteria).
@@ -191,6 +194,28 @@ class Settings:
     def fixed(self) -> dict[str, float]:
         """The free parameters that are not searched."""
         return {"tau_refrac": float(self.tau_refrac), "delay": float(self.delay)}
+
+
+def start_point(source: str) -> tuple[tuple[str, float], ...]:
+    """The weights to start a search from: a preset's (``paper``, ``paper-v2``, ``paper-v1``) or those of a
+    calibration record file (its ``parameters``), clipped into :data:`SPACE`."""
+    from scpg.errors import ConfigError
+    from scpg.model.presets import CALIBRATIONS, calibrated_parameters
+
+    if source in CALIBRATIONS:
+        params = calibrated_parameters(source)
+    else:
+        try:
+            params = json.loads(Path(source).read_text())["parameters"]
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            raise ConfigError(f"start = {source!r} is neither a preset nor a calibration record "
+                              f"({type(err).__name__}); allowed: {', '.join(CALIBRATIONS)} or a JSON file with "
+                              "'parameters'") from None
+    missing = [k for k in SPACE if not isinstance(params.get(k), (int, float))]
+    if missing:
+        raise ConfigError(f"start = {source!r} has no number for {missing[0]}; allowed: a record with every weight "
+                          f"of {', '.join(SPACE)}")
+    return tuple((k, float(min(hi, max(lo, params[k])))) for k, (lo, hi) in SPACE.items())
 
 
 # --------------------------------------------------------------------------- measuring
@@ -362,12 +387,12 @@ def evaluate_generation(arg: tuple[list[dict], dict, list[int], list[int]]) -> l
     res = run_batch(nets, [seed for _ in cands for seed in seeds], np.broadcast_to(per, (len(nets), len(per))),
                     STEPS_MS)
     steps_rows = [measure(x, t0, c, STEPS_0V + STEPS_5V) for x in res]
-    # 3. CPG_AB alone at 100 and 40 cells
+    # 3. CPG_AB alone at 100 and 40 cells, and at 10 nA
     ab = {}
-    for n, ss in ((100, seeds), (40, seeds40)):
-        nets = [cpg_ab_network(n=n, **{**p, **s.fixed()}) for p in cands for _ in ss]
+    for key, n, i_st, ss in (("100", 100, 2.2, seeds), ("40", 40, 2.2, seeds40), ("10na", 100, 10.0, seeds)):
+        nets = [cpg_ab_network(n=n, i_st=i_st, **{**p, **s.fixed()}) for p in cands for _ in ss]
         res = run_batch(nets, [seed for _ in cands for seed in ss], None, s.duration_ms)
-        ab[n] = [measure(x, t0, c) for x in res]
+        ab[key] = [measure(x, t0, c) for x in res]
     out = []
     k, k40 = len(seeds), len(seeds40)
     for i, p in enumerate(cands):
@@ -383,8 +408,9 @@ def evaluate_generation(arg: tuple[list[dict], dict, list[int], list[int]]) -> l
         m["steps_low_hz"] = float(np.mean([np.mean(x["windows_hz"][:3]) for x in st]))
         m["steps_high_hz"] = float(np.mean([np.mean(x["windows_hz"][3:]) for x in st]))
         m["steps_healthy"] = float(np.mean([x["healthy"] for x in st]))
-        a100, a40 = ab[100][i * k:(i + 1) * k], ab[40][i * k40:(i + 1) * k40]
+        a100, a40 = ab["100"][i * k:(i + 1) * k], ab["40"][i * k40:(i + 1) * k40]
         m["ab_hz"] = float(np.mean([x["interval_hz"] for x in a100]))
+        m["ab_10na_hz"] = float(np.mean([x["frequency_hz"] for x in ab["10na"][i * k:(i + 1) * k]]))
         m["ab_healthy"] = float(np.mean([x["healthy"] for x in a100]))
         m["ab40_sd_hz"] = float(np.std([x["interval_hz"] for x in a40], ddof=1)) if k40 > 1 else 0.0
         m["ab40_healthy"] = float(np.mean([x["healthy"] for x in a40]))
@@ -422,6 +448,7 @@ def graded_errors(m: dict, s: Settings, t: Targets = Targets()) -> dict[str, flo
         "ab_2p2na": (m["ab_hz"] - t.f_ab_2p2na) / t.tol_ab_2p2na,
         "size40_sd": max(0.0, m["ab40_sd_hz"] - 1.0) / 0.5,
         "steps_5v": (m["steps_high_hz"] - t.f_steps_5v) / t.tol_steps,
+        "ab_10na_faster": max(0.0, t.min_speedup_10na * m["ab_hz"] - m["ab_10na_hz"]) / 2.0,
         "role_1": max(0.0, s.fit_role_margin_hz - role_effect(intact, m["role_1_hz"], +1)) / 0.3,
         "role_2": max(0.0, s.fit_role_margin_hz - role_effect(intact, m["role_2_hz"], -1)) / 0.3,
     }
@@ -632,6 +659,8 @@ def validation_checks(v: dict, ablation_rows: list[dict], t: Targets = Targets()
         "CPG_AB alone within 10 % of 11.6 Hz": 100 in sizes and abs(sizes[100]["mean_hz"] - t.f_ab_2p2na)
         <= 0.1 * t.f_ab_2p2na,
         f"the paper's four roles act by >= {t.min_role_effect_hz:g} Hz": roles_act(ablation_rows, t),
+        f"CPG_AB alone at 10 nA >= {t.min_speedup_10na:g} x as fast as at 2.2 nA": 100 in sizes
+        and v["cpg_ab_10na"]["mean_hz"] >= t.min_speedup_10na * sizes[100]["mean_hz"],
     }
 
 

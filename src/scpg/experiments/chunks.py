@@ -76,6 +76,10 @@ def measure_cpg(result, job: Job) -> dict:
            "rate_a_hz": s.rate_hz.get(a), "rate_b_hz": s.rate_hz.get(b),
            "rate_p1_hz": s.rate_hz.get(p1), "rate_p2_hz": s.rate_hz.get(p2),
            "rate_ref_hz": s.rate_hz.get(result.network.sensor_population)}
+    info = result.info
+    for key in ("ring_buffer_saturations", "ring_buffer_shifts"):   # fixed point's provenance, where it has one
+        if info is not None and info.get(key) is not None:
+            row[key] = info.get(key)
     if s.segments:   # kept whole in the row; tables flatten them into segment{k}_... columns
         row["segments"] = [{"ref_rate_hz": g.ref_rate_hz, "frequency_hz": g.frequency_hz} for g in s.segments]
     return _json_safe(row)

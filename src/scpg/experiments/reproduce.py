@@ -379,7 +379,15 @@ def spinnaker(ctx: Context) -> ExperimentResult:
                  (("case", "sweep"), ("ref_rate_hz", r)), backend=b) for b in ("native", emu) for r in rates]
     jobs += [Job(f"spinnaker/{emu}/extreme={r:g}", paper_network(), constant(r, "Hz"), duration, seeds,
                  (("case", "extreme"), ("ref_rate_hz", r)), backend=emu) for r in (0.1, 171.0)]
+    # sPyNNaker's ring-buffer statistic swept (docs/spinnaker.md): does saturation or scaling explain the paper's column?
+    settings = ctx.size.pick(RING_BUFFER_SETTINGS[:2], RING_BUFFER_SETTINGS)
+    jobs += [Job(f"spinnaker/{emu}/sps={sps:g},sigma={sigma:g}/ref={r:g}", paper_network(), constant(r, "Hz"),
+                 duration, seeds, (("case", "ring-buffer"), ("spikes_per_second", sps), ("ring_buffer_sigma", sigma),
+                                   ("ref_rate_hz", r)), backend=emu,
+                 options=(("spikes_per_second", sps), ("ring_buffer_sigma", sigma)))
+             for sps, sigma in settings for r in (rates[0], rates[-1])]
     rows = run_jobs("spinnaker", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+    ring = ring_buffer_table(rows, rates[0], rates[-1])
     stats = sweep_statistics([r for r in rows if r["case"] == "sweep"])
     plot_sweep(stats, ctx.out / "sweep_spinnaker.png", "Ref sweep: exact engine vs SpiNNaker fixed point")
     emu_curve = stats["curves"][emu]["mean_hz"]
@@ -402,9 +410,44 @@ def spinnaker(ctx: Context) -> ExperimentResult:
              [max(emu_curve) - min(emu_curve)], check=lambda m: m > 0,
              note="paper: 15 Hz of range on SpiNNaker, 5.4 Hz in Brian 2"),
     ]
+    closest = min(ring, key=lambda x: x["distance_hz"])
+    report.append(_row("spinnaker", "ring-buffer setting closest to the paper's 11.62 / 26.66 Hz (distance, Hz)",
+                       0.0, None, [closest["distance_hz"]], check=lambda m: m >= 0.0,
+                       note=f"spikes_per_second {closest['spikes_per_second']:g}, sigma "
+                            f"{closest['ring_buffer_sigma']:g}: {closest['low_hz']:.2f} / {closest['high_hz']:.2f} Hz"))
     summary = [{"backend": b, "ref_rate_hz": rate, "mean_hz": c["mean_hz"][k], "sd_hz": c["sd_hz"][k]}
                for b, c in stats["curves"].items() for k, rate in enumerate(stats["rates_hz"])]
-    return ExperimentResult(rows, report, jobs, ["sweep_spinnaker.png"], summary)
+    return ExperimentResult(rows, report, jobs, ["sweep_spinnaker.png"], summary, {"ring_buffer_settings": ring})
+
+
+#: sPyNNaker's ring-buffer statistic (spikes_per_second in Hz, ring_buffer_sigma) swept by ``reproduce
+#: spinnaker``: sPyNNaker's default (30, 5) and the project's (100, 5) first, then coarser and finer scalings.
+RING_BUFFER_SETTINGS = ((30.0, 5.0), (100.0, 5.0), (10.0, 5.0), (30.0, 1.0), (300.0, 5.0), (1000.0, 5.0))
+#: The paper's SpiNNaker column at Ref 0 and 180 Hz (section 3.2).
+PAPER_SPINNAKER_HZ = (11.62, 26.66)
+
+
+def ring_buffer_table(rows: list[dict], low_rate: float, high_rate: float) -> list[dict]:
+    """Per ring-buffer setting: the mean frequency at the sweep's two ends, healthy fraction, saturations
+    per network-second, and the distance (RMS, Hz) to the paper's SpiNNaker column."""
+    out = []
+    keys = sorted({(r["spikes_per_second"], r["ring_buffer_sigma"]) for r in rows if r["case"] == "ring-buffer"})
+    for sps, sigma in keys:
+        mine = [r for r in rows if r["case"] == "ring-buffer" and r["spikes_per_second"] == sps
+                and r["ring_buffer_sigma"] == sigma]
+        ends = {}
+        for rate in (low_rate, high_rate):
+            at = [r for r in mine if r["ref_rate_hz"] == rate]
+            ends[rate] = (float(np.mean([r["frequency_hz"] for r in at])),
+                          float(np.mean([bool(r["rhythm_healthy"]) for r in at])))
+        (lo, h_lo), (hi, h_hi) = ends[low_rate], ends[high_rate]
+        out.append({"spikes_per_second": sps, "ring_buffer_sigma": sigma, "low_hz": lo, "high_hz": hi,
+                    "healthy_low": h_lo, "healthy_high": h_hi,
+                    "saturations_per_run": float(np.mean([r.get("ring_buffer_saturations", 0) for r in mine])),
+                    "shifts": mine[0].get("ring_buffer_shifts"),
+                    "distance_hz": float(np.sqrt(((lo - PAPER_SPINNAKER_HZ[0]) ** 2
+                                                  + (hi - PAPER_SPINNAKER_HZ[1]) ** 2) / 2))})
+    return out
 
 
 #: The three numerics side by side in ``scpg reproduce loihi``: exact float, SpiNNaker and Loihi 2 fixed point.
@@ -524,6 +567,8 @@ def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = 
         _write_table(res.rows, ctx.out / "table.csv")
         if res.summary:
             _write_table(res.summary, ctx.out / "summary.csv")
+        if res.extras:
+            (ctx.out / "extras.json").write_text(json.dumps(res.extras, indent=1, default=float) + "\n")
         config = {"experiment": n, "size": "quick" if quick else "full", "backends": list(backends),
                   "seed_base": seed_base,
                   "scheduler": scheduler, "versions": _versions(backends),

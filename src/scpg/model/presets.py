@@ -10,7 +10,7 @@ saved result is ``calibration/paper.json`` beside this file.
 from __future__ import annotations
 
 import json
-from functools import partial
+from functools import lru_cache, partial
 from importlib import resources
 
 from scpg.errors import ConfigError, check_choice
@@ -27,16 +27,16 @@ N_CPG, N_REF = 100, 50            # section 3.1 and 2.2.2
 #: The ``paper`` preset's values are those of ``calibration/paper.json`` (``scpg calibrate``),
 #: repeated here so that the description reads without the file (a test keeps them in step).
 PAPER_FREE_PARAMETERS = {
-    "w_cross": 0.4125,  # A<->B and P1<->P2 inhibition (75 %)
-    "w_a_1": 19.8926,  # A -> P1 excitatory (25 %)
-    "w_b_2": 42.5521,  # B -> P2 inhibitory (75 %)
-    "w_ref_1": 9.1569,  # Ref -> P1 inhibitory (75 %)
-    "w_ref_2": 0.1159,  # Ref -> P2 excitatory (25 %)
-    "w_1_a": 45.2299,  # P1 -> A inhibitory (75 %)
-    "w_1_b": 17.3937,  # P1 -> B inhibitory (75 %)
-    "w_2_a": 0.0042,  # P2 -> A excitatory (25 %)
-    "w_2_b": 0.4103,  # P2 -> B excitatory (25 %)
-    "delay": 2.0,  # ms, all projections
+    "w_cross": 0.5849,  # A<->B and P1<->P2 inhibition (75 %)
+    "w_a_1": 158.2074,  # A -> P1 excitatory (25 %)
+    "w_b_2": 4.9113,  # B -> P2 inhibitory (75 %)
+    "w_ref_1": 15.2502,  # Ref -> P1 inhibitory (75 %)
+    "w_ref_2": 2.2899,  # Ref -> P2 excitatory (25 %)
+    "w_1_a": 36.2537,  # P1 -> A inhibitory (75 %)
+    "w_1_b": 8.4704,  # P1 -> B inhibitory (75 %)
+    "w_2_a": 0.0101,  # P2 -> A excitatory (25 %)
+    "w_2_b": 0.0105,  # P2 -> B excitatory (25 %)
+    "delay": 1.0,  # ms, all projections
     "tau_refrac": 5.0,  # ms
 }
 
@@ -65,15 +65,21 @@ def _expand_aliases(params: dict, where: str) -> dict:
 def calibrated_parameters(calibration: str = "paper") -> dict[str, float]:
     """The free parameters of a calibrated preset (``paper``, ``paper-v2``, ``paper-v1``), from its saved file."""
     check_choice("calibration", calibration, list(CALIBRATIONS))
+    return dict(_saved_parameters(calibration))
+
+
+@lru_cache(maxsize=None)
+def _saved_parameters(calibration: str) -> tuple[tuple[str, float], ...]:
+    """The saved file's parameters over :data:`PAPER_FREE_PARAMETERS`, read once per process (the record is large)."""
     params = dict(PAPER_FREE_PARAMETERS)
     try:
         text = resources.files("scpg.model").joinpath("calibration", CALIBRATIONS[calibration]).read_text()
     except (FileNotFoundError, ModuleNotFoundError):
         if calibration != "paper":
             raise ConfigError(f"calibration/{CALIBRATIONS[calibration]} is missing") from None
-        return params
+        return tuple(params.items())
     params.update(_expand_aliases(json.loads(text)["parameters"], f"calibration/{CALIBRATIONS[calibration]}"))
-    return params
+    return tuple(params.items())
 
 
 def paper_network(n: int = N_CPG, n_ref: int = N_REF, i_st: float = I_ST, calibration: str = "paper",

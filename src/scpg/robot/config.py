@@ -16,6 +16,9 @@ ROBOT_NAMES = ("quadruped", "hexapod", "biped", "ant")
 #: ``lock_guard`` values: the guard's recovery action, or ``off`` (:class:`scpg.robot.controller.LockGuard`).
 LOCK_GUARDS = ("reset", "clamp", "off")
 
+#: Network presets a walk can run (the full sCPG; docs/model.md): the graded ``paper`` and the earlier ones.
+NETWORK_PRESETS = ("paper", "paper-v2", "paper-v1")
+
 #: Conditions ``scpg robot-adapt`` can vary: the :class:`WalkConfig` field and its unit.
 CONDITIONS = {"payload": ("payload_kg", "kg"), "slope": ("slope_deg", "deg"), "friction": ("friction", ""),
               "roughness": ("roughness_m", "m")}
@@ -34,6 +37,7 @@ class WalkConfig:
     ``mapping`` (``phase`` or ``drive``; default the robot's) chooses the gait mapping.
     ``sensor_gain`` and ``sensor_offset_v`` condition the FSR reading before the Ref mapping
     (:class:`~scpg.robot.fsr.SensorConditioning`; 1 and 0 V: the paper's direct reading).
+    ``preset`` names the network (:data:`NETWORK_PRESETS`).
     """
 
     model: str = "quadruped"
@@ -62,6 +66,7 @@ class WalkConfig:
     mapping: str | None = None
     sensor_gain: float = 1.0
     sensor_offset_v: float = 0.0
+    preset: str = "paper"
 
     def conditioning(self):
         """The :class:`~scpg.robot.fsr.SensorConditioning` of ``sensor_gain`` and ``sensor_offset_v``."""
@@ -92,6 +97,7 @@ class WalkConfig:
                                       "(--mapping phase)")
         check_choice("backend", self.backend, backends_with(streams=True))
         check_choice("lock_guard", self.lock_guard, list(LOCK_GUARDS))
+        check_choice("preset", self.preset, list(NETWORK_PRESETS))
         check_number("duration_s", self.duration_s, low=0.05, high=86_400.0)
         check_number("seed", self.seed, low=0, high=2**32 - 1, integer=True)
         check_number("video_fps", self.video_fps, low=1.0, high=120.0)

@@ -58,7 +58,9 @@ class Walk:
 
 def walk(config: WalkConfig, progress: bool = False) -> Walk:
     """Run one closed-loop walk and return its recording."""
-    options = {}
+    from scpg.model.presets import preset
+
+    options = {} if config.preset == "paper" else {"network": preset(config.preset)}
     if config.mapping is not None:
         options["gait_parameters"] = replace(ROBOTS[config.model].gait_parameters, mapping=config.mapping)
     env = make_robot_env(config.model, config.payload_kg, config.friction, config.slope_deg,

@@ -26,12 +26,16 @@ def test_full_network_identical_spikes_for_two_seconds():
 
 
 def test_cpg_ab_identical_with_refractoriness_and_bias():
-    # CPG_AB alone at 10 nA: cells fire at 45-50 Hz, so every held refractory step matters.
+    # CPG_AB alone at 10 nA: driven cells fire back to back at the refractory limit inside their bursts
+    # (15 Hz per cell on average over this 1 s, 3070 spikes), so every held refractory step matters.
     net = cpg_ab_network(i_st=10.0)
     a = get_backend("native").run(net, None, 1000, [9])[0]
     b = get_backend("brian2").run(net, None, 1000, [9])[0]
     assert spike_agreement(a.spikes, b.spikes)["identical"]
-    assert len(a.spikes.times_ms) > 4000
+    assert len(a.spikes.times_ms) > 2500
+    t, cell = a.spikes.population("A")
+    shortest = min(np.diff(np.sort(t[cell == k])).min() for k in np.unique(cell) if np.sum(cell == k) > 1)
+    assert shortest == pytest.approx(6.0)   # tau_refrac 5 ms + the step that fires: the limit is reached
 
 
 def test_poisson_mode_fires_at_the_stimulus_rate():

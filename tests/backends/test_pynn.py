@@ -44,14 +44,17 @@ def test_nest_identical_spikes_to_native_for_two_seconds():
 @needs_pynn
 @needs_nest
 def test_nest_sends_the_first_step_source_spikes_through_a_one_step_later_source():
-    """pyNN.nest cannot send a SpikeSourceArray spike at t = dt. With delays of 2 ms (the preset's) the
+    """pyNN.nest cannot send a SpikeSourceArray spike at t = dt. With delays of 2 ms (paper-v2's) the
     source fires one step later through projections one step shorter: the same arrivals, so NEST and
     the native engine agree spike for spike with Ref on from t = 0 (before: apart from 8 ms on)."""
+    from scpg.model.presets import preset
+
+    net = preset("paper-v2")
     stim = constant(90.0, "Hz")
-    native = get_backend("native").run(NET, stim, 1000, [3])[0]
-    nest = IsolatedBackend("nest").run(NET, stim, 1000, [3])[0]
+    native = get_backend("native").run(net, stim, 1000, [3])[0]
+    nest = IsolatedBackend("nest").run(net, stim, 1000, [3])[0]
     assert nest.info.get("dropped_source_spikes") == 0
-    assert native.spikes.population("Ref")[0].min() == NET.dt   # there are first-step spikes to send
+    assert native.spikes.population("Ref")[0].min() == net.dt   # there are first-step spikes to send
     agree = spike_agreement(native.spikes, nest.spikes)
     assert agree["identical"], agree
 
@@ -59,10 +62,11 @@ def test_nest_sends_the_first_step_source_spikes_through_a_one_step_later_source
 @needs_pynn
 @needs_nest
 def test_nest_reports_the_first_step_source_spikes_it_cannot_send():
-    """With 1 ms delays (paper-v1) there is no step to borrow: the first step's spikes are dropped, counted."""
+    """With 1 ms delays (the graded preset's, and paper-v1's) there is no step to borrow: the first step's
+    spikes are dropped, counted."""
     from scpg.model.presets import preset
 
-    net = preset("paper-v1")
+    net = preset("paper")
     with pytest.warns(UserWarning, match="dropped"):
         r = get_backend("nest").run(net, constant(900.0, "Hz"), 20, [1])[0]
     assert r.info.get("dropped_source_spikes") > 0

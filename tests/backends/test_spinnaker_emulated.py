@@ -10,6 +10,7 @@ from scpg.backends.registry import get_backend
 from scpg.errors import ConfigError
 from scpg.experiments.compare import spike_agreement
 from scpg.model import paper_network
+from scpg.model.connectivity import build_connections
 from scpg.sensors.schedule import constant
 
 
@@ -90,9 +91,32 @@ def test_network_rhythm_and_divergence_from_the_float_engine():
 
     s = summarize(emu, 300)
     assert s.alternation > 0.8 and 8.0 < s.frequency_hz < 30.0
-    # The largest relative error is that of the smallest weight (P2 -> A, 0.0042 nA, a few units of the
-    # 16-bit weight at the excitatory ring-buffer shift); 10 % bounds it, docs/spinnaker.md.
-    assert emu.info.get("weight_quantisation_error") < 0.1
+    # The largest relative error is that of the smallest weight (P2 -> A, 0.0101 nA: 3 units of the 16-bit
+    # weight at A's excitatory shift 7, 0.0117 nA), docs/spinnaker.md; with the project's ring-buffer
+    # statistic nothing saturates.
+    assert emu.info.get("weight_quantisation_error") < 0.2
+    assert emu.info.get("ring_buffer_saturations") == 0
+    shifts = emu.info.get("ring_buffer_shifts")
+    assert set(shifts) == {"A", "B", "P1", "P2"} and shifts["A"][0] < shifts["P1"][0]   # per population
+
+
+def test_shifts_are_sized_per_population_as_spynnaker_does():
+    """A large weight onto one population (A -> P1, 158 nA) coarsens P1's excitatory weights only: with one
+    shift for the whole network P2 -> A's 0.01 nA rounds to zero; with sPyNNaker's per-population shifts
+    it keeps 3 units. And sPyNNaker's default statistic (30 Hz) saturates the ring buffers, 200 Hz does not."""
+    from scpg.backends.spinnaker_emulated import DEFAULT_SPIKES_PER_SECOND, lower_network
+
+    net = paper_network()
+    conns = build_connections(net, 3)
+    fx200, fx30 = lower_network(net, conns, DEFAULT_SPIKES_PER_SECOND), lower_network(net, conns, 30.0)
+    assert DEFAULT_SPIKES_PER_SECOND == 200.0
+    assert all(fx200.shifts[p][r] > fx30.shifts[p][r] for p in fx200.shifts for r in (0, 1))
+    lo, hi = fx200.shifts["A"][0], fx200.shifts["P1"][0]
+    assert hi - lo >= 4 and fx200.quantisation_error < 0.2
+    runs = {sps: get_backend("spinnaker-emulated", spikes_per_second=sps).run(net, constant(0.0, "Hz"), 1000, [3])[0]
+            for sps in (30.0, DEFAULT_SPIKES_PER_SECOND)}
+    assert runs[30.0].info.get("ring_buffer_saturations") > 10_000
+    assert runs[DEFAULT_SPIKES_PER_SECOND].info.get("ring_buffer_saturations") == 0
 
 
 def test_refuses_a_time_step_the_board_does_not_run():

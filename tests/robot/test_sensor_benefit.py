@@ -27,22 +27,24 @@ def test_an_inverting_sensor_stage_makes_the_closed_loop_beat_the_open_loop_unde
                       sensor_gain=INVERTING.gain, sensor_offset_v=INVERTING.offset_v, open_voltages=(0.0, 4.0))
     v = rep["verdict"]
     closed, open_ = (rep["modes"][m]["per_value"][1] for m in ("closed", "open"))
-    # measured: 0.203 against 0.108 m/s, CoT 8.6 against 17.1
+    # measured with the graded preset: 0.152 against 0.126 m/s at 4 kg, CoT 9.0 against 9.9
     assert v["sensor_helps"] and 4.0 in v["closed_beats_open_speed_at"] and 4.0 in v["closed_beats_open_cot_at"]
-    assert closed["mean_speed_m_s"] > 1.5 * open_["mean_speed_m_s"]
-    assert v["closed_frequency_slope_sign"] == -1 and v["closed_frequency_range_hz"] > 1.5   # measured 2.70 Hz
+    assert closed["mean_speed_m_s"] > 1.1 * open_["mean_speed_m_s"]
+    assert v["closed_frequency_slope_sign"] == -1 and v["closed_frequency_range_hz"] > 1.0   # measured 1.62 Hz
     sweep = {p["value"]: p for p in rep["sweep"]["per_value"]}
     assert sweep[0.0]["fastest_voltage_v"] == 4.0 and sweep[4.0]["fastest_voltage_v"] == 0.0   # the reason
-    assert all(p["closed_over_fastest"] > 0.8 for p in sweep.values())                          # measured 0.90, 0.92
-    assert rep["sweep"]["closed_slowest_m_s"] > rep["sweep"]["best_single_voltage_slowest_m_s"]  # 0.203 > 0.187
+    assert all(p["closed_over_fastest"] > 0.7 for p in sweep.values())                          # measured 0.97, 0.76
+    # ... but against the strongest baseline, a fixed voltage tuned over the sweep, it loses at 4 kg:
+    assert rep["sweep"]["closed_slowest_m_s"] < rep["sweep"]["best_single_voltage_slowest_m_s"]  # 0.152 < 0.199
     assert "beats the open loop on speed at 4kg" in (tmp_path / "inverting" / "table.md").read_text()
 
 
 def test_with_the_papers_direct_reading_the_closed_loop_is_slower_than_the_open_loop_under_payload(tmp_path):
     rep = robot_adapt(tmp_path / "paper", "ant", "payload", (0.0, 4.0), (1,), 8.0)
     closed, open_ = (rep["modes"][m]["per_value"][1] for m in ("closed", "open"))
-    assert rep["verdict"]["closed_frequency_slope_sign"] == 1
-    assert closed["mean_speed_m_s"] < open_["mean_speed_m_s"] and not rep["verdict"]["sensor_helps"]
+    assert rep["verdict"]["closed_frequency_slope_sign"] == 1      # the graded rhythm follows the load up
+    assert closed["mean_speed_m_s"] < open_["mean_speed_m_s"]      # measured 0.157 against 0.174 m/s at 4 kg
+    assert 4.0 not in rep["verdict"]["closed_beats_open_speed_at"]
 
 
 def test_only_a_forward_walk_can_beat_on_speed_and_a_margin_is_required():

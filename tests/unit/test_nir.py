@@ -60,7 +60,7 @@ def test_split_form_holds_the_cell_equations_in_nir_units():
     assert isinstance(inh, nir.LI) and inh.tau[0] == pytest.approx(q.tau_syn_I * 1e-3) and inh.r[0] == inh.tau[0]
     assert isinstance(g.nodes["Ref"], nir.Input) and list(g.nodes["Ref"].input_type["input"]) == [50]
     delays = [n for k, n in g.nodes.items() if isinstance(n, nir.Delay)]
-    assert delays and all(np.allclose(d.delay, 2e-3) for d in delays)             # the preset's 2 ms
+    assert delays and all(np.allclose(d.delay, NET.projections[0].delay * 1e-3) for d in delays)   # the preset's delay, in s
     # B -> A is inhibitory: its weights are negative and enter A's inhibitory synapse.
     k = next(k for k, p in enumerate(NET.projections) if p.label == "B->A")
     w = g.nodes[f"w{k}.B-A"].weight

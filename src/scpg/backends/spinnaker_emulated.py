@@ -15,8 +15,9 @@ files they come from are in docs/spinnaker.md. Per tick ``t`` and neuron:
 4. the inputs decay: ``I_s = decay_s1615(I_s, exp(-dt/tau_s))``.
 
 State is int32 with 15 fractional bits (``accum``); decays and init factors are
-unsigned 32-bit fractions; weights are 16-bit integers scaled per receptor by
-``2^(16 - (shift + 1))``, with ``shift = ceil(log2(max expected summed weight))``;
+unsigned 32-bit fractions; weights are 16-bit integers scaled per target population and receptor
+by ``2^(16 - (shift + 1))``, with ``shift = ceil(log2(max expected summed weight))`` over the
+synapses onto that population (sPyNNaker's shifts are per population vertex);
 ring buffers saturate at 16 bits (counted). A spike found at tick ``t`` is stamped
 ``(t + 1) dt``, like the other backends (sPyNNaker itself records ``t dt``).
 """
@@ -52,11 +53,12 @@ RING_MAX = (1 << 16) - 1                      # 16-bit ring-buffer entries
 SPYNNAKER_SPIKES_PER_SECOND = 30.0
 DEFAULT_RING_BUFFER_SIGMA = 5.0
 #: The project's setting of that statistic (Hz), as a sPyNNaker user sets it on each LIF population
-#: (``additional_parameters={"spikes_per_second": ...}``; the ``spinnaker`` backend passes the same):
-#: sPyNNaker's 30 Hz assumes asynchronous input, and the CPG's synchronous bursts then saturate the
-#: 16-bit ring buffers (P1's burst onto A). Chosen as the smallest setting of a sweep whose runs
-#: saturate no ring buffer and keep the rhythm at Ref 0 Hz (docs/spinnaker.md, ``scpg reproduce spinnaker``).
-DEFAULT_SPIKES_PER_SECOND = 100.0
+#: (``additional_parameters={"spikes_per_second": ...}``; the ``spinnaker`` backend passes the same).
+#: sPyNNaker's 30 Hz assumes asynchronous input; the CPG's synchronous bursts then saturate the 16-bit
+#: ring buffers (260,000 saturated additions per 3 s run at Ref 0 Hz with the graded preset). 200 Hz is
+#: the smallest of 30, 100, 200, 300 Hz with no saturation at Ref 0, 90 and 180 Hz on 40 seeds
+#: (docs/spinnaker.md), and the largest weight error it costs is 16 % (P2 -> A, 0.0101 nA: 3 units).
+DEFAULT_SPIKES_PER_SECOND = 200.0
 
 
 # ----------------------------------------------------------------------------- fixed-point arithmetic
@@ -158,7 +160,8 @@ class FixedPointNetwork:
     decay: np.ndarray          # (2, N) u0.32: exc, inh
     init: np.ndarray           # (2, N) u0.32
     refrac_steps: np.ndarray
-    shifts: tuple[int, int]
+    shifts: dict               # LIF population -> (excitatory, inhibitory) ring-buffer shift, as sPyNNaker's per vertex
+    cell_shifts: np.ndarray    # (2, N) each cell's population's shifts
     indptr: np.ndarray
     targets: np.ndarray
     receptor: np.ndarray       # 0 exc, 1 inh
@@ -192,12 +195,21 @@ def lower_fixed_point(low: LoweredNetwork, spikes_per_second: float = DEFAULT_SP
     lo, hi = low.indptr[0, 0], low.indptr[0, -1]
     w, targets = low.weights[lo:hi], low.targets[lo:hi]
     rec = (w < 0).astype(np.int64)
-    shifts = []
-    for r in (0, 1):
-        sel = rec == r
-        shifts.append(ring_buffer_shift(max_expected_summed_weight(w[sel], targets[sel], low.n_cells, h,
-                                                                   spikes_per_second, sigma)))
-    scale = np.where(rec == 0, weight_scale(shifts[0]), weight_scale(shifts[1]))
+    # sPyNNaker sizes the shifts per population vertex (one core's neurons) and synapse type, from the
+    # synapses onto that population: a large weight onto one population does not coarsen another's.
+    shifts, cell_shifts = {}, np.zeros((2, low.n_cells), np.int64)
+    for name, (a, b) in low.slices.items():
+        if b > low.n_cells:            # sources have no ring buffers
+            continue
+        onto = (targets >= a) & (targets < b)
+        pair = []
+        for r in (0, 1):
+            sel = onto & (rec == r)
+            pair.append(ring_buffer_shift(max_expected_summed_weight(w[sel], targets[sel] - a, b - a, h,
+                                                                     spikes_per_second, sigma)))
+        shifts[name] = (pair[0], pair[1])
+        cell_shifts[:, a:b] = np.array(pair)[:, None]
+    scale = 2.0 ** (16 - (cell_shifts[rec, targets] + 1))         # weight_scale of the target's shift
     w_int = np.clip(np.rint(np.abs(w) * scale), 0, RING_MAX).astype(np.int64)
     err = float(np.max(np.abs(w_int / scale - np.abs(w)) / np.abs(w))) if len(w) else 0.0
     return FixedPointNetwork(
@@ -207,7 +219,7 @@ def lower_fixed_point(low: LoweredNetwork, spikes_per_second: float = DEFAULT_SP
         decay=np.stack([to_u032(each(lambda tau: math.exp(-h / tau), q[f"tau_syn_{s}"])) for s in "EI"]),
         init=np.stack([to_u032(each(lambda tau: init_factor(tau, h), q[f"tau_syn_{s}"])) for s in "EI"]),
         refrac_steps=low.refrac_steps.astype(np.int64),
-        shifts=(shifts[0], shifts[1]), indptr=low.indptr[0] - lo, targets=targets.astype(np.int64),
+        shifts=shifts, cell_shifts=cell_shifts, indptr=low.indptr[0] - lo, targets=targets.astype(np.int64),
         receptor=rec, delays=low.delays[lo:hi].astype(np.int64), weight_int=w_int, quantisation_error=err,
         slices=dict(low.slices))
 
@@ -222,7 +234,7 @@ if HAVE_NUMBA:
 
     @numba.njit(cache=True)
     def _simulate(v, n_steps, src_ptr, src_cells, n_cells, v_rest, v_reset, v_thresh, i_offset, r_m, exp_tc,
-                  decay, init, refrac_steps, shift_e, shift_i, indptr, targets, receptor, delays, weight_int,
+                  decay, init, refrac_steps, cell_shifts, indptr, targets, receptor, delays, weight_int,
                   out_steps, out_cells):
         n_slots = 1
         for j in range(len(delays)):
@@ -241,8 +253,7 @@ if HAVE_NUMBA:
                 for r in range(2):  # 1. ring buffer -> input, scaled by init
                     value = ring[r, slot, k]
                     if value > 0:
-                        shift = shift_e if r == 0 else shift_i
-                        i_syn[r, k] += ((value << shift) * init[r, k]) >> 32
+                        i_syn[r, k] += ((value << cell_shifts[r, k]) * init[r, k]) >> 32
                     ring[r, slot, k] = 0
                 if timer[k] <= 0:  # 2. membrane
                     total = i_syn[0, k] - i_syn[1, k] + i_offset[k]
@@ -310,11 +321,13 @@ class SpiNNakerEmulatedBackend(ReplayBackend):
         out_cells = np.zeros(cap, np.int64)
         n_out, saturated = _simulate(v, n, src_ptr, src_cells.astype(np.int64), n_cells, fx.v_rest, fx.v_reset,
                                      fx.v_thresh, fx.i_offset, fx.r_membrane, fx.exp_tc, fx.decay, fx.init,
-                                     fx.refrac_steps, fx.shifts[0], fx.shifts[1], fx.indptr, fx.targets,
+                                     fx.refrac_steps, fx.cell_shifts, fx.indptr, fx.targets,
                                      fx.receptor, fx.delays, fx.weight_int, out_steps, out_cells)
         spikes = merged_spikes(out_steps, out_cells, n_out, src_steps, src_cells, n_cells, fx.slices, n, network.dt)
         wall = time.perf_counter() - t0
-        info = self.backend_info(diagnostics={"ring_buffer_shifts": list(fx.shifts),
+        info = self.backend_info(settings={"spikes_per_second": self.spikes_per_second,
+                                           "ring_buffer_sigma": self.ring_buffer_sigma},
+                                 diagnostics={"ring_buffer_shifts": {k: list(v) for k, v in fx.shifts.items()},
                                               "weight_quantisation_error": fx.quantisation_error,
                                               "ring_buffer_saturations": int(saturated)})
         return SimulationResult(spikes, network, stimulus, inputs.seed, self.name, network.dt, wall,

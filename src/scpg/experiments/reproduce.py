@@ -421,8 +421,8 @@ def spinnaker(ctx: Context) -> ExperimentResult:
 
 
 #: sPyNNaker's ring-buffer statistic (spikes_per_second in Hz, ring_buffer_sigma) swept by ``reproduce
-#: spinnaker``: sPyNNaker's default (30, 5) and the project's (100, 5) first, then coarser and finer scalings.
-RING_BUFFER_SETTINGS = ((30.0, 5.0), (100.0, 5.0), (10.0, 5.0), (30.0, 1.0), (300.0, 5.0), (1000.0, 5.0))
+#: spinnaker``: sPyNNaker's default (30, 5) and the project's (200, 5) first, then coarser and finer scalings.
+RING_BUFFER_SETTINGS = ((30.0, 5.0), (200.0, 5.0), (10.0, 5.0), (30.0, 1.0), (100.0, 5.0), (1000.0, 5.0))
 #: The paper's SpiNNaker column at Ref 0 and 180 Hz (section 3.2).
 PAPER_SPINNAKER_HZ = (11.62, 26.66)
 

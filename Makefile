@@ -35,12 +35,13 @@ calibrate: $(STAMP)
 	$(PY) -m scpg calibrate --out src/scpg/model/calibration/paper.json --work out/calibration.work \
 	  --report docs/results/calibration
 
-# The closed-loop results in docs/results/robot (docs/robots.md), about 12 minutes on 2 cores.
+# The closed-loop results in docs/results/robot (docs/robots.md), about 20 minutes on 2 cores.
 ROBOT_OUT := docs/results/robot
 ADAPT     := $(PY) -m scpg robot-adapt --seeds 5 --duration-s 20 --no-progress
 SWEEP     := --open-voltages 0,1,2,3,4,5
 robot-results: $(STAMP)
 	$(PY) -m scpg.robot.targets --seeds 31-60 --out $(ROBOT_OUT)/gait-targets
+	$(PY) -m scpg.robot.load_response --seeds 1-3 --out $(ROBOT_OUT)/load-response
 	$(ADAPT) --model quadruped --condition payload --values 0,1,2,4 $(SWEEP) --out $(ROBOT_OUT)/adapt-quadruped-payload
 	$(ADAPT) --model ant --condition payload --values 0,1,2,4 $(SWEEP) --out $(ROBOT_OUT)/adapt-ant-payload
 	$(ADAPT) --model ant --condition payload --values 0,1,2,4 --sensor-gain -4.0539 --sensor-offset-v 6.9228 \

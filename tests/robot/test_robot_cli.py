@@ -58,8 +58,11 @@ def test_headless_run_is_much_faster_than_real_time(tmp_path, capsys):
     assert main(["robot", "--model", "biped", "--duration-s", "4", "--no-video", "--json", "--out", str(tmp_path)]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert "realtime" not in summary and summary["real_time_factor"] > 2
-    header = (tmp_path / "traces.csv").read_text().splitlines()[0].split(",")
-    assert {"hip_L_rad", "lift_L_rad", "force_R_n", "hip_R_rad"} <= set(header)
+    lines = (tmp_path / "traces.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    assert {"hip_L_rad", "lift_L_rad", "force_R_n", "hip_R_rad", "drive_left", "drive_right"} <= set(header)
+    last = dict(zip(header, map(float, lines[-1].split(","))))
+    assert last["drive_left"] == pytest.approx(1.0) and last["drive_right"] == pytest.approx(1.0)   # walking straight
 
 
 def test_robot_adapt_resumes_after_losing_walks(tmp_path):

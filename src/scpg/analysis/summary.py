@@ -138,18 +138,36 @@ def summarize(result: SimulationResult, start_ms: float = 0.0,
     return RunSummary(**base, **cpg)
 
 
+def startup_ms(a: Bursts, b: Bursts, run: int = 4) -> float:
+    """The start-up transient (ms): the onset of the first burst that begins ``run`` bursts alternating
+    between A and B (from random initial voltages both half-centres can fire at once). NaN if none does."""
+    on = np.concatenate([a.onsets_ms, b.onsets_ms])
+    label = np.concatenate([np.zeros(len(a), int), np.ones(len(b), int)])
+    order = np.argsort(on, kind="stable")
+    on, label = on[order], label[order]
+    switch = label[1:] != label[:-1]
+    for i in range(len(on) - run + 1):
+        if switch[i:i + run - 1].all():
+            return float(on[i])
+    return float("nan")
+
+
 def segment_frequencies(result: SimulationResult, bursts: dict[str, Bursts] | None = None,
                         params: BurstParameters = BurstParameters(), skip_ms: float = 100.0) -> list[Segment]:
-    """CPG_AB frequency in each constant piece of the stimulus, after ``skip_ms`` of transient.
+    """CPG_AB frequency in each constant piece of the stimulus, after ``skip_ms`` of transient; the first
+    piece after the start-up as well (:func:`startup_ms`, measured per run), so that it need not be dropped.
 
     Both the burst count rate and 1 / mean interval between consecutive A/B onsets are given.
     """
     spikes = result.spikes
     bursts = bursts or population_bursts(spikes, params)
     onsets = merged_onsets(*(bursts[p] for p in CPG_POPULATIONS))   # sorted: each segment is two binary searches
+    startup = startup_ms(*(bursts[p] for p in CPG_POPULATIONS))
     rows = []
     for start, stop, rate in result.stimulus.segments(spikes.duration_ms):
         lo = min(start + skip_ms, stop)
+        if start == 0.0 and startup == startup:      # not NaN
+            lo = min(max(lo, startup), stop)
         i, j = np.searchsorted(onsets, [lo, stop], side="left")
         rows.append(Segment(start, stop, rate, (j - i) / ((stop - lo) * 1e-3) if stop > lo else float("nan"),
                             interval_frequency_hz(onsets[i:j], lo, stop)))

@@ -33,7 +33,7 @@ from scpg.sensors.schedule import Stimulus
 #: ``--scheduler`` values that are not addresses: an embedded LocalCluster, or no Dask at all (in-process).
 LOCAL, INLINE = "local", "inline"
 #: The layout of a chunk's rows; part of every fingerprint, so that chunks of another layout are never read.
-ROWS_FORMAT = "rows-2"
+ROWS_FORMAT = "rows-3"
 
 
 @dataclass(frozen=True)
@@ -63,9 +63,10 @@ class Job:
 
 def measure_cpg(result, job: Job) -> dict:
     """CPG_AB frequency, per-population frequency, alternation and rates of one run (after the transient)."""
-    from scpg.analysis.summary import _json_safe, summarize
+    from scpg.analysis.summary import _json_safe, population_bursts, startup_ms, summarize
 
-    s = summarize(result, job.transient_ms, spectra=False)   # the row reports no spectral measure
+    bursts = population_bursts(result.spikes)
+    s = summarize(result, job.transient_ms, bursts=bursts, spectra=False)   # the row reports no spectral measure
     (a, b), (p1, p2) = HALF_CENTRE, FEEDBACK_PAIR
     rhythm = s.rhythm
     row = {"seed": result.seed, "frequency_hz": s.frequency_hz,
@@ -76,6 +77,8 @@ def measure_cpg(result, job: Job) -> dict:
            "rate_a_hz": s.rate_hz.get(a), "rate_b_hz": s.rate_hz.get(b),
            "rate_p1_hz": s.rate_hz.get(p1), "rate_p2_hz": s.rate_hz.get(p2),
            "rate_ref_hz": s.rate_hz.get(result.network.sensor_population)}
+    if rhythm is not None:
+        row["startup_ms"] = startup_ms(bursts[a], bursts[b])
     info = result.info
     for key in ("ring_buffer_saturations", "ring_buffer_shifts"):   # fixed point's provenance, where it has one
         if info is not None and info.get(key) is not None:

@@ -300,18 +300,21 @@ def random(ctx: Context) -> ExperimentResult:
     _raster(jobs[0], ctx.out / "raster_random.png", "sCPG under ten Ref rates (the paper's list)")
     _raster(jobs[1], ctx.out / "raster_seeded_random.png", "sCPG under ten seeded random Ref rates")
     _plot_segments(summary, ctx.out / "segments_random.png", "CPG_AB frequency per 500 ms segment")
-    # The first segment holds the start-up (random initial V, A and B not yet in anti-phase): left out.
-    paper_segments = [s for s in summary if s["stimulus"] == "paper-random" and s["segment"] > 0]
+    # Every segment counts, the first (171 Hz, the protocol's only one above 150 Hz) too: each run's
+    # start-up transient (random initial V; A and B not yet alternating) is measured and left out of it.
+    paper_segments = [s for s in summary if s["stimulus"] == "paper-random"]
     f_seg = {s["ref_rate_hz"]: s["mean_hz"] for s in paper_segments}
     r = float(np.corrcoef(list(f_seg), list(f_seg.values()))[0, 1])
+    startup = [x["startup_ms"] for x in rows if x["stimulus"] == "paper-random" and x.get("startup_ms") is not None]
+    su = f"start-up {np.median(startup):.0f} ms (median; max {np.max(startup):.0f})" if startup else "no start-up"
     report = [
-        _row("random", "maximum segment frequency", 15.0, (14.0, 16.0), [max(f_seg.values())], note="band: 15 ± 1 Hz",
-             runs=rows),
+        _row("random", "maximum segment frequency", 15.0, (14.0, 16.0), [max(f_seg.values())],
+             note=f"band: 15 ± 1 Hz; every segment, the first after the {su}", runs=rows),
         _row("random", "minimum segment frequency", 8.0, (7.0, 9.0), [min(f_seg.values())], note="band: 8 ± 1 Hz",
              runs=rows),
         _row("random", "correlation of segment frequency with Ref rate", "adapts", None, [r], unit="",
              check=lambda m: m > 0.5, note="paper: the CPG adapts to each value; ours: Pearson r > 0.5 "
-                                            "over segments 2-10 (the first holds the start-up)", runs=rows),
+                                            "over all ten segments", runs=rows),
     ]
     figures = ["raster_random.png", "raster_seeded_random.png", "segments_random.png"]
     return ExperimentResult(rows, report, jobs, figures, summary)

@@ -292,7 +292,7 @@ def write_traces(w: Walk, path: str | Path) -> Path:
     """Per-control-step traces as CSV (robot time in s, forces in N, voltage in V, angles in rad)."""
     tr = w.traces
     cols = {k: tr[k] for k in ("t_s", "x_m", "y_m", "z_m", "yaw_rad", "power_w", "voltage_v", "fsr_voltage_v",
-                               "ref_rate_hz", "drive_a", "phase_a_rad")}
+                               "ref_rate_hz", "drive_a", "phase_a_rad", "drive_left", "drive_right")}
     for i, name in enumerate(w.leg_names):
         cols[f"force_{name}_n"] = tr["foot_force_n"][:, i]
         cols[f"foot_z_{name}_m"] = tr["foot_xyz_m"][:, i, 2]

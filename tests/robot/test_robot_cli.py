@@ -117,3 +117,14 @@ def test_a_robot_study_made_with_another_network_is_not_resumed(monkeypatch):
     assert now == study_fingerprint(base, "payload", (0.0, 1.0), (1, 2))
     monkeypatch.setattr(presets, "paper_network", lambda: presets.preset("paper-v1"))
     assert study_fingerprint(base, "payload", (0.0, 1.0), (1, 2)) != now
+
+
+def test_a_frozen_walk_reports_its_real_frequency(tmp_path, capsys):
+    """paper-v2, seed 50088, 5 V held, no guard: A and B burst in phase (about 10.5 bursts per second each,
+    alternation 0), so the legs never switch. The walk reports the clean A/B switches per second (0), not
+    the 21 Hz of counted bursts, which stay in ``burst_frequency_hz``."""
+    assert main(["robot", "--preset", "paper-v2", "--open-loop-voltage", "5", "--lock-guard", "off", "--seed",
+                 "50088", "--duration-s", "6", "--no-video", "--json", "--out", str(tmp_path)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["rhythm"]["alternation"] == 0.0 and s["burst_frequency_hz"] > 15.0
+    assert s["cpg_frequency_hz"] < 1.0 and not s["step_frequency_hz"]

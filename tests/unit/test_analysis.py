@@ -116,3 +116,33 @@ def test_rhythm_health_catches_a_rhythm_that_stops_and_a_silent_half_centre():
     none = detect_bursts(np.zeros(0), N, 6000)
     alone = rhythm_health(detect_bursts(bursting_population(6, 6000), N, 6000), none, 300.0, 6000.0)
     assert not alone.healthy and alone.silent == ("B",)
+
+
+def test_the_start_up_ends_where_a_and_b_begin_to_alternate():
+    from scpg.analysis.bursts import Bursts
+    from scpg.analysis.summary import startup_ms
+
+    def bursts(onsets):
+        on = np.asarray(onsets, float)
+        return Bursts(on, on + 10.0, np.full(len(on), 20))
+
+    # A bursts three times in a row first (random initial V), then A, B, A, B ... from 60 ms on
+    a = bursts([5.0, 20.0, 60.0, 140.0, 220.0, 300.0])
+    b = bursts([100.0, 180.0, 260.0])
+    assert startup_ms(a, b) == 60.0
+    assert startup_ms(bursts([0.0, 80.0, 160.0]), bursts([])) != startup_ms(a, b)   # never alternates: NaN
+    assert np.isnan(startup_ms(bursts([0.0, 80.0, 160.0]), bursts([])))
+
+
+def test_switch_frequency_counts_clean_alternations_only():
+    from scpg.analysis.bursts import Bursts, switch_frequency_hz
+
+    def bursts(onsets, length=10.0):
+        on = np.asarray(onsets, float)
+        return Bursts(on, on + length, np.full(len(on), 20))
+
+    a, b = bursts(np.arange(0, 1000, 100)), bursts(np.arange(50, 1000, 100))     # A, B, A, B: 20 bursts in 1 s
+    assert switch_frequency_hz(a, b, 0.0, 1000.0) == pytest.approx(19.0)
+    same = bursts(np.arange(2, 1000, 100))                                        # B 2 ms after A: in phase
+    assert switch_frequency_hz(a, same, 0.0, 1000.0) == 0.0
+    assert switch_frequency_hz(a, bursts([]), 0.0, 1000.0) == 0.0

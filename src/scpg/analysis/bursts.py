@@ -109,6 +109,28 @@ def alternation_index(a: Bursts, b: Bursts) -> float:
     return float(np.mean(good))
 
 
+def switch_frequency_hz(a: Bursts, b: Bursts, start_ms: float, stop_ms: float) -> float:
+    """Clean A/B switches per second in ``[start_ms, stop_ms)``: consecutive bursts (by onset) from
+    different half-centres, neither overlapping a burst of the other (as :func:`alternation_index`
+    counts them). In a healthy rhythm it equals the bursts of A and B per second; A and B bursting in
+    phase, or one of them tonic, switch rarely, however many bursts they make."""
+    if stop_ms <= start_ms:
+        return float("nan")
+    keep_a = (a.onsets_ms >= start_ms) & (a.onsets_ms < stop_ms)
+    keep_b = (b.onsets_ms >= start_ms) & (b.onsets_ms < stop_ms)
+    on = np.concatenate([a.onsets_ms[keep_a], b.onsets_ms[keep_b]])
+    off = np.concatenate([a.offsets_ms[keep_a], b.offsets_ms[keep_b]])
+    label = np.concatenate([np.zeros(int(keep_a.sum()), int), np.ones(int(keep_b.sum()), int)])
+    if len(on) < 2:
+        return 0.0
+    order = np.argsort(on, kind="stable")
+    on, off, label = on[order], off[order], label[order]
+    other = label[:, None] != label[None, :]
+    overlaps = np.any(other & (on[:, None] < off[None, :]) & (on[None, :] < off[:, None]), axis=1)
+    good = (label[1:] != label[:-1]) & ~overlaps[1:] & ~overlaps[:-1]
+    return int(np.count_nonzero(good)) / ((stop_ms - start_ms) * 1e-3)
+
+
 def instantaneous_frequency(onsets_ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(t_ms, f_hz)``: 1 / interval between consecutive onsets, placed at each interval's midpoint."""
     onsets_ms = np.unique(np.asarray(onsets_ms, float))  # coincident onsets count once

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from scpg.analysis.bursts import RhythmCriteria, switch_frequency_hz
 from scpg.analysis.summary import _json_safe, population_bursts, summarize, time_resolved_frequency
 from scpg.robot.config import WalkConfig
 from scpg.robot.controller import lock_guard
@@ -179,7 +180,17 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
     ``bursts`` (:func:`~scpg.analysis.summary.population_bursts` of the network run) avoids detecting them again.
     """
     cfg = w.config
+    bursts = bursts or population_bursts(w.network_result.spikes)
     net = summarize(w.network_result, TRANSIENT_MS, bursts=bursts)
+    # A locked network (a tonic or silent half-centre, no A/B switch for max_gap_ms, or A and B bursting in
+    # phase: alternation under 0.5) can still burst: its bursts per second are not a rhythm the legs follow.
+    # Its frequency is then the rate of clean A/B switches, which is what moves the legs (about 0 for a
+    # frozen walk); ``burst_frequency_hz`` keeps the count of bursts.
+    rh, crit = net.rhythm, RhythmCriteria()
+    locked = rh is not None and bool(rh.tonic or rh.silent or rh.longest_gap_ms > crit.max_gap_ms
+                                     or rh.alternation < 0.5)
+    f_cpg = (switch_frequency_hz(*(bursts[p] for p in HALF_CENTRE), TRANSIENT_MS, w.network_result.spikes.duration_ms)
+             if locked else net.frequency_hz)
     duration = float(w.traces["t_s"][-1])
     start = len(w.traces["t_s"]) // 10
     out = {
@@ -194,8 +205,9 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
         "distance_m": w.distance_m, "mean_speed_m_s": w.distance_m / duration,
         "lateral_drift_m": float(w.traces["y_m"][-1] - w.traces["y_m"][0]),
         "falls": w.falls,
-        "cpg_frequency_hz": net.frequency_hz,
-        "step_frequency_hz": (net.frequency_hz / 2.0 / w.time_scale) if net.frequency_hz else None,
+        "cpg_frequency_hz": f_cpg,
+        "burst_frequency_hz": net.frequency_hz,
+        "step_frequency_hz": (f_cpg / 2.0 / w.time_scale) if f_cpg else None,
         "alternation": net.alternation,
         "rhythm": net.rhythm.to_json() if net.rhythm else None,
         "lockups": w.lockups,

@@ -271,8 +271,13 @@ def _condition(rows: list[dict]) -> dict:
 
 
 #: Each process keeps the connection pairs of the seeds it has drawn: a weight change never changes
-#: which pairs are connected (scpg.model.connectivity), so a generation re-weights them.
+#: which pairs are connected (scpg.model.connectivity), so a generation re-weights them. At most
+#: ``PAIRS_KEPT`` networks' pairs (about 2.4 MB each for the full network) are kept.
 _PAIRS: dict = {}
+PAIRS_KEPT = 256
+#: Networks per engine call in :func:`run_batch`: a generation is cut into calls of this many, so that
+#: its synapses (about 5 MB per full network, lowered and re-weighted) stay near 1.3 GB at a time.
+BATCH_MEMBERS = 256
 
 
 def _connections(network: Network, seed: int):
@@ -284,7 +289,7 @@ def _connections(network: Network, seed: int):
     key = (shape, int(seed))
     drawn = _PAIRS.get(key)
     if drawn is None:
-        if len(_PAIRS) > 4096:
+        if len(_PAIRS) >= PAIRS_KEPT:
             _PAIRS.clear()
         drawn = _PAIRS[key] = build_connections(network, RunSeeds.from_seed(seed).connectivity)
     return with_weights(drawn, network)
@@ -298,9 +303,13 @@ def run_batch(networks: list[Network], seeds: list[int], rates_hz: np.ndarray | 
     """
     from scpg.backends.registry import get_backend
 
-    conns = [_connections(net, s) for net, s in zip(networks, seeds)]
-    return get_backend("native").run(networks[0], None, duration_ms, list(seeds), connections=conns,
-                                     rates_hz=rates_hz)
+    backend, out = get_backend("native"), []
+    for i in range(0, len(networks), BATCH_MEMBERS):
+        part = slice(i, i + BATCH_MEMBERS)
+        conns = [_connections(net, s) for net, s in zip(networks[part], seeds[part])]
+        out += backend.run(networks[0], None, duration_ms, list(seeds[part]), connections=conns,
+                           rates_hz=None if rates_hz is None else rates_hz[part])
+    return out
 
 
 def _rates(values, n_steps: int) -> np.ndarray:

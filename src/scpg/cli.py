@@ -42,11 +42,12 @@ COMMAND_HELP = {
     "reproduce": ("rerun an experiment of the paper's section 3 (or all) with figures",
                   "Each experiment writes table.csv, summary.csv, figures, config.json and report.json; 'all' "
                   "also writes report.md. Work runs in resumable chunks on Dask."),
-    "calibrate": ("fit the paper's lost weights to its numbers and to robustness",
-                  "Seeded multi-objective search (optuna NSGA-II, then CMA-ES) of the free parameters against "
-                  "every paper number and the fraction of healthy seeds, then an ablation and a validation on "
-                  "held-out seeds (docs/model.md). Writes the result JSON, the Pareto front figure and "
-                  "calibration.md; resumes after a kill."),
+    "calibrate": ("fit the paper's lost weights to the shape of its sweep, its numbers and robustness",
+                  "Seeded CMA-ES (two legs: the graded preset, and one that also weighs the steps' 8 Hz) of the "
+                  "nine inter-population weights against every 20 Hz step of the Ref sweep, the paper's numbers, "
+                  "the roles of P1 and P2 and the fraction of healthy seeds, a generation as batched native runs; "
+                  "then a selection, an ablation and a validation on 200 held-out seeds (docs/model.md). Writes "
+                  "the result JSON, the Pareto front figure and calibration.md; resumes after a kill."),
     "robot": ("closed loop: the sCPG walks a MuJoCo robot, its foot force as the FSR",
               "Walk a robot under the closed-loop sCPG (docs/robots.md). Writes summary.json, traces.csv, "
               "walk.png and walk.mp4 (unless --no-video) into --out."),

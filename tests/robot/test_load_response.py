@@ -10,7 +10,7 @@ from scpg.robot.load_response import load_response, main, markdown, slope  # noq
 
 def test_slope_and_its_standard_error():
     x = [0, 0, 0.5, 0.5, 1, 1]
-    b, se = slope(x, [10.0, 10.2, 10.5, 10.7, 11.0, 11.2])
+    b, se = slope(x, [10.0, 10.0, 10.5, 10.5, 11.0, 11.0])
     assert b == pytest.approx(1.0) and se == pytest.approx(0.0, abs=1e-9)
     b, se = slope(x, [10.0, 10.4, 10.3, 10.9, 11.0, 11.4])
     assert b == pytest.approx(1.0, abs=0.2) and se > 0.1

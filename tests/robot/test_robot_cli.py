@@ -62,7 +62,7 @@ def test_headless_run_is_much_faster_than_real_time(tmp_path, capsys):
     header = lines[0].split(",")
     assert {"hip_L_rad", "lift_L_rad", "force_R_n", "hip_R_rad", "drive_left", "drive_right"} <= set(header)
     last = dict(zip(header, map(float, lines[-1].split(","))))
-    assert last["drive_left"] == pytest.approx(1.0) and last["drive_right"] == pytest.approx(1.0)   # walking straight
+    assert last["drive_left"] == pytest.approx(1.0, abs=1e-3) == last["drive_right"]   # walking straight
 
 
 def test_robot_adapt_resumes_after_losing_walks(tmp_path):

@@ -30,7 +30,7 @@ bench: $(STAMP)
 reproduce: $(STAMP)
 	$(PY) -m scpg reproduce all --out out/reproduce
 
-# About 3 minutes on 2 cores; resumes from out/calibration.work after a kill.
+# About 4 minutes on 2 cores; resumes from out/calibration.work after a kill.
 calibrate: $(STAMP)
 	$(PY) -m scpg calibrate --out src/scpg/model/calibration/paper.json --work out/calibration.work \
 	  --report docs/results/calibration

@@ -73,3 +73,11 @@ def test_start_takes_a_preset_or_a_record_and_refuses_anything_else(tmp_path, ca
     for bad, words in (("nowhere.json", "neither a preset"), (str(tmp_path / "bad.json"), "no number for")):
         assert main(["calibrate", "--quick", "--start", bad, "--out", str(tmp_path / "c.json")]) == 2
         assert words in capsys.readouterr().err
+
+
+def test_on_a_dask_cluster_the_record_is_the_inline_one(tmp_path, capsys):
+    inline = calibrate(tmp_path / "inline", capsys)
+    assert main(["calibrate", "--quick", "--scheduler", "local", "--workers", "2", "--no-progress",
+                 "--out", str(tmp_path / "dask" / "cal.json")]) == 0
+    capsys.readouterr()
+    assert json.loads((tmp_path / "dask" / "cal.json").read_text()) == inline

@@ -154,14 +154,27 @@ def test_live_cli_takes_commands_on_stdin_and_emits_joint_targets(tmp_path):
                 return
             time.sleep(0.02)
     threading.Thread(target=feed, daemon=True).start()
-    time.sleep(1.5)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+    reader.start()
+    # The commands go in once the loop has streamed 1 s of its 3 s (20 records; the drive has risen from
+    # 0 with its 0.3 s time constant), however long the process took to start on this machine: no
+    # fixed sleep decides what the loop has done by then.
+    deadline = time.monotonic() + 60.0
+    while len(lines) < 20 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert len(lines) >= 20, "the live loop did not start streaming"
     proc.stdin.write("stop\nspeed=oops\n")
     proc.stdin.flush()
-    out, err = proc.communicate(timeout=60)
+    proc.stdin.close()
+    proc.wait(timeout=60)
+    reader.join(timeout=10)
+    err = proc.stderr.read()
     os.close(master)
     os.close(slave)
     assert proc.returncode == 0, err
-    records = [json.loads(line) for line in out.splitlines()]
+    records = [json.loads(line) for line in lines]
+    assert records[19]["command_drive"]["left"] > 0.9              # walking before the commands
     assert set(records[-1]["joints"]) == {"hip_L", "knee_L", "hip_R", "knee_R"}
     assert records[-1]["command_drive"]["left"] < records[len(records) // 3]["command_drive"]["left"]
     assert records[-1]["bad_commands"] == 1 and "refused" in err

@@ -12,9 +12,7 @@ network's), so that a slope measured between falls is visible as such.
 from __future__ import annotations
 
 import argparse
-import json
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import numpy as np
 
@@ -104,7 +102,7 @@ def markdown(report: dict) -> str:
 
 
 def main(argv=None) -> int:
-    from scpg.robot.targets import _seeds
+    from scpg.robot.targets import _seeds, print_and_save
 
     p = argparse.ArgumentParser(prog="python -m scpg.robot.load_response", description=__doc__.splitlines()[0])
     p.add_argument("--models", default=",".join(MODELS))
@@ -128,13 +126,7 @@ def main(argv=None) -> int:
     except ConfigError as err:
         print(f"error: {err}")
         return 2
-    table = markdown(report)
-    print(table, end="")
-    if a.out:
-        out = Path(a.out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "report.json").write_text(json.dumps(report, indent=1) + "\n")
-        (out / "table.md").write_text(table)
+    print_and_save(report, markdown(report), a.out)
     return 0
 
 

@@ -103,8 +103,6 @@ def _seeds(text: str) -> list[int]:
 
 
 def main(argv=None) -> int:
-    import json
-
     p = argparse.ArgumentParser(prog="python -m scpg.robot.targets", description=__doc__.splitlines()[0])
     p.add_argument("--models", default="quadruped,hexapod,biped,ant")
     p.add_argument("--seeds", default="31-60", help="A-B or A,B,... (default 31-60: seeds the tuning never saw)")
@@ -113,14 +111,22 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=None, help="folder for report.json and table.md")
     a = p.parse_args(argv)
     report = check_targets(a.models.split(","), _seeds(a.seeds), a.duration_s, a.workers)
-    table = markdown(report)
-    print(table, end="")
-    if a.out:
-        out = Path(a.out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "report.json").write_text(json.dumps(report, indent=1) + "\n")
-        (out / "table.md").write_text(table)
+    print_and_save(report, markdown(report), a.out)
     return 0
+
+
+def print_and_save(report: dict, table: str, out: str | None) -> None:
+    """Print a study's table; with ``out``, write ``report.json`` and ``table.md`` there (each atomically)."""
+    import json
+
+    from scpg.experiments.chunks import write_atomic
+
+    print(table, end="")
+    if out:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_atomic(out / "report.json", json.dumps(report, indent=1) + "\n")
+        write_atomic(out / "table.md", table)
 
 
 if __name__ == "__main__":

@@ -139,36 +139,40 @@ def test_memory_stays_flat_over_a_long_run():
 def test_live_cli_takes_commands_on_stdin_and_emits_joint_targets(tmp_path):
     import os
     import threading
-    import time
 
     master, slave = os.openpty()
     cmd = [sys.executable, "-m", "scpg", "live", "--serial", os.ttyname(slave), "--model", "biped",
-           "--duration-s", "3", "--commands", "stdin", "--output-rate-hz", "20", "--timeout-s", "2"]
+           "--duration-s", "5", "--commands", "stdin", "--output-rate-hz", "20", "--timeout-s", "2"]
     proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    done, streaming, lines = threading.Event(), threading.Event(), []
 
-    def feed():
-        for _ in range(150):
+    def feed():                       # a sensor: one reading per 20 ms until the run is over
+        while not done.is_set():
             try:
                 os.write(master, b"700\n")
             except OSError:
                 return
-            time.sleep(0.02)
+            done.wait(0.02)           # a rate, not a deadline: it returns at once when the run ends
+
+    def read():                       # every record, and an event once 1 s of the loop has streamed
+        for line in proc.stdout:
+            lines.append(line)
+            if len(lines) == 20:
+                streaming.set()
+        streaming.set()               # the process ended (the assertion below says whether it streamed)
+
     threading.Thread(target=feed, daemon=True).start()
-    lines = []
-    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+    reader = threading.Thread(target=read, daemon=True)
     reader.start()
-    # The commands go in once the loop has streamed 1 s of its 3 s (20 records; the drive has risen from
-    # 0 with its 0.3 s time constant), however long the process took to start on this machine: no
-    # fixed sleep decides what the loop has done by then.
-    deadline = time.monotonic() + 60.0
-    while len(lines) < 20 and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.01)
-    assert len(lines) >= 20, "the live loop did not start streaming"
+    # The commands go in on an event: once the loop has streamed 1 s of its 5 s (20 records; the drive has
+    # risen from 0 with its 0.3 s time constant), however long the process took to start on this machine.
+    assert streaming.wait(timeout=120) and len(lines) >= 20, "the live loop did not start streaming"
     proc.stdin.write("stop\nspeed=oops\n")
     proc.stdin.flush()
     proc.stdin.close()
-    proc.wait(timeout=60)
-    reader.join(timeout=10)
+    proc.wait(timeout=120)
+    done.set()
+    reader.join(timeout=30)
     err = proc.stderr.read()
     os.close(master)
     os.close(slave)

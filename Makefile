@@ -17,6 +17,7 @@ run: $(STAMP)
 	$(PY) -m scpg run --stimulus paper-steps --duration-ms 5000 --seed 1 --out out
 
 test: $(STAMP)
+	$(VENV)/bin/ruff check .
 	MPLBACKEND=Agg $(PY) -m pytest -q
 
 bench: $(STAMP)

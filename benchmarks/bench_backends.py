@@ -36,12 +36,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_engine import machine  # noqa: E402
-
-from scpg.backends.registry import get_backend  # noqa: E402
 from scpg.backends.isolated import IsolatedBackend  # noqa: E402
+from scpg.backends.registry import get_backend  # noqa: E402
 from scpg.model import paper_network  # noqa: E402
 from scpg.sensors import paper_protocol  # noqa: E402
-
 
 #: Pause before each timed run (s): an isolated backend's process may still be exiting.
 SETTLE_S = 0.5

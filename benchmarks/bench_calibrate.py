@@ -24,7 +24,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_engine import machine  # noqa: E402
-
 from scpg.backends.registry import get_backend  # noqa: E402
 from scpg.experiments.calibration import STEPS_MS, Settings, evaluate_generation  # noqa: E402
 from scpg.model import paper_network  # noqa: E402

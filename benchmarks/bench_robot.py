@@ -31,9 +31,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_engine import machine  # noqa: E402
-
-from scpg.robot.specs import ROBOTS  # noqa: E402
 from scpg.robot.run import WalkConfig, walk  # noqa: E402
+from scpg.robot.specs import ROBOTS  # noqa: E402
 
 
 def timed_parts(model: str, seconds: float, backend: str = "native", path: str = "advance") -> dict:

@@ -28,7 +28,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_engine import machine  # noqa: E402
-
 from scpg.experiments.reproduce import Context, Size, population_size_jobs, reproduce  # noqa: E402
 
 
@@ -37,7 +36,7 @@ def sample_compute(sample: int) -> tuple[float, float, int, int]:
     import numba
 
     from scpg.backends.native import NativeBackend
-    from scpg.experiments.chunks import MEASURES
+    from scpg.experiments.jobs import MEASURES
 
     numba.set_num_threads(1)     # as on a worker (NUMBA_NUM_THREADS=1)
     _, _, jobs = population_size_jobs(Context(Path("."), Size(False), "inline", None, ("native",), False))

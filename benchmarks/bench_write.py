@@ -17,7 +17,6 @@ import time
 from pathlib import Path
 
 from bench_engine import machine
-
 from scpg.backends.registry import get_backend
 from scpg.model import paper_network
 from scpg.results import SpikeData

@@ -17,7 +17,7 @@ _EXPORTS = {
     "summarize": "scpg.analysis.summary", "SimulationResult": "scpg.results", "SpikeData": "scpg.results",
     "get_backend": "scpg.backends.registry", "available_backends": "scpg.backends.registry",
     "ConfigError": "scpg.errors", "LIFParameters": "scpg.model", "Network": "scpg.model", "Population": "scpg.model",
-    "Projection": "scpg.model", "Receptor": "scpg.model", "build_connections": "scpg.model",
+    "Projection": "scpg.model", "Receptor": "scpg.model", "build_connections": "scpg.instantiation",
     "cpg_ab_network": "scpg.model", "paper_network": "scpg.model", "SensorMapping": "scpg.sensors",
     "Stimulus": "scpg.sensors", "paper_protocol": "scpg.sensors", "parse_stimulus": "scpg.sensors",
 }

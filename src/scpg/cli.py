@@ -138,8 +138,8 @@ def _add_scheduling(p, default: str) -> None:
 
 
 def _add_reproduce(e) -> None:
-    from scpg.experiments.chunks import LOCAL
     from scpg.experiments.reproduce import EXPERIMENTS, reproduce
+    from scpg.studies import LOCAL
 
     e.add_argument("name", help=f"experiment: {_names(EXPERIMENTS)}, or all")
     e.add_argument("--quick", action="store_true", help="test-size run (seconds instead of minutes)")
@@ -153,7 +153,7 @@ def _add_reproduce(e) -> None:
 
 def _add_calibrate(c) -> None:
     from scpg.experiments.calibration import Settings
-    from scpg.experiments.chunks import INLINE
+    from scpg.studies import INLINE
 
     c.add_argument("--out", type=Path, default=Path("out/calibration.json"), help="result file")
     c.add_argument("--report", type=Path, default=None,
@@ -245,8 +245,8 @@ def _add_sensor_conditioning(p) -> None:
 
 
 def _add_robot_adapt(a) -> None:
-    from scpg.experiments.chunks import INLINE
     from scpg.robot.config import CONDITIONS, DEFAULT_VALUES, ROBOT_NAMES
+    from scpg.studies import INLINE
 
     units = {c: f" ({u})" if u else "" for c, (_, u) in CONDITIONS.items()}
     a.add_argument("--model", default="quadruped", help=f"robot: {_names(ROBOT_NAMES)} (default quadruped)")
@@ -317,9 +317,12 @@ def _add_live(v) -> None:
 
 def _add_export(x) -> None:
     from scpg.model.presets import PRESETS
+    from scpg.neuromorphic.exporters import available_formats, exporter
     from scpg.neuromorphic.nir_io import RECEPTOR_FORMS
 
-    x.add_argument("--format", default="nir", help="nir (the only format so far)")
+    formats = "; ".join(f"{n}: {exporter(n).says}" for n in available_formats())
+    x.add_argument("--format", default="nir", help=f"the file format, one registered (scpg.exporters): {formats} "
+                                                  "(default nir)")
     x.add_argument("--out", type=Path, required=True, help="output file, e.g. cpg.nir")
     source = x.add_mutually_exclusive_group()
     source.add_argument("--config", type=Path, help="TOML run configuration whose network is exported")
@@ -332,7 +335,11 @@ def _add_export(x) -> None:
 
 
 def _add_import(i) -> None:
-    i.add_argument("file", type=Path, help="NIR file")
+    from scpg.neuromorphic.exporters import readable
+
+    i.add_argument("file", type=Path, help="network file, e.g. an NIR file")
+    i.add_argument("--format", default=None, help=f"its format, one registered that reads: {_names(readable())} "
+                                                  "(default: by the file's suffix)")
     i.add_argument("--out", type=Path, default=Path("out/import"), help="output folder (default out/import)")
     i.add_argument("--json", action="store_true", help="print what was read as JSON")
 
@@ -543,19 +550,20 @@ def _cmd_live(args) -> int:
 
 
 def _cmd_export(args) -> int:
-    from scpg.errors import check_choice, check_number
+    from scpg.errors import check_number
     from scpg.experiments.config import load_config
-    from scpg.model.connectivity import build_connections
+    from scpg.instantiation import RunSeeds, build_connections
     from scpg.model.presets import preset
-    from scpg.backends.base import RunSeeds
-    from scpg.neuromorphic.nir_io import write_nir
+    from scpg.neuromorphic.exporters import exporter
 
-    check_choice("format", args.format, ["nir"])
+    fmt = exporter(args.format)
     check_number("seed", args.seed, low=0, high=2**63 - 1, integer=True)
     network = load_config(args.config).network if args.config else preset(args.preset or "paper")
     connections = build_connections(network, RunSeeds.from_seed(args.seed).connectivity)
-    path = write_nir(args.out, network, connections, args.receptors)
-    info = {"file": str(path), "network": network.name, "seed": args.seed, "receptors": args.receptors,
+    options = {"receptors": args.receptors} if "receptors" in (fmt.options or {}) else {}
+    path = fmt.write(args.out, network, connections, **options)
+    info = {"file": str(path), "format": fmt.name, "network": network.name, "seed": args.seed,
+            "receptors": args.receptors,
             "populations": {p.name: p.size for p in network.populations}, "synapses": connections.n_synapses}
     print(json.dumps(info) if args.json else
           f"wrote {path}: {network.name}, {connections.n_synapses} synapses from seed {args.seed}, "
@@ -565,9 +573,9 @@ def _cmd_export(args) -> int:
 
 def _cmd_import(args) -> int:
     from scpg.experiments.config import RunConfig, save_config
-    from scpg.neuromorphic.nir_io import read_nir
+    from scpg.neuromorphic.exporters import exporter, format_for
 
-    network, connections = read_nir(args.file)
+    network, connections = exporter(args.format or format_for(args.file)).read(args.file)
     args.out.mkdir(parents=True, exist_ok=True)
     save_config(RunConfig(network, seed=connections.seed), args.out / "config.toml")
     connections.save(args.out / "connections.npz")
@@ -586,7 +594,7 @@ COMMANDS = {"export": _cmd_export, "import": _cmd_import, "run": _cmd_run, "comp
 def _check_outputs(args) -> None:
     """The scheduler and every output location are checked (folders created) before any work."""
     from scpg.errors import check_output_file, check_output_folder
-    from scpg.experiments.chunks import check_scheduler
+    from scpg.studies import check_scheduler
 
     if getattr(args, "scheduler", None) is not None:
         check_scheduler(args.scheduler)

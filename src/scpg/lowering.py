@@ -274,13 +274,12 @@ if HAVE_NUMBA:
         return targets, weights, delays, proj, bounds, used, seg_ptr
 
 
-def split_pairs(flat: np.ndarray, n_post: int) -> tuple[np.ndarray, np.ndarray]:
-    """``divmod(flat, n_post)`` as int32 ``(pre, post)`` for row-major pair positions ``flat >= 0`` (compiled,
-    releasing the GIL, where numba is installed)."""
+def spike_events(chunk: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(step, cell)`` of the nonzero entries of a (n_steps, cells) uint8 chunk, in step then cell order."""
     if HAVE_NUMBA:
-        return _split_pairs(flat, n_post)
-    pre, post = np.divmod(flat, n_post)
-    return pre.astype(np.int32), post.astype(np.int32)
+        return _spike_events(chunk)
+    step, cell = np.nonzero(chunk)
+    return step.astype(np.int64), cell.astype(np.int32)
 
 
 def stable_counting_sort(keys: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.ndarray]:
@@ -296,16 +295,6 @@ def stable_counting_sort(keys: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.
 if HAVE_NUMBA:
 
     @numba.njit(cache=True, nogil=True)
-    def _split_pairs(flat, n_post):
-        pre = np.empty(flat.shape[0], np.int32)
-        post = np.empty(flat.shape[0], np.int32)
-        for i in range(flat.shape[0]):
-            q = flat[i] // n_post
-            pre[i] = q
-            post[i] = flat[i] - q * n_post
-        return pre, post
-
-    @numba.njit(cache=True, nogil=True)
     def _counting_sort(keys, n_keys):
         bounds = np.zeros(n_keys + 1, np.int64)
         for k in keys:
@@ -318,3 +307,20 @@ if HAVE_NUMBA:
             order[fill[keys[j]]] = j
             fill[keys[j]] += 1
         return order, bounds
+
+    @numba.njit(cache=True, nogil=True)
+    def _spike_events(chunk):
+        n = 0
+        for s in range(chunk.shape[0]):
+            for k in range(chunk.shape[1]):
+                n += chunk[s, k] != 0
+        steps = np.empty(n, np.int64)
+        cells = np.empty(n, np.int32)
+        j = 0
+        for s in range(chunk.shape[0]):
+            for k in range(chunk.shape[1]):
+                if chunk[s, k]:
+                    steps[j] = s
+                    cells[j] = k
+                    j += 1
+        return steps, cells

@@ -8,8 +8,8 @@ import numpy as np
 
 from scpg.analysis.rates import population_rate
 from scpg.analysis.summary import time_resolved_frequency
-from scpg.results import SimulationResult
 from scpg.model.network import HALF_CENTRE
+from scpg.results import SimulationResult
 
 COLOURS = {"A": "tab:blue", "B": "tab:orange", "P1": "tab:green", "P2": "tab:red", "Ref": "tab:gray"}
 

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from scpg.backends.base import Backend, Capabilities, Session
-from scpg.backends.inputs import prepare_inputs
 from scpg.backends.isolated import backend_for
-from scpg.backends.registry import BUILTIN, available_backends, capabilities, get_backend
+from scpg.backends.registry import BUILTIN, available_backends, backend_spec, capabilities, get_backend
 from scpg.errors import ConfigError
 from scpg.experiments.compare import AGREEMENT_STIMULUS, spike_agreement
+from scpg.instantiation import prepare_inputs
 from scpg.model import LIFParameters, Network, Population, paper_network
 from scpg.model.network import CellType, InitialVoltage
 from scpg.sensors import paper_protocol
@@ -53,8 +53,23 @@ def single_cell(i_offset: float, tau_refrac: float, dt: float = 1.0) -> Network:
 def test_every_builtin_backend_is_registered_by_its_entry_point():
     from importlib.metadata import entry_points
 
-    names = {ep.name for ep in entry_points(group="scpg.backends")}
-    assert names == {s.name for s in BUILTIN} and set(BACKENDS) >= names
+    points = {ep.name: ep.value for ep in entry_points(group="scpg.backends")}
+    assert points == BUILTIN and set(BACKENDS) >= set(points)
+
+
+@pytest.mark.parametrize("name", sorted(BUILTIN))
+def test_each_spec_is_declared_beside_its_engine_and_loads_without_its_simulator(name):
+    """The spec lives in the engine's own module, which imports no simulator until a backend is built."""
+    import subprocess
+    import sys
+
+    module, attr = BUILTIN[name].split(":")
+    spec = backend_spec(name)
+    assert spec.module.split(".")[:3] == module.split(".")[:3]
+    code = (f"import sys, importlib; m = importlib.import_module({module!r}); getattr(m, {attr!r}); "
+            "print(sorted(k for k in ('brian2', 'pyNN', 'nest', 'neuron', 'spynnaker') if k in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
 
 
 @pytest.mark.parametrize("name", BACKENDS)
@@ -159,7 +174,7 @@ def test_an_outside_backend_registers_through_the_entry_point_group(monkeypatch)
 
     plugin = registry.BackendSpec("plug-in", "scpg.backends.native", "NativeBackend",
                                   Capabilities(streams=True, package="scpg"), {"kernel": "numpy"})
-    ep = md.EntryPoint("plug-in", "scpg.backends.registry:NATIVE", "scpg.backends")
+    ep = md.EntryPoint("plug-in", "scpg.backends.native.engine:NATIVE", "scpg.backends")
     monkeypatch.setattr(md.EntryPoint, "load", lambda self: plugin if self.name == "plug-in" else
                         getattr(__import__(self.module, fromlist=["x"]), self.attr))
     real = md.entry_points

@@ -8,8 +8,9 @@ from scpg.analysis.summary import summarize
 from scpg.backends import loihi_emulated as lo
 from scpg.backends.registry import get_backend
 from scpg.errors import ConfigError
+from scpg.instantiation import build_connections
 from scpg.lowering import lower
-from scpg.model import LIFParameters, Network, Population, Projection, build_connections, paper_network
+from scpg.model import LIFParameters, Network, Population, Projection, paper_network
 from scpg.model.network import CellType, InitialVoltage, Receptor
 from scpg.model.presets import cpg_ab_network
 from scpg.sensors.schedule import constant

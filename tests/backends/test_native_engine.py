@@ -6,8 +6,8 @@ import pytest
 from scpg.backends.native import NativeBackend
 from scpg.backends.native.kernels import HAVE_NUMBA, KERNELS
 from scpg.errors import ConfigError
-from scpg.model import build_connections, paper_network
-from scpg.model.connectivity import with_weights
+from scpg.instantiation import build_connections, with_weights
+from scpg.model import paper_network
 from scpg.sensors import paper_protocol
 
 NET = paper_network()
@@ -135,7 +135,7 @@ def test_connections_save_load_roundtrip(tmp_path):
 
 
 def test_engine_draws_what_prepare_inputs_hands_to_other_backends():
-    from scpg.backends.inputs import prepare_inputs
+    from scpg.instantiation import prepare_inputs
 
     run = NativeBackend().run(NET, STEPS, 2500, [8])[0]
     inputs = prepare_inputs(NET, STEPS, 2500, 8)

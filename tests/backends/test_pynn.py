@@ -9,11 +9,11 @@ import importlib.util
 import numpy as np
 import pytest
 
-from scpg.backends.registry import get_backend
+from scpg.analysis.summary import summarize
 from scpg.backends.isolated import IsolatedBackend
+from scpg.backends.registry import get_backend
 from scpg.errors import ConfigError
 from scpg.experiments.compare import spike_agreement
-from scpg.analysis.summary import summarize
 from scpg.model import paper_network
 from scpg.sensors import paper_protocol
 from scpg.sensors.schedule import constant

@@ -9,8 +9,8 @@ from scpg.backends import spinnaker_emulated as fx
 from scpg.backends.registry import get_backend
 from scpg.errors import ConfigError
 from scpg.experiments.compare import spike_agreement
+from scpg.instantiation import build_connections
 from scpg.model import paper_network
-from scpg.model.connectivity import build_connections
 from scpg.sensors.schedule import constant
 
 
@@ -58,7 +58,7 @@ def test_weight_quantisation_and_shift():
 def test_first_spike_of_a_driven_cell_matches_hand_computation():
     # One cell, no synapses, 2.2 nA: alpha = I R + v_rest = 70.4 - 55 = 15.4 mV, just above the 15 mV
     # threshold, so the crossing step depends on every rounding of V <- alpha - exp_TC (alpha - V).
-    from scpg.backends.inputs import prepare_inputs
+    from scpg.instantiation import prepare_inputs
     from scpg.model.network import Network, Population
     from scpg.model.parameters import LIFParameters
 

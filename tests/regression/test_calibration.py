@@ -6,9 +6,22 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from scpg.experiments.calibration import (SPACE, PAPER_DIRECTIONS, Settings, Targets, decode, encode,
-                                          evaluate_generation, graded_errors, pareto_front, r_squared, role_effect,
-                                          roles_act, score, validation_checks)
+from scpg.experiments.calibration import (
+    PAPER_DIRECTIONS,
+    SPACE,
+    Settings,
+    Targets,
+    decode,
+    encode,
+    evaluate_generation,
+    graded_errors,
+    pareto_front,
+    r_squared,
+    role_effect,
+    roles_act,
+    score,
+    validation_checks,
+)
 from scpg.model.presets import PAPER_FREE_PARAMETERS, calibrated_parameters, paper_network, preset
 
 

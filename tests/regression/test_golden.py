@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
+from regenerate import CASES, HERE  # noqa: E402  (on sys.path via conftest)
 
 from scpg.backends.native import NativeBackend
 from scpg.backends.native.kernels import KERNELS
-
-from regenerate import CASES, HERE  # noqa: E402  (on sys.path via conftest)
 
 
 @pytest.mark.parametrize("name", sorted(CASES))

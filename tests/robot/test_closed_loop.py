@@ -91,8 +91,9 @@ def test_the_runners_advance_is_step_without_the_gymnasium_outputs(model):
 
 
 def test_conditions_reach_the_physics():
-    from scpg.robot.models import make_base_env, nominal_foot_force_n, robot_spec
     import mujoco
+
+    from scpg.robot.models import make_base_env, nominal_foot_force_n, robot_spec
 
     env = make_base_env("quadruped", payload_kg=2.0, friction=0.3, slope_deg=10.0).unwrapped
     m = env.model

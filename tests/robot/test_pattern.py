@@ -7,8 +7,17 @@ import pytest
 
 from scpg.errors import ConfigError
 from scpg.robot.gait import PHASE_RUN_ON, GaitParameters, MotorFilter
-from scpg.robot.pattern import (GAIT_PATTERNS, ROBOT_GAITS, Command, DriveFilter, GaitBlend, Steering, gait_pattern,
-                                leg_trajectory, parse_commands)
+from scpg.robot.pattern import (
+    GAIT_PATTERNS,
+    ROBOT_GAITS,
+    Command,
+    DriveFilter,
+    GaitBlend,
+    Steering,
+    gait_pattern,
+    leg_trajectory,
+    parse_commands,
+)
 
 N, DT = 100, 1.0
 

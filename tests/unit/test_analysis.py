@@ -3,8 +3,16 @@
 import numpy as np
 import pytest
 
-from scpg.analysis import (alternation_index, burst_frequency_hz, detect_bursts, instantaneous_frequency,
-                           mean_rate_hz, population_rate, spectral_peak_hz, windowed_frequency)
+from scpg.analysis import (
+    alternation_index,
+    burst_frequency_hz,
+    detect_bursts,
+    instantaneous_frequency,
+    mean_rate_hz,
+    population_rate,
+    spectral_peak_hz,
+    windowed_frequency,
+)
 
 N = 100
 

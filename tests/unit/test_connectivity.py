@@ -5,8 +5,9 @@ import pytest
 
 from scpg.cli import main
 from scpg.errors import ConfigError
-from scpg.model import build_connections, paper_network
-from scpg.model.connectivity import bernoulli_pairs, expected_synapses
+from scpg.instantiation import bernoulli_pairs, build_connections
+from scpg.model import paper_network
+from scpg.model.connectivity import expected_synapses
 
 
 @pytest.mark.parametrize("p", [0.05, 0.25, 0.75])

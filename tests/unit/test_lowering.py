@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from scpg import lowering
-from scpg.model import build_connections, paper_network
+from scpg.instantiation import build_connections
+from scpg.model import paper_network
 from scpg.model.connectivity import ConnectionList, Connections
 
 

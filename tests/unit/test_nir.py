@@ -8,10 +8,10 @@ import pytest
 nir = pytest.importorskip("nir", reason="nir is not installed (pip install 'scpg[nir]')")
 
 from scpg.backends.registry import get_backend  # noqa: E402
-from scpg.backends.base import RunSeeds  # noqa: E402
 from scpg.cli import main  # noqa: E402
 from scpg.errors import ConfigError  # noqa: E402
-from scpg.model import build_connections, paper_network  # noqa: E402
+from scpg.instantiation import RunSeeds, build_connections  # noqa: E402
+from scpg.model import paper_network  # noqa: E402
 from scpg.model.network import Receptor  # noqa: E402
 from scpg.neuromorphic.nir_io import from_nir, read_nir, to_nir, write_nir  # noqa: E402
 from scpg.sensors import paper_protocol  # noqa: E402

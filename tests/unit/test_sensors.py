@@ -4,8 +4,14 @@ import numpy as np
 import pytest
 
 from scpg.errors import ConfigError
-from scpg.sensors import (PAPER_RANDOM_RATES_HZ, SensorMapping, paper_protocol, parse_stimulus, random_values,
-                          read_stimulus_csv)
+from scpg.sensors import (
+    PAPER_RANDOM_RATES_HZ,
+    SensorMapping,
+    paper_protocol,
+    parse_stimulus,
+    random_values,
+    read_stimulus_csv,
+)
 
 
 def test_default_mapping_matches_the_text():

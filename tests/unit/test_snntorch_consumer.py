@@ -6,7 +6,7 @@ pytest.importorskip("nir", reason="nir is not installed (pip install 'scpg[nir]'
 
 from scpg.analysis.summary import summarize  # noqa: E402
 from scpg.backends.registry import get_backend  # noqa: E402
-from scpg.model import build_connections  # noqa: E402
+from scpg.instantiation import build_connections  # noqa: E402
 from scpg.model.presets import cpg_ab_network, paper_network  # noqa: E402
 from scpg.neuromorphic.snntorch_consumer import canonical_graph, merged_receptors  # noqa: E402
 

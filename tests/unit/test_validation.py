@@ -5,8 +5,8 @@ import math
 import pytest
 
 from scpg.errors import ConfigError
-from scpg.model import LIFParameters, Network, Population, Projection, Receptor, paper_network
 from scpg.experiments.config import RunConfig, config_from_dict, load_config, save_config
+from scpg.model import LIFParameters, Network, Population, Projection, Receptor, paper_network
 from scpg.model.parameters import units
 
 

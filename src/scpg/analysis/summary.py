@@ -12,9 +12,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scpg.analysis.bursts import (BurstParameters, Bursts, RhythmCriteria, RhythmHealth, alternation_index,
-                                  burst_frequency_hz, detect_bursts, instantaneous_frequency, interval_frequency_hz,
-                                  merged_onsets, rhythm_health, windowed_frequency)
+from scpg.analysis.bursts import (
+    BurstParameters,
+    Bursts,
+    RhythmCriteria,
+    RhythmHealth,
+    alternation_index,
+    burst_frequency_hz,
+    detect_bursts,
+    instantaneous_frequency,
+    interval_frequency_hz,
+    merged_onsets,
+    rhythm_health,
+    windowed_frequency,
+)
 from scpg.analysis.rates import mean_rate_hz, population_rate, spectral_peak_hz
 from scpg.model.network import HALF_CENTRE
 from scpg.results import SimulationResult, SpikeData

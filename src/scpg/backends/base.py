@@ -20,6 +20,7 @@ from typing import Protocol, Sequence, runtime_checkable
 import numpy as np
 
 from scpg.errors import ConfigError
+from scpg.instantiation import RunSeeds, check_duration, check_recording
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network
 from scpg.results import BackendInfo, SimulationResult, SpikeData
@@ -56,6 +57,8 @@ class Capabilities:
         ``h``, sPyNNaker's data view, Brian 2's standalone device): runs go to a fresh process.
     supported_dt_ms : the time steps it runs (ms); ``None``: any.
     batched_rates : ``run(..., rates_hz=(B, steps))`` gives every network of a batch its own rates.
+    resets_state : its sessions have ``reset_state()``: V back to rest, no synaptic current, no spike in
+        flight (the robot's lock guard resets the network with it).
     package : the distribution that provides the simulator (its version goes into the summary).
     extra : ``pip install 'scpg[extra]'`` installs it; ``None``: always there.
     returns_spikes : whether runs return the network's spikes (a virtual SpiNNaker board does not).
@@ -66,6 +69,7 @@ class Capabilities:
     process_global_state: bool = False
     supported_dt_ms: tuple[float, ...] | None = None
     batched_rates: bool = False
+    resets_state: bool = False
     package: str | None = None
     extra: str | None = None
     returns_spikes: bool = True
@@ -146,31 +150,6 @@ def package_version(package: str) -> str | None:
         return None
 
 
-@dataclass(frozen=True)
-class RunSeeds:
-    """The three independent streams one run seed is split into (``SeedSequence.spawn``)."""
-
-    seed: int
-    connectivity: np.random.SeedSequence
-    initial_voltage: np.random.SeedSequence
-    input_spikes: np.random.SeedSequence
-
-    @classmethod
-    def from_seed(cls, seed: int) -> "RunSeeds":
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ConfigError(f"seed = {seed!r} is not allowed; allowed: integers >= 0")
-        conn, init, inp = np.random.SeedSequence(int(seed)).spawn(3)
-        return cls(int(seed), conn, init, inp)
-
-
-def check_duration(duration_ms, dt: float) -> int:
-    """Number of whole time steps in ``duration_ms``; raises on non-positive or non-finite values."""
-    from scpg.errors import check_number
-
-    d = check_number("duration_ms", duration_ms, low=0.0, low_open=True, high=1e8)
-    return max(1, int(round(d / dt)))
-
-
 def check_run(backend: Backend, network: Network, stimulus: Stimulus | None, duration_ms: float,
               seeds: Sequence[int], connections: Sequence[Connections] | None) -> tuple[Stimulus, int]:
     """The checks every ``run`` makes, once: ``(stimulus or silence, n_steps)``.
@@ -193,21 +172,3 @@ def check_run(backend: Backend, network: Network, stimulus: Stimulus | None, dur
     return stimulus, n_steps
 
 
-#: Mean rate per cell (Hz) that the spike-memory estimate assumes: well above the model's (5-15 Hz
-#: on average, 80 Hz inside a burst), so that a run the estimate admits does fit.
-RECORDING_RATE_BOUND_HZ = 100.0
-BYTES_PER_SPIKE = 12   # a float64 time and an int32 sender
-
-
-def check_recording(network, n_networks: int, duration_ms: float) -> None:
-    """Refuse a run whose recorded spikes could not fit in memory (estimated at RECORDING_RATE_BOUND_HZ)."""
-    from scpg.model.connectivity import memory_limit_bytes
-
-    cells = sum(p.size for p in network.populations)
-    need = n_networks * cells * duration_ms * 1e-3 * RECORDING_RATE_BOUND_HZ * BYTES_PER_SPIKE
-    limit = memory_limit_bytes()
-    if need > limit:
-        raise ConfigError(f"duration_ms = {duration_ms:g} records up to {need / 2**30:.3g} GiB of spikes "
-                          f"({n_networks} x {cells} cells at up to {RECORDING_RATE_BOUND_HZ:g} Hz); allowed: at "
-                          f"most {limit / 2**30:.3g} GiB (80 % of the available memory, or SCPG_MEMORY_LIMIT_GB): "
-                          "a shorter run, or several runs")

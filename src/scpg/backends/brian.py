@@ -15,7 +15,7 @@ the built-in engine step for step. Two conventions are translated here:
   Brian refractoriness.
 
 The sensor population replays the pre-drawn Poisson spikes of
-:func:`scpg.backends.inputs.prepare_inputs` (``input_mode="replay"``, default) or is
+:func:`scpg.instantiation.prepare_inputs` (``input_mode="replay"``, default) or is
 Brian's own ``PoissonGroup`` driven by a ``TimedArray`` of the stimulus
 (``input_mode="poisson"``; then its draws differ from the other backends').
 """
@@ -25,25 +25,53 @@ from __future__ import annotations
 import tempfile
 import time
 from contextlib import contextmanager
+from dataclasses import replace
 from typing import Sequence
 
 import numpy as np
 
-try:
-    import brian2 as b2
-except ImportError as err:  # pragma: no cover - import error is reported by get_backend
-    raise ImportError(f"brian2 is not installed ({err})") from None
-
-from scpg.backends.base import RunSeeds
-from scpg.backends.inputs import (RunInputs, bernoulli_probability, chunk_rates_hz, draw_source_block,
-                                  prepare_inputs, step_rates_hz)
+from scpg.backends.base import Agreement, Capabilities
+from scpg.backends.registry import BackendSpec
 from scpg.backends.replay import ReplayBackend
 from scpg.errors import ConfigError, check_choice
+from scpg.instantiation import (
+    RunInputs,
+    RunSeeds,
+    bernoulli_probability,
+    chunk_rates_hz,
+    draw_source_block,
+    prepare_inputs,
+    step_rates_hz,
+)
 from scpg.lowering import lower
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network
 from scpg.results import SimulationResult, SpikeData, Timings
 from scpg.sensors.schedule import Stimulus, constant
+
+#: brian2, imported when a backend is built (:func:`import_brian2`), so that the specs below load without it.
+b2 = None
+
+_BRIAN = Capabilities(package="brian2", extra="brian2", agreement=Agreement(identical=True))
+BRIAN2 = BackendSpec("brian2", "scpg.backends.brian", "Brian2Backend", replace(_BRIAN, streams=True),
+                     {"target": "numpy"})
+BRIAN2_CYTHON = BackendSpec("brian2-cython", "scpg.backends.brian", "Brian2Backend",
+                            replace(_BRIAN, streams=True), {"target": "cython"})
+BRIAN2_STANDALONE = BackendSpec("brian2-standalone", "scpg.backends.brian", "Brian2Backend",
+                                replace(_BRIAN, process_global_state=True), {"target": "cpp_standalone"})
+
+
+def import_brian2():
+    """Import brian2 once (a one-line ImportError, which the registry turns into 'install scpg[brian2]')."""
+    global b2
+    if b2 is None:
+        try:
+            import brian2
+        except ImportError as err:
+            raise ImportError(f"brian2 is not installed ({err})") from None
+        b2 = brian2
+    return b2
+
 
 TARGETS = ("numpy", "cython", "cpp_standalone")
 INPUT_MODES = ("replay", "poisson")
@@ -58,6 +86,7 @@ TRANSLATION = {"v_rest": ("v_rest", "mV"), "v_reset": ("v_reset", "mV"), "v_thre
 @contextmanager
 def brian_settings(target: str | None = None, standalone_dir: str | None = None):
     """Set Brian 2's code-generation target (or the standalone device) for a block, then restore both."""
+    import_brian2()
     old_target = b2.prefs.codegen.target
     try:
         if standalone_dir is not None:
@@ -102,8 +131,7 @@ class Brian2Backend(ReplayBackend):
     name = "brian2"
 
     def __init__(self, target: str = "numpy", input_mode: str = "replay", build_dir: str | None = None):
-        from scpg.backends.registry import BRIAN2, BRIAN2_CYTHON, BRIAN2_STANDALONE
-
+        import_brian2()
         self.target = check_choice("brian2 target", target, list(TARGETS))
         self.capabilities = {"numpy": BRIAN2, "cython": BRIAN2_CYTHON,
                              "cpp_standalone": BRIAN2_STANDALONE}[self.target].capabilities

@@ -36,11 +36,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from scpg.backends.base import Agreement, Capabilities
 from scpg.backends.fixed_point import merged_spikes, tick_sender
-from scpg.backends.inputs import RunInputs
-from scpg.backends.registry import LOIHI_EMULATED
+from scpg.backends.registry import BackendSpec
 from scpg.backends.replay import ReplayBackend
 from scpg.errors import ConfigError, check_number
+from scpg.instantiation import RunInputs
 from scpg.jit import HAVE_NUMBA, numba
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.network import Network
@@ -70,6 +71,14 @@ TRANSLATION = {"v_rest": ("v = 0", "voltages are measured from v_rest"),
                "tau_syn_I": ("du (inhibitory compartment)", "round(4096 (1 - exp(-dt / tau))) - ds_offset"),
                "i_offset": ("bias_mant << bias_exp", "k R (1 - exp(-dt / tau_m)) i_offset"),
                "tau_refrac": ("refractory ticks", "ceil(tau_refrac / dt), v held at 0")}
+
+
+LOIHI_EMULATED = BackendSpec("loihi-emulated", "scpg.backends.loihi_emulated", "LoihiEmulatedBackend",
+                             Capabilities(package="scpg",
+                                          agreement=Agreement(False, 0.3, 1.0, 0.1,
+                                                              "24-bit integer state, 12-bit decays, 8-bit weights "
+                                                              "with a shared exponent per projection, and the "
+                                                              "current entering v in the tick it arrives")))
 
 
 def decay_register(tau: float, dt: float, offset: int) -> int:
@@ -269,7 +278,6 @@ class LoihiEmulatedBackend(ReplayBackend):
     """
 
     name = "loihi-emulated"
-    capabilities = LOIHI_EMULATED.capabilities
 
     def __init__(self, voltage_scale: float | None = None):
         if not HAVE_NUMBA:  # pragma: no cover

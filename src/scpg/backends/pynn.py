@@ -26,9 +26,11 @@ import warnings
 
 import numpy as np
 
-from scpg.backends.inputs import RunInputs
+from scpg.backends.base import Agreement, Capabilities
+from scpg.backends.registry import BackendSpec
 from scpg.backends.replay import ReplayBackend
 from scpg.errors import check_choice
+from scpg.instantiation import RunInputs
 from scpg.lowering import cell_numbering
 from scpg.model.network import Network, Receptor
 from scpg.results import SimulationResult, SpikeData, Timings
@@ -46,6 +48,23 @@ TRANSLATION = {name: (name, unit) for name, unit in (
 DEFAULT_SETUP = {"nest": {"spike_precision": "on_grid"}}
 
 
+NEST = BackendSpec("nest", "scpg.backends.pynn", "PyNNBackend",
+                   Capabilities(process_global_state=True, package="nest-simulator", extra="nest",
+                                agreement=Agreement(identical=True)), {"simulator": "nest"})
+NEURON = BackendSpec("neuron", "scpg.backends.pynn", "PyNNBackend",
+                     Capabilities(process_global_state=True, package="neuron", extra="neuron",
+                                  agreement=Agreement(False, 0.3, 1.0, 0.15,
+                                                      "NEURON integrates V by implicit Euler and finds threshold "
+                                                      "crossings between grid points")),
+                     {"simulator": "neuron"})
+SPINNAKER = BackendSpec("spinnaker", "scpg.backends.pynn", "PyNNBackend",
+                        Capabilities(process_global_state=True, supported_dt_ms=(1.0, 0.1), package="sPyNNaker",
+                                     extra="spinnaker", returns_spikes=False,
+                                     agreement=Agreement(False, 0.0, 1.0, 0.05, "a virtual board returns no spikes; "
+                                                         "a real board runs sPyNNaker's fixed-point arithmetic")),
+                        {"simulator": "spiNNaker"})
+
+
 def import_simulator(simulator: str):
     """Import ``pyNN.<simulator>`` quietly; ImportError names what is missing."""
     os.environ.setdefault("PYNEST_QUIET", "1")
@@ -61,11 +80,11 @@ def import_simulator(simulator: str):
 
 def spinnaker_mapping() -> dict:
     """What sPyNNaker did with the network: board kind, cores used, data-specification database."""
+    import sqlite3
+
     from pacman.data import PacmanDataView
     from spinn_front_end_common.data import FecDataView
     from spinn_utilities.config_holder import get_config_bool
-
-    import sqlite3
 
     virtual = bool(get_config_bool("Machine", "virtual_board"))
     placements = list(PacmanDataView.iterate_placemements())
@@ -105,8 +124,6 @@ class PyNNBackend(ReplayBackend):
                                               is None else spikes_per_second, low=0.0, low_open=True, high=1e4)
         self.ring_buffer_sigma = check_number("ring_buffer_sigma", DEFAULT_RING_BUFFER_SIGMA if ring_buffer_sigma
                                               is None else ring_buffer_sigma, low=0.0, high=100.0)
-        from scpg.backends.registry import NEST, NEURON, SPINNAKER
-
         self.simulator = check_choice("simulator", simulator, list(SIMULATORS))
         self.capabilities = {"nest": NEST, "neuron": NEURON, "spiNNaker": SPINNAKER}[self.simulator].capabilities
         self.input_mode = check_choice("input_mode", input_mode, list(INPUT_MODES))

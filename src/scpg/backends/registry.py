@@ -9,7 +9,9 @@ an outside package adds one the same way::
     my-engine = "my_package.scpg_backend:SPEC"
 
 with ``SPEC = BackendSpec("my-engine", "my_package.engine", "MyBackend", Capabilities(...))``.
-The built-in specs below are also used where the package runs from a source tree
+Each engine declares its own spec(s) beside its implementation (``NATIVE`` in
+:mod:`scpg.backends.native.engine`, ``BRIAN2`` in :mod:`scpg.backends.brian`, ...), in a
+module that imports without its simulator; :data:`BUILTIN` names them for a source tree
 that was never installed (no entry points). :func:`register_backend` adds one at run time.
 """
 
@@ -20,7 +22,7 @@ from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any, Mapping
 
-from scpg.backends.base import Agreement, Backend, Capabilities
+from scpg.backends.base import Backend, Capabilities
 from scpg.errors import ConfigError
 
 ENTRY_POINT_GROUP = "scpg.backends"
@@ -39,58 +41,30 @@ class BackendSpec:
     def build(self, **options) -> Backend:
         """Import the module and build the backend; a missing simulator names the extra to install."""
         try:
-            mod = importlib.import_module(self.module)
+            backend = getattr(importlib.import_module(self.module), self.cls)(**{**self.options, **options})
         except ImportError as err:
             extra = self.capabilities.extra
             hint = f"; install it with: pip install 'scpg[{extra}]'" if extra else ""
             raise ConfigError(f"backend = {self.name!r} is not installed ({err}){hint}") from None
-        backend = getattr(mod, self.cls)(**{**self.options, **options})
         backend.name = self.name
         backend.capabilities = self.capabilities
         return backend
 
 
-_EXACT = Agreement(identical=True)
-_BRIAN = Capabilities(package="brian2", extra="brian2", agreement=_EXACT)
-
-NATIVE = BackendSpec("native", "scpg.backends.native", "NativeBackend",
-                     Capabilities(streams=True, batched_rates=True, package="scpg", agreement=_EXACT))
-BRIAN2 = BackendSpec("brian2", "scpg.backends.brian", "Brian2Backend", replace(_BRIAN, streams=True),
-                     {"target": "numpy"})
-BRIAN2_CYTHON = BackendSpec("brian2-cython", "scpg.backends.brian", "Brian2Backend",
-                            replace(_BRIAN, streams=True), {"target": "cython"})
-BRIAN2_STANDALONE = BackendSpec("brian2-standalone", "scpg.backends.brian", "Brian2Backend",
-                                replace(_BRIAN, process_global_state=True), {"target": "cpp_standalone"})
-NEST = BackendSpec("nest", "scpg.backends.pynn", "PyNNBackend",
-                   Capabilities(process_global_state=True, package="nest-simulator", extra="nest",
-                                agreement=_EXACT), {"simulator": "nest"})
-NEURON = BackendSpec("neuron", "scpg.backends.pynn", "PyNNBackend",
-                     Capabilities(process_global_state=True, package="neuron", extra="neuron",
-                                  agreement=Agreement(False, 0.3, 1.0, 0.15,
-                                                      "NEURON integrates V by implicit Euler and finds threshold "
-                                                      "crossings between grid points")),
-                     {"simulator": "neuron"})
-SPINNAKER = BackendSpec("spinnaker", "scpg.backends.pynn", "PyNNBackend",
-                        Capabilities(process_global_state=True, supported_dt_ms=(1.0, 0.1), package="sPyNNaker",
-                                     extra="spinnaker", returns_spikes=False,
-                                     agreement=Agreement(False, 0.0, 1.0, 0.05, "a virtual board returns no spikes; "
-                                                         "a real board runs sPyNNaker's fixed-point arithmetic")),
-                        {"simulator": "spiNNaker"})
-SPINNAKER_EMULATED = BackendSpec("spinnaker-emulated", "scpg.backends.spinnaker_emulated",
-                                 "SpiNNakerEmulatedBackend",
-                                 Capabilities(supported_dt_ms=(1.0, 0.1), package="scpg",
-                                              agreement=Agreement(False, 0.5, 1.0, 0.05,
-                                                                  "s16.15 fixed point and 16-bit weights")))
-
-LOIHI_EMULATED = BackendSpec("loihi-emulated", "scpg.backends.loihi_emulated", "LoihiEmulatedBackend",
-                             Capabilities(package="scpg",
-                                          agreement=Agreement(False, 0.3, 1.0, 0.1,
-                                                              "24-bit integer state, 12-bit decays, 8-bit weights "
-                                                              "with a shared exponent per projection, and the "
-                                                              "current entering v in the tick it arrives")))
-
-BUILTIN = (NATIVE, BRIAN2, BRIAN2_CYTHON, BRIAN2_STANDALONE, NEST, NEURON, SPINNAKER, SPINNAKER_EMULATED,
-           LOIHI_EMULATED)
+#: The built-in backends: name -> ``module:attribute`` of the spec declared beside each implementation
+#: (the same table as the ``scpg.backends`` entry points of pyproject.toml; used where the package runs
+#: from a source tree that was never installed).
+BUILTIN = {
+    "native": "scpg.backends.native.engine:NATIVE",
+    "brian2": "scpg.backends.brian:BRIAN2",
+    "brian2-cython": "scpg.backends.brian:BRIAN2_CYTHON",
+    "brian2-standalone": "scpg.backends.brian:BRIAN2_STANDALONE",
+    "nest": "scpg.backends.pynn:NEST",
+    "neuron": "scpg.backends.pynn:NEURON",
+    "spinnaker": "scpg.backends.pynn:SPINNAKER",
+    "spinnaker-emulated": "scpg.backends.spinnaker_emulated:SPINNAKER_EMULATED",
+    "loihi-emulated": "scpg.backends.loihi_emulated:LOIHI_EMULATED",
+}
 
 #: Specs added at run time by :func:`register_backend` (they override entry points of the same name).
 _RUNTIME: dict[str, BackendSpec] = {}
@@ -99,21 +73,23 @@ _RUNTIME: dict[str, BackendSpec] = {}
 @lru_cache(maxsize=1)
 def _entry_point_specs() -> dict[str, BackendSpec]:
     """Specs of the ``scpg.backends`` entry points; the built-in ones where the package is not installed."""
-    from importlib.metadata import entry_points
+    from importlib.metadata import EntryPoint, entry_points
 
-    specs = {s.name: s for s in BUILTIN}
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
+    points = {name: EntryPoint(name, value, ENTRY_POINT_GROUP) for name, value in BUILTIN.items()}
+    points.update({ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)})
+    specs = {}
+    for name, ep in points.items():
         try:
             spec = ep.load()
         except Exception as err:  # a broken plug-in must not take the command line down
             import warnings
 
-            warnings.warn(f"backend entry point {ep.name!r} ({ep.value}) cannot be loaded: {err}", stacklevel=2)
+            warnings.warn(f"backend entry point {name!r} ({ep.value}) cannot be loaded: {err}", stacklevel=2)
             continue
         if not isinstance(spec, BackendSpec):
-            raise ConfigError(f"backend entry point {ep.name!r} = {ep.value!r} is a {type(spec).__name__}; "
+            raise ConfigError(f"backend entry point {name!r} = {ep.value!r} is a {type(spec).__name__}; "
                               "allowed: a scpg.backends.registry.BackendSpec")
-        specs[ep.name] = replace(spec, name=ep.name)
+        specs[name] = replace(spec, name=name)
     return specs
 
 

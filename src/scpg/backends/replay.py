@@ -2,7 +2,7 @@
 
 Brian 2, the PyNN simulators and the fixed-point engine do not draw anything
 themselves. For each seed they receive the connections, initial voltages and
-Poisson spikes of :func:`scpg.backends.inputs.prepare_inputs` and simulate exactly
+Poisson spikes of :func:`scpg.instantiation.prepare_inputs` and simulate exactly
 those (:meth:`ReplayBackend.run_inputs`), so that two backends differ by their
 numerics only.
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from scpg.backends.base import BackendBase, check_run
-from scpg.backends.inputs import RunInputs, prepare_inputs
+from scpg.instantiation import RunInputs, prepare_inputs
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network
 from scpg.results import SimulationResult

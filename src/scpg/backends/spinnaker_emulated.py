@@ -1,7 +1,7 @@
 """SpiNNaker numerics without a board: sPyNNaker's ``IF_curr_exp`` arithmetic in s16.15 fixed point.
 
 Backend name ``spinnaker-emulated``. Same description, same connection lists and
-same input spikes as every other backend (:func:`scpg.backends.inputs.prepare_inputs`),
+same input spikes as every other backend (:func:`scpg.instantiation.prepare_inputs`),
 but each timestep does what a SpiNNaker core does. The facts and the sPyNNaker
 files they come from are in docs/spinnaker.md. Per tick ``t`` and neuron:
 
@@ -30,11 +30,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from scpg.backends.base import Agreement, Capabilities
 from scpg.backends.fixed_point import merged_spikes, tick_sender
-from scpg.backends.inputs import RunInputs
-from scpg.backends.registry import SPINNAKER_EMULATED
+from scpg.backends.registry import BackendSpec
 from scpg.backends.replay import ReplayBackend
 from scpg.errors import ConfigError, check_number
+from scpg.instantiation import RunInputs
 from scpg.jit import HAVE_NUMBA, numba
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.connectivity import Connections
@@ -59,6 +60,13 @@ DEFAULT_RING_BUFFER_SIGMA = 5.0
 #: the smallest of 30, 100, 200, 300 Hz with no saturation at Ref 0, 90 and 180 Hz on 40 seeds
 #: (docs/spinnaker.md), and the largest weight error it costs is 16 % (P2 -> A, 0.0101 nA: 3 units).
 DEFAULT_SPIKES_PER_SECOND = 200.0
+
+
+SPINNAKER_EMULATED = BackendSpec("spinnaker-emulated", "scpg.backends.spinnaker_emulated",
+                                 "SpiNNakerEmulatedBackend",
+                                 Capabilities(supported_dt_ms=(1.0, 0.1), package="scpg",
+                                              agreement=Agreement(False, 0.5, 1.0, 0.05,
+                                                                  "s16.15 fixed point and 16-bit weights")))
 
 
 # ----------------------------------------------------------------------------- fixed-point arithmetic
@@ -297,7 +305,6 @@ class SpiNNakerEmulatedBackend(ReplayBackend):
     """
 
     name = "spinnaker-emulated"
-    capabilities = SPINNAKER_EMULATED.capabilities
 
     def __init__(self, spikes_per_second: float = DEFAULT_SPIKES_PER_SECOND,
                  ring_buffer_sigma: float = DEFAULT_RING_BUFFER_SIGMA):

@@ -24,7 +24,7 @@ sweep, 0-180 Hz on a 20 Hz grid, not only its ends.
 4. **Validation** (:func:`validation`) on held-out seeds against the acceptance targets
    (:func:`validation_checks`).
 
-Every stage runs as chunks through :func:`scpg.experiments.chunks.run_chunks` (inline or on
+Every stage runs as chunks through :func:`scpg.studies.run_chunks` (inline or on
 Dask): each finished part of a generation is on disk at once, and a rerun replays the seeded
 CMA-ES and reads the finished parts back, so a killed calibration resumes to exactly the record
 of an uninterrupted one. ``scpg calibrate`` writes the record (JSON), the front figure and
@@ -43,12 +43,19 @@ from typing import Callable
 import numpy as np
 
 from scpg import __version__
-from scpg.analysis.bursts import (BurstParameters, RhythmCriteria, burst_frequency_hz, detect_bursts,
-                                  merged_onsets, rhythm_health)
+from scpg.analysis.bursts import (
+    BurstParameters,
+    RhythmCriteria,
+    burst_frequency_hz,
+    detect_bursts,
+    merged_onsets,
+    rhythm_health,
+)
 from scpg.model.network import HALF_CENTRE, Network
 from scpg.model.presets import PAPER_FREE_PARAMETERS, cpg_ab_network, paper_network
 from scpg.sensors.mapping import SensorMapping
 from scpg.sensors.schedule import paper_protocol
+from scpg.studies import StudyContext, run_chunks
 
 #: The search space: weight name -> (low, high) in nA, searched in log space.
 SPACE: dict[str, tuple[float, float]] = {
@@ -281,8 +288,7 @@ BATCH_MEMBERS = 256
 
 
 def _connections(network: Network, seed: int):
-    from scpg.backends.base import RunSeeds
-    from scpg.model.connectivity import build_connections, with_weights
+    from scpg.instantiation import RunSeeds, build_connections, with_weights
 
     shape = tuple((p.pre, p.post, p.probability, network.population(p.pre).size, network.population(p.post).size)
                   for p in network.projections)
@@ -498,22 +504,19 @@ def _fingerprint(settings: Settings, *extra) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def _score_candidates(name: str, params: list[dict], settings: Settings, seeds, seeds40, work: Path, scheduler,
-                      workers, progress, client, prefix: str) -> list[dict]:
+def _score_candidates(name: str, params: list[dict], settings: Settings, seeds, seeds40, ctx: StudyContext,
+                      prefix: str) -> list[dict]:
     """Score ``params`` in chunks of ``chunk_candidates`` (one runner task each); records in order."""
-    from scpg.experiments.chunks import run_chunks
-
     s = settings.to_dict()
     k = settings.chunk_candidates
     parts = [params[i:i + k] for i in range(0, len(params), k)]
     tasks = [(f"{prefix}-part{j}", evaluate_generation, (part, s, list(seeds), list(seeds40)))
              for j, part in enumerate(parts)]
-    done = run_chunks(name, _fingerprint(settings, name), tasks, work, scheduler, workers, progress, client=client)
+    done = run_chunks(name, _fingerprint(settings, name), tasks, ctx)
     return [{"params": p, "metrics": m, **score(m, settings)} for p, m in zip(params, [m for d in done for m in d])]
 
 
-def search(settings: Settings, work: Path, scheduler: str, workers: int | None, progress: bool,
-           say: Callable[[str], None], client=None) -> list[dict]:
+def search(settings: Settings, ctx: StudyContext, say: Callable[[str], None]) -> list[dict]:
     """Every leg's CMA-ES, generation by generation; returns every trial's record."""
     import cma
 
@@ -529,7 +532,7 @@ def search(settings: Settings, work: Path, scheduler: str, workers: int | None, 
             xs = es.ask()
             params = [decode(x) for x in xs]
             recs = _score_candidates("calibrate", params, settings, settings.fit_seeds, settings.size40_seeds,
-                                     work, scheduler, workers, progress, client, f"{leg.name}-gen{g:03d}")
+                                     ctx, f"{leg.name}-gen{g:03d}")
             es.tell(xs, [scalar(r, settings, leg) for r in recs])
             n0 = len(records)
             records += [{"trial": n0 + j, "leg": leg.name, "generation": g, **r} for j, r in enumerate(recs)]
@@ -622,10 +625,8 @@ def _validation_task(arg) -> dict:
     return _condition([measure(r, t0, c) for r in res])
 
 
-def validation(params: dict, settings: Settings, work: Path, scheduler: str, workers, progress, client=None) -> dict:
+def validation(params: dict, settings: Settings, ctx: StudyContext) -> dict:
     """Every target on the held-out seeds: the sweep, the steps, 10 s holds over 0-5 V, CPG_AB, sizes."""
-    from scpg.experiments.chunks import run_chunks
-
     s = settings.to_dict()
     tasks = [(f"validate-rate={r:g}", _validation_task, ("rate", params, r, s)) for r in settings.validation_rates_hz]
     tasks += [(f"validate-volt={v:g}", _validation_task, ("voltage", params, v, s)) for v in settings.lockup_voltages]
@@ -633,8 +634,8 @@ def validation(params: dict, settings: Settings, work: Path, scheduler: str, wor
     tasks += [(f"validate-ab-n={n}", _validation_task, ("ab", params, (n, 2.2), s)) for n in settings.validation_sizes]
     tasks += [("validate-ab-10na", _validation_task, ("ab", params, (100, 10.0), s))]
     fp = hashlib.sha256(repr((params, s)).encode()).hexdigest()[:16]
-    done = dict(zip([t[0] for t in tasks], run_chunks("calibrate-validation", fp, tasks, work / "validation",
-                                                       scheduler, workers, progress, client=client)))
+    done = dict(zip([t[0] for t in tasks], run_chunks("calibrate-validation", fp, tasks,
+                                                       ctx.under("validation"))))
     sweep = {f"{r:g}": done[f"validate-rate={r:g}"] for r in settings.validation_rates_hz}
     means = [c["mean_hz"] for c in sweep.values()]
     return {
@@ -675,8 +676,8 @@ def validation_checks(v: dict, ablation_rows: list[dict], t: Targets = Targets()
 
 # --------------------------------------------------------------------------- the whole calibration
 
-def choose(records: list[dict], settings: Settings, work: Path, scheduler: str, workers: int | None,
-           progress: bool, say: Callable[[str], None], client=None) -> tuple[dict, list[dict], list[dict]]:
+def choose(records: list[dict], settings: Settings, ctx: StudyContext,
+           say: Callable[[str], None]) -> tuple[dict, list[dict], list[dict]]:
     """The preset: the graded leg's ``shortlist`` best trials scored again on the selection seeds; in that
     order, the first whose four roles act (:func:`ablation`, :func:`roles_act`), else the best.
 
@@ -685,8 +686,8 @@ def choose(records: list[dict], settings: Settings, work: Path, scheduler: str, 
     graded = [r for r in records if r["leg"] == settings.legs[0].name]
     shortlist = sorted(graded, key=lambda r: scalar(r, settings))[: settings.shortlist]
     again = _score_candidates("calibrate-selection", [r["params"] for r in shortlist], settings,
-                              settings.selection_seeds, settings.selection_size40_seeds, work / "selection",
-                              scheduler, workers, progress, client, "select")
+                              settings.selection_seeds, settings.selection_size40_seeds, ctx.under("selection"),
+                              "select")
     table = sorted(({"trial": r["trial"], "fit_graded_error": r["graded_error"], "fit_failure": r["failure"],
                      "graded_error": x["graded_error"], "failure": x["failure"], "errors": x["errors"],
                      "eight_hz_error": x["eight_hz_error"], "scalar": scalar(x, settings)}
@@ -695,7 +696,7 @@ def choose(records: list[dict], settings: Settings, work: Path, scheduler: str, 
     chosen = None
     for row in table[: settings.ablation_tries]:
         rec = by_trial[row["trial"]]
-        rows = _ablation_chunk(rec["params"], settings, work, scheduler, workers, progress, client)
+        rows = _ablation_chunk(rec["params"], settings, ctx)
         row["role_effects_hz"] = {r["removed"]: r["effect_hz"] for r in rows if "effect_hz" in r}
         say(f"trial {rec['trial']}: on the selection seeds graded error {row['graded_error']:.3f}, failure "
             f"{row['failure']:.3f}; smallest role effect {min(row['role_effects_hz'].values()):.2f} Hz")
@@ -712,33 +713,24 @@ def _ablation_task(arg) -> list[dict]:
     return ablation(params, Settings.from_dict(s))
 
 
-def _ablation_chunk(params, settings, work, scheduler, workers, progress, client) -> list[dict]:
-    from scpg.experiments.chunks import run_chunks
-
+def _ablation_chunk(params: dict, settings: Settings, ctx: StudyContext) -> list[dict]:
     key = hashlib.sha256(repr(sorted(params.items())).encode()).hexdigest()[:12]
     return run_chunks("calibrate-ablation", _fingerprint(settings, "ablation"),
-                      [(f"ablation-{key}", _ablation_task, (params, settings.to_dict()))], work / "ablation",
-                      scheduler, workers, progress, client=client)[0]
+                      [(f"ablation-{key}", _ablation_task, (params, settings.to_dict()))],
+                      ctx.under("ablation"))[0]
 
 
 def calibrate(settings: Settings = Settings(), work: str | Path = "out/calibration.work", scheduler: str = "inline",
               workers: int | None = None, progress: bool = True,
               say: Callable[[str], None] | None = None) -> dict:
     """Search, choose, ablate and validate; returns the record that ``scpg calibrate`` saves."""
-    from scpg.experiments.chunks import INLINE, close, connect
-
     say = say or (lambda msg: None)
-    work = Path(work)
-    client = None if scheduler == INLINE else connect(scheduler, workers)
-    try:
-        records = search(settings, work, scheduler, workers, progress, say, client)
-        chosen, ablation_rows, selection = choose(records, settings, work, scheduler, workers, progress, say, client)
+    with StudyContext(Path(work), scheduler, workers, progress).connected() as ctx:
+        records = search(settings, ctx, say)
+        chosen, ablation_rows, selection = choose(records, settings, ctx, say)
         params = {**{k: chosen["params"][k] for k in SPACE}, **settings.fixed()}
         say("validating on held-out seeds")
-        valid = validation(params, settings, work, scheduler, workers, progress, client)
-    finally:
-        if client is not None:
-            close(client, scheduler)
+        valid = validation(params, settings, ctx)
     front = pareto_front(records, settings)
     return {
         "parameters": {k: params[k] for k in PAPER_FREE_PARAMETERS},
@@ -859,7 +851,7 @@ def write_markdown(record: dict, path: Path) -> None:
 
 
 def save(record: dict, path: str | Path) -> None:
-    from scpg.experiments.chunks import write_atomic
+    from scpg.studies import write_atomic
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     write_atomic(Path(path), json.dumps(record, indent=1) + "\n")

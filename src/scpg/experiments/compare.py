@@ -22,15 +22,14 @@ from typing import Callable, Sequence
 import numpy as np
 
 from scpg.analysis.summary import cpg_frequency_hz
-from scpg.backends.registry import check_installed
-from scpg.results import SpikeData
 from scpg.backends.isolated import backend_for
+from scpg.backends.registry import check_installed
 from scpg.errors import ConfigError, check_number
-from scpg.model.network import Network
+from scpg.model.network import HALF_CENTRE, Network
 from scpg.model.presets import preset
 from scpg.plotting import figure, save_figure
+from scpg.results import SpikeData
 from scpg.sensors.schedule import Stimulus, constant, steps
-from scpg.model.network import HALF_CENTRE
 
 #: Ref silent in the first 10 ms (pyNN.nest cannot send first-step source spikes), then 90 Hz.
 AGREEMENT_STIMULUS = steps([0.0, 10.0], [0.0, 90.0], "Hz")

@@ -1,6 +1,6 @@
 """Every experiment of the paper's section 3, one command each (``scpg reproduce NAME``).
 
-Each experiment builds its study as chunks (:mod:`scpg.experiments.chunks`),
+Each experiment builds its study as chunks (:mod:`scpg.experiments.jobs` on the runner of :mod:`scpg.studies`),
 runs them on Dask, and writes into ``<out>/<name>/``:
 
 ``table.csv``    one row per simulation (seed, tags, measured values)
@@ -30,10 +30,11 @@ import numpy as np
 
 from scpg import __version__
 from scpg.errors import ConfigError
-from scpg.experiments.chunks import LOCAL, Job, run_jobs
+from scpg.experiments.jobs import Job, run_jobs
 from scpg.model.presets import cpg_ab_network, paper_network
 from scpg.plotting import figure, save_figure
 from scpg.sensors.schedule import constant, paper_protocol, random_values
+from scpg.studies import LOCAL, StudyContext
 
 
 @dataclass(frozen=True)
@@ -46,15 +47,18 @@ class Size:
         return quick if self.quick else full
 
 
-@dataclass
+@dataclass(frozen=True)
 class Context:
-    out: Path
+    """One experiment's run: where and how its chunks run (``study``), its size, backends and first seed."""
+
+    study: StudyContext
     size: Size
-    scheduler: str
-    workers: int | None
     backends: tuple[str, ...]
-    progress: bool
     seed_base: int = 1
+
+    @property
+    def out(self) -> Path:
+        return self.study.out
 
     def seeds(self, n: int) -> tuple[int, ...]:
         """``n`` consecutive run seeds from ``--seed`` (default 1)."""
@@ -172,7 +176,7 @@ def cpg_ab(ctx: Context) -> ExperimentResult:
     duration = ctx.size.pick(2000.0, 5000.0)
     jobs = [Job(f"cpg-ab/i_st={i}", cpg_ab_network(i_st=i), constant(0.0), duration, seeds, (("i_st_na", i),))
             for i in (2.2, 10.0)]
-    rows = run_jobs("cpg-ab", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+    rows = run_jobs("cpg-ab", jobs, ctx.study)
     lo = [r for r in rows if r["i_st_na"] == 2.2]
     hi = [r for r in rows if r["i_st_na"] == 10.0]
     for job, label in zip(jobs, ("2.2", "10")):
@@ -214,7 +218,7 @@ def population_size_jobs(ctx: Context) -> tuple[tuple[int, ...], int, list[Job]]
 def population_size(ctx: Context) -> ExperimentResult:
     """Section 3.1: CPG_AB frequency statistics per population size (1000 simulations per size)."""
     sizes, n_sims, jobs = population_size_jobs(ctx)
-    rows = run_jobs("population-size", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+    rows = run_jobs("population-size", jobs, ctx.study)
     summary = []
     for n in sizes:
         f = np.array([r["frequency_hz"] or 0.0 for r in rows if r["size"] == n])
@@ -251,7 +255,7 @@ def _protocol(ctx: Context, name: str, stimuli: list[tuple[str, object]], durati
     seeds = ctx.seeds(ctx.size.pick(3, 10))
     jobs = [Job(f"{name}/{label}", paper_network(), stim, duration, seeds, (("stimulus", label),), transient_ms=0.0)
             for label, stim in stimuli]
-    return jobs, run_jobs(name, jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+    return jobs, run_jobs(name, jobs, ctx.study)
 
 
 def _segment_table(rows: list[dict], label: str) -> list[dict]:
@@ -345,7 +349,7 @@ def sweep(ctx: Context) -> ExperimentResult:
     duration = ctx.size.pick(2000.0, 3000.0)
     jobs = [Job(f"sweep/{b}/ref={r:g}", paper_network(), constant(r, "Hz"), duration, seeds,
                 (("ref_rate_hz", r),), backend=b) for b in ctx.backends for r in rates]
-    rows = run_jobs("sweep", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+    rows = run_jobs("sweep", jobs, ctx.study)
     stats = sweep_statistics(rows)
     plot_sweep(stats, ctx.out / "sweep.png")
     curve = stats["curves"][ctx.backends[0]]
@@ -389,7 +393,7 @@ def spinnaker(ctx: Context) -> ExperimentResult:
                                    ("ref_rate_hz", r)), backend=emu,
                  options=(("spikes_per_second", sps), ("ring_buffer_sigma", sigma)))
              for sps, sigma in settings for r in (rates[0], rates[-1])]
-    rows = run_jobs("spinnaker", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+    rows = run_jobs("spinnaker", jobs, ctx.study)
     ring = ring_buffer_table(rows, rates[0], rates[-1])
     stats = sweep_statistics([r for r in rows if r["case"] == "sweep"])
     plot_sweep(stats, ctx.out / "sweep_spinnaker.png", "Ref sweep: exact engine vs SpiNNaker fixed point")
@@ -472,7 +476,7 @@ def loihi(ctx: Context) -> ExperimentResult:
                 backend=b) for b in PLATFORMS]
     jobs += [Job(f"loihi/{b}/ref={r:g}", paper_network(), constant(r, "Hz"), duration, seeds,
                  (("case", "sweep"), ("ref_rate_hz", r)), backend=b) for b in PLATFORMS for r in rates]
-    rows = run_jobs("loihi", jobs, ctx.out, ctx.scheduler, ctx.workers, ctx.progress)
+    rows = run_jobs("loihi", jobs, ctx.study)
     stats = sweep_statistics([r for r in rows if r["case"] == "sweep"])
     alone = {b: [r["frequency_hz"] or 0.0 for r in rows if r["case"] == "cpg-ab" and r["backend"] == b]
              for b in PLATFORMS}
@@ -547,9 +551,7 @@ def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = 
 
     ``seed_base``: the first run seed of every experiment (``--seed``); each uses consecutive seeds from it.
     """
-    from scpg.experiments.chunks import check_scheduler
-
-    check_scheduler(scheduler)
+    study = StudyContext(Path(out), scheduler, workers, progress)   # a bad scheduler fails here
     names = list(dict.fromkeys(n for n in EXPERIMENTS if n != "compare")) if name == "all" else [name]
     for n in names:
         if n not in EXPERIMENTS:
@@ -563,8 +565,8 @@ def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = 
     out = Path(out)
     done = {}
     for n in names:
-        ctx = Context(out / n if name == "all" or len(names) > 1 else out, Size(quick), scheduler, workers,
-                      tuple(backends), progress, seed_base)
+        ctx = Context(study.under(n) if name == "all" or len(names) > 1 else study, Size(quick), tuple(backends),
+                      seed_base)
         ctx.out.mkdir(parents=True, exist_ok=True)
         res = EXPERIMENTS[n](ctx)
         _write_table(res.rows, ctx.out / "table.csv")

@@ -24,12 +24,11 @@ import numpy as np
 from scpg import __version__
 from scpg.analysis.summary import population_bursts, summarize, time_resolved_frequency
 from scpg.backends.registry import get_backend
-from scpg.results import SimulationResult
 from scpg.errors import ConfigError
 from scpg.experiments.config import RunConfig, load_config, save_config
 from scpg.model.network import FEEDBACK_PAIR, HALF_CENTRE
 from scpg.plotting import plot_run
-
+from scpg.results import SimulationResult
 
 #: ``--isolate-ab`` is ``--preset`` of the CPG_AB-alone counterpart of the chosen preset.
 ISOLATED_PRESET = {"paper": "cpg-ab", "cpg-ab": "cpg-ab", "paper-v2": "cpg-ab-v2", "cpg-ab-v2": "cpg-ab-v2",

@@ -8,7 +8,6 @@ pairs are connected (calibration relies on this).
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -120,74 +119,6 @@ def check_memory(network: Network, n_networks: int = 1, extra_bytes: float = 0.0
         raise ConfigError(f"network ({sizes}; {n_networks} x {expected_synapses(network):.3g} synapses expected) "
                           f"needs about {need / 2**30:.3g} GiB; allowed: at most {limit / 2**30:.3g} GiB "
                           "(80 % of the available memory, or SCPG_MEMORY_LIMIT_GB)")
-
-
-def bernoulli_pairs(rng: np.random.Generator, n_pre: int, n_post: int, p: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(pre, post)`` of independent Bernoulli(p) trials over every ordered pair, in row-major order.
-
-    Sparse: the gaps between successes are geometric, so memory and time grow with the number
-    of synapses, not with n_pre * n_post.
-    """
-    total = n_pre * n_post
-    if p <= 0.0 or total == 0:
-        return np.zeros(0, np.int32), np.zeros(0, np.int32)
-    if p >= 1.0:
-        flat = np.arange(total, dtype=np.int64)
-    else:
-        mean = total * p
-        blocks, last = [], -1
-        while last < total - 1:
-            m = int(mean + 6.0 * math.sqrt(mean * (1.0 - p)) + 64) if not blocks else int(0.1 * mean + 1024)
-            pos = last + np.cumsum(rng.geometric(p, size=m), dtype=np.int64)
-            blocks.append(pos)
-            last = int(pos[-1])
-        flat = np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
-        flat = flat[: np.searchsorted(flat, total)]
-    from scpg.lowering import split_pairs   # here, not at import: describing a network loads no numba
-
-    return split_pairs(flat, n_post)
-
-
-def build_connections(network: Network, seed: int | np.random.SeedSequence) -> Connections:
-    """Draw every projection's synapses (independent Bernoulli trials per ordered pair).
-
-    Parameters
-    ----------
-    network : the description.
-    seed : an integer or a ``SeedSequence``; projection k uses child k of it.
-
-    A network whose expected synapses do not fit in memory is refused first (:func:`check_memory`).
-    """
-    check_memory(network)
-    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
-    children = seq.spawn(len(network.projections))
-    lists = []
-    for proj, child in zip(network.projections, children):
-        rng = np.random.default_rng(child)
-        n_pre = network.population(proj.pre).size
-        n_post = network.population(proj.post).size
-        pre, post = bernoulli_pairs(rng, n_pre, n_post, proj.probability)
-        if proj.pre == proj.post and not proj.allow_self_connections:
-            keep = pre != post
-            pre, post = pre[keep], post[keep]
-        n = len(pre)
-        lists.append(ConnectionList(
-            proj, pre, post,
-            np.full(n, proj.weight), np.full(n, network.delay_steps(proj) * network.dt),
-        ))
-    entropy = seq.entropy if isinstance(seq.entropy, int) else int(np.asarray(seq.entropy).ravel()[0])
-    return Connections(network, entropy, tuple(lists))
-
-
-def with_weights(connections: Connections, network: Network) -> Connections:
-    """The same pairs with weights and delays taken from ``network`` (same topology, new values)."""
-    if [p.label for p in network.projections] != [c.projection.label for c in connections]:
-        raise ConfigError("network projections differ from those the connections were drawn for")
-    lists = tuple(
-        ConnectionList(p, c.pre, c.post, np.full(len(c), p.weight), np.full(len(c), network.delay_steps(p) * network.dt))
-        for p, c in zip(network.projections, connections)
-    )
-    return Connections(network, connections.seed, lists)
 
 
 def receptor_sign(receptor: Receptor) -> int:

@@ -13,7 +13,6 @@ from enum import Enum
 from scpg.errors import ConfigError, check_choice, check_number
 from scpg.model.parameters import LIFParameters
 
-
 #: The half-centre oscillator CPG_AB (the paper's section 2.3): the two populations whose alternating
 #: bursts are the rhythm. Every measurement, figure and leg mapping names them through this.
 HALF_CENTRE = ("A", "B")

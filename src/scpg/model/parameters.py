@@ -12,6 +12,7 @@ Units: mV, ms, nF, nA; R is then in MOhm (mV / nA).
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field, fields
 
 from scpg.errors import ConfigError, check_number
@@ -72,3 +73,16 @@ class LIFParameters:
 def units() -> dict[str, str]:
     """Unit of every :class:`LIFParameters` field, from the field metadata."""
     return {f.name: f.metadata["unit"] for f in fields(LIFParameters)}
+
+
+def propagator(tau_m: float, tau_syn: float, cm: float, h: float) -> float:
+    """P21: membrane response (mV) at t+h to a unit synaptic current (nA) at t, exact.
+
+    The exact solution of ``cm dV/dt = (v_rest - V) cm / tau_m + I_s``, ``dI_s/dt = -I_s / tau_syn``
+    over one step ``h`` (ms): ``tau_m tau_s / (cm (tau_s - tau_m)) (exp(-h/tau_s) - exp(-h/tau_m))``,
+    and ``h / cm * exp(-h/tau_m)`` when the two time constants are equal (NEST's iaf_psc_exp).
+    """
+    p22 = math.exp(-h / tau_m)
+    if abs(tau_syn - tau_m) < 1e-9 * tau_m:
+        return h / cm * p22
+    return tau_m * tau_syn / (cm * (tau_syn - tau_m)) * (math.exp(-h / tau_syn) - p22)

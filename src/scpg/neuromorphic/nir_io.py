@@ -41,8 +41,13 @@ from scpg.model.connectivity import ConnectionList, Connections
 from scpg.model.io import network_from_dict, network_to_dict
 from scpg.model.network import CellType, Network, Population, Projection, Receptor
 from scpg.model.parameters import LIFParameters
+from scpg.neuromorphic.exporters import ExporterSpec
 
 RECEPTOR_FORMS = ("split", "merged")
+#: The format as ``scpg export --format nir`` knows it (registered by the ``scpg.exporters`` entry point).
+EXPORTER = ExporterSpec("nir", __name__, "write_nir", "read_nir", ".nir", extra="nir",
+                        options={"receptors": RECEPTOR_FORMS},
+                        says="Neuromorphic Intermediate Representation graph (HDF5; nir >= 1.0)")
 S_PER_MS = 1e-3
 #: What an ``IF_curr_exp`` network holds that NIR's node types cannot, and where it goes instead.
 UNEXPRESSED = {

@@ -28,12 +28,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from scpg.backends.inputs import prepare_inputs
-from scpg.backends.native.compiled import propagator
 from scpg.errors import ConfigError
+from scpg.instantiation import prepare_inputs
 from scpg.lowering import cell_numbering
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network, Receptor
+from scpg.model.parameters import propagator
 from scpg.neuromorphic.nir_io import dominant_receptor
 from scpg.results import SimulationResult, SpikeData
 from scpg.sensors.schedule import Stimulus, constant

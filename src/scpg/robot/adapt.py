@@ -36,12 +36,13 @@ from typing import Sequence
 
 import numpy as np
 
-from scpg.errors import check_choice
-from scpg.sensors.mapping import check_voltage
 from scpg import __version__
-from scpg.experiments.chunks import INLINE, run_chunks
+from scpg.errors import check_choice
 from scpg.robot.config import CONDITIONS, DEFAULT_VALUES, WalkConfig
 from scpg.robot.run import summarize_walk, walk
+from scpg.sensors.mapping import check_voltage
+from scpg.studies import INLINE, StudyContext, run_chunks
+
 ROW_KEYS = ("condition", "value", "mode", "seed", "mean_total_foot_force_n", "mean_voltage_v", "mean_ref_rate_hz",
             "cpg_frequency_hz", "step_frequency_hz", "alternation", "distance_m", "mean_speed_m_s", "falls",
             "open_loop_voltage_v", "rhythm_healthy", "longest_gap_ms", "tonic")
@@ -86,7 +87,6 @@ def study_fingerprint(base: WalkConfig, condition: str, values, seeds) -> str:
     """What a robot-adapt folder was written by: the walk, the condition, the values, the seeds and the
     network description the controller runs (so a folder made with another preset is refused, not mixed)."""
     from scpg.model.presets import paper_network
-
     from scpg.robot.gait_quality import QUALITY_VERSION
 
     study = (__version__, asdict(base), condition, tuple(values), tuple(seeds), repr(paper_network()),
@@ -111,6 +111,7 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
     values = DEFAULT_VALUES[condition] if values is None else tuple(values)
     field, unit = CONDITIONS[condition]
     out = Path(out)
+    study = StudyContext(out, scheduler, workers, progress)
     base = WalkConfig(model=model, duration_s=duration_s, sensor_feet=sensor_feet, sensor_gain=sensor_gain,
                       sensor_offset_v=sensor_offset_v)
     for v in open_voltages or ():
@@ -123,16 +124,15 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
         return [(f"{mode}_{field}={v:g}_seed={s}", walk_row,
                  (replace(base, seed=s, **{field: v}, **extra), condition, v, mode)) for v, s in plan]
 
-    rows = run_chunks("robot-adapt", fingerprint, tasks("closed"), out, scheduler, workers, progress)
+    rows = run_chunks("robot-adapt", fingerprint, tasks("closed"), study)
     nominal = [r["mean_voltage_v"] for r in rows if r["value"] == values[0]]
     v_open = round(float(np.mean(nominal)), 4)
-    rows += run_chunks("robot-adapt", fingerprint, tasks("open", open_loop_voltage_v=v_open), out, scheduler,
-                       workers, progress)
+    rows += run_chunks("robot-adapt", fingerprint, tasks("open", open_loop_voltage_v=v_open), study)
     for v in sweep:
         rows += run_chunks("robot-adapt", fingerprint,
                            [(f"sweep_{k}", fn, (cfg, c, val, "sweep"))
                             for k, fn, (cfg, c, val, _) in tasks(f"{v:g}V", open_loop_voltage_v=v)],
-                           out, scheduler, workers, progress)
+                           study)
     with open(out / "adapt.csv", "w", newline="") as fh:
         extra = [k for k in rows[0] if k not in ROW_KEYS]
         w = csv.DictWriter(fh, fieldnames=list(ROW_KEYS) + extra)

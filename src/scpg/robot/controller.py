@@ -19,18 +19,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scpg.backends.native.kernels import spike_events
 from scpg.backends.registry import backends_with, get_backend
+from scpg.backends.registry import capabilities as get_capabilities
 from scpg.errors import ConfigError, check_choice, check_number
-from scpg.model.network import Network
+from scpg.lowering import spike_events
+from scpg.model.network import HALF_CENTRE, Network
 from scpg.model.presets import paper_network
-from scpg.robot.fsr import FSRModel, SensorConditioning
 from scpg.results import SimulationResult, SpikeData
+from scpg.robot.fsr import FSRModel, SensorConditioning
 from scpg.robot.gait import GAITS, GaitParameters, Leg, LegGeometry, MotorFilter, joint_targets
-from scpg.robot.pattern import (Command, DriveFilter, GaitBlend, gait_pattern, leg_side)
+from scpg.robot.pattern import Command, DriveFilter, GaitBlend, gait_pattern, leg_side
 from scpg.sensors.mapping import SensorMapping, check_voltage
 from scpg.sensors.schedule import constant
-from scpg.model.network import HALF_CENTRE
 
 #: Default time (network ms) over which :meth:`SCPGController.set_gait` moves the leg offsets.
 GAIT_TRANSITION_MS = 1000.0
@@ -308,7 +308,7 @@ class SCPGController:
         # the last recovery did not take when no switch came after it: escalate
         relocked = self.lockups and now - self._recovered_ms <= g.lost_after_ms + g.relock_ms
         self._escalation = self._escalation + 1 if relocked else 0
-        reset, clamp_ms = g.recovery(self._escalation, hasattr(self.session, "reset_state"))
+        reset, clamp_ms = g.recovery(self._escalation, get_capabilities(self.backend).resets_state)
         if reset:
             self.session.reset_state()
         if clamp_ms:

@@ -20,7 +20,6 @@ hip_ramp_A]``; ``info["scpg"]`` holds the controller's state and the foot forces
 
 from __future__ import annotations
 
-from scpg.robot.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
 import gymnasium as gym
 import numpy as np
 from gymnasium.spaces import Box
@@ -29,8 +28,16 @@ from scpg.errors import check_choice, check_number
 from scpg.model.network import HALF_CENTRE
 from scpg.robot.controller import LoopTiming, SCPGController
 from scpg.robot.fsr import FSRModel
-from scpg.robot.models import (RobotSpec, foot_forces_n, foot_ids, is_fallen, make_base_env, nominal_foot_force_n,
-                               robot_spec)
+from scpg.robot.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
+from scpg.robot.models import (
+    RobotSpec,
+    foot_forces_n,
+    foot_ids,
+    is_fallen,
+    make_base_env,
+    nominal_foot_force_n,
+    robot_spec,
+)
 from scpg.robot.pattern import DRIVE_MAX, Steering
 
 #: Bound of the residual action, rad.

@@ -12,13 +12,13 @@ import math
 import os
 from importlib import resources
 
-from scpg.robot.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
 import gymnasium as gym
 import numpy as np
 from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
 from scpg.errors import ConfigError, check_number
+from scpg.robot.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
 from scpg.robot.specs import RobotSpec, robot_spec
 
 
@@ -146,6 +146,7 @@ def make_base_env(model: str, payload_kg: float = 0.0, friction: float | None = 
     tmp = None
     if roughness_m > 0:
         import tempfile
+
         from gymnasium.envs.mujoco.mujoco_env import expand_model_path
 
         source = asset_path(XML_FILES[model]) if XML_FILES[model] else expand_model_path("ant.xml")

@@ -18,13 +18,13 @@ import numpy as np
 
 from scpg.analysis.bursts import RhythmCriteria, switch_frequency_hz
 from scpg.analysis.summary import _json_safe, population_bursts, summarize, time_resolved_frequency
+from scpg.model.network import HALF_CENTRE
 from scpg.robot.config import WalkConfig
 from scpg.robot.controller import lock_guard
-from scpg.robot.pattern import parse_commands
-from scpg.robot.gait_quality import gait_quality
 from scpg.robot.env import make_robot_env
+from scpg.robot.gait_quality import gait_quality
+from scpg.robot.pattern import parse_commands
 from scpg.robot.specs import ROBOTS
-from scpg.model.network import HALF_CENTRE
 
 #: Network transient excluded from the whole-run CPG frequency, ms of network time.
 TRANSIENT_MS = 300.0

@@ -28,8 +28,8 @@ TARGETS = {
 
 def walk_quality(model: str, seed: int, duration_s: float = 10.0) -> dict:
     """One flat-floor walk with the robot's defaults: its per-leg extremes and whether it meets the targets."""
-    from scpg.robot.run import summarize_walk, walk
     from scpg.robot.config import WalkConfig
+    from scpg.robot.run import summarize_walk, walk
 
     s = summarize_walk(walk(WalkConfig(model=model, duration_s=duration_s, seed=seed)))
     q, t = s["gait_quality"], TARGETS[model]
@@ -119,7 +119,7 @@ def print_and_save(report: dict, table: str, out: str | None) -> None:
     """Print a study's table; with ``out``, write ``report.json`` and ``table.md`` there (each atomically)."""
     import json
 
-    from scpg.experiments.chunks import write_atomic
+    from scpg.studies import write_atomic
 
     print(table, end="")
     if out:

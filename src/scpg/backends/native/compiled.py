@@ -34,14 +34,7 @@ from scpg.jit import HAVE_NUMBA, numba
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network
-
-
-def propagator(tau_m: float, tau_syn: float, cm: float, h: float) -> float:
-    """P21: membrane response (mV) at t+h to a unit synaptic current (nA) at t, exact."""
-    p22 = math.exp(-h / tau_m)
-    if abs(tau_syn - tau_m) < 1e-9 * tau_m:
-        return h / cm * p22
-    return tau_m * tau_syn / (cm * (tau_syn - tau_m)) * (math.exp(-h / tau_syn) - p22)
+from scpg.model.parameters import propagator
 
 
 @dataclass(frozen=True)

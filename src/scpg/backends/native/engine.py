@@ -17,16 +17,29 @@ from typing import Sequence
 
 import numpy as np
 
-from scpg.backends.base import BackendBase, RunSeeds, check_run
-from scpg.backends.inputs import bernoulli_probability, chunk_rates_hz, draw_source_block, initial_voltages
+from scpg.backends.base import Agreement, BackendBase, Capabilities, check_run
 from scpg.backends.native.compiled import CompiledBatch, compile_batch
-from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel, spike_events
+from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel
+from scpg.backends.registry import BackendSpec
 from scpg.errors import ConfigError, check_choice
+from scpg.instantiation import (
+    RunSeeds,
+    bernoulli_probability,
+    build_connections,
+    chunk_rates_hz,
+    draw_source_block,
+    initial_voltages,
+)
 from scpg.jit import HAVE_NUMBA, numba
-from scpg.model.connectivity import Connections, build_connections, check_memory
+from scpg.lowering import spike_events
+from scpg.model.connectivity import Connections, check_memory
 from scpg.model.network import Network
 from scpg.results import SimulationResult, SpikeData, Timings
 from scpg.sensors.schedule import Stimulus
+
+NATIVE = BackendSpec("native", "scpg.backends.native", "NativeBackend",
+                     Capabilities(streams=True, batched_rates=True, resets_state=True, package="scpg",
+                                  agreement=Agreement(identical=True)))
 
 #: Steps simulated per kernel call in ``run`` (bounds memory: B x CHUNK x cells bytes).
 CHUNK_STEPS = 1000
@@ -191,7 +204,6 @@ class NativeBackend(BackendBase):
 
     def __init__(self, kernel: str | None = None, threads: int | None = None):
         """``threads``: thread groups a batch runs in (default: numba's thread count; see :func:`run_threads`)."""
-        from scpg.backends.registry import NATIVE
         from scpg.errors import check_number
 
         self.capabilities = NATIVE.capabilities

@@ -29,7 +29,6 @@ import numpy as np
 from scpg.backends.native.compiled import RUN_DENSE, RUN_UNIFORM, CompiledBatch
 from scpg.jit import HAVE_NUMBA, numba
 
-
 #: Synaptic currents (nA) below this are set to 0 after each step's decay (never subnormal).
 FLUSH_NA = 1e-300
 
@@ -260,34 +259,6 @@ def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.nd
     else:
         _advance_serial(*args)
     state.step += out.shape[1]
-
-
-def spike_events(chunk: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(step, cell)`` of the nonzero entries of a (n_steps, cells) uint8 chunk, in step then cell order."""
-    if HAVE_NUMBA:
-        return _spike_events(chunk)
-    step, cell = np.nonzero(chunk)
-    return step.astype(np.int64), cell.astype(np.int32)
-
-
-if HAVE_NUMBA:
-
-    @numba.njit(cache=True, nogil=True)
-    def _spike_events(chunk):
-        n = 0
-        for s in range(chunk.shape[0]):
-            for k in range(chunk.shape[1]):
-                n += chunk[s, k] != 0
-        steps = np.empty(n, np.int64)
-        cells = np.empty(n, np.int32)
-        j = 0
-        for s in range(chunk.shape[0]):
-            for k in range(chunk.shape[1]):
-                if chunk[s, k]:
-                    steps[j] = s
-                    cells[j] = k
-                    j += 1
-        return steps, cells
 
 
 KERNELS = {"numpy": advance_numpy}

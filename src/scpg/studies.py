@@ -1,111 +1,75 @@
-"""Long studies as resumable chunks on Dask.
+"""The study runner: resumable chunks, inline or on Dask, for any study (it knows no measure and no engine).
 
-A study is a list of :class:`Job` s. A job is one batch of seeded simulations with one
-network, one stimulus and one duration, and the built-in engine runs it in one batched call.
-:func:`run_jobs` sends the jobs that have no result yet to a Dask cluster (an
-embedded ``LocalCluster`` by default, or the scheduler at ``--scheduler``). It writes
-each finished chunk to ``<out>/chunks/<key>.json`` at once (atomically), and
-returns the rows of every job in job order.
+A study is a list of tasks ``(key, fn, arg)``. :func:`run_chunks` runs the tasks that have
+no result yet, in this process (``inline``), on an embedded ``LocalCluster`` (``local``) or
+on the Dask scheduler at an address; it writes each finished chunk to
+``<out>/chunks/<key>.json`` at once (atomically) and returns every task's result in task
+order. Rerunning the same command after a kill skips the chunks on disk: because a task's
+result depends only on its argument, the result is exactly that of an uninterrupted run.
+``<out>/manifest.json`` holds a fingerprint of the study: a folder written by a different
+configuration is refused, never mixed; ``<out>/.lock`` refuses a second writer.
 
-Rerunning the same command after a kill skips the chunks on disk. Because a
-job's rows depend only on its seeds, the result is exactly that of an
-uninterrupted run. ``<out>/manifest.json`` holds a fingerprint of the
-study: a folder written by a different configuration is refused, never mixed.
+Where a study writes and how it runs is one record, :class:`StudyContext`, passed whole.
+The paper's studies (``scpg reproduce``), the calibration and ``scpg robot-adapt`` all run here.
 """
 
 from __future__ import annotations
 
-import hashlib
-import logging
 import json
+import logging
 import os
 import re
 import sys
-from dataclasses import dataclass, field
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 from scpg import __version__
 from scpg.errors import ConfigError
-from scpg.model.network import FEEDBACK_PAIR, HALF_CENTRE, Network
-from scpg.sensors.schedule import Stimulus
 
 #: ``--scheduler`` values that are not addresses: an embedded LocalCluster, or no Dask at all (in-process).
 LOCAL, INLINE = "local", "inline"
-#: The layout of a chunk's rows; part of every fingerprint, so that chunks of another layout are never read.
-ROWS_FORMAT = "rows-3"
 
 
 @dataclass(frozen=True)
-class Job:
-    """One chunk: ``seeds`` simulated with the same network, stimulus and duration.
+class StudyContext:
+    """Where a study writes and how its chunks run.
 
-    ``tags`` are copied into every row (e.g. the population size); ``measure`` names a
-    function of :data:`MEASURES` that turns one result into one row.
+    Attributes
+    ----------
+    out : the results folder (chunks, manifest, lock).
+    scheduler : ``inline`` (this process), ``local`` (an embedded LocalCluster) or a Dask scheduler address.
+    n_workers : worker processes of an embedded cluster (default: up to 2).
+    progress : show a progress bar.
+    client : an open Dask client shared by every call (left open); ``None``: each call makes its own.
     """
 
-    key: str
-    network: Network
-    stimulus: Stimulus
-    duration_ms: float
-    seeds: tuple[int, ...]
-    tags: tuple[tuple[str, object], ...] = ()
-    backend: str = "native"
-    measure: str = "cpg"
-    transient_ms: float = 300.0
-    options: tuple[tuple[str, object], ...] = field(default=())
+    out: Path
+    scheduler: str = LOCAL
+    n_workers: int | None = None
+    progress: bool = True
+    client: Any = None
 
-    def fingerprint(self) -> str:
-        return repr((ROWS_FORMAT, self.key, self.network, self.stimulus.spec, self.stimulus.times_ms, self.stimulus.values,
-                     self.stimulus.unit, self.stimulus.mapping, self.duration_ms, self.seeds, self.tags,
-                     self.backend, self.measure, self.transient_ms, self.options))
+    def __post_init__(self):
+        object.__setattr__(self, "out", Path(self.out))
+        check_scheduler(self.scheduler)
 
+    def under(self, name: str) -> "StudyContext":
+        """The same context writing into ``out / name``."""
+        return replace(self, out=self.out / name)
 
-def measure_cpg(result, job: Job) -> dict:
-    """CPG_AB frequency, per-population frequency, alternation and rates of one run (after the transient)."""
-    from scpg.analysis.summary import _json_safe, population_bursts, startup_ms, summarize
-
-    bursts = population_bursts(result.spikes)
-    s = summarize(result, job.transient_ms, bursts=bursts, spectra=False)   # the row reports no spectral measure
-    (a, b), (p1, p2) = HALF_CENTRE, FEEDBACK_PAIR
-    rhythm = s.rhythm
-    row = {"seed": result.seed, "frequency_hz": s.frequency_hz,
-           "frequency_a_hz": s.population_frequency_hz.get(a), "frequency_b_hz": s.population_frequency_hz.get(b),
-           "alternation": s.alternation,
-           "rhythm_healthy": rhythm.healthy if rhythm else None,
-           "longest_gap_ms": rhythm.longest_gap_ms if rhythm else None,
-           "rate_a_hz": s.rate_hz.get(a), "rate_b_hz": s.rate_hz.get(b),
-           "rate_p1_hz": s.rate_hz.get(p1), "rate_p2_hz": s.rate_hz.get(p2),
-           "rate_ref_hz": s.rate_hz.get(result.network.sensor_population)}
-    if rhythm is not None:
-        row["startup_ms"] = startup_ms(bursts[a], bursts[b])
-    info = result.info
-    for key in ("ring_buffer_saturations", "ring_buffer_shifts"):   # fixed point's provenance, where it has one
-        if info is not None and info.get(key) is not None:
-            row[key] = info.get(key)
-    if s.segments:   # kept whole in the row; tables flatten them into segment{k}_... columns
-        row["segments"] = [{"ref_rate_hz": g.ref_rate_hz, "frequency_hz": g.frequency_hz} for g in s.segments]
-    return _json_safe(row)
-
-
-MEASURES: dict[str, Callable] = {"cpg": measure_cpg}
-
-
-def run_job(job: Job) -> list[dict]:
-    """Simulate one chunk and measure every run (runs on a Dask worker)."""
-    from scpg.backends.isolated import backend_for
-
-    backend = backend_for(job.backend, **dict(job.options))
-    results = backend.run(job.network, job.stimulus, job.duration_ms, list(job.seeds))
-    tags = dict(job.tags)
-    return [{**tags, "backend": job.backend, **MEASURES[job.measure](r, job)} for r in results]
-
-
-def study_fingerprint(jobs: Sequence[Job]) -> str:
-    h = hashlib.sha256()
-    for job in jobs:
-        h.update(job.fingerprint().encode())
-    return h.hexdigest()[:16]
+    @contextmanager
+    def connected(self) -> Iterator["StudyContext"]:
+        """This context with one Dask client open for all its calls (closed at the end); inline: itself."""
+        if self.scheduler == INLINE or self.client is not None:
+            yield self
+            return
+        client = connect(self.scheduler, self.n_workers)
+        try:
+            yield replace(self, client=client)
+        finally:
+            close(client, self.scheduler)
 
 
 def chunk_path(out: Path, key: str) -> Path:
@@ -259,16 +223,15 @@ def close(client, scheduler: str) -> None:
         cluster.close()
 
 
-def run_chunks(name: str, fingerprint: str, tasks: Sequence[tuple[str, Callable, object]], out: str | Path,
-               scheduler: str = LOCAL, n_workers: int | None = None, progress: bool = True,
-               client=None) -> list:
+def run_chunks(name: str, fingerprint: str, tasks: Sequence[tuple[str, Callable, object]],
+               context: StudyContext) -> list:
     """Run every ``(key, fn, arg)`` whose chunk file is missing; write ``fn(arg)`` (JSON) as each finishes.
 
-    Returns the results of all tasks, in task order, read back from the chunk files. ``client``:
-    an open Dask client to reuse across calls (it is left open); otherwise one is made from
+    Returns the results of all tasks, in task order, read back from the chunk files. The
+    context's ``client`` is reused (and left open); without one, a client is made from its
     ``scheduler`` and closed at the end.
     """
-    out = Path(out)
+    out = context.out
     keys = [key for key, _, _ in tasks]
     if len(set(keys)) != len(keys):
         raise ValueError("task keys must be unique")
@@ -283,15 +246,17 @@ def run_chunks(name: str, fingerprint: str, tasks: Sequence[tuple[str, Callable,
             if not path.exists():
                 pending.append(t)
         if pending:
-            _run_pending(name, fingerprint, tasks, pending, out, scheduler, n_workers, progress, client)
+            _run_pending(name, fingerprint, tasks, pending, context)
         return [read_chunk(chunk_path(out, key)) for key in keys]
 
 
-def _run_pending(name, fingerprint, tasks, pending, out, scheduler, n_workers, progress, client) -> None:
+def _run_pending(name, fingerprint, tasks, pending, context: StudyContext) -> None:
     from tqdm import tqdm
 
+    out, scheduler, client = context.out, context.scheduler, context.client
+
     bar = tqdm(total=len(tasks), initial=len(tasks) - len(pending), desc=name, unit="chunk",
-               disable=not progress, leave=False)
+               disable=not context.progress, leave=False)
 
     def done(key: str, result) -> None:
         write_atomic(chunk_path(out, key), json.dumps(result) + "\n")
@@ -305,7 +270,7 @@ def _run_pending(name, fingerprint, tasks, pending, out, scheduler, n_workers, p
         from dask.distributed import as_completed
 
         own = client is None
-        client = connect(scheduler, n_workers) if own else client
+        client = connect(scheduler, context.n_workers) if own else client
         quiet = _QuietDistributed()
         try:
             futures = {client.submit(fn, arg, key=f"{name}-{fingerprint}-{key}", pure=False): key
@@ -355,11 +320,3 @@ def _lost(out: Path, err: BaseException) -> ConfigError:
     n = len(list((out / "chunks").glob("*.json")))
     return ConfigError(f"the Dask cluster went away ({type(err).__name__}); nothing finished is lost: {n} chunks "
                        f"are on disk in {out}/chunks; allowed: rerun the same command to resume")
-
-
-def run_jobs(name: str, jobs: Sequence[Job], out: str | Path, scheduler: str = LOCAL,
-             n_workers: int | None = None, progress: bool = True) -> list[dict]:
-    """Run every job that has no chunk file yet; return all rows in job order."""
-    chunks = run_chunks(name, study_fingerprint(jobs), [(j.key, run_job, j) for j in jobs], out, scheduler,
-                        n_workers, progress)
-    return [row for rows in chunks for row in rows]

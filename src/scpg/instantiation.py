@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from scpg.errors import ConfigError, check_number
-from scpg.jit import HAVE_NUMBA, numba
 from scpg.model.connectivity import ConnectionList, Connections, check_memory, memory_limit_bytes
 from scpg.model.network import InitialVoltage, Network
 from scpg.sensors.schedule import Stimulus, constant
@@ -137,8 +136,12 @@ def with_weights(connections: Connections, network: Network) -> Connections:
 def split_pairs(flat: np.ndarray, n_post: int) -> tuple[np.ndarray, np.ndarray]:
     """``divmod(flat, n_post)`` as int32 ``(pre, post)`` for row-major pair positions ``flat >= 0`` (compiled,
     releasing the GIL, where numba is installed)."""
+    from scpg.jit import HAVE_NUMBA  # here, not at import: a backend's checks load no numba
+
     if HAVE_NUMBA:
-        return _split_pairs(flat, n_post)
+        from scpg.pairs import split_pairs_compiled
+
+        return split_pairs_compiled(flat, n_post)
     pre, post = np.divmod(flat, n_post)
     return pre.astype(np.int32), post.astype(np.int32)
 
@@ -256,17 +259,4 @@ def prepare_inputs(network: Network, stimulus: Stimulus | None, duration_ms: flo
         cells.append(c)
     return RunInputs(seeds.seed, connections, v0, np.concatenate(steps).astype(np.int64),
                      np.concatenate(cells).astype(np.int64), n_steps)
-
-
-if HAVE_NUMBA:
-
-    @numba.njit(cache=True, nogil=True)
-    def _split_pairs(flat, n_post):
-        pre = np.empty(flat.shape[0], np.int32)
-        post = np.empty(flat.shape[0], np.int32)
-        for i in range(flat.shape[0]):
-            q = flat[i] // n_post
-            pre[i] = q
-            post[i] = flat[i] - q * n_post
-        return pre, post
 

@@ -179,14 +179,14 @@ def test_an_outside_backend_registers_through_the_entry_point_group(monkeypatch)
                         getattr(__import__(self.module, fromlist=["x"]), self.attr))
     real = md.entry_points
     monkeypatch.setattr(md, "entry_points", lambda **kw: list(real(**kw)) + [ep])
-    registry._entry_point_specs.cache_clear()
+    registry.clear_cache()
     try:
         assert "plug-in" in registry.available_backends()
         be = registry.get_backend("plug-in")
         assert be.name == "plug-in" and be.kernel == "numpy" and registry.capabilities("plug-in").streams
     finally:
         monkeypatch.undo()
-        registry._entry_point_specs.cache_clear()
+        registry.clear_cache()
     assert "plug-in" not in registry.available_backends()
 
 

@@ -240,3 +240,20 @@ def test_population_sizes_that_are_not_multiples_of_eight_give_the_reference_ker
     b = NativeBackend("numpy").run(net, STEPS, 1500, [2, 3])
     assert all(len(x.spikes.times_ms) > 300 for x in a)
     assert same_spikes(a[0], b[0]) and same_spikes(a[1], b[1])
+
+
+def test_the_kernels_arguments_are_named_in_its_order():
+    """KernelStep + KernelArrays name the compiled kernel's parameters, position by position."""
+    import inspect
+
+    from scpg.backends.native import kernels
+    from scpg.backends.native.compiled import KernelArrays, compile_batch
+
+    if not kernels.HAVE_NUMBA:
+        pytest.skip("numba is not installed")
+    names = kernels.KernelStep._fields + KernelArrays._fields
+    for fn in (kernels._advance_serial, kernels._advance_batch):
+        assert tuple(inspect.signature(fn.py_func).parameters) == names
+    assert tuple(inspect.signature(kernels._advance_one.py_func).parameters) == ("b",) + names
+    arrays = compile_batch(NET, [build_connections(NET, 3)]).kernel_arrays
+    assert isinstance(arrays, KernelArrays) and arrays.v_thresh.shape == arrays.v_reset.shape

@@ -124,3 +124,23 @@ def test_refuses_a_time_step_the_board_does_not_run():
     net = net.__class__(net.populations, net.projections, dt=0.5, sensor_population="Ref", name="paper")
     with pytest.raises(ConfigError, match="dt = 0.5 ms is not supported by spinnaker-emulated"):
         get_backend("spinnaker-emulated").run(net, None, 10, [1])
+
+
+@pytest.mark.parametrize("name", ["spinnaker-emulated", "loihi-emulated"])
+def test_an_integer_engine_refuses_a_run_that_overflows_its_spike_buffer(name, monkeypatch):
+    """The kernels count past the end of the output buffer without writing there; the base refuses the run."""
+    from scpg.backends import fixed_point
+    from scpg.backends.registry import get_backend
+    from scpg.errors import ConfigError
+    from scpg.model import paper_network
+
+    net = paper_network(n=20)
+    whole = get_backend(name).run(net, None, 300.0, [4])[0]
+    fired = int(np.count_nonzero(whole.spikes.senders < sum(p.size for p in net.populations if not p.is_source)))
+    assert fired > 10
+    monkeypatch.setattr(fixed_point, "MAX_LISTED_SPIKES", fired)
+    again = get_backend(name).run(net, None, 300.0, [4])[0]   # exactly at the cap: the same spikes
+    assert np.array_equal(again.spikes.times_ms, whole.spikes.times_ms)
+    monkeypatch.setattr(fixed_point, "MAX_LISTED_SPIKES", fired - 1)
+    with pytest.raises(ConfigError, match=f"the run fired {fired} cell spikes; allowed: at most {fired - 1}"):
+        get_backend(name).run(net, None, 300.0, [4])

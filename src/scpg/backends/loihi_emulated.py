@@ -31,22 +31,18 @@ the largest at which no current can wrap (:func:`default_voltage_scale`).
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from scpg.backends.base import Agreement, Capabilities
-from scpg.backends.fixed_point import merged_spikes, tick_sender
+from scpg.backends.fixed_point import IntegerEngine, tick_sender
 from scpg.backends.registry import BackendSpec
-from scpg.backends.replay import ReplayBackend
 from scpg.errors import ConfigError, check_number
 from scpg.instantiation import RunInputs
 from scpg.jit import HAVE_NUMBA, numba
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.network import Network
-from scpg.results import SimulationResult, Timings
-from scpg.sensors.schedule import Stimulus
 
 UV_BITS = 24
 UV_MAX = 1 << (UV_BITS - 1)          # 2^23
@@ -256,8 +252,9 @@ if HAVE_NUMBA:
                     v[k] = 0
                     timer[k] = refrac_ticks[k]
                     fired[k] = True
-                    out_steps[n_out] = t
-                    out_cells[n_out] = k
+                    if n_out < out_steps.shape[0]:   # counted past the end, never written there
+                        out_steps[n_out] = t
+                        out_cells[n_out] = k
                     n_out += 1
             for k in range(n_cells + (src_ptr[t + 1] - src_ptr[t])):   # this tick's spikes, cells then sources
                 pre = tick_sender(k, t, n_cells, fired, src_ptr, src_cells)
@@ -269,7 +266,7 @@ if HAVE_NUMBA:
         return n_out, wraps, clips
 
 
-class LoihiEmulatedBackend(ReplayBackend):
+class LoihiEmulatedBackend(IntegerEngine):
     """Loihi 2's integer LIF (Lava's bit-accurate models) on the CPU (needs numba).
 
     Parameters
@@ -280,35 +277,39 @@ class LoihiEmulatedBackend(ReplayBackend):
     name = "loihi-emulated"
 
     def __init__(self, voltage_scale: float | None = None):
-        if not HAVE_NUMBA:  # pragma: no cover
-            raise ImportError("the loihi-emulated backend needs numba")
+        super().__init__()
         self.voltage_scale = voltage_scale
 
-    def run_inputs(self, network: Network, stimulus: Stimulus, inputs: RunInputs) -> SimulationResult:
-        t0 = time.perf_counter()
+    def quantise(self, network: Network, inputs: RunInputs) -> LoihiRun:
         low = lower(network, [inputs.connections])
-        lq = quantise(low, self.voltage_scale)
-        q = low.cell_parameters
-        n_cells, n = low.n_cells, inputs.n_steps
-        order = np.argsort(inputs.source_steps, kind="stable")
-        src_steps, src_cells = inputs.source_steps[order], inputs.source_cells[order]
-        src_ptr = np.searchsorted(src_steps, np.arange(n + 1)).astype(np.int64)
-        v = np.clip(np.rint((inputs.v_init_mv - q["v_rest"]) * lq.voltage_scale), -UV_MAX + 1, UV_MAX - 1)
-        v = v.astype(np.int64)
-        cap = min(n * n_cells, 50_000_000)
-        out_steps = np.zeros(cap, np.int64)
-        out_cells = np.zeros(cap, np.int64)
+        return LoihiRun(low, quantise(low, self.voltage_scale))
+
+    def simulate(self, q: LoihiRun, inputs: RunInputs, src_ptr, src_cells, out_steps, out_cells):
+        low, lq = q.low, q.lq
+        v_rest = low.cell_parameters["v_rest"]
+        v = np.clip(np.rint((inputs.v_init_mv - v_rest) * lq.voltage_scale), -UV_MAX + 1, UV_MAX - 1)
         lo, hi = low.indptr[0, 0], low.indptr[0, -1]
         n_out, wraps, clips = _simulate(
-            v, n, src_ptr, src_cells.astype(np.int64), n_cells, lq.vth << VTH_SHIFT, lq.dv, lq.du, lq.bias,
-            lq.refrac_ticks, low.indptr[0] - lo, low.targets[lo:hi].astype(np.int64),
+            v.astype(np.int64), inputs.n_steps, src_ptr, src_cells, low.n_cells, lq.vth << VTH_SHIFT, lq.dv, lq.du,
+            lq.bias, lq.refrac_ticks, low.indptr[0] - lo, low.targets[lo:hi].astype(np.int64),
             low.delays[lo:hi].astype(np.int64), low.projection[lo:hi].astype(np.int64), lq.weight_int,
             lq.weight_exp, lq.projection_receptor, out_steps, out_cells)
-        spikes = merged_spikes(out_steps, out_cells, n_out, src_steps, src_cells, n_cells, low.slices, n, network.dt)
-        wall = time.perf_counter() - t0
-        info = self.backend_info({"voltage_scale": lq.voltage_scale},
-                                 {"weight_exponents": lq.weight_exp.tolist(),
-                                  "weight_quantisation_error": lq.quantisation_error,
-                                  "current_wraps": int(wraps), "voltage_saturations": int(clips)})
-        return SimulationResult(spikes, network, stimulus, inputs.seed, self.name, network.dt, wall,
-                                connections=inputs.connections, info=info, timings=Timings(total_s=wall, run_s=wall))
+        return n_out, {"voltage_scale": lq.voltage_scale}, \
+            {"weight_exponents": lq.weight_exp.tolist(), "weight_quantisation_error": lq.quantisation_error,
+             "current_wraps": int(wraps), "voltage_saturations": int(clips)}
+
+
+@dataclass(frozen=True)
+class LoihiRun:
+    """One run's lowered network and its Loihi form."""
+
+    low: LoweredNetwork
+    lq: LoihiNetwork
+
+    @property
+    def n_cells(self) -> int:
+        return self.low.n_cells
+
+    @property
+    def slices(self) -> dict:
+        return self.low.slices

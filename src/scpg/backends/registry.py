@@ -71,53 +71,69 @@ _RUNTIME: dict[str, BackendSpec] = {}
 
 
 @lru_cache(maxsize=1)
-def _entry_point_specs() -> dict[str, BackendSpec]:
-    """Specs of the ``scpg.backends`` entry points; the built-in ones where the package is not installed."""
+def _entry_points() -> dict:
+    """Name -> entry point of every registered backend (nothing is loaded: listing names stays cheap)."""
     from importlib.metadata import EntryPoint, entry_points
 
     points = {name: EntryPoint(name, value, ENTRY_POINT_GROUP) for name, value in BUILTIN.items()}
     points.update({ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)})
-    specs = {}
-    for name, ep in points.items():
-        try:
-            spec = ep.load()
-        except Exception as err:  # a broken plug-in must not take the command line down
-            import warnings
-
-            warnings.warn(f"backend entry point {name!r} ({ep.value}) cannot be loaded: {err}", stacklevel=2)
-            continue
-        if not isinstance(spec, BackendSpec):
-            raise ConfigError(f"backend entry point {name!r} = {ep.value!r} is a {type(spec).__name__}; "
-                              "allowed: a scpg.backends.registry.BackendSpec")
-        specs[name] = replace(spec, name=name)
-    return specs
+    return points
 
 
-def _specs() -> dict[str, BackendSpec]:
-    return {**_entry_point_specs(), **_RUNTIME}
+@lru_cache(maxsize=None)
+def _load(name: str, value: str) -> BackendSpec | None:
+    """The spec an entry point names (its engine module is imported, its simulator is not)."""
+    ep = _entry_points()[name]
+    try:
+        spec = ep.load()
+    except Exception as err:  # a broken plug-in must not take the command line down
+        import warnings
+
+        warnings.warn(f"backend entry point {name!r} ({value}) cannot be loaded: {err}", stacklevel=3)
+        return None
+    if not isinstance(spec, BackendSpec):
+        raise ConfigError(f"backend entry point {name!r} = {value!r} is a {type(spec).__name__}; "
+                          "allowed: a scpg.backends.registry.BackendSpec")
+    return replace(spec, name=name)
+
+
+def _entry_point_specs() -> dict[str, BackendSpec]:
+    """Every entry point's spec, loaded (the ones that cannot be loaded are left out, with a warning)."""
+    specs = {name: _load(name, ep.value) for name, ep in _entry_points().items()}
+    return {name: spec for name, spec in specs.items() if spec is not None}
+
+
+def clear_cache() -> None:
+    """Forget the entry points read so far (after installing a plug-in in a running process; tests)."""
+    _entry_points.cache_clear()
+    _load.cache_clear()
 
 
 def available_backends() -> list[str]:
-    """Names of every registered backend, installed or not."""
-    return sorted(_specs())
+    """Names of every registered backend, installed or not (no engine module is imported)."""
+    return sorted({**_entry_points(), **_RUNTIME})
 
 
 def backend_spec(name: str) -> BackendSpec:
     """The spec registered as ``name``; an unknown name lists the known ones."""
-    specs = _specs()
-    if name not in specs:
-        raise ConfigError(f"backend = {name!r} is unknown; allowed: {', '.join(map(repr, sorted(specs)))}")
-    return specs[name]
+    if name in _RUNTIME:
+        return _RUNTIME[name]
+    points = _entry_points()
+    spec = _load(name, points[name].value) if name in points else None
+    if spec is None:
+        raise ConfigError(f"backend = {name!r} is unknown; allowed: {', '.join(map(repr, available_backends()))}")
+    return spec
 
 
 def capabilities(name: str) -> Capabilities:
-    """The declared capabilities of backend ``name`` (nothing is imported)."""
+    """The declared capabilities of backend ``name`` (its simulator is not imported)."""
     return backend_spec(name).capabilities
 
 
 def backends_with(**wanted: bool) -> list[str]:
     """Names of the backends whose capabilities have the given values, e.g. ``backends_with(streams=True)``."""
-    return [n for n, s in sorted(_specs().items()) if all(getattr(s.capabilities, k) == v for k, v in wanted.items())]
+    specs = {**_entry_point_specs(), **_RUNTIME}
+    return [n for n, s in sorted(specs.items()) if all(getattr(s.capabilities, k) == v for k, v in wanted.items())]
 
 
 def check_installed(name: str) -> BackendSpec:

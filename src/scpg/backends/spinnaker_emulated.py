@@ -25,23 +25,19 @@ ring buffers saturate at 16 bits (counted). A spike found at tick ``t`` is stamp
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from scpg.backends.base import Agreement, Capabilities
-from scpg.backends.fixed_point import merged_spikes, tick_sender
+from scpg.backends.fixed_point import IntegerEngine, tick_sender
 from scpg.backends.registry import BackendSpec
-from scpg.backends.replay import ReplayBackend
 from scpg.errors import ConfigError, check_number
 from scpg.instantiation import RunInputs
 from scpg.jit import HAVE_NUMBA, numba
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network
-from scpg.results import SimulationResult, Timings
-from scpg.sensors.schedule import Stimulus
 
 FRACTION_BITS = 15
 ONE = 1 << FRACTION_BITS                      # 1.0 in s16.15
@@ -178,6 +174,10 @@ class FixedPointNetwork:
     quantisation_error: float  # max |w - w_quantised| / w
     slices: dict               # population -> (start, stop), the engine's numbering
 
+    @property
+    def n_cells(self) -> int:
+        return len(self.v_rest)
+
 
 #: Our ``IF_curr_exp`` field -> (what the fixed-point engine holds, conversion). Voltages and currents
 #: become s16.15 ``accum``; tau_m and cm meet in R = tau_m / cm and exp_TC = exp(-dt / tau_m); the
@@ -275,8 +275,9 @@ if HAVE_NUMBA:
                     v[k] = v_reset[k]
                     timer[k] = refrac_steps[k]
                     fired[k] = True
-                    out_steps[n_out] = t
-                    out_cells[n_out] = k
+                    if n_out < out_steps.shape[0]:   # counted past the end, never written there
+                        out_steps[n_out] = t
+                        out_cells[n_out] = k
                     n_out += 1
                 for r in range(2):  # 4. decay
                     i_syn[r, k] = (i_syn[r, k] * decay[r, k]) >> 32
@@ -295,7 +296,7 @@ if HAVE_NUMBA:
         return n_out, saturated
 
 
-class SpiNNakerEmulatedBackend(ReplayBackend):
+class SpiNNakerEmulatedBackend(IntegerEngine):
     """sPyNNaker's fixed-point ``IF_curr_exp`` on the CPU (needs numba).
 
     Parameters
@@ -308,35 +309,20 @@ class SpiNNakerEmulatedBackend(ReplayBackend):
 
     def __init__(self, spikes_per_second: float = DEFAULT_SPIKES_PER_SECOND,
                  ring_buffer_sigma: float = DEFAULT_RING_BUFFER_SIGMA):
-        if not HAVE_NUMBA:  # pragma: no cover
-            raise ImportError("the spinnaker-emulated backend needs numba")
+        super().__init__()
         self.spikes_per_second = check_number("spikes_per_second", spikes_per_second, low=0.0, low_open=True,
                                               high=1e4, unit="Hz")
         self.ring_buffer_sigma = check_number("ring_buffer_sigma", ring_buffer_sigma, low=0.0, high=100.0)
 
-    def run_inputs(self, network: Network, stimulus: Stimulus, inputs: RunInputs) -> SimulationResult:
-        t0 = time.perf_counter()
-        fx = lower_network(network, inputs.connections, self.spikes_per_second, self.ring_buffer_sigma)
-        n_cells = len(fx.v_rest)
-        n = inputs.n_steps
-        order = np.argsort(inputs.source_steps, kind="stable")
-        src_steps, src_cells = inputs.source_steps[order], inputs.source_cells[order]
-        src_ptr = np.searchsorted(src_steps, np.arange(n + 1)).astype(np.int64)
+    def quantise(self, network: Network, inputs: RunInputs) -> FixedPointNetwork:
+        return lower_network(network, inputs.connections, self.spikes_per_second, self.ring_buffer_sigma)
+
+    def simulate(self, fx: FixedPointNetwork, inputs: RunInputs, src_ptr, src_cells, out_steps, out_cells):
         v = to_accum(inputs.v_init_mv).astype(np.int64)
-        cap = n * n_cells if n * n_cells < 50_000_000 else 50_000_000
-        out_steps = np.zeros(cap, np.int64)
-        out_cells = np.zeros(cap, np.int64)
-        n_out, saturated = _simulate(v, n, src_ptr, src_cells.astype(np.int64), n_cells, fx.v_rest, fx.v_reset,
+        n_out, saturated = _simulate(v, inputs.n_steps, src_ptr, src_cells, fx.n_cells, fx.v_rest, fx.v_reset,
                                      fx.v_thresh, fx.i_offset, fx.r_membrane, fx.exp_tc, fx.decay, fx.init,
                                      fx.refrac_steps, fx.cell_shifts, fx.indptr, fx.targets,
                                      fx.receptor, fx.delays, fx.weight_int, out_steps, out_cells)
-        spikes = merged_spikes(out_steps, out_cells, n_out, src_steps, src_cells, n_cells, fx.slices, n, network.dt)
-        wall = time.perf_counter() - t0
-        info = self.backend_info(settings={"spikes_per_second": self.spikes_per_second,
-                                           "ring_buffer_sigma": self.ring_buffer_sigma},
-                                 diagnostics={"ring_buffer_shifts": {k: list(v) for k, v in fx.shifts.items()},
-                                              "weight_quantisation_error": fx.quantisation_error,
-                                              "ring_buffer_saturations": int(saturated)})
-        return SimulationResult(spikes, network, stimulus, inputs.seed, self.name, network.dt, wall,
-                                connections=inputs.connections, info=info,
-                                timings=Timings(total_s=wall, run_s=wall))
+        return n_out, {"spikes_per_second": self.spikes_per_second, "ring_buffer_sigma": self.ring_buffer_sigma}, \
+            {"ring_buffer_shifts": {k: list(v) for k, v in fx.shifts.items()},
+             "weight_quantisation_error": fx.quantisation_error, "ring_buffer_saturations": int(saturated)}

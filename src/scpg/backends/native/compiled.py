@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
 
@@ -64,14 +64,41 @@ class CompiledBatch:
         return value
 
     @cached_property
-    def kernel_arrays(self) -> tuple:
-        """The compiled kernel's read-only arguments, in its order (built once: a streaming loop calls it
+    def kernel_arrays(self) -> "KernelArrays":
+        """The compiled kernel's read-only arguments, by name (built once: a streaming loop calls it
         every control step)."""
         runs = synapse_runs(self)
         blocks = cell_blocks(self)
-        return (self.seg_ptr, self.seg_receptor, self.seg_delay, runs.seg_run_ptr, runs.kind, runs.weight,
-                runs.lo, runs.offset, runs.length, runs.mask, self.compact_targets, self.magnitudes,
-                blocks.start, blocks.parameters, self.v_thresh, self.v_reset, self.refrac_steps)
+        return KernelArrays(seg_ptr=self.seg_ptr, seg_receptor=self.seg_receptor, seg_delay=self.seg_delay,
+                            seg_run_ptr=runs.seg_run_ptr, run_kind=runs.kind, run_weight=runs.weight,
+                            run_lo=runs.lo, run_offset=runs.offset, run_length=runs.length, mask=runs.mask,
+                            targets=self.compact_targets, magnitudes=self.magnitudes, block_start=blocks.start,
+                            block_par=blocks.parameters, v_thresh=self.v_thresh, v_reset=self.v_reset,
+                            refrac_steps=self.refrac_steps)
+
+
+class KernelArrays(NamedTuple):
+    """The compiled kernel's read-only arguments. The kernel takes them positionally after
+    :class:`~scpg.backends.native.kernels.KernelStep` (numba compiles plain arrays), so the field
+    order is the kernel's parameter order; a test checks the names against the kernel's signature."""
+
+    seg_ptr: np.ndarray        # (B, n_pre + 1) segments of each presynaptic row
+    seg_receptor: np.ndarray   # receptor of each segment (0 excitatory, 1 inhibitory)
+    seg_delay: np.ndarray      # delay of each segment, steps
+    seg_run_ptr: np.ndarray    # runs of each segment
+    run_kind: np.ndarray       # dense (masked add over a span) or sparse (target by target)
+    run_weight: np.ndarray     # |w| of each run, nA
+    run_lo: np.ndarray         # first target cell of a dense run
+    run_offset: np.ndarray     # where a run's targets (or mask) start
+    run_length: np.ndarray     # targets (sparse) or span (dense) of each run
+    mask: np.ndarray           # dense runs' 0/1 masks
+    targets: np.ndarray        # sparse runs' target cells (uint16 where they fit)
+    magnitudes: np.ndarray     # |w| per synapse, nA
+    block_start: np.ndarray    # cell blocks sharing integration constants
+    block_par: np.ndarray      # (n_blocks, len(BLOCK_COLUMNS)) the blocks' constants
+    v_thresh: np.ndarray       # per cell, mV
+    v_reset: np.ndarray        # per cell, mV
+    refrac_steps: np.ndarray   # per cell, steps
 
 
 #: Columns of :attr:`CellBlocks.parameters`, in the kernel's order.

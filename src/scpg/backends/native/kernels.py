@@ -23,6 +23,7 @@ cells they span; see :mod:`scpg.backends.native.compiled`), in the same order of
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -31,6 +32,25 @@ from scpg.jit import HAVE_NUMBA, numba
 
 #: Synaptic currents (nA) below this are set to 0 after each step's decay (never subnormal).
 FLUSH_NA = 1e-300
+
+
+class KernelStep(NamedTuple):
+    """The compiled kernel's per-call arguments (the state it advances), in its parameter order,
+    followed by :class:`~scpg.backends.native.compiled.KernelArrays`."""
+
+    t0: int                     # the first step of this call
+    n_steps: int
+    v: np.ndarray               # (B, cells) mV
+    i_e: np.ndarray             # (B, cells) nA
+    i_i: np.ndarray             # (B, cells) nA
+    refrac: np.ndarray          # (B, cells) steps left
+    ring_e: np.ndarray          # (B, slots, cells) nA arriving per future step
+    ring_i: np.ndarray
+    source_spikes: np.ndarray   # (B, n_steps, sources) uint8
+    out: np.ndarray             # (B, n_steps, cells + sources) uint8, written
+    ev_step: np.ndarray         # (B, cap) event list, written
+    ev_cell: np.ndarray
+    ev_count: np.ndarray        # (B,) events found (may exceed cap)
 
 
 @dataclass
@@ -250,8 +270,10 @@ def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.nd
     if events is None:
         b = state.v.shape[0]
         events = (np.zeros((b, 0), np.int32), np.zeros((b, 0), np.int32), np.zeros(b, np.int64))
-    args = (state.step, out.shape[1], state.v, state.i_e, state.i_i, state.refrac, state.ring_e,
-            state.ring_i, source_spikes, out, *events, *batch.kernel_arrays)
+    step = KernelStep(t0=state.step, n_steps=out.shape[1], v=state.v, i_e=state.i_e, i_i=state.i_i,
+                      refrac=state.refrac, ring_e=state.ring_e, ring_i=state.ring_i, source_spikes=source_spikes,
+                      out=out, ev_step=events[0], ev_cell=events[1], ev_count=events[2])
+    args = (*step, *batch.kernel_arrays)
     if state.v.shape[0] == 1:
         _advance_one(0, *args)  # no thread pool for a single network (lower latency when streaming)
     elif parallel:

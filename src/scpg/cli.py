@@ -173,10 +173,11 @@ def _add_calibrate(c) -> None:
 
 def _add_robot(w) -> None:
     from scpg.backends.registry import backends_with
-    from scpg.robot.config import LOCK_GUARDS, ROBOT_NAMES, WalkConfig
+    from scpg.robot.config import LOCK_GUARDS, WalkConfig
+    from scpg.robot.specs import robot_names
 
     d = {f.name: f.default for f in fields(WalkConfig)}
-    w.add_argument("--model", default=d["model"], help=f"robot: {_names(ROBOT_NAMES)} (default {d['model']}; "
+    w.add_argument("--model", default=d["model"], help=f"robot: {_names(robot_names())} (default {d['model']}; "
                                                          "ant is Gymnasium's Ant-v5)")
     w.add_argument("--duration-s", type=float, default=d["duration_s"],
                    help=f"robot time in s (default {d['duration_s']:g})")
@@ -207,10 +208,11 @@ def _add_robot(w) -> None:
     w.add_argument("--lock-guard", default=d["lock_guard"],
                    help=f"when the rhythm is lost (no A/B switch for 500 ms): {_names(LOCK_GUARDS)} "
                         f"(default {d['lock_guard']}; docs/robots.md)")
-    from scpg.robot.pattern import DRIVE_MAX, ROBOT_GAITS
+    from scpg.robot.pattern import DRIVE_MAX
+    from scpg.robot.specs import robot_spec
 
     w.add_argument("--gait", default=None, help="gait: " + "; ".join(
-        f"{r} {', '.join(g)}" for r, g in ROBOT_GAITS.items()) + " (default: the first of the robot's)")
+        f"{r} {', '.join(robot_spec(r).gait_names)}" for r in robot_names()) + " (default: the first of the robot's)")
     w.add_argument("--mapping", default=None,
                    help="gait mapping: phase (any gait, switchable) or drive (two anti-phase groups); default per "
                         "robot: ant drive, the others phase (docs/robots.md)")
@@ -245,11 +247,12 @@ def _add_sensor_conditioning(p) -> None:
 
 
 def _add_robot_adapt(a) -> None:
-    from scpg.robot.config import CONDITIONS, DEFAULT_VALUES, ROBOT_NAMES
+    from scpg.robot.config import CONDITIONS, DEFAULT_VALUES
+    from scpg.robot.specs import robot_names
     from scpg.studies import INLINE
 
     units = {c: f" ({u})" if u else "" for c, (_, u) in CONDITIONS.items()}
-    a.add_argument("--model", default="quadruped", help=f"robot: {_names(ROBOT_NAMES)} (default quadruped)")
+    a.add_argument("--model", default="quadruped", help=f"robot: {_names(robot_names())} (default quadruped)")
     a.add_argument("--condition", default="payload",
                    help=f"condition: {_names(c + units[c] for c in CONDITIONS)} (default payload)")
     a.add_argument("--values", default=None,
@@ -269,9 +272,9 @@ def _add_robot_adapt(a) -> None:
 
 
 def _add_live(v) -> None:
-    from scpg.robot.config import ROBOT_NAMES
     from scpg.robot.live import SAFE_STATES, LiveConfig, SampleFormat
     from scpg.robot.pattern import GAIT_PATTERNS
+    from scpg.robot.specs import robot_names
 
     d = {f.name: f.default for f in fields(LiveConfig)}
     fmt = {f.name: f.default for f in fields(SampleFormat)}
@@ -287,7 +290,7 @@ def _add_live(v) -> None:
                    help=f"comma-separated FSR values per line, one per foot; Ref takes their mean "
                         f"(default {fmt['channels']})")
     v.add_argument("--model", default=None,
-                   help=f"emit this robot's joint targets through the simulation's gait mapping: {_names(ROBOT_NAMES)}")
+                   help=f"emit this robot's joint targets through the simulation's gait mapping: {_names(robot_names())}")
     v.add_argument("--gait", default=None,
                    help=f"gait: {_names(GAIT_PATTERNS)} (default: the model's, or trot)")
     v.add_argument("--speed", type=float, default=d["speed"], help=f"stride scale, 0 stand (default {d['speed']:g})")

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from scpg.backends.registry import backends_with
 from scpg.errors import ConfigError, check_choice, check_number
 
-#: The robots (:data:`scpg.robot.models.ROBOTS` describes each).
+#: The built-in robots (:func:`scpg.robot.specs.robot_names` lists every registered one).
 ROBOT_NAMES = ("quadruped", "hexapod", "biped", "ant")
 
 #: ``lock_guard`` values: the guard's recovery action, or ``off`` (:class:`scpg.robot.controller.LockGuard`).
@@ -75,23 +75,22 @@ class WalkConfig:
         return SensorConditioning(self.sensor_gain, self.sensor_offset_v)
 
     def __post_init__(self) -> None:
-        from scpg.robot.pattern import ROBOT_GAITS, Command, parse_commands
+        from scpg.robot.pattern import Command, parse_commands
+        from scpg.robot.specs import robot_spec
 
-        check_choice("model", self.model, list(ROBOT_NAMES))
+        gaits = robot_spec(self.model).gait_names
         self.conditioning()
         if self.mapping is not None:
             check_choice("mapping", self.mapping, ["phase", "drive"])
         if self.gait is not None:
-            check_choice(f"gait (of the {self.model})", self.gait, list(ROBOT_GAITS[self.model]))
+            check_choice(f"gait (of the {self.model})", self.gait, list(gaits))
         Command(self.speed, self.turn)
         if self.heading_deg is not None:
             check_number("heading_deg", self.heading_deg, low=-3600.0, high=3600.0, unit="deg")
-        from scpg.robot.specs import ROBOTS
-
-        mapping = self.mapping or ROBOTS[self.model].gait_parameters.mapping
+        mapping = self.mapping or robot_spec(self.model).gait_parameters.mapping
         for _, fields_ in parse_commands(self.commands):
             if "gait" in fields_:
-                check_choice(f"commands gait (of the {self.model})", fields_["gait"], list(ROBOT_GAITS[self.model]))
+                check_choice(f"commands gait (of the {self.model})", fields_["gait"], list(gaits))
                 if mapping == "drive":
                     raise ConfigError(f"commands gait = {fields_['gait']!r}: a gait switch needs mapping = 'phase' "
                                       "(--mapping phase)")

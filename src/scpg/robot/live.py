@@ -215,14 +215,13 @@ class LiveConfig:
     commands: str | None = None
 
     def __post_init__(self) -> None:
-        from scpg.robot.config import ROBOT_NAMES
-        from scpg.robot.pattern import ROBOT_GAITS
+        from scpg.robot.specs import robot_spec
 
         check_number("baud", self.baud, low=50, high=10_000_000, integer=True)
         if self.model is not None:
-            check_choice("model", self.model, list(ROBOT_NAMES))
+            gaits = robot_spec(self.model).gait_names
             if self.gait is not None:
-                check_choice(f"gait (of the {self.model})", self.gait, list(ROBOT_GAITS[self.model]))
+                check_choice(f"gait (of the {self.model})", self.gait, list(gaits))
         elif self.gait is not None:
             check_choice("gait", self.gait, list(GAIT_PATTERNS))
         if self.time_scale is not None:

@@ -27,26 +27,24 @@ def asset_path(filename: str) -> str:
 
 
 class WalkerEnv(MujocoEnv):
-    """A MuJoCo walker from one of the project's MJCF files.
+    """A MuJoCo walker from an MJCF file (a :class:`~scpg.robot.specs.RobotSpec`'s ``model_file``).
 
-    Observation: ``qpos[2:]`` (the body's x and y excluded) and ``qvel``. Reward: the
+    Observation: ``qpos[n_excluded:]`` (the body's x and y excluded; x only for a planar model) and ``qvel``. Reward: the
     body's forward (+x) velocity, m/s. Never terminates by itself; the sCPG wrapper
     applies the robot's fall rule.
     """
 
     metadata = {"render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"]}
-    xml_file = ""
 
-    def __init__(self, frame_skip: int = 2, reset_noise_scale: float = 0.01, render_mode: str | None = None,
-                 width: int = 480, height: int = 360, xml_file: str | None = None, **kwargs):
+    def __init__(self, xml_file: str, frame_skip: int = 2, reset_noise_scale: float = 0.01,
+                 render_mode: str | None = None, width: int = 480, height: int = 360, n_excluded: int = 2, **kwargs):
         self._reset_noise_scale = reset_noise_scale
-        MujocoEnv.__init__(self, xml_file or asset_path(self.xml_file), frame_skip, observation_space=None,
+        self._n_excluded = n_excluded
+        MujocoEnv.__init__(self, xml_file, frame_skip, observation_space=None,
                            render_mode=render_mode, width=width, height=height, camera_name="track", **kwargs)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
         n_obs = self.data.qpos.size - self._n_excluded + self.data.qvel.size
         self.observation_space = Box(-np.inf, np.inf, (n_obs,), np.float64)
-
-    _n_excluded = 2
 
     def _get_obs(self):
         return np.concatenate((self.data.qpos.flat[self._n_excluded:], self.data.qvel.flat))
@@ -71,32 +69,12 @@ class WalkerEnv(MujocoEnv):
         return self._get_obs()
 
 
-class QuadrupedEnv(WalkerEnv):
-    """The project's quadruped (``assets/quadruped.xml``): a free-floating body on four sagittal 2-joint legs."""
-
-    xml_file = "quadruped.xml"
-
-
-class HexapodEnv(WalkerEnv):
-    """The project's hexapod (``assets/hexapod.xml``): a free-floating body on six 2-joint legs."""
-
-    xml_file = "hexapod.xml"
-
-
-class PlanarBipedEnv(WalkerEnv):
-    """The project's planar biped (``assets/planar_biped.xml``) on a boom: x/z slides, two 2-joint legs."""
-
-    xml_file = "planar_biped.xml"
-    _n_excluded = 1
-
-
-gym.register(id="scpg/Quadruped-v0", entry_point="scpg.robot.models:QuadrupedEnv")
-gym.register(id="scpg/Hexapod-v0", entry_point="scpg.robot.models:HexapodEnv")
-gym.register(id="scpg/PlanarBiped-v0", entry_point="scpg.robot.models:PlanarBipedEnv")
-
-ENV_IDS = {"quadruped": "scpg/Quadruped-v0", "hexapod": "scpg/Hexapod-v0", "biped": "scpg/PlanarBiped-v0",
-           "ant": "Ant-v5"}
-XML_FILES = {"quadruped": "quadruped.xml", "hexapod": "hexapod.xml", "biped": "planar_biped.xml", "ant": None}
+gym.register(id="scpg/Walker-v0", entry_point="scpg.robot.models:WalkerEnv")
+# The built-in models under their own ids, for users who make them with gymnasium.make.
+for _name, _file, _excluded in (("Quadruped", "quadruped.xml", 2), ("Hexapod", "hexapod.xml", 2),
+                                ("PlanarBiped", "planar_biped.xml", 1)):
+    gym.register(id=f"scpg/{_name}-v0", entry_point="scpg.robot.models:WalkerEnv",
+                 kwargs={"xml_file": asset_path(_file), "n_excluded": _excluded})
 
 
 def rough_floor_xml(xml_path: str, roughness_m: float, seed: int, extent_m: float = 40.0,
@@ -140,22 +118,20 @@ def make_base_env(model: str, payload_kg: float = 0.0, friction: float | None = 
     check_number("roughness_m", roughness_m, low=0.0, high=0.5)
     if friction is not None:
         check_number("friction", friction, low=0.01, high=5.0)
-    kwargs = dict(render_mode=render_mode, width=width, height=height, frame_skip=spec.frame_skip)
-    if model == "ant":
-        kwargs.update(terminate_when_unhealthy=False, reset_noise_scale=0.01)
+    kwargs = dict(render_mode=render_mode, width=width, height=height, frame_skip=spec.frame_skip,
+                  **dict(spec.gym_options))
+    if spec.gym_id is None:
+        kwargs.update(xml_file=spec.model_path(), n_excluded=1 if spec.planar else 2)
     tmp = None
     if roughness_m > 0:
         import tempfile
 
-        from gymnasium.envs.mujoco.mujoco_env import expand_model_path
-
-        source = asset_path(XML_FILES[model]) if XML_FILES[model] else expand_model_path("ant.xml")
-        fd, tmp = tempfile.mkstemp(suffix=".xml", prefix=f"scpg_{model}_rough_")
+        fd, tmp = tempfile.mkstemp(suffix=".xml", prefix=f"scpg_{spec.name}_rough_")
         with os.fdopen(fd, "w") as fh:
-            fh.write(rough_floor_xml(source, roughness_m, terrain_seed))
+            fh.write(rough_floor_xml(spec.model_path(), roughness_m, terrain_seed))
         kwargs["xml_file"] = tmp
     try:
-        env = gym.make(ENV_IDS[model], disable_env_checker=True, **kwargs)
+        env = gym.make(spec.gym_id or "scpg/Walker-v0", disable_env_checker=True, **kwargs)
     finally:
         if tmp is not None:
             os.unlink(tmp)     # the model is compiled: the file is no longer needed

@@ -1,14 +1,26 @@
-"""How the sCPG drives each robot: legs, joints, gait, gains and clocks (no MuJoCo needed).
+"""How the sCPG drives each robot: its model file, legs, joints, gait, gains and clocks (no MuJoCo needed).
 
+A robot is an MJCF file plus one :class:`RobotSpec`, registered by name through the
+``scpg.robots`` entry-point group (the built-in ones below are :data:`BUILTIN`); an outside
+package adds one the same way, with no other edit::
+
+    [project.entry-points."scpg.robots"]
+    my-robot = "my_package.robot:SPEC"
+
+with ``SPEC = RobotSpec("my-robot", "trot", legs, GaitParameters(), kp=..., ..., model_file="/path/robot.xml")``.
 ``scpg live`` reads these on a robot's own computer to emit the same joint targets as the
-simulation; :mod:`scpg.robot.models` adds the MuJoCo environments.
+simulation; :mod:`scpg.robot.models` builds the MuJoCo environments from them.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Iterator
 
-from scpg.errors import check_choice, check_number
+from scpg.errors import ConfigError, check_number
 from scpg.robot.gait import GaitParameters, Leg, LegIK
 
 
@@ -28,6 +40,13 @@ class RobotSpec:
     min_height_m : the body is fallen below this height (m) ...
     min_upright : ... or when the z component of its up axis falls below this.
     notes : where the model comes from (copied into every walk's summary).
+    model_file : the MJCF file: a name in scpg's ``robot/assets`` folder, or a path; with ``gym_id``, a
+        name in Gymnasium's MuJoCo assets (the rough floor is built from it).
+    gym_id : build the robot as this registered Gymnasium environment (e.g. ``Ant-v5``) instead of
+        scpg's walker around ``model_file``; ``gym_options`` are passed to ``gymnasium.make``.
+    planar : the model's root is x/z slides (a boom), not a free joint: the observation drops x only.
+    gaits : the gaits it walks, its default first (default: ``gait``, then every gait of
+        :data:`~scpg.robot.pattern.GAIT_PATTERNS` that names exactly its legs).
     feedforward : ``(velocity, inertia)`` fractions (0..1): the targets' velocity times ``kd`` and their
         acceleration times the joint's inertia (the mass matrix's diagonal, armature included) are added
         to the PD torque in these proportions, so the joints track the gait instead of lagging it.
@@ -52,8 +71,16 @@ class RobotSpec:
     notes: str = ""
     feedforward: tuple[float, float] = (0.0, 0.0)
     load_acceptance: tuple[float, float] | None = None
+    model_file: str | None = None
+    gym_id: str | None = None
+    gym_options: tuple[tuple[str, object], ...] = ()
+    planar: bool = False
+    gaits: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.model_file is None and self.gym_id is None:
+            raise ConfigError(f"robot {self.name!r} has neither model_file nor gym_id; allowed: an MJCF file, "
+                              "or a Gymnasium environment id")
         for what, value in zip(("velocity", "inertia"), self.feedforward):
             check_number(f"{self.name}.feedforward {what}", value, low=0.0, high=1.0)
         if self.load_acceptance is not None:
@@ -68,6 +95,30 @@ class RobotSpec:
     @property
     def joint_names(self) -> tuple[str, ...]:
         return tuple(j for leg in self.legs for j in (leg.hip_joint, leg.lift_joint))
+
+    @property
+    def gait_names(self) -> tuple[str, ...]:
+        """The gaits it walks, its default first."""
+        if self.gaits is not None:
+            return self.gaits
+        from scpg.robot.pattern import GAIT_PATTERNS
+
+        legs = {leg.name for leg in self.legs}
+        fits = [n for n, p in GAIT_PATTERNS.items() if set(p.offsets) == legs]
+        return (self.gait, *(n for n in fits if n != self.gait))
+
+    def model_path(self) -> str:
+        """The MJCF file this robot is built from."""
+        if self.gym_id is not None:
+            from gymnasium.envs.mujoco.mujoco_env import expand_model_path
+
+            return expand_model_path(self.model_file)
+        path = Path(self.model_file)
+        if not path.is_absolute():
+            from importlib import resources
+
+            path = Path(str(resources.files("scpg.robot") / "assets" / self.model_file))
+        return str(path)
 
 
 # Ant-v5: forward is +x. hip_i rotate about z; ankle_i bend the lower leg down for |angle| up.
@@ -85,29 +136,103 @@ _BIPED_LEGS = tuple(Leg(n, f"hip_{n}", f"knee_{n}", f"foot_{n}", 0.0, 0.15, 1.0,
 
 # The gains, clocks and trajectories below meet the gait targets of docs/robots.md on seeds the
 # tuning never saw ("Gait quality, measured"); `benchmarks/gait_targets.py` remeasures them.
-ROBOTS: dict[str, RobotSpec] = {
-    "quadruped": RobotSpec("quadruped", "trot", _QUAD_LEGS,
+QUADRUPED = RobotSpec("quadruped", "trot", _QUAD_LEGS,
                            GaitParameters(leg_ik=LegIK(0.16, 0.16, 0.27, 0.045, 0.06)),
                            kp=15.0, kd=0.5, time_scale=1.65, timestep_s=0.002, frame_skip=5, min_height_m=0.12,
                            feedforward=(0.3, 0.15), load_acceptance=(0.5, 0.4),
-                           notes="scpg/assets/quadruped.xml"),
-    "hexapod": RobotSpec("hexapod", "tripod", _HEX_LEGS,
+                           notes="scpg/assets/quadruped.xml", model_file="quadruped.xml")
+HEXAPOD = RobotSpec("hexapod", "tripod", _HEX_LEGS,
                          GaitParameters(hip_amplitude_rad=0.35, lift_amplitude_rad=0.5),
                          kp=4.0, kd=0.08, time_scale=3.25, timestep_s=0.002, frame_skip=5, min_height_m=0.05,
                          feedforward=(0.45, 0.75), load_acceptance=(0.2, 0.4),
-                         notes="scpg/assets/hexapod.xml"),
-    "biped": RobotSpec("biped", "biped", _BIPED_LEGS,
+                         notes="scpg/assets/hexapod.xml", model_file="hexapod.xml")
+BIPED = RobotSpec("biped", "biped", _BIPED_LEGS,
                        GaitParameters(leg_ik=LegIK(0.24, 0.24, 0.42, 0.12, 0.06)),
                        kp=60.0, kd=2.0, time_scale=3.6, timestep_s=0.002, frame_skip=5, min_height_m=0.3,
                        feedforward=(0.3, 0.15), load_acceptance=(0.3, 0.3),
-                       notes="scpg/assets/planar_biped.xml, torso on a planarising boom"),
-    "ant": RobotSpec("ant", "trot", _ANT_LEGS, GaitParameters(hip_amplitude_rad=0.4, lift_amplitude_rad=0.4,
-                                                             mapping="drive"),
-                     kp=200.0, kd=20.0, time_scale=2.0, timestep_s=0.005, frame_skip=2, min_height_m=0.26,
-                     notes="Gymnasium MuJoCo Ant-v5 (timestep set to 5 ms, RK4)"),
-}
+                       notes="scpg/assets/planar_biped.xml, torso on a planarising boom",
+                       model_file="planar_biped.xml", planar=True)
+ANT = RobotSpec("ant", "trot", _ANT_LEGS, GaitParameters(hip_amplitude_rad=0.4, lift_amplitude_rad=0.4, mapping="drive"),
+                kp=200.0, kd=20.0, time_scale=2.0, timestep_s=0.005, frame_skip=2, min_height_m=0.26,
+                notes="Gymnasium MuJoCo Ant-v5 (timestep set to 5 ms, RK4)", model_file="ant.xml", gym_id="Ant-v5",
+                gym_options=(("terminate_when_unhealthy", False), ("reset_noise_scale", 0.01)),
+                )
+
+ENTRY_POINT_GROUP = "scpg.robots"
+#: The built-in robots: name -> the spec's ``module:attribute`` (the ``scpg.robots`` entry points of
+#: pyproject.toml, repeated for a source tree that was never installed; tested).
+BUILTIN = {"quadruped": "scpg.robot.specs:QUADRUPED", "hexapod": "scpg.robot.specs:HEXAPOD",
+           "biped": "scpg.robot.specs:BIPED", "ant": "scpg.robot.specs:ANT"}
+#: Robots added at run time (:func:`register_robot`).
+_RUNTIME: dict[str, RobotSpec] = {}
+
+
+@lru_cache(maxsize=1)
+def _entry_points() -> dict:
+    from importlib.metadata import EntryPoint, entry_points
+
+    points = {name: EntryPoint(name, value, ENTRY_POINT_GROUP) for name, value in BUILTIN.items()}
+    points.update({ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)})
+    return points
+
+
+@lru_cache(maxsize=None)
+def _load(name: str) -> RobotSpec:
+    ep = _entry_points()[name]
+    spec = ep.load()
+    if not isinstance(spec, RobotSpec):
+        raise ConfigError(f"robot entry point {name!r} = {ep.value!r} is a {type(spec).__name__}; "
+                          "allowed: a scpg.robot.specs.RobotSpec")
+    return replace(spec, name=name)
+
+
+def robot_names() -> tuple[str, ...]:
+    """Every registered robot, the built-in ones first (nothing is loaded)."""
+    return tuple(dict.fromkeys([*BUILTIN, *sorted(_entry_points()), *sorted(_RUNTIME)]))
+
 
 def robot_spec(name: str) -> RobotSpec:
-    return ROBOTS[check_choice("model", name, list(ROBOTS))]
+    """The robot registered as ``name``; an unknown name lists the registered ones."""
+    if name in _RUNTIME:
+        return _RUNTIME[name]
+    if name not in _entry_points():
+        raise ConfigError(f"model = {name!r} is not allowed; allowed: {', '.join(map(repr, robot_names()))}")
+    return _load(name)
+
+
+def register_robot(spec: RobotSpec) -> RobotSpec:
+    """Make ``spec`` available by its name in this process (an entry point does it for an installed package)."""
+    _RUNTIME[spec.name] = spec
+    return spec
+
+
+def unregister_robot(name: str) -> None:
+    _RUNTIME.pop(name, None)
+
+
+def clear_cache() -> None:
+    """Forget the entry points read so far (tests; after installing a plug-in in a running process)."""
+    _entry_points.cache_clear()
+    _load.cache_clear()
+
+
+class _Robots(Mapping):
+    """Every registered robot by name (read-only; :func:`register_robot` adds one)."""
+
+    def __getitem__(self, name: str) -> RobotSpec:
+        try:
+            return robot_spec(name)
+        except ConfigError:
+            raise KeyError(name) from None
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(robot_names())
+
+    def __len__(self) -> int:
+        return len(robot_names())
+
+
+#: The registered robots, by name.
+ROBOTS: Mapping[str, RobotSpec] = _Robots()
 
 

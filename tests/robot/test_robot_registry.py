@@ -1,0 +1,71 @@
+"""A new robot is an MJCF file plus one registered spec: it walks with no other edit."""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from scpg.errors import ConfigError
+from scpg.robot import specs
+
+pytest.importorskip("mujoco")
+pytestmark = pytest.mark.robot
+
+FIXTURE_XML = Path(__file__).parent / "fixtures" / "fixture_walker.xml"
+
+#: The fixture robot: the quadruped's body in its own file, with its own joint names
+#: (``fixture_hip_<leg>``, ``fixture_knee_<leg>``), declared only here.
+SPEC = replace(specs.QUADRUPED, name="fixture-walker", model_file=str(FIXTURE_XML), notes="tests/robot/fixtures",
+               legs=tuple(replace(leg, hip_joint=f"fixture_{leg.hip_joint}", lift_joint=f"fixture_{leg.lift_joint}")
+                          for leg in specs.QUADRUPED.legs))
+
+
+def test_the_builtin_robots_are_the_entry_points():
+    points = {ep.name: ep.value for ep in md.entry_points(group=specs.ENTRY_POINT_GROUP)}
+    assert points == specs.BUILTIN
+    assert specs.robot_names() == ("quadruped", "hexapod", "biped", "ant")
+    with pytest.raises(ConfigError, match="model = 'dog' is not allowed; allowed: 'quadruped', 'hexapod'"):
+        specs.robot_spec("dog")
+
+
+def test_a_spec_needs_a_model():
+    with pytest.raises(ConfigError, match="has neither model_file nor gym_id"):
+        replace(specs.QUADRUPED, model_file=None)
+
+
+def test_a_fixture_robot_registered_by_entry_point_walks(monkeypatch, tmp_path):
+    """Registered through ``scpg.robots`` alone, it is listed, validated, walked and summarised."""
+    from scpg.cli import main
+    from scpg.robot.config import WalkConfig
+    from scpg.robot.run import summarize_walk, walk
+
+    real = md.entry_points
+    ep = md.EntryPoint("fixture-walker", f"{__name__}:SPEC", specs.ENTRY_POINT_GROUP)
+    monkeypatch.setattr(md, "entry_points", lambda **kw: list(real(**kw)) + [ep]
+                        if kw.get("group") == specs.ENTRY_POINT_GROUP else real(**kw))
+    specs.clear_cache()
+    try:
+        assert "fixture-walker" in specs.robot_names()
+        assert specs.robot_spec("fixture-walker").gait_names == ("trot", "walk", "pace", "bound")
+        with pytest.raises(ConfigError, match="gait \\(of the fixture-walker\\) = 'tripod' is not allowed"):
+            WalkConfig(model="fixture-walker", gait="tripod")
+        w = walk(WalkConfig(model="fixture-walker", duration_s=4.0, seed=3))
+        s = summarize_walk(w)
+        # As a roboticist would judge it: it moves forward, stays up, lifts every foot clear of the floor
+        # (2 cm, the gait targets' clearance) and steps with each leg, and the rhythm runs.
+        assert s["falls"] == 0 and s["distance_m"] > 0.5
+        legs = s["gait_quality"]["legs"]
+        assert set(legs) == {"LF", "RF", "LH", "RH"}
+        assert all(q["clearance_m"] > 0.02 and q["steps"] >= 8 for q in legs.values())
+        assert 8.0 < s["cpg_frequency_hz"] < 16.0
+        # The command line takes it too.
+        assert main(["robot", "--model", "fixture-walker", "--duration-s", "0.5", "--no-video", "--json",
+                     "--out", str(tmp_path)]) == 0
+        assert (tmp_path / "summary.json").exists()
+    finally:
+        monkeypatch.undo()
+        specs.clear_cache()
+    assert "fixture-walker" not in specs.robot_names()

@@ -38,9 +38,10 @@ from scpg.robot.specs import ROBOTS  # noqa: E402
 def timed_parts(model: str, seconds: float, backend: str = "native", path: str = "advance") -> dict:
     """One walk (``path``: ``step``, the Gymnasium API, or ``advance``, the runner's) with the network and
     the physics timed separately."""
+    from scpg.robot.compose import ControllerConfig
     from scpg.robot.env import make_robot_env
 
-    env = make_robot_env(model, seed=1, backend=backend)
+    env = make_robot_env(model, controller=ControllerConfig(seed=1, backend=backend))
     env.reset(seed=1)
     env.controller.warm_up()
     session = env.controller.session

@@ -91,3 +91,42 @@ def test_spikes_are_written_plain_by_default_and_compressed_on_request(tmp_path)
     assert packed.stat().st_size < plain.stat().st_size
     with np.load(plain) as raw:          # the keys users read: unchanged
         assert {"times_ms", "senders", "populations", "slices", "duration_ms"} <= set(raw.files)
+
+
+@pytest.mark.parametrize("command, records", [("robot", ["WalkConfig"]), ("live", ["LiveConfig", "SampleFormat"])])
+def test_every_config_field_has_a_flag_and_its_default(command, records):
+    """The robot and live commands' flags are built from their records' fields: each field has one, and
+    parsing no flags gives the record's defaults (the robot's video aside: the command line films)."""
+    from dataclasses import MISSING, fields
+
+    from scpg.cli import _parser
+    from scpg.flags import flag_name
+    from scpg.robot import config, live
+
+    argv = [command] + (["--serial", "/dev/null"] if command == "live" else [])
+    args = _parser(command).parse_args(argv)
+    for name in records:
+        cls = getattr(config, name, None) or getattr(live, name)
+        for f in fields(cls):
+            if f.name == "sample_format":
+                continue
+            assert "cli" in f.metadata, f"{name}.{f.name} has no flag"
+            assert hasattr(args, f.name), (name, f.name, flag_name(f))
+            expected = True if (command, f.name) == ("robot", "video") else (
+                "/dev/null" if f.name == "port" else f.default if f.default is not MISSING else None)
+            assert getattr(args, f.name) == expected, (name, f.name)
+
+
+def test_a_record_field_without_a_flag_is_refused():
+    import argparse
+    from dataclasses import dataclass, field
+
+    from scpg.flags import add_options, option
+
+    @dataclass
+    class Half:
+        b: float = field(default=2.0, metadata=option("has one"))
+        a: float = 1.0
+
+    with pytest.raises(TypeError, match="Half.a has no flag"):
+        add_options(argparse.ArgumentParser(), Half)

@@ -4,6 +4,7 @@ more load on the feet raises the CPG frequency (and open loop does not), and the
 import numpy as np
 import pytest
 
+from scpg.robot.compose import ControllerConfig
 from scpg.robot.env import make_robot_env
 from scpg.robot.run import WalkConfig, gait_correlations, summarize_walk, walk
 
@@ -47,11 +48,11 @@ def test_payload_raises_the_cpg_frequency_in_closed_loop_only():
 def test_wrapper_passes_gymnasiums_environment_checker(model):
     from gymnasium.utils.env_checker import check_env
 
-    check_env(make_robot_env(model, seed=1), skip_render_check=True)   # spaces, seeding, determinism, API
+    check_env(make_robot_env(model, controller=ControllerConfig(seed=1)), skip_render_check=True)   # spaces, seeding, determinism, API
 
 
 def test_gymnasium_interface_and_residual_action():
-    env = make_robot_env("hexapod", seed=1)
+    env = make_robot_env("hexapod", controller=ControllerConfig(seed=1))
     obs, info = env.reset(seed=3)
     assert obs.shape == env.observation_space.shape
     assert env.action_space.shape == (12,)
@@ -64,8 +65,8 @@ def test_gymnasium_interface_and_residual_action():
     env.step(np.full(12, 0.1))
     assert np.allclose(env.targets - 0.1, env.controller._targets)
     # Same seeds, same trajectory.
-    a = make_robot_env("biped", seed=4)
-    b = make_robot_env("biped", seed=4)
+    a = make_robot_env("biped", controller=ControllerConfig(seed=4))
+    b = make_robot_env("biped", controller=ControllerConfig(seed=4))
     a.reset(seed=0)
     b.reset(seed=0)
     for _ in range(100):
@@ -78,7 +79,7 @@ def test_gymnasium_interface_and_residual_action():
 @pytest.mark.parametrize("model", ["quadruped", "biped"])
 def test_the_runners_advance_is_step_without_the_gymnasium_outputs(model):
     # scpg robot steps with advance(): the same physics and controller as step(), bit for bit
-    a, b = make_robot_env(model, seed=2), make_robot_env(model, seed=2)
+    a, b = make_robot_env(model, controller=ControllerConfig(seed=2)), make_robot_env(model, controller=ControllerConfig(seed=2))
     a.reset(seed=5)
     b.reset(seed=5)
     for _ in range(150):

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from scpg.robot.compose import ControllerConfig
 from scpg.robot.config import WalkConfig
 from scpg.robot.env import make_robot_env
 from scpg.robot.run import walk
@@ -71,7 +72,7 @@ def test_gait_switches_mid_walk_without_a_fall_and_the_legs_follow(model, to):
 def test_command_action_space_drives_the_sides():
     from gymnasium.utils.env_checker import check_env
 
-    env = make_robot_env("hexapod", seed=1, action="command")
+    env = make_robot_env("hexapod", controller=ControllerConfig(seed=1), action="command")
     check_env(env, skip_render_check=True)
     assert env.action_space.shape == (2,)
     env.reset(seed=0)

@@ -5,20 +5,33 @@ import pytest
 
 from scpg.analysis.summary import summarize
 from scpg.errors import ConfigError
-from scpg.robot.controller import SCPGController, gait_legs
+from scpg.robot.compose import ControllerConfig, FootSensors, SensorChain
+from scpg.robot.controller import LoopTiming, SCPGController, gait_legs
 from scpg.robot.fsr import FSRModel
 from scpg.sensors.mapping import SensorMapping
 
 
+def controller(gait: str, feet=None, fsr=FSRModel(), **chain_and_config) -> SCPGController:
+    """A bare controller on ``gait``'s legs, with its feet's FSRs (``ctrl.feet``) for :func:`drive`."""
+    chain = {k: chain_and_config.pop(k) for k in ("mapping", "conditioning", "open_loop_voltage_v")
+             if k in chain_and_config}
+    legs = gait_legs(gait)
+    timing = chain_and_config.pop("timing", LoopTiming())
+    ctrl = SCPGController(legs, ControllerConfig(gait=gait, sensors=SensorChain(**chain), **chain_and_config),
+                          timing=timing)
+    ctrl.feet = FootSensors(fsr, tuple(leg.name for leg in legs), feet)
+    return ctrl
+
+
 def drive(ctrl, forces, seconds, dt_s=0.01):
     for _ in range(int(round(seconds / dt_s))):
-        ctrl.step(np.asarray(forces, dtype=float), dt_s)
+        ctrl.step(dt_s, ctrl.feet.reading_v(np.asarray(forces, dtype=float)))
     return ctrl
 
 
 def test_sensor_chain_force_to_voltage_to_rate():
     fsr, mapping = FSRModel(), SensorMapping()
-    ctrl = SCPGController(gait_legs("trot"), "trot", fsr=fsr, mapping=mapping, sensor_feet=("LF", "RH"))
+    ctrl = controller("trot", fsr=fsr, mapping=mapping, feet=("LF", "RH"))
     drive(ctrl, [3.0, 0.0, 9.0, 0.0], 0.05)   # legs in GAITS order: LF, RH, RF, LH
     order = [leg.name for leg in ctrl.legs]
     forces = dict(zip(order, [3.0, 0.0, 9.0, 0.0]))
@@ -32,7 +45,7 @@ def test_more_foot_force_raises_the_cpg_frequency():
     # and heavy (40 N, 4.65 V) feet on the same seed.
     freqs = {}
     for force in (0.1, 2.0, 40.0):
-        ctrl = drive(SCPGController(gait_legs("trot"), "trot", seed=3), [force] * 4, 8.0)
+        ctrl = drive(controller("trot", seed=3), [force] * 4, 8.0)
         freqs[force] = summarize(ctrl.result(), 300.0).frequency_hz
     # Measured 9.6, 11.8 and 12.6 Hz (seed 4: 9.7, 11.7, 13.2); the sd over seeds is < 0.5 Hz at each
     # (docs/results/calibration), so margins of 1.5 and 0.4 Hz are safe.
@@ -46,8 +59,8 @@ def test_an_inverting_conditioning_stage_makes_more_force_lower_the_cpg_frequenc
     fsr, inv = FSRModel(), SensorConditioning(gain=-1.0, offset_v=5.0)
     freqs = {}
     for force in (0.1, 40.0):
-        ctrl = drive(SCPGController(gait_legs("trot"), "trot", seed=3, conditioning=inv), [force] * 4, 8.0)
-        assert ctrl.state()["fsr_voltage_v"] == pytest.approx(fsr.voltage_v(force))
+        ctrl = drive(controller("trot", seed=3, conditioning=inv), [force] * 4, 8.0)
+        assert ctrl.state().fsr_voltage_v == pytest.approx(fsr.voltage_v(force))
         assert ctrl.voltage_v == pytest.approx(5.0 - fsr.voltage_v(force))      # what Ref's mapping is given
         freqs[force] = summarize(ctrl.result(), 300.0).frequency_hz
     # the same seed as above with the readings mirrored (5 V and 0.35 V): about 12.6 against 9.6 Hz
@@ -56,7 +69,7 @@ def test_an_inverting_conditioning_stage_makes_more_force_lower_the_cpg_frequenc
 
 def test_same_seed_same_spikes_and_open_loop_ignores_the_feet():
     def spikes(forces, open_loop=None):
-        c = drive(SCPGController(gait_legs("biped"), "biped", seed=5, open_loop_voltage_v=open_loop), forces, 2.0)
+        c = drive(controller("biped", seed=5, open_loop_voltage_v=open_loop), forces, 2.0)
         s = c.result().spikes
         return s.times_ms, s.senders
 
@@ -69,9 +82,8 @@ def test_same_seed_same_spikes_and_open_loop_ignores_the_feet():
 
 
 def test_time_scale_slows_the_network_clock():
-    ctrl = SCPGController(gait_legs("trot"), "trot")
-    from scpg.robot.controller import LoopTiming
-    slow = SCPGController(gait_legs("trot"), "trot", timing=LoopTiming(time_scale=4.0))
+    ctrl = controller("trot")
+    slow = controller("trot", timing=LoopTiming(time_scale=4.0))
     drive(ctrl, [1.0] * 4, 1.0)
     drive(slow, [1.0] * 4, 1.0)
     assert ctrl.network_t_ms == pytest.approx(1000.0)
@@ -82,12 +94,12 @@ def test_bad_sensor_feet_and_voltage_are_named():
     from scpg.errors import ConfigError
 
     with pytest.raises(ConfigError, match="sensor_feet entry 'XX' is not a leg"):
-        SCPGController(gait_legs("trot"), "trot", sensor_feet=("XX",))
+        controller("trot", feet=("XX",))
     with pytest.raises(ConfigError, match=r"open_loop_voltage_v = 7.0 V is out of range"):
-        SCPGController(gait_legs("trot"), "trot", open_loop_voltage_v=7.0)
-    ctrl = SCPGController(gait_legs("trot"), "trot")
+        controller("trot", open_loop_voltage_v=7.0)
+    ctrl = controller("trot")
     with pytest.raises(ConfigError, match=r"sensor voltage = -1.0 V is out of range; allowed: \[0, 5\] V"):
-        ctrl.step(None, 0.01, voltage_v=-1.0)
+        ctrl.step(0.01, -1.0)
 
 
 def test_a_locked_network_is_detected_reported_and_recovered():
@@ -102,16 +114,16 @@ def test_a_locked_network_is_detected_reported_and_recovered():
         return on[on > t_ms]
 
     kw = dict(network=preset("paper-v1"), seed=26, open_loop_voltage_v=5.0)
-    locked = drive(SCPGController(gait_legs("trot"), "trot", guard=None, **kw), [0.0] * 4, 8.0)
+    locked = drive(controller("trot", guard=None, **kw), [0.0] * 4, 8.0)
     assert len(switches_after(locked, 2000.0)) == 0 and not locked.lockups     # no guard: frozen for 6 s
     for action in ("reset", "clamp"):
-        ctrl = drive(SCPGController(gait_legs("trot"), "trot", guard=LockGuard(action=action), **kw), [0.0] * 4, 8.0)
+        ctrl = drive(controller("trot", guard=LockGuard(action=action), **kw), [0.0] * 4, 8.0)
         late = switches_after(ctrl, 2000.0)
         gaps = np.diff(np.concatenate([[2000.0], late, [8000.0]]))
         assert len(late) > 20 and gaps.max() < 1000.0, (action, len(late), gaps.max())   # it walks again
         first = ctrl.lockups[0]
         assert first["action"] == action and first["state"] == "A tonic" and 1000.0 < first["network_t_ms"] < 2000.0
-        assert first["since_switch_ms"] > 500.0 and ctrl.state()["lockups"] == len(ctrl.lockups)
+        assert first["since_switch_ms"] > 500.0 and ctrl.state().lockups == len(ctrl.lockups)
 
 
 def test_a_reset_that_re_enters_the_lock_escalates_to_clamping():
@@ -123,10 +135,10 @@ def test_a_reset_that_re_enters_the_lock_escalates_to_clamping():
     from scpg.robot.controller import LockGuard
 
     kw = dict(network=preset("paper-v2"), seed=50088, open_loop_voltage_v=5.0)
-    frozen = drive(SCPGController(gait_legs("trot"), "trot", guard=None, **kw), [0.0] * 4, 10.0)
+    frozen = drive(controller("trot", guard=None, **kw), [0.0] * 4, 10.0)
     on = np.array(frozen.motor.onsets_ms)
-    assert np.sum(on > 2000.0) < 30 and frozen.state()["cpg_frequency_hz"] < 5.0
-    ctrl = drive(SCPGController(gait_legs("trot"), "trot", guard=LockGuard(), **kw), [0.0] * 4, 10.0)
+    assert np.sum(on > 2000.0) < 30 and frozen.state().cpg_frequency_hz < 5.0
+    ctrl = drive(controller("trot", guard=LockGuard(), **kw), [0.0] * 4, 10.0)
     actions = [(e["action"], e["level"]) for e in ctrl.lockups]
     assert actions[:2] == [("reset", 0), ("reset+clamp", 1)], actions
     assert ctrl.lockups[1]["clamp_ms"] == 300.0
@@ -134,7 +146,7 @@ def test_a_reset_that_re_enters_the_lock_escalates_to_clamping():
     late = np.array(ctrl.motor.onsets_ms)
     late = late[late > last]
     assert len(late) > 40 and np.diff(late).max() < 400.0               # alternating again, for good
-    assert 10.0 < ctrl.state()["cpg_frequency_hz"] < 16.0
+    assert 10.0 < ctrl.state().cpg_frequency_hz < 16.0
 
 
 def test_the_escalation_ladder_doubles_the_clamp_up_to_its_cap():
@@ -149,7 +161,7 @@ def test_the_escalation_ladder_doubles_the_clamp_up_to_its_cap():
 
 
 def test_the_guard_stays_quiet_on_a_healthy_rhythm():
-    ctrl = drive(SCPGController(gait_legs("trot"), "trot", seed=3), [2.0] * 4, 8.0)
+    ctrl = drive(controller("trot", seed=3), [2.0] * 4, 8.0)
     assert ctrl.lockups == [] and summarize(ctrl.result(), 300.0).rhythm.healthy
 
 

@@ -13,7 +13,7 @@ import time
 import pytest
 
 from scpg.cli import main
-from scpg.robot.live import LineReader, SafeState, SampleFormat
+from scpg.sensors.serial_fsr import LineReader, SafeState, SampleFormat
 
 pytestmark = pytest.mark.serial
 

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from scpg.robot.compose import ControllerConfig
 from scpg.robot.controller import LoopTiming, SCPGController
 from scpg.robot.live import LiveConfig, LiveLoop, SampleFormat
 from scpg.robot.specs import robot_spec
@@ -35,11 +36,11 @@ def test_joint_targets_are_the_simulations_gait_mapping():
     cfg = LiveConfig(port="x", model="quadruped", timeout_s=1.0)
     loop, records, _ = run_loop(cfg, 3.0)
     # The simulation's controller, fed the same voltage at the same times.
-    sim = SCPGController(spec.legs, spec.gait, gait_parameters=spec.gait_parameters,
-                         timing=LoopTiming(spec.time_scale, 1.0 / DT), seed=1)
+    sim = SCPGController(spec.legs, ControllerConfig(gait=spec.gait, seed=1), spec.gait_parameters,
+                         LoopTiming(spec.time_scale, 1.0 / DT))
     volts = 600 / 1023 * 5.0
     for r in records:
-        targets = sim.step(None, DT, voltage_v=volts)
+        targets = sim.step(DT, volts)
         assert [r["joints"][j] for j in spec.joint_names] == pytest.approx(list(targets), abs=1e-12)
     assert set(records[-1]["joints"]) == set(spec.joint_names)
     assert np.ptp([r["joints"]["hip_LF"] for r in records[-100:]]) > 0.2     # the legs step (0.51 rad)

@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from scpg.robot.compose import ControllerConfig
 from scpg.robot.env import SCPGWrapper
 from scpg.robot.models import make_base_env
 from scpg.robot.specs import robot_spec
@@ -14,7 +15,7 @@ pytestmark = pytest.mark.robot
 
 def tracking_error_rad(spec, steps=300):
     """RMS of (measured - commanded) lift-joint angle over a walk, each sample against the targets sent."""
-    env = SCPGWrapper(make_base_env(spec.name), spec, seed=1)
+    env = SCPGWrapper(make_base_env(spec.name), spec, ControllerConfig(seed=1))
     env.reset(seed=1)
     env.controller.warm_up()
     err = []
@@ -36,7 +37,7 @@ def test_feedforward_makes_the_joints_follow_the_gait(model):
 
 def test_load_acceptance_ramps_the_lift_gains_over_early_stance():
     spec = replace(robot_spec("hexapod"), feedforward=(0.0, 0.0), load_acceptance=(0.2, 0.4))
-    env = SCPGWrapper(make_base_env("hexapod"), spec, seed=1)
+    env = SCPGWrapper(make_base_env("hexapod"), spec, ControllerConfig(seed=1))
     env.reset(seed=1)
     c, data = env.controller, env.unwrapped.data
     duty = c.duty_factor

@@ -81,7 +81,7 @@ def test_any_config_table_is_a_config_or_one_line_error(data):
 @given(st.lists(st.binary(max_size=40), max_size=10), st.sampled_from(["counts", "volts"]))
 def test_any_serial_byte_stream_gives_samples_in_range_or_counted_rejects(chunks, kind):
     """A sensor line is a voltage in [0, 5] V, or is counted as garbage, out of range or partial."""
-    from scpg.robot.live import MAX_LINE_BYTES, LineReader, SampleFormat
+    from scpg.sensors.serial_fsr import MAX_LINE_BYTES, LineReader, SampleFormat
 
     fmt, reader = SampleFormat(kind), LineReader()
     for chunk in chunks:

@@ -5,10 +5,29 @@ Nothing here imports MuJoCo or a simulator, so that ``scpg robot --help`` starts
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from scpg.backends.registry import backends_with
 from scpg.errors import ConfigError, check_choice, check_number
+from scpg.flags import option
+
+
+def _robot_names() -> tuple[str, ...]:
+    from scpg.robot.specs import robot_names
+
+    return robot_names()
+
+
+def _spec(name: str):
+    from scpg.robot.specs import robot_spec
+
+    return robot_spec(name)
+
+
+def legs_list(text: str | None) -> tuple[str, ...] | None:
+    """``"LF,RH"`` -> ``("LF", "RH")``; empty or None -> None (all legs)."""
+    return tuple(f.strip() for f in text.split(",") if f.strip()) or None if text else None
 
 #: The built-in robots (:func:`scpg.robot.specs.robot_names` lists every registered one).
 ROBOT_NAMES = ("quadruped", "hexapod", "biped", "ant")
@@ -27,6 +46,16 @@ DEFAULT_VALUES = {"payload": (0.0, 1.0, 2.0, 4.0), "slope": (0.0, -10.0, 10.0), 
                   "roughness": (0.0, 0.02, 0.05)}
 
 
+class WalkParts(NamedTuple):
+    """A walk's parts (:mod:`scpg.robot.compose`); ``camera`` None: no video."""
+
+    body: object
+    world: object
+    controller: object
+    camera: object | None
+    pacing: object
+
+
 @dataclass(frozen=True)
 class WalkConfig:
     """One closed-loop walk (units in the names). ``open_loop_voltage_v`` fixes the sensor (open loop).
@@ -40,33 +69,72 @@ class WalkConfig:
     ``preset`` names the network (:data:`NETWORK_PRESETS`).
     """
 
-    model: str = "quadruped"
-    duration_s: float = 10.0
-    seed: int = 1
-    payload_kg: float = 0.0
-    friction: float | None = None
-    slope_deg: float = 0.0
-    roughness_m: float = 0.0
-    open_loop_voltage_v: float | None = None
-    time_scale: float | None = None
-    sensor_rate_hz: float = 100.0
-    video: bool = False
-    video_fps: float = 25.0
-    width: int = 480
-    height: int = 360
-    realtime: bool = False
-    backend: str = "native"
-    sensor_feet: tuple[str, ...] | None = None
-    lock_guard: str = "reset"
-    gait: str | None = None
-    speed: float = 1.0
-    turn: float = 0.0
-    heading_deg: float | None = None
-    commands: str = ""
-    mapping: str | None = None
-    sensor_gain: float = 1.0
-    sensor_offset_v: float = 0.0
-    preset: str = "paper"
+    model: str = field(default="quadruped", metadata=option(
+        lambda: f"robot: {', '.join(_robot_names())} (ant is Gymnasium's Ant-v5)"))
+    duration_s: float = field(default=10.0, metadata=option("robot time in s"))
+    seed: int = field(default=1, metadata=option("network and reset-noise seed"))
+    payload_kg: float = field(default=0.0, metadata=option("mass added to the body, kg"))
+    friction: float | None = field(default=None, metadata=option(
+        "floor sliding friction coefficient (default: the model's)"))
+    slope_deg: float = field(default=0.0, metadata=option("uphill (+) or downhill (-) slope along +x, degrees"))
+    roughness_m: float = field(default=0.0, metadata=option(
+        "rough floor: RMS height in m of a random height field drawn from --seed"))
+    open_loop_voltage_v: float | None = field(default=None, metadata=option(
+        "ignore the feet and drive Ref at this sensor voltage (open loop)", flag="--open-loop-voltage", metavar="V"))
+    time_scale: float | None = field(default=None, metadata=option(
+        lambda: "robot s per network s (default per robot: " + ", ".join(
+            f"{n} {_spec(n).time_scale:g}" for n in _robot_names()) + "; docs/robots.md)"))
+    sensor_rate_hz: float = field(default=100.0, metadata=option("FSR sample rate in Hz"))
+    video: bool = field(default=False, metadata=option("skip the video (fastest)", negate="--no-video"))
+    video_fps: float = field(default=25.0, metadata=option("video frames per s of robot time"))
+    width: int = field(default=480, metadata=option("video width in pixels"))
+    height: int = field(default=360, metadata=option("video height in pixels"))
+    realtime: bool = field(default=False, metadata=option("pace against the wall clock; report missed deadlines"))
+    backend: str = field(default="native", metadata=option(
+        lambda: f"network simulator, one that streams: {', '.join(backends_with(streams=True))}"))
+    sensor_feet: tuple[str, ...] | None = field(default=None, metadata=option(
+        "comma-separated legs whose FSR voltages are averaged into Ref (default: all legs)", parse=legs_list))
+    lock_guard: str = field(default="reset", metadata=option(
+        f"when the rhythm is lost (no A/B switch for 500 ms): {', '.join(LOCK_GUARDS)} (docs/robots.md)"))
+    gait: str | None = field(default=None, metadata=option(
+        lambda: "gait: " + "; ".join(f"{n} {', '.join(_spec(n).gait_names)}" for n in _robot_names())
+        + " (default: the first of the robot's)"))
+    speed: float = field(default=1.0, metadata=option(
+        "stride scale, -1.5 to 1.5: 1 nominal, 0 stand, < 0 backwards"))
+    turn: float = field(default=0.0, metadata=option(
+        "-1 to 1: > 0 turns left (counter-clockwise), by shorter left and longer right strides"))
+    heading_deg: float | None = field(default=None, metadata=option(
+        "hold this world heading (deg, 0 = +x) by steering, instead of --turn"))
+    commands: str = field(default="", metadata=option(
+        "commands during the walk, 'T:key=value,...;...' at robot times T (s); keys speed, turn, heading (deg or "
+        "none), gait, stop; e.g. '4:turn=0.5;8:turn=-0.5;12:stop;14:speed=1,gait=walk'", metavar="SCHEDULE"))
+    mapping: str | None = field(default=None, metadata=option(
+        "gait mapping: phase (any gait, switchable) or drive (two anti-phase groups); default per robot: ant "
+        "drive, the others phase (docs/robots.md)"))
+    sensor_gain: float = field(default=1.0, metadata=option(
+        "conditioning of the FSR reading before Ref: V = offset + gain x FSR, clipped to 0-5 V (1: the paper's "
+        "direct reading; < 0: load lowers the frequency; docs/robots.md)"))
+    sensor_offset_v: float = field(default=0.0, metadata=option("the conditioning's offset in V", metavar="V"))
+    preset: str = field(default="paper", metadata=option(
+        f"network preset: {', '.join(NETWORK_PRESETS)} (docs/model.md)"))
+
+    def parts(self) -> "WalkParts":
+        """This walk as composed records: body, world, controller (with its sensor chain), camera, pacing."""
+        from scpg.model.presets import preset
+        from scpg.robot.compose import Body, Camera, ControllerConfig, Pacing, SensorChain, World
+        from scpg.robot.controller import lock_guard
+
+        sensors = SensorChain(conditioning=self.conditioning(), feet=self.sensor_feet, rate_hz=self.sensor_rate_hz,
+                              open_loop_voltage_v=self.open_loop_voltage_v)
+        controller = ControllerConfig(network=None if self.preset == "paper" else preset(self.preset),
+                                      backend=self.backend, seed=self.seed, gait=self.gait, mapping=self.mapping,
+                                      guard=lock_guard(self.lock_guard), time_scale=self.time_scale, sensors=sensors)
+        return WalkParts(Body(model=self.model, payload_kg=self.payload_kg),
+                         World(friction=self.friction, slope_deg=self.slope_deg, roughness_m=self.roughness_m,
+                               seed=self.seed),
+                         controller,
+                         Camera(fps=self.video_fps, width=self.width, height=self.height) if self.video else None,
+                         Pacing(realtime=self.realtime))
 
     def conditioning(self):
         """The :class:`~scpg.robot.fsr.SensorConditioning` of ``sensor_gain`` and ``sensor_offset_v``."""

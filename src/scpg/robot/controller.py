@@ -15,7 +15,7 @@ descending drive of each side (:mod:`scpg.robot.pattern`; 0 = stand), low-passed
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -23,13 +23,13 @@ from scpg.backends.registry import backends_with, get_backend
 from scpg.backends.registry import capabilities as get_capabilities
 from scpg.errors import ConfigError, check_choice, check_number
 from scpg.lowering import spike_events
-from scpg.model.network import HALF_CENTRE, Network
+from scpg.model.network import HALF_CENTRE
 from scpg.model.presets import paper_network
 from scpg.results import SimulationResult, SpikeData
-from scpg.robot.fsr import FSRModel, SensorConditioning
+from scpg.robot.compose import ControllerConfig
 from scpg.robot.gait import GAITS, GaitParameters, Leg, LegGeometry, MotorFilter, joint_targets
 from scpg.robot.pattern import Command, DriveFilter, GaitBlend, gait_pattern, leg_side
-from scpg.sensors.mapping import SensorMapping, check_voltage
+from scpg.sensors.mapping import check_voltage
 from scpg.sensors.schedule import constant
 
 #: Default time (network ms) over which :meth:`SCPGController.set_gait` moves the leg offsets.
@@ -101,58 +101,77 @@ class LoopTiming:
         check_number("sensor_rate_hz", self.sensor_rate_hz, low=0.1, high=100_000.0)
 
 
+@dataclass(frozen=True)
+class ControllerState:
+    """What the controller outputs at one moment (robot time ``t_s``, network time ``network_t_ms``).
+
+    Voltages in V (``fsr_voltage_v`` the reading, ``voltage_v`` after the conditioning), Ref's rate
+    in Hz; per half-centre group (A, B) the motor drive, phase (rad) and whether it swings; the
+    network's phase (rad), the gait and its duty factor, the commanded side drives, each leg's
+    phase (rad) and swing, the online CPG frequency (Hz, network time; None before two bursts),
+    the lock-ups so far and the step frequency (Hz of robot time). :meth:`to_json` is the
+    record ``scpg live`` streams and ``info["scpg"]`` holds.
+    """
+
+    t_s: float
+    network_t_ms: float
+    voltage_v: float
+    fsr_voltage_v: float
+    ref_rate_hz: float
+    drive: dict
+    phase_rad: dict
+    swing: dict
+    network_phase_rad: float
+    gait: str
+    duty_factor: float
+    command_drive: dict
+    legs: dict
+    cpg_frequency_hz: float | None
+    lockups: int
+    step_frequency_hz: float | None
+
+    def to_json(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
 class SCPGController:
     """One sCPG network driving the legs of one robot.
 
     Parameters
     ----------
-    legs, gait : the robot's legs and its gait (a :data:`~scpg.robot.pattern.GAIT_PATTERNS` name
-        whose offsets cover the legs; with ``mapping = "drive"`` a two-group gait).
-    gait_parameters : motor filter, amplitudes and the mapping.
+    legs : the robot's legs.
+    config : the controller (:class:`~scpg.robot.compose.ControllerConfig`): network, backend, seed, the
+        gait (required here; :class:`~scpg.robot.env.SCPGWrapper` fills in the robot's), the guard, the
+        sensor chain's conditioning and rate map, open loop. With ``mapping = "drive"`` the gait must be
+        a two-group one.
+    gait_parameters : motor filter, amplitudes and the mapping (the robot's, with ``config.mapping``).
     timing : time scale and sensor rate.
-    network : the description (default: the paper's calibrated network).
-    seed : run seed of the network.
-    fsr : force-to-voltage model; mapping : voltage-to-Ref-rate map.
-    conditioning : the stage between the FSR reading and the mapping (default: none, the paper's).
-    sensor_feet : names of the legs whose FSR voltages are averaged into the one Ref input
-        (default: all legs).
-    open_loop_voltage_v : if set, the sensor is ignored and Ref is driven at this voltage (V).
-    backend : a backend whose capabilities say it streams (``native``, default; ``brian2``, ``brian2-cython``).
-    guard : the lock-up guard (default :class:`LockGuard`; ``None``: none).
-    keep_spikes : keep every spike for :meth:`result` (default); ``False`` for runs of hours.
-    drive_tau_s : low-pass of the descending drive, s of robot time.
+
+    One input path: :meth:`step` takes the FSR reading in volts, whether it comes from the simulated
+    feet (:class:`~scpg.robot.compose.FootSensors`) or a real sensor (``scpg live``).
     """
 
-    def __init__(self, legs: tuple[Leg, ...], gait: str, gait_parameters: GaitParameters = GaitParameters(),
-                 timing: LoopTiming = LoopTiming(), network: Network | None = None, seed: int = 1,
-                 fsr: FSRModel = FSRModel(), mapping: SensorMapping = SensorMapping(),
-                 conditioning: SensorConditioning = SensorConditioning(), sensor_feet: tuple[str, ...] | None = None, open_loop_voltage_v: float | None = None,
-                 backend: str = "native", guard: LockGuard | None = LockGuard(), keep_spikes: bool = True,
-                 drive_tau_s: float = 0.3):
-        self.backend = check_choice("backend", backend, streaming_backends())
+    def __init__(self, legs: tuple[Leg, ...], config: ControllerConfig,
+                 gait_parameters: GaitParameters = GaitParameters(), timing: LoopTiming = LoopTiming()):
+        if config.gait is None:
+            raise ConfigError("gait = None: the controller needs a gait (the robot's, or --gait)")
+        self.config = config
+        self.backend = check_choice("backend", config.backend, streaming_backends())
         self.legs, self.params, self.timing = legs, gait_parameters, timing
-        self.keep_spikes = keep_spikes
+        self.keep_spikes = config.keep_spikes
         self._leg_names = tuple(leg.name for leg in legs)
-        self._pattern = self._checked_gait(gait)
+        self._pattern = self._checked_gait(config.gait)
         self.gait = self._pattern.name
         self._sides = np.array([leg_side(n) for n in self._leg_names])
         self._geometry = LegGeometry(legs, gait_parameters)
-        self._drive_tau_s = check_number("drive_tau_s", drive_tau_s, low=0.001, high=100.0, unit="s")
+        self._drive_tau_s = check_number("drive_tau_s", config.drive_tau_s, low=0.001, high=100.0, unit="s")
         self._drive_target = Command().drives()
         self._groups_of: dict[bytes, tuple[str, ...]] = {}     # leg groups per offsets (every control step asks)
-        self.network = network or paper_network()
-        self.seed, self.fsr, self.mapping, self.conditioning = seed, fsr, mapping, conditioning
-        names = [leg.name for leg in legs]
-        feet = tuple(sensor_feet) if sensor_feet else tuple(names)
-        for f in feet:
-            if f not in names:
-                raise ConfigError(f"sensor_feet entry {f!r} is not a leg; allowed: {', '.join(names)}")
-        self.sensor_feet = feet
-        self._sensor_index = np.array([names.index(f) for f in feet])
-        if open_loop_voltage_v is not None:
-            check_voltage(open_loop_voltage_v, "open_loop_voltage_v")
-        self.open_loop_voltage_v = open_loop_voltage_v
-        self.guard = guard
+        self.network = config.network or paper_network()
+        chain = config.sensors
+        self.seed, self.mapping, self.conditioning = config.seed, chain.mapping, chain.conditioning
+        self.open_loop_voltage_v = chain.open_loop_voltage_v
+        self.guard = config.guard
         self.reset()
 
     def reset(self) -> None:
@@ -251,26 +270,17 @@ class SCPGController:
         """Ref rate (Hz) that the current sensor reading maps to."""
         return self._rate_hz
 
-    def sense(self, foot_forces_n: np.ndarray) -> float:
-        """The FSR reading (V) for foot forces (N): mean of the FSR voltages of ``sensor_feet``
-        (before ``conditioning``)."""
-        v = self.fsr.voltage_v(np.asarray(foot_forces_n)[self._sensor_index])
-        return float(np.add.reduce(v) / v.size)      # np.mean's arithmetic, without its per-call overhead
-
-    def step(self, foot_forces_n, dt_s: float, voltage_v: float | None = None) -> np.ndarray:
+    def step(self, dt_s: float, reading_v: float | None) -> np.ndarray:
         """Advance by ``dt_s`` robot seconds and return the joint targets (rad), ``[hip_0, lift_0, ...]``.
 
-        The FSR is read from ``foot_forces_n`` (N, one per leg) when a sample is due, or
-        ``voltage_v`` (V) is taken as the reading directly (a real sensor).
+        ``reading_v``: the FSR reading (V, before the conditioning), taken when a sample is due
+        (``timing.sensor_rate_hz``); ignored in open loop (it may then be None).
         """
         self.t_s += dt_s
         self.drive.update(dt_s)
         if self.open_loop_voltage_v is None and self.t_s >= self._next_sample_s:
-            if voltage_v is None:
-                self.fsr_voltage_v = self.sense(foot_forces_n)
-            else:
-                check_voltage(voltage_v)
-                self.fsr_voltage_v = float(voltage_v)
+            check_voltage(reading_v)
+            self.fsr_voltage_v = float(reading_v)
             self.voltage_v = self.conditioning.apply(self.fsr_voltage_v)
             self._rate_hz = float(self.mapping.rate_hz(self.voltage_v))
             while self._next_sample_s <= self.t_s:
@@ -318,24 +328,23 @@ class SCPGController:
         self.lockups.append({"t_s": self.t_s, "network_t_ms": now, "state": state, "action": action,
                              "level": self._escalation, "clamp_ms": clamp_ms, "since_switch_ms": now - last})
 
-    def state(self) -> dict:
+    def state(self) -> ControllerState:
         """The controller's outputs now: sensor, Ref rate, drives, phases and online frequency."""
         f = self.motor.frequency_hz()
+        f = None if math.isnan(f) else f
         swing = self.leg_phase < 1.0 - self.duty_factor
-        return {"t_s": self.t_s, "network_t_ms": self.network_t_ms, "voltage_v": float(self.voltage_v),
-                "fsr_voltage_v": float(self.fsr_voltage_v),
-                "ref_rate_hz": self.ref_rate_hz,
-                "drive": {g: float(self.motor.drive(g)[0]) for g in HALF_CENTRE},
-                "phase_rad": {g: float(self.motor.phase_rad(g)) for g in HALF_CENTRE},
-                "swing": {g: bool(self.motor.drive(g)[0] > 0) for g in HALF_CENTRE},
-                "network_phase_rad": self.motor.network_phase_rad(),
-                "gait": self.gait, "duty_factor": self.duty_factor,
-                "command_drive": {"left": self.drive.left, "right": self.drive.right},
-                "legs": {n: {"phase_rad": float(2.0 * math.pi * p), "swing": bool(sw)}
-                         for n, p, sw in zip(self._leg_names, self.leg_phase, swing)},
-                "cpg_frequency_hz": None if math.isnan(f) else f,
-                "lockups": len(self.lockups),
-                "step_frequency_hz": None if math.isnan(f) else f / 2.0 / self.timing.time_scale}
+        return ControllerState(
+            t_s=self.t_s, network_t_ms=self.network_t_ms, voltage_v=float(self.voltage_v),
+            fsr_voltage_v=float(self.fsr_voltage_v), ref_rate_hz=self.ref_rate_hz,
+            drive={g: float(self.motor.drive(g)[0]) for g in HALF_CENTRE},
+            phase_rad={g: float(self.motor.phase_rad(g)) for g in HALF_CENTRE},
+            swing={g: bool(self.motor.drive(g)[0] > 0) for g in HALF_CENTRE},
+            network_phase_rad=self.motor.network_phase_rad(), gait=self.gait, duty_factor=self.duty_factor,
+            command_drive={"left": self.drive.left, "right": self.drive.right},
+            legs={n: {"phase_rad": float(2.0 * math.pi * p), "swing": bool(sw)}
+                  for n, p, sw in zip(self._leg_names, self.leg_phase, swing)},
+            cpg_frequency_hz=f, lockups=len(self.lockups),
+            step_frequency_hz=None if f is None else f / 2.0 / self.timing.time_scale)
 
     def result(self) -> SimulationResult:
         """The network's spikes so far, as a :class:`SimulationResult` (times in network ms)."""

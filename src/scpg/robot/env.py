@@ -20,12 +20,15 @@ hip_ramp_A]``; ``info["scpg"]`` holds the controller's state and the foot forces
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import gymnasium as gym
 import numpy as np
 from gymnasium.spaces import Box
 
-from scpg.errors import check_choice, check_number
+from scpg.errors import check_choice
 from scpg.model.network import HALF_CENTRE
+from scpg.robot.compose import Body, Camera, ControllerConfig, FootSensors, World
 from scpg.robot.controller import LoopTiming, SCPGController
 from scpg.robot.fsr import FSRModel
 from scpg.robot.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
@@ -55,27 +58,28 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     ----------
     env : the robot's Gymnasium environment (``make_base_env``).
     spec : its :class:`RobotSpec` (legs, gait, PD gains, time scale).
+    controller : the controller (:class:`~scpg.robot.compose.ControllerConfig`); what it leaves to the
+        robot (gait, mapping, time scale, the FSRs) is the spec's. FSRs left unset are sized for the
+        robot's nominal stance load (:meth:`FSRModel.sized_for` of :func:`nominal_foot_force_n`).
     action : ``"residual"`` or ``"command"`` (see the module docstring).
-    gait : a gait of the robot (:data:`~scpg.robot.pattern.ROBOT_GAITS`; default the spec's).
-    controller_options : passed to :class:`SCPGController` (network, seed, fsr, mapping,
-        sensor_feet, open_loop_voltage_v, gait_parameters, timing, backend, guard). Without ``fsr``,
-        every foot gets the default FSR sized for the robot's nominal stance load
-        (:meth:`FSRModel.sized_for` of :func:`nominal_foot_force_n`).
     """
 
-    def __init__(self, env: gym.Env, spec: RobotSpec, action: str = "residual", gait: str | None = None,
-                 **controller_options):
-        gym.utils.RecordConstructorArgs.__init__(self, spec=spec, action=action, gait=gait, **controller_options)
+    def __init__(self, env: gym.Env, spec: RobotSpec, controller: ControllerConfig = ControllerConfig(),
+                 action: str = "residual"):
+        gym.utils.RecordConstructorArgs.__init__(self, spec=spec, controller=controller, action=action)
         self.action_mode = check_choice("action", action, list(ACTION_MODES))
         gym.Wrapper.__init__(self, env)
         self.robot = spec
         base = self._base = env.unwrapped     # fixed for the wrapper's life; the wrapper chain is walked once
         m = base.model
-        controller_options.setdefault("gait_parameters", spec.gait_parameters)
-        if controller_options.get("fsr") is None:   # the robot's FSRs, sized for its stance load
-            controller_options["fsr"] = FSRModel().sized_for(nominal_foot_force_n(base, spec))
-        controller_options.setdefault("timing", LoopTiming(time_scale=spec.time_scale))
-        self.controller = SCPGController(spec.legs, gait or spec.gait, **controller_options)
+        chain = controller.sensors
+        params = spec.gait_parameters if controller.mapping is None else replace(spec.gait_parameters,
+                                                                                 mapping=controller.mapping)
+        timing = LoopTiming(time_scale=controller.time_scale or spec.time_scale, sensor_rate_hz=chain.rate_hz)
+        self.sensors = FootSensors(chain.fsr or FSRModel().sized_for(nominal_foot_force_n(base, spec)),
+                                   tuple(leg.name for leg in spec.legs), chain.feet)
+        self.controller = SCPGController(spec.legs, replace(controller, gait=controller.gait or spec.gait), params,
+                                         timing)
         self.steering = Steering()
         joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in spec.joint_names]
         self._qadr = m.jnt_qposadr[joints]
@@ -183,7 +187,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, reward, terminated, truncated, info = self.env.step(self.pd_control(self._control(action)))
         fallen = is_fallen(self.robot, base.data, self._body)
         info = dict(info)
-        info["scpg"] = {**self.controller.state(), "foot_forces_n": self.foot_forces.tolist(), "fallen": fallen}
+        info["scpg"] = {**self.controller.state().to_json(), "foot_forces_n": self.foot_forces.tolist(), "fallen": fallen}
         return self._observe(obs), float(reward), bool(terminated or fallen), truncated, info
 
     def advance(self, action=None) -> bool:
@@ -205,7 +209,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self.controller.set_drives(float(left), float(right))
         elif self.steering.heading_deg is not None:
             self._steer()
-        targets = self.controller.step(self.foot_forces, self.dt)
+        targets = self.controller.step(self.dt, self.sensors.reading_v(self.foot_forces))
         if self.action_mode == "residual" and action is not None:
             targets = targets + np.clip(np.asarray(action, dtype=float), -RESIDUAL_RAD, RESIDUAL_RAD)
         self.targets = targets
@@ -242,15 +246,14 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return float(np.sum(self._base.model.body_mass))
 
 
-def make_robot_env(model: str = "quadruped", payload_kg: float = 0.0, friction: float | None = None,
-                   slope_deg: float = 0.0, render_mode: str | None = None, width: int = 480, height: int = 360,
-                   time_scale: float | None = None, sensor_rate_hz: float = 100.0, roughness_m: float = 0.0,
-                   terrain_seed: int = 0, action: str = "residual", gait: str | None = None,
-                   **controller_options) -> SCPGWrapper:
-    """A robot under closed-loop sCPG control, ready for ``reset``/``step`` (conditions: :func:`make_base_env`)."""
-    spec = robot_spec(model)
-    if time_scale is not None:
-        check_number("time_scale", time_scale, low=0.01, high=100.0)
-    timing = LoopTiming(time_scale if time_scale is not None else spec.time_scale, sensor_rate_hz)
-    env = make_base_env(model, payload_kg, friction, slope_deg, render_mode, width, height, roughness_m, terrain_seed)
-    return SCPGWrapper(env, spec, action=action, gait=gait, timing=timing, **controller_options)
+def make_robot_env(body: Body | str = Body(), world: World = World(), controller: ControllerConfig = ControllerConfig(),
+                   camera: Camera | None = None, action: str = "residual") -> SCPGWrapper:
+    """A robot under closed-loop sCPG control, ready for ``reset``/``step``: its body (or a model name), the
+    world it walks in, its controller, and a camera to render it (None: no rendering)."""
+    body = Body(model=body) if isinstance(body, str) else body
+    spec = robot_spec(body.model)
+    env = make_base_env(spec.name, body.payload_kg, world.friction, world.slope_deg,
+                        "rgb_array" if camera is not None else None, *((camera.width, camera.height) if camera
+                                                                       else (480, 360)),
+                        world.roughness_m, world.seed)
+    return SCPGWrapper(env, spec, controller, action)

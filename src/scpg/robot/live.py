@@ -23,6 +23,8 @@ Safe state, when no valid sample arrives (documented in docs/robots.md):
 In ``fallback`` and ``waiting`` the legs stand still (``safe_state = "stand"``, default: drive
 0, neutral stance, feet down) or keep stepping on the network's intrinsic rhythm (``step``).
 
+The line format, the reader, the port and the watchdog are :mod:`scpg.sensors.serial_fsr`.
+
 With ``model`` the JSON lines carry that robot's joint targets (rad), made by the same
 gait mapping as the simulation (:mod:`scpg.robot.specs`; no MuJoCo needed). The
 controller keeps no spikes, so memory stays flat over hours. The wire protocol is in
@@ -36,149 +38,25 @@ Each transition is reported on stderr. Output: one JSON object per
 from __future__ import annotations
 
 import json
-import math
 import queue
 import socket
 import sys
 import threading
-import time
 from dataclasses import dataclass, field
 
 from scpg.errors import ConfigError, check_choice, check_number
+from scpg.flags import option
+from scpg.robot.compose import ControllerConfig
+from scpg.robot.config import _robot_names
 from scpg.robot.controller import LoopTiming, SCPGController, gait_legs, lock_guard
+from scpg.robot.gait import GaitParameters
+from scpg.robot.pacing import Pacer
 from scpg.robot.pattern import GAIT_PATTERNS, Command, Steering, parse_command_fields
 from scpg.sensors.mapping import V_MAX, V_MIN
+from scpg.sensors.serial_fsr import LineReader, SafeState, SampleFormat, SerialPort
 
 #: ``safe_state`` values: what the legs do while no valid sample drives Ref.
 SAFE_STATES = ("stand", "step")
-
-MAX_LINE_BYTES = 64
-MAX_CHANNELS = 8
-
-
-@dataclass(frozen=True)
-class SampleFormat:
-    """How a line encodes a sample: ``channels`` values, ``counts`` (with ``adc_full_scale`` and ``adc_ref_v``) or ``volts``."""
-
-    kind: str = "counts"
-    adc_full_scale: int = 1023
-    adc_ref_v: float = 5.0
-    channels: int = 1
-
-    def __post_init__(self) -> None:
-        check_choice("format", self.kind, ["counts", "volts"])
-        check_number("adc_full_scale", self.adc_full_scale, low=1, high=2**32, integer=True)
-        check_number("adc_ref_v", self.adc_ref_v, low=0.1, high=V_MAX)
-        check_number("channels", self.channels, low=1, high=MAX_CHANNELS, integer=True)
-
-    def parse(self, line: bytes) -> tuple[str, float | None]:
-        """``("valid", volts)`` (the mean of the channels), ``("garbage", None)`` or ``("out_of_range", None)``."""
-        kind, values = self.parse_channels(line)
-        return kind, None if values is None else sum(values) / len(values)
-
-    def parse_channels(self, line: bytes) -> tuple[str, tuple[float, ...] | None]:
-        """``("valid", volts per channel)``, or ``("garbage" | "out_of_range", None)`` for one line."""
-        parts = line.split(b",")
-        if len(parts) != self.channels:
-            return "garbage", None
-        values = []
-        for part in parts:
-            kind, v = self._parse_one(part)
-            if v is None:
-                return kind, None
-            values.append(v)
-        return "valid", tuple(values)
-
-    def _parse_one(self, text: bytes) -> tuple[str, float | None]:
-        try:
-            x = float(text.decode("ascii").strip())
-        except (UnicodeDecodeError, ValueError):
-            return "garbage", None
-        if not math.isfinite(x):
-            return "out_of_range", None
-        if self.kind == "counts":
-            if x < 0 or x > self.adc_full_scale:
-                return "out_of_range", None
-            return "valid", x / self.adc_full_scale * self.adc_ref_v
-        if x < V_MIN or x > V_MAX:
-            return "out_of_range", None
-        return "valid", x
-
-
-class LineReader:
-    """Splits a byte stream into lines, keeping the unfinished tail; counts partial fragments."""
-
-    def __init__(self):
-        self.buffer = b""
-        self.skip_first = True   # after (re)connecting the first fragment may lack its start
-        self.partial = 0
-
-    def feed(self, data: bytes) -> list[bytes]:
-        self.buffer += data
-        *lines, self.buffer = self.buffer.split(b"\n")
-        if len(self.buffer) > MAX_LINE_BYTES:     # a "line" that never ends
-            self.buffer = b""
-            self.partial += 1
-        out = []
-        for line in lines:
-            line = line.rstrip(b"\r")
-            if self.skip_first:
-                self.skip_first = False
-                if line and not _looks_whole(line):
-                    self.partial += 1
-                    continue
-            if line:
-                out.append(line)
-        return out
-
-    def disconnected(self) -> None:
-        if self.buffer:
-            self.partial += 1
-        self.buffer = b""
-        self.skip_first = True
-
-
-def _looks_whole(line: bytes) -> bool:
-    try:
-        for part in line.split(b","):
-            float(part.decode("ascii").strip())
-        return True
-    except (UnicodeDecodeError, ValueError):
-        return False
-
-
-@dataclass
-class SafeState:
-    """The sensor watchdog: ok / hold / fallback / waiting, with the voltage to use (V)."""
-
-    timeout_s: float = 0.5
-    hold_s: float = 1.0
-    fallback_v: float = 0.0
-    state: str = "waiting"
-    last_valid_v: float | None = None
-    last_valid_t: float = -math.inf
-    transitions: list = field(default_factory=list)
-
-    def sample(self, t: float, volts: float) -> None:
-        self.last_valid_v, self.last_valid_t = volts, t
-
-    def update(self, t: float) -> tuple[str, float]:
-        """The state and the voltage (V) to drive Ref with at wall time ``t`` (s)."""
-        age = t - self.last_valid_t
-        if self.last_valid_v is None:
-            new = "waiting"
-        elif age <= self.timeout_s:
-            new = "ok"
-        elif age <= self.timeout_s + self.hold_s:
-            new = "hold"
-        else:
-            new = "fallback"
-        if new != self.state:
-            self.transitions.append((t, self.state, new))
-            self.state = new
-        v = self.last_valid_v if new in ("ok", "hold") else self.fallback_v
-        return new, float(v)
-
 
 MESSAGES = {
     "ok": "sensor ok",
@@ -193,26 +71,37 @@ class LiveConfig:
     """``scpg live``'s settings (units in the names; see the module docstring). ``gait`` defaults to the
     ``model``'s (trot without a model); ``time_scale`` to the model's (1, real time, without)."""
 
-    port: str
-    baud: int = 115200
-    sample_format: SampleFormat = SampleFormat()
-    gait: str | None = None
-    seed: int = 1
-    time_scale: float | None = None
-    period_ms: float = 10.0
-    output_rate_hz: float = 50.0
-    timeout_s: float = 0.5
-    hold_s: float = 1.0
-    fallback_v: float = 0.0
-    reconnect_s: float = 0.5
-    duration_s: float | None = None
-    udp: str | None = None
-    lock_guard: str = "reset"
-    model: str | None = None
-    safe_state: str = "stand"
-    speed: float = 1.0
-    turn: float = 0.0
-    commands: str | None = None
+    port: str = field(metadata=option("serial device, e.g. /dev/ttyACM0", flag="--serial", metavar="PORT",
+                                      required=True))
+    baud: int = field(default=115200, metadata=option("baud rate"))
+    sample_format: SampleFormat = field(default=SampleFormat(), metadata=option(
+        "how a line encodes a sample: the flags of SampleFormat (--format, --adc-full-scale, --adc-ref-v, "
+        "--channels)"))
+    gait: str | None = field(default=None, metadata=option(
+        lambda: f"gait: {', '.join(GAIT_PATTERNS)} (default: the model's, or trot)"))
+    seed: int = field(default=1, metadata=option("network seed"))
+    time_scale: float | None = field(default=None, metadata=option(
+        "wall s per network s (default: the model's, or 1: real time)"))
+    period_ms: float = field(default=10.0, metadata=option("control period in ms of wall time"))
+    output_rate_hz: float = field(default=50.0, metadata=option("JSON lines per s"))
+    timeout_s: float = field(default=0.5, metadata=option("no valid sample for this long: hold"))
+    hold_s: float = field(default=1.0, metadata=option("hold the last value this long, then fall back"))
+    fallback_v: float = field(default=0.0, metadata=option("safe-state sensor voltage in V"))
+    reconnect_s: float = field(default=0.5, metadata=option("wait between tries to reopen a lost port, s"))
+    duration_s: float | None = field(default=None, metadata=option("stop after this many s (default: until Ctrl-C)"))
+    udp: str | None = field(default=None, metadata=option("send the JSON lines as UDP datagrams instead",
+                                                          metavar="HOST:PORT"))
+    lock_guard: str = field(default="reset", metadata=option(
+        "when the rhythm is lost: reset, clamp or off (docs/robots.md)"))
+    model: str | None = field(default=None, metadata=option(
+        lambda: "emit this robot's joint targets through the simulation's gait mapping: "
+        + ", ".join(_robot_names())))
+    safe_state: str = field(default="stand", metadata=option(
+        lambda: f"legs while no valid sample drives Ref: {', '.join(SAFE_STATES)}"))
+    speed: float = field(default=1.0, metadata=option("stride scale, 0 stand"))
+    turn: float = field(default=0.0, metadata=option("-1 to 1, > 0 turns left"))
+    commands: str | None = field(default=None, metadata=option(
+        "read commands from stdin, one per line: speed=0.5,turn=-0.2 | gait=walk | stop", choices=("stdin",)))
 
     def __post_init__(self) -> None:
         from scpg.robot.specs import robot_spec
@@ -250,58 +139,6 @@ def _udp_address(text: str) -> tuple[str, int]:
     return host, int(port)
 
 
-class _Port:
-    """The serial port, reopened after failures."""
-
-    def __init__(self, cfg: LiveConfig, log):
-        self.cfg, self.log = cfg, log
-        self.serial = None
-        self.next_try = 0.0
-        self.disconnects = 0
-
-    def open_first(self) -> None:
-        """Open the port at start, or raise :class:`ConfigError` naming it."""
-        import serial
-
-        try:
-            self.serial = serial.Serial(self.cfg.port, self.cfg.baud, timeout=0)
-        except (serial.SerialException, OSError, ValueError) as exc:
-            raise ConfigError(f"serial port = {self.cfg.port!r} cannot be opened ({exc}); "
-                              "allowed: an existing serial device") from exc
-        self.log(f"opened {self.cfg.port} at {self.cfg.baud} baud")
-
-    def read(self, now: float, reader: LineReader) -> list[bytes]:
-        import serial
-
-        if self.serial is None:
-            if now < self.next_try:
-                return []
-            try:
-                self.serial = serial.Serial(self.cfg.port, self.cfg.baud, timeout=0)
-                self.log(f"reopened {self.cfg.port}")
-            except (serial.SerialException, OSError):
-                self.next_try = now + self.cfg.reconnect_s
-                return []
-        try:
-            data = self.serial.read(self.serial.in_waiting or 1)
-        except (serial.SerialException, OSError) as exc:
-            self.disconnects += 1
-            self.log(f"serial port lost ({exc.__class__.__name__}: {exc}); reopening every {self.cfg.reconnect_s:g} s")
-            try:
-                self.serial.close()
-            except Exception:   # the device is gone; closing may fail too
-                pass
-            self.serial = None
-            self.next_try = now + self.cfg.reconnect_s
-            reader.disconnected()
-            return []
-        return reader.feed(data) if data else []
-
-    def close(self) -> None:
-        if self.serial is not None:
-            self.serial.close()
-
-
 class LiveLoop:
     """One live controller without its clock and port: :meth:`feed` lines, :meth:`command`, :meth:`tick` (testable).
 
@@ -322,9 +159,9 @@ class LiveLoop:
         else:
             gait = cfg.gait or "trot"
             legs, params, time_scale, self.joint_names = gait_legs(gait), None, cfg.time_scale or 1.0, ()
-        options = {} if params is None else {"gait_parameters": params}
-        self.ctrl = SCPGController(legs, gait, timing=LoopTiming(time_scale, 1.0 / self.dt_s), seed=cfg.seed,
-                                   guard=lock_guard(cfg.lock_guard), keep_spikes=False, **options)
+        self.ctrl = SCPGController(legs, ControllerConfig(seed=cfg.seed, gait=gait, guard=lock_guard(cfg.lock_guard),
+                                                          keep_spikes=False),
+                                   params or GaitParameters(), LoopTiming(time_scale, 1.0 / self.dt_s))
         self.steering = Steering(cfg.speed, cfg.turn)
         self.ctrl.set_drives(*self.steering.drives())
         self.safe = SafeState(cfg.timeout_s, cfg.hold_s, cfg.fallback_v)
@@ -372,7 +209,7 @@ class LiveLoop:
             self.log(MESSAGES[state].format(timeout=c.timeout_s, hold=c.hold_s, v=volts,
                                             total=c.timeout_s + c.hold_s, fallback=c.fallback_v))
             self._apply_safe_state(state)
-        targets = self.ctrl.step(None, self.dt_s, voltage_v=volts)
+        targets = self.ctrl.step(self.dt_s, volts)
         self.steps += 1
         if not record:
             return None
@@ -380,17 +217,17 @@ class LiveLoop:
         groups = self.ctrl.groups
         legs = {}
         for i, leg in enumerate(self.ctrl.legs):
-            entry = {"group": groups[i], **s["legs"][leg.name]}
+            entry = {"group": groups[i], **s.legs[leg.name]}
             if self.joint_names:
                 entry["hip_rad"], entry["lift_rad"] = float(targets[2 * i]), float(targets[2 * i + 1])
             legs[leg.name] = entry
         out = {"t_s": round(self.steps * self.dt_s, 6), "state": state, "voltage_v": volts,
                "foot_voltages_v": list(self.foot_v) if state in ("ok", "hold") and self.foot_v else None,
-               "ref_rate_hz": s["ref_rate_hz"], "cpg_frequency_hz": s["cpg_frequency_hz"],
-               "step_frequency_hz": s["step_frequency_hz"], "phase_rad": s["phase_rad"], "swing": s["swing"],
-               "network_phase_rad": s["network_phase_rad"], "gait": s["gait"], "duty_factor": s["duty_factor"],
-               "standing": self.standing, "command_drive": s["command_drive"], "legs": legs,
-               "counts": dict(self.counts), "bad_commands": self.bad_commands, "lockups": s["lockups"]}
+               "ref_rate_hz": s.ref_rate_hz, "cpg_frequency_hz": s.cpg_frequency_hz,
+               "step_frequency_hz": s.step_frequency_hz, "phase_rad": s.phase_rad, "swing": s.swing,
+               "network_phase_rad": s.network_phase_rad, "gait": s.gait, "duty_factor": s.duty_factor,
+               "standing": self.standing, "command_drive": s.command_drive, "legs": legs,
+               "counts": dict(self.counts), "bad_commands": self.bad_commands, "lockups": s.lockups}
         if self.joint_names:
             out["model"] = self.cfg.model
             out["joints"] = {name: float(x) for name, x in zip(self.joint_names, targets)}
@@ -410,7 +247,7 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
     loop = LiveLoop(cfg, log)
     dt_s = loop.dt_s
     reader = LineReader()
-    port = _Port(cfg, log)
+    port = SerialPort(cfg.port, cfg.baud, cfg.reconnect_s, log)
     commands: queue.Queue = queue.Queue()
     if cfg.commands == "stdin":
         threading.Thread(target=_stdin_commands, args=(commands,), daemon=True).start()
@@ -418,13 +255,14 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
     if cfg.udp:
         addr = _udp_address(cfg.udp)
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    missed, next_out = 0, 0.0
-    t0 = time.monotonic()
+    next_out = 0.0
+    pacer = Pacer(dt_s)
+    pacer.start()
     port.open_first()
     log(MESSAGES["waiting"])
     try:
         while cfg.duration_s is None or loop.steps * dt_s < cfg.duration_s:
-            now = time.monotonic() - t0
+            now = pacer.elapsed_s()
             loop.feed(now, port.read(now, reader))
             loop.counts["partial"] = reader.partial
             while not commands.empty():
@@ -433,25 +271,21 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
             record = loop.tick(now, record=due)
             if record is not None:
                 next_out += 1.0 / cfg.output_rate_hz
-                record["disconnects"], record["missed_deadlines"] = port.disconnects, missed
+                record["disconnects"], record["missed_deadlines"] = port.disconnects, pacer.missed
                 line = json.dumps(record)
                 if sock is not None:
                     sock.sendto(line.encode(), addr)
                 else:
                     out.write(line + "\n")
                     out.flush()
-            late = time.monotonic() - t0 - loop.steps * dt_s
-            if late > dt_s:
-                missed += 1
-            elif late < 0:
-                time.sleep(-late)
+            pacer.wait(loop.steps * dt_s)
     except KeyboardInterrupt:
         log("interrupted")
     finally:
         port.close()
         if sock is not None:
             sock.close()
-    summary = {"counts": loop.counts, "disconnects": port.disconnects, "missed_deadlines": missed,
+    summary = {"counts": loop.counts, "disconnects": port.disconnects, "missed_deadlines": pacer.missed,
                "steps": loop.steps, "transitions": [(round(t, 3), a, b) for t, a, b in loop.safe.transitions]}
     log("done: " + json.dumps(summary))
     return summary

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -20,16 +20,14 @@ from scpg.analysis.bursts import RhythmCriteria, switch_frequency_hz
 from scpg.analysis.summary import _json_safe, population_bursts, summarize, time_resolved_frequency
 from scpg.model.network import HALF_CENTRE
 from scpg.robot.config import WalkConfig
-from scpg.robot.controller import lock_guard
 from scpg.robot.env import make_robot_env
 from scpg.robot.gait_quality import gait_quality
+from scpg.robot.pacing import Pacer
 from scpg.robot.pattern import parse_commands
 from scpg.robot.specs import ROBOTS
 
 #: Network transient excluded from the whole-run CPG frequency, ms of network time.
 TRANSIENT_MS = 300.0
-#: Robot times of missed deadlines listed in the summary (the count is always complete).
-MAX_LISTED_MISSES = 1000
 #: Sliding window of the plotted CPG frequency, ms of network time.
 FREQUENCY_WINDOW_MS = 2000.0
 
@@ -57,49 +55,84 @@ class Walk:
     gaits: list = field(default_factory=list)
 
 
+class TraceRecorder:
+    """One row per control step of what a walk is judged by (robot frame: x from the start, summed over falls)."""
+
+    def __init__(self, n_steps: int, n_legs: int):
+        self.traces = {k: np.zeros(n_steps) for k in ("t_s", "x_m", "y_m", "z_m", "voltage_v", "fsr_voltage_v",
+                                                      "ref_rate_hz", "drive_a", "phase_a_rad")}
+        self.traces["foot_force_n"] = np.zeros((n_steps, n_legs))
+        self.traces["lift_q_rad"] = np.zeros((n_steps, n_legs))
+        self.traces["hip_q_rad"] = np.zeros((n_steps, n_legs))
+        self.traces["foot_xyz_m"] = np.zeros((n_steps, n_legs, 3))
+        for k in ("yaw_rad", "power_w", "drive_left", "drive_right"):
+            self.traces[k] = np.zeros(n_steps)
+
+    def record(self, k: int, t_s: float, x_m: float, env) -> None:
+        """Row ``k``: robot time (s), the body's x along the walk (m), and the rest read from ``env``."""
+        tr, ctrl = self.traces, env.controller
+        pos = env.body_position()
+        tr["t_s"][k] = t_s
+        tr["x_m"][k], tr["y_m"][k], tr["z_m"][k] = x_m, pos[1], pos[2]
+        tr["voltage_v"][k], tr["ref_rate_hz"][k] = ctrl.voltage_v, ctrl.ref_rate_hz    # as ctrl.state() has them
+        tr["fsr_voltage_v"][k] = ctrl.fsr_voltage_v
+        tr["drive_a"][k] = ctrl.motor.drive(HALF_CENTRE[0])[0]
+        tr["phase_a_rad"][k] = ctrl.motor.phase_rad(HALF_CENTRE[0])
+        tr["foot_force_n"][k] = env.foot_forces
+        q = env.joint_angles()
+        tr["hip_q_rad"][k], tr["lift_q_rad"][k] = q[0::2], q[1::2]
+        tr["foot_xyz_m"][k] = env.foot_positions()
+        tr["yaw_rad"][k] = env.body_yaw()
+        tr["power_w"][k] = env.actuator_power()
+        tr["drive_left"][k], tr["drive_right"][k] = ctrl.drive.left, ctrl.drive.right
+
+
+class FallHandler:
+    """After a fall: count it, put the robot back (the network keeps running) and keep x adding up."""
+
+    def __init__(self, env, seed: int):
+        self.env, self.seed, self.falls = env, seed, 0
+        self.x_start = float(env.body_position()[0])
+        self.x_offset = 0.0
+
+    def x_m(self) -> float:
+        """The body's x along the whole walk, m from the start."""
+        return float(self.env.body_position()[0]) + self.x_offset - self.x_start
+
+    def fell(self) -> None:
+        self.falls += 1
+        self.x_offset += float(self.env.body_position()[0])
+        self.env.reset(seed=self.seed + self.falls, options={"keep_network": True})
+        self.x_offset -= float(self.env.body_position()[0])
+
+
 def walk(config: WalkConfig, progress: bool = False) -> Walk:
     """Run one closed-loop walk and return its recording."""
-    from scpg.model.presets import preset
-
-    options = {} if config.preset == "paper" else {"network": preset(config.preset)}
-    if config.mapping is not None:
-        options["gait_parameters"] = replace(ROBOTS[config.model].gait_parameters, mapping=config.mapping)
-    env = make_robot_env(config.model, config.payload_kg, config.friction, config.slope_deg,
-                         render_mode="rgb_array" if config.video else None, width=config.width,
-                         height=config.height, time_scale=config.time_scale, sensor_rate_hz=config.sensor_rate_hz,
-                         seed=config.seed, open_loop_voltage_v=config.open_loop_voltage_v, backend=config.backend,
-                         sensor_feet=config.sensor_feet, roughness_m=config.roughness_m, terrain_seed=config.seed,
-                         guard=lock_guard(config.lock_guard), gait=config.gait, conditioning=config.conditioning(),
-                         **options)
-    ctrl = env.controller
+    parts = config.parts()
+    env = make_robot_env(parts.body, parts.world, parts.controller, parts.camera)
+    ctrl, camera = env.controller, parts.camera
     env.set_command(config.speed, config.turn, config.heading_deg)
     schedule = list(parse_commands(config.commands))
     dt = env.dt
     n = max(1, int(round(config.duration_s / dt)))
-    n_legs = len(env.robot.legs)
-    tr = {k: np.zeros(n) for k in ("t_s", "x_m", "y_m", "z_m", "voltage_v", "fsr_voltage_v", "ref_rate_hz", "drive_a",
-                                   "phase_a_rad")}
-    tr["foot_force_n"] = np.zeros((n, n_legs))
-    tr["lift_q_rad"] = np.zeros((n, n_legs))
-    tr["hip_q_rad"] = np.zeros((n, n_legs))
-    tr["foot_xyz_m"] = np.zeros((n, n_legs, 3))
-    tr["yaw_rad"] = np.zeros(n)
-    tr["power_w"] = np.zeros(n)
-    tr["drive_left"], tr["drive_right"] = np.zeros(n), np.zeros(n)
+    recorder = TraceRecorder(n, len(env.robot.legs))
+    tr = recorder.traces
     env.reset(seed=config.seed)
-    x_offset, falls = 0.0, 0
-    x_start = float(env.body_position()[0])
+    falls = FallHandler(env, config.seed)
     frames, next_frame = [], 0.0
-    if config.video:                      # frame 0; also opens the GL context before the clock starts
+    if camera is not None:                # frame 0; also opens the GL context before the clock starts
         frames.append(env.render())
-        next_frame = 1.0 / config.video_fps
+        next_frame = 1.0 / camera.fps
     ctrl.warm_up()
-    missed, lateness, compute, missed_at = 0, 0.0, 0.0, []
+    pacer = Pacer(dt) if parts.pacing.realtime else None
+    compute = 0.0
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=n, unit="step", desc=f"{config.model} walk", leave=False)
     t_wall = time.perf_counter()
+    if pacer is not None:
+        pacer.t0 = t_wall
     gaits = [(0.0, ctrl.gait)]
     for k in range(n):
         t_step = time.perf_counter()
@@ -112,49 +145,25 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
                 env.steering.apply(fields_)
                 env.set_command()
         terminated = env.advance()
-        pos = env.body_position()
-        tr["t_s"][k] = (k + 1) * dt
-        tr["x_m"][k], tr["y_m"][k], tr["z_m"][k] = pos[0] + x_offset - x_start, pos[1], pos[2]
-        tr["voltage_v"][k], tr["ref_rate_hz"][k] = ctrl.voltage_v, ctrl.ref_rate_hz    # as ctrl.state() has them
-        tr["fsr_voltage_v"][k] = ctrl.fsr_voltage_v
-        tr["drive_a"][k] = ctrl.motor.drive(HALF_CENTRE[0])[0]
-        tr["phase_a_rad"][k] = ctrl.motor.phase_rad(HALF_CENTRE[0])
-        tr["foot_force_n"][k] = env.foot_forces
-        q = env.joint_angles()
-        tr["hip_q_rad"][k], tr["lift_q_rad"][k] = q[0::2], q[1::2]
-        tr["foot_xyz_m"][k] = env.foot_positions()
-        tr["yaw_rad"][k] = env.body_yaw()
-        tr["power_w"][k] = env.actuator_power()
-        tr["drive_left"][k], tr["drive_right"][k] = ctrl.drive.left, ctrl.drive.right
-        if config.video and tr["t_s"][k] >= next_frame:
+        recorder.record(k, (k + 1) * dt, falls.x_m(), env)
+        if camera is not None and tr["t_s"][k] >= next_frame:
             frames.append(env.render())
-            next_frame += 1.0 / config.video_fps
+            next_frame += 1.0 / camera.fps
         if terminated:
-            falls += 1
-            x_offset += float(pos[0])
-            env.reset(seed=config.seed + falls, options={"keep_network": True})
-            x_offset -= float(env.body_position()[0])
-        if config.realtime:
-            now = time.perf_counter()
-            compute = max(compute, now - t_step)   # this step's own work, to tell it from OS stalls
-            late = now - (t_wall + tr["t_s"][k])
-            if late > 0:
-                if late > dt:
-                    missed += 1
-                    if len(missed_at) < MAX_LISTED_MISSES:
-                        missed_at.append(round(float(tr["t_s"][k]), 6))
-                lateness = max(lateness, late)
-            else:
-                time.sleep(-late)
+            falls.fell()
+        if pacer is not None:
+            compute = max(compute, time.perf_counter() - t_step)   # this step's own work, to tell it from OS stalls
+            pacer.wait(tr["t_s"][k])
         if bar is not None and k % 200 == 0:
             bar.update(min(200, n - k))
     loop_wall = time.perf_counter() - t_wall
     if bar is not None:
         bar.close()
     env.close()
+    missed = (pacer.missed, pacer.max_lateness_s, pacer.missed_at_s) if pacer is not None else (0, 0.0, [])
     return Walk(config, tr, ctrl.result(), tuple(l.name for l in env.robot.legs), ctrl.groups,
-                ctrl.timing.time_scale, falls, float(tr["x_m"][-1]), loop_wall, frames, missed, lateness * 1000.0,
-                compute * 1000.0, missed_at, list(ctrl.lockups), env.mass_kg, gaits)
+                ctrl.timing.time_scale, falls.falls, float(tr["x_m"][-1]), loop_wall, frames, missed[0],
+                missed[1] * 1000.0, compute * 1000.0, missed[2], list(ctrl.lockups), env.mass_kg, gaits)
 
 
 def gait_correlations(w: Walk) -> dict[str, float]:

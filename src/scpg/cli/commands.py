@@ -1,8 +1,11 @@
-"""Command line: ``scpg run|compare|reproduce|calibrate|robot|robot-adapt|export|import|live`` (``python -m scpg`` too)."""
+"""The commands of the command line: for each, the function that adds its flags and the one that runs it.
+
+:mod:`scpg.cli` holds the table that names them. Each run function parses, then calls one
+function of the package and prints what it returns.
+"""
 
 from __future__ import annotations
 
-import argparse
 import inspect
 import json
 import math
@@ -10,10 +13,7 @@ import sys
 from dataclasses import fields, replace
 from pathlib import Path
 
-from scpg import __version__
 from scpg.errors import ConfigError
-
-EXIT_BAD_INPUT = 2
 
 
 def _field_default(cls, name: str):
@@ -28,48 +28,6 @@ def _param_default(func, name: str):
 
 def _names(items) -> str:
     return ", ".join(items)
-
-
-#: Command -> (help line, description).
-COMMAND_HELP = {
-    "run": ("simulate a network under a stimulus and write spikes, summary and figures",
-            "Simulate the sCPG and write spikes.npz, summary.json, frequency.csv, raster.png, config.toml and "
-            "connections.npz into --out."),
-    "compare": ("run one description on several backends: spike agreement and the Ref sweep",
-                "Spike-for-spike agreement on identical draws, then the CPG_AB frequency over a Ref sweep per "
-                "backend, Pearson r against the first backend, the overlay figure and a table. Writes "
-                "compare.json, sweep.csv, sweep.png and table.md into --out."),
-    "reproduce": ("rerun an experiment of the paper's section 3 (or all) with figures",
-                  "Each experiment writes table.csv, summary.csv, figures, config.json and report.json; 'all' "
-                  "also writes report.md. Work runs in resumable chunks on Dask."),
-    "calibrate": ("fit the paper's lost weights to the shape of its sweep, its numbers and robustness",
-                  "Seeded CMA-ES (two legs: the graded preset, and one that also weighs the steps' 8 Hz) of the "
-                  "nine inter-population weights against every 20 Hz step of the Ref sweep, the paper's numbers, "
-                  "the roles of P1 and P2 and the fraction of healthy seeds, a generation as batched native runs; "
-                  "then a selection, an ablation and a validation on 200 held-out seeds (docs/model.md). Writes "
-                  "the result JSON, the Pareto front figure and calibration.md; resumes after a kill."),
-    "robot": ("closed loop: the sCPG walks a MuJoCo robot, its foot force as the FSR",
-              "Walk a robot under the closed-loop sCPG (docs/robots.md). Writes summary.json, traces.csv, "
-              "walk.png and walk.mp4 (unless --no-video) into --out."),
-    "robot-adapt": ("CPG frequency under payload/slope/friction, closed vs open loop",
-                    "For each value of a condition, walk closed-loop and open-loop (Ref fixed at the nominal "
-                    "closed-loop voltage). Writes adapt.csv, table.md, adapt.png, report.json; resumes after a "
-                    "kill."),
-    "export": ("write the network, with the synapses drawn from --seed, as an NIR graph",
-               "Export the sCPG to NIR (the neuromorphic interchange format read by snnTorch, Norse, Spyx, Lava, "
-               "Rockpool and others): one LIF membrane per population with one LI synapse node per receptor "
-               "(--receptors split, exact) or one CubaLIF per population (merged, one synaptic time constant), "
-               "the connection lists as weight matrices, the delays as Delay nodes, Ref as the Input. What NIR "
-               "cannot express is kept in metadata (docs/neuromorphic.md)."),
-    "import": ("read an NIR graph back into a network and its connections",
-               "Read an NIR file (one written by scpg export gives back the same network and synapses) and write "
-               "config.toml and connections.npz into --out."),
-    "live": ("a real FSR on a serial port drives the sCPG in real time; JSON lines out",
-             "Read one FSR sample per line from a serial port (ADC counts or volts), run the sCPG in real time "
-             "and stream leg phases and CPG frequency as JSON lines on stdout or UDP. Bad lines are counted and "
-             "skipped; without valid samples the controller holds the last value, then falls back to the "
-             "safe-state voltage (docs/robots.md)."),
-}
 
 
 def _add_run(r) -> None:
@@ -172,68 +130,11 @@ def _add_calibrate(c) -> None:
 
 
 def _add_robot(w) -> None:
-    from scpg.backends.registry import backends_with
-    from scpg.robot.config import LOCK_GUARDS, WalkConfig
-    from scpg.robot.specs import robot_names
+    from scpg.flags import add_options
+    from scpg.robot.config import WalkConfig
 
-    d = {f.name: f.default for f in fields(WalkConfig)}
-    w.add_argument("--model", default=d["model"], help=f"robot: {_names(robot_names())} (default {d['model']}; "
-                                                         "ant is Gymnasium's Ant-v5)")
-    w.add_argument("--duration-s", type=float, default=d["duration_s"],
-                   help=f"robot time in s (default {d['duration_s']:g})")
-    w.add_argument("--seed", type=int, default=d["seed"], help=f"network and reset-noise seed (default {d['seed']})")
-    w.add_argument("--payload-kg", type=float, default=d["payload_kg"], help="mass added to the body, kg")
-    w.add_argument("--slope-deg", type=float, default=d["slope_deg"],
-                   help="uphill (+) or downhill (-) slope along +x, degrees")
-    w.add_argument("--friction", type=float, default=d["friction"], help="floor sliding friction coefficient")
-    w.add_argument("--roughness-m", type=float, default=d["roughness_m"],
-                   help="rough floor: RMS height in m of a random height field drawn from --seed")
-    w.add_argument("--open-loop-voltage", type=float, default=d["open_loop_voltage_v"], metavar="V",
-                   help="ignore the feet and drive Ref at this sensor voltage (open loop)")
-    w.add_argument("--time-scale", type=float, default=d["time_scale"],
-                   help="robot s per network s (default per robot: quadruped 1.5, hexapod 2.5, biped 3, ant 2; "
-                        "docs/robots.md)")
-    w.add_argument("--sensor-rate-hz", type=float, default=d["sensor_rate_hz"],
-                   help=f"FSR sample rate in Hz (default {d['sensor_rate_hz']:g})")
-    w.add_argument("--sensor-feet", default=None,
-                   help="comma-separated legs whose FSR voltages are averaged into Ref (default: all legs)")
-    _add_sensor_conditioning(w)
-    w.add_argument("--backend", default=d["backend"],
-                   help=f"network simulator, one that streams: {_names(backends_with(streams=True))} "
-                        f"(default {d['backend']})")
-    from scpg.robot.config import NETWORK_PRESETS
-
-    w.add_argument("--preset", default=d["preset"],
-                   help=f"network preset: {_names(NETWORK_PRESETS)} (default {d['preset']}; docs/model.md)")
-    w.add_argument("--lock-guard", default=d["lock_guard"],
-                   help=f"when the rhythm is lost (no A/B switch for 500 ms): {_names(LOCK_GUARDS)} "
-                        f"(default {d['lock_guard']}; docs/robots.md)")
-    from scpg.robot.pattern import DRIVE_MAX
-    from scpg.robot.specs import robot_spec
-
-    w.add_argument("--gait", default=None, help="gait: " + "; ".join(
-        f"{r} {', '.join(robot_spec(r).gait_names)}" for r in robot_names()) + " (default: the first of the robot's)")
-    w.add_argument("--mapping", default=None,
-                   help="gait mapping: phase (any gait, switchable) or drive (two anti-phase groups); default per "
-                        "robot: ant drive, the others phase (docs/robots.md)")
-    w.add_argument("--speed", type=float, default=d["speed"],
-                   help=f"stride scale, -{DRIVE_MAX:g} to {DRIVE_MAX:g}: 1 nominal, 0 stand, < 0 backwards "
-                        f"(default {d['speed']:g})")
-    w.add_argument("--turn", type=float, default=d["turn"],
-                   help="-1 to 1: > 0 turns left (counter-clockwise), by shorter left and longer right strides "
-                        f"(default {d['turn']:g})")
-    w.add_argument("--heading-deg", type=float, default=d["heading_deg"],
-                   help="hold this world heading (deg, 0 = +x) by steering, instead of --turn")
-    w.add_argument("--commands", default=d["commands"], metavar="SCHEDULE",
-                   help="commands during the walk, 'T:key=value,...;...' at robot times T (s); keys speed, turn, "
-                        "heading (deg or none), gait, stop; e.g. '4:turn=0.5;8:turn=-0.5;12:stop;14:speed=1,gait=walk'")
-    w.add_argument("--realtime", action="store_true", help="pace against the wall clock; report missed deadlines")
-    w.add_argument("--no-video", action="store_true", help="skip the video (fastest)")
+    add_options(w, WalkConfig, defaults={"video": True})
     w.add_argument("--gif", action="store_true", help="write walk.gif instead of walk.mp4")
-    w.add_argument("--video-fps", type=float, default=d["video_fps"],
-                   help=f"video frames per s of robot time (default {d['video_fps']:g})")
-    w.add_argument("--width", type=int, default=d["width"], help=f"video width in pixels (default {d['width']})")
-    w.add_argument("--height", type=int, default=d["height"], help=f"video height in pixels (default {d['height']})")
     w.add_argument("--out", type=Path, default=Path("out/robot"), help="output folder (default out/robot)")
     w.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
 
@@ -272,50 +173,11 @@ def _add_robot_adapt(a) -> None:
 
 
 def _add_live(v) -> None:
-    from scpg.robot.live import SAFE_STATES, LiveConfig, SampleFormat
-    from scpg.robot.pattern import GAIT_PATTERNS
-    from scpg.robot.specs import robot_names
+    from scpg.flags import add_options
+    from scpg.robot.live import LiveConfig, SampleFormat
 
-    d = {f.name: f.default for f in fields(LiveConfig)}
-    fmt = {f.name: f.default for f in fields(SampleFormat)}
-    v.add_argument("--serial", required=True, metavar="PORT", help="serial device, e.g. /dev/ttyACM0")
-    v.add_argument("--baud", type=int, default=d["baud"], help=f"baud rate (default {d['baud']})")
-    v.add_argument("--format", default=fmt["kind"],
-                   help=f"counts: ADC counts in [0, --adc-full-scale]; volts: 0-5 V (default {fmt['kind']})")
-    v.add_argument("--adc-full-scale", type=int, default=fmt["adc_full_scale"],
-                   help=f"ADC count at --adc-ref-v (default {fmt['adc_full_scale']})")
-    v.add_argument("--adc-ref-v", type=float, default=fmt["adc_ref_v"],
-                   help=f"ADC reference voltage in V (default {fmt['adc_ref_v']:g})")
-    v.add_argument("--channels", type=int, default=fmt["channels"],
-                   help=f"comma-separated FSR values per line, one per foot; Ref takes their mean "
-                        f"(default {fmt['channels']})")
-    v.add_argument("--model", default=None,
-                   help=f"emit this robot's joint targets through the simulation's gait mapping: {_names(robot_names())}")
-    v.add_argument("--gait", default=None,
-                   help=f"gait: {_names(GAIT_PATTERNS)} (default: the model's, or trot)")
-    v.add_argument("--speed", type=float, default=d["speed"], help=f"stride scale, 0 stand (default {d['speed']:g})")
-    v.add_argument("--turn", type=float, default=d["turn"], help=f"-1 to 1, > 0 turns left (default {d['turn']:g})")
-    v.add_argument("--commands", default=None, choices=["stdin"],
-                   help="read commands from stdin, one per line: speed=0.5,turn=-0.2 | gait=walk | stop")
-    v.add_argument("--safe-state", default=d["safe_state"],
-                   help=f"legs while no valid sample drives Ref: {_names(SAFE_STATES)} (default {d['safe_state']})")
-    v.add_argument("--seed", type=int, default=d["seed"], help=f"network seed (default {d['seed']})")
-    v.add_argument("--time-scale", type=float, default=None,
-                   help="wall s per network s (default: the model's, or 1: real time)")
-    v.add_argument("--period-ms", type=float, default=d["period_ms"],
-                   help=f"control period in ms of wall time (default {d['period_ms']:g})")
-    v.add_argument("--output-rate-hz", type=float, default=d["output_rate_hz"],
-                   help=f"JSON lines per s (default {d['output_rate_hz']:g})")
-    v.add_argument("--timeout-s", type=float, default=d["timeout_s"],
-                   help=f"no valid sample for this long: hold (default {d['timeout_s']:g})")
-    v.add_argument("--hold-s", type=float, default=d["hold_s"],
-                   help=f"hold the last value this long, then fall back (default {d['hold_s']:g})")
-    v.add_argument("--fallback-v", type=float, default=d["fallback_v"],
-                   help=f"safe-state sensor voltage in V (default {d['fallback_v']:g})")
-    v.add_argument("--duration-s", type=float, default=None, help="stop after this many s (default: until Ctrl-C)")
-    v.add_argument("--udp", default=None, metavar="HOST:PORT", help="send the JSON lines as UDP datagrams instead")
-    v.add_argument("--lock-guard", default=d["lock_guard"],
-                   help=f"when the rhythm is lost: reset, clamp or off (default {d['lock_guard']}; docs/robots.md)")
+    add_options(v, LiveConfig, skip=("sample_format",))
+    add_options(v, SampleFormat)
 
 
 def _add_export(x) -> None:
@@ -345,32 +207,6 @@ def _add_import(i) -> None:
                                                   "(default: by the file's suffix)")
     i.add_argument("--out", type=Path, default=Path("out/import"), help="output folder (default out/import)")
     i.add_argument("--json", action="store_true", help="print what was read as JSON")
-
-
-ARGUMENTS = {"export": _add_export, "import": _add_import, "run": _add_run, "compare": _add_compare, "reproduce": _add_reproduce, "calibrate": _add_calibrate,
-             "robot": _add_robot, "robot-adapt": _add_robot_adapt, "live": _add_live}
-
-
-def _parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The parser; only ``command``'s options are built (none for ``scpg --help``), so the CLI starts at once.
-
-    Choices in the help and the defaults come from the registries and from the functions and
-    records that define them (backends, presets, experiments, robots, gaits, ``WalkConfig``, ...).
-    """
-    p = argparse.ArgumentParser(prog="scpg", description="Adaptive spiking CPG (sCPG): simulate, measure, calibrate.")
-    p.add_argument("--version", action="version", version=f"scpg {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
-    for name, (short, description) in COMMAND_HELP.items():
-        q = sub.add_parser(name, help=short, description=description)
-        if command == name:
-            ARGUMENTS[name](q)
-    return p
-
-
-def _command(argv: list[str]) -> str | None:
-    """The subcommand in ``argv``: the first word that is not an option (None for ``--help``/``--version``)."""
-    word = next((a for a in argv if not a.startswith("-")), None)
-    return word if word in COMMAND_HELP else None
 
 
 def _flag(name: str) -> str:
@@ -478,17 +314,10 @@ def _legs(text: str | None) -> tuple[str, ...] | None:
 
 
 def _cmd_robot(args) -> int:
+    from scpg.flags import options_of
     from scpg.robot.run import WalkConfig, walk, write_walk
 
-    cfg = WalkConfig(model=args.model, duration_s=args.duration_s, seed=args.seed, payload_kg=args.payload_kg,
-                     friction=args.friction, slope_deg=args.slope_deg, roughness_m=args.roughness_m,
-                     open_loop_voltage_v=args.open_loop_voltage,
-                     time_scale=args.time_scale, sensor_rate_hz=args.sensor_rate_hz, video=not args.no_video,
-                     video_fps=args.video_fps, width=args.width, height=args.height, realtime=args.realtime,
-                     backend=args.backend, sensor_feet=_legs(args.sensor_feet), lock_guard=args.lock_guard,
-                     gait=args.gait, speed=args.speed, turn=args.turn, heading_deg=args.heading_deg,
-                     commands=args.commands, mapping=args.mapping, sensor_gain=args.sensor_gain,
-                     sensor_offset_v=args.sensor_offset_v, preset=args.preset)
+    cfg = WalkConfig(**options_of(args, WalkConfig))
     summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4")
     if args.json:
         print(json.dumps(summary))
@@ -540,14 +369,11 @@ def _cmd_robot_adapt(args) -> int:
 
 
 def _cmd_live(args) -> int:
+    from scpg.flags import options_of
     from scpg.robot.live import LiveConfig, SampleFormat, run_live
 
-    fmt = SampleFormat(args.format, args.adc_full_scale, args.adc_ref_v, args.channels)
-    cfg = LiveConfig(port=args.serial, baud=args.baud, sample_format=fmt, gait=args.gait, seed=args.seed,
-                     time_scale=args.time_scale, period_ms=args.period_ms, output_rate_hz=args.output_rate_hz,
-                     timeout_s=args.timeout_s, hold_s=args.hold_s, fallback_v=args.fallback_v,
-                     duration_s=args.duration_s, udp=args.udp, lock_guard=args.lock_guard, model=args.model,
-                     safe_state=args.safe_state, speed=args.speed, turn=args.turn, commands=args.commands)
+    fmt = SampleFormat(**options_of(args, SampleFormat))
+    cfg = LiveConfig(**options_of(args, LiveConfig, skip=("sample_format",)), sample_format=fmt)
     run_live(cfg)
     return 0
 
@@ -590,40 +416,3 @@ def _cmd_import(args) -> int:
     return 0
 
 
-COMMANDS = {"export": _cmd_export, "import": _cmd_import, "run": _cmd_run, "compare": _cmd_compare, "reproduce": _cmd_reproduce, "calibrate": _cmd_calibrate,
-            "robot": _cmd_robot, "robot-adapt": _cmd_robot_adapt, "live": _cmd_live}
-
-
-def _check_outputs(args) -> None:
-    """The scheduler and every output location are checked (folders created) before any work."""
-    from scpg.errors import check_output_file, check_output_folder
-    from scpg.studies import check_scheduler
-
-    if getattr(args, "scheduler", None) is not None:
-        check_scheduler(args.scheduler)
-    if args.command == "calibrate":
-        check_output_file("--out", args.out)
-        check_output_folder("--report", args.report or args.out.parent)
-        check_output_folder("--work", args.work or args.out.with_suffix(".work"))
-    elif args.command == "reproduce":
-        check_output_folder("--out", args.out or Path("out/reproduce") / args.name)
-    elif args.command == "export":
-        check_output_file("--out", args.out)
-    elif getattr(args, "out", None) is not None:
-        check_output_folder("--out", args.out)
-
-
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    args = _parser(_command(argv)).parse_args(argv)
-    try:
-        _check_outputs(args)
-        return COMMANDS[args.command](args)
-    except ConfigError as err:
-        print(f"scpg: error: {err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    return 1  # pragma: no cover - argparse requires a command
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -41,8 +41,8 @@ ROBOT_OUT := docs/results/robot
 ADAPT     := $(PY) -m scpg robot-adapt --seeds 5 --duration-s 20 --no-progress
 SWEEP     := --open-voltages 0,1,2,3,4,5
 robot-results: $(STAMP)
-	$(PY) -m scpg.robot.targets --seeds 31-60 --out $(ROBOT_OUT)/gait-targets
-	$(PY) -m scpg.robot.load_response --seeds 1-3 --out $(ROBOT_OUT)/load-response
+	$(PY) -m scpg.robot.studies.targets --seeds 31-60 --out $(ROBOT_OUT)/gait-targets
+	$(PY) -m scpg.robot.studies.load_response --seeds 1-3 --out $(ROBOT_OUT)/load-response
 	$(ADAPT) --model quadruped --condition payload --values 0,1,2,4 $(SWEEP) --out $(ROBOT_OUT)/adapt-quadruped-payload
 	$(ADAPT) --model ant --condition payload --values 0,1,2,4 $(SWEEP) --out $(ROBOT_OUT)/adapt-ant-payload
 	$(ADAPT) --model ant --condition payload --values 0,1,2,4 --sensor-gain -4.0539 --sensor-offset-v 6.9228 \

@@ -31,7 +31,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_engine import machine  # noqa: E402
-from scpg.robot.run import WalkConfig, walk  # noqa: E402
+from scpg.robot.simulation.run import WalkConfig, walk  # noqa: E402
 from scpg.robot.specs import ROBOTS  # noqa: E402
 
 
@@ -39,7 +39,7 @@ def timed_parts(model: str, seconds: float, backend: str = "native", path: str =
     """One walk (``path``: ``step``, the Gymnasium API, or ``advance``, the runner's) with the network and
     the physics timed separately."""
     from scpg.robot.compose import ControllerConfig
-    from scpg.robot.env import make_robot_env
+    from scpg.robot.simulation.env import make_robot_env
 
     env = make_robot_env(model, controller=ControllerConfig(seed=1, backend=backend))
     env.reset(seed=1)

@@ -75,7 +75,7 @@ def test_streaming_session_matches_the_native_session_chunk_for_chunk():
 @pytest.mark.robot
 @pytest.mark.slow
 def test_closed_loop_walk_on_brian2_is_the_native_walk():
-    from scpg.robot.run import WalkConfig, walk
+    from scpg.robot.simulation.run import WalkConfig, walk
 
     a = walk(WalkConfig("biped", 0.3, seed=3))
     b = walk(WalkConfig("biped", 0.3, seed=3, backend="brian2"))

@@ -101,7 +101,8 @@ def test_every_config_field_has_a_flag_and_its_default(command, records):
 
     from scpg.cli import _parser
     from scpg.flags import flag_name
-    from scpg.robot import config, live
+    from scpg.robot import config
+    from scpg.robot.hardware import live
 
     argv = [command] + (["--serial", "/dev/null"] if command == "live" else [])
     args = _parser(command).parse_args(argv)

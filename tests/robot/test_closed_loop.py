@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from scpg.robot.compose import ControllerConfig
-from scpg.robot.env import make_robot_env
-from scpg.robot.run import WalkConfig, gait_correlations, summarize_walk, walk
+from scpg.robot.simulation.env import make_robot_env
+from scpg.robot.simulation.run import WalkConfig, gait_correlations, summarize_walk, walk
 
 pytestmark = pytest.mark.robot
 
@@ -94,7 +94,7 @@ def test_the_runners_advance_is_step_without_the_gymnasium_outputs(model):
 def test_conditions_reach_the_physics():
     import mujoco
 
-    from scpg.robot.models import make_base_env, nominal_foot_force_n, robot_spec
+    from scpg.robot.simulation.models import make_base_env, nominal_foot_force_n, robot_spec
 
     env = make_base_env("quadruped", payload_kg=2.0, friction=0.3, slope_deg=10.0).unwrapped
     m = env.model
@@ -114,7 +114,7 @@ def test_conditions_reach_the_physics():
 
 
 def test_rough_floor_is_a_seeded_height_field_of_the_stated_rms():
-    from scpg.robot.models import make_base_env
+    from scpg.robot.simulation.models import make_base_env
 
     def heights(seed):
         m = make_base_env("hexapod", roughness_m=0.01, terrain_seed=seed).unwrapped.model
@@ -127,7 +127,7 @@ def test_rough_floor_is_a_seeded_height_field_of_the_stated_rms():
     # The robot stands on it: the biped's feet touch down at heights that spread 1.6 mm on the flat
     # and 16.6 mm on 2 cm RMS (6 s, seed 1; the rest is the foot's sink into the contact).
     def touchdown_spread_m(roughness_m):
-        from scpg.robot.gait_quality import CONTACT_N, debounced_stance
+        from scpg.robot.simulation.gait_quality import CONTACT_N, debounced_stance
 
         tr = walk(WalkConfig("biped", 6.0, seed=1, roughness_m=roughness_m)).traces
         heights = []

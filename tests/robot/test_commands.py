@@ -5,8 +5,8 @@ import pytest
 
 from scpg.robot.compose import ControllerConfig
 from scpg.robot.config import WalkConfig
-from scpg.robot.env import make_robot_env
-from scpg.robot.run import walk
+from scpg.robot.simulation.env import make_robot_env
+from scpg.robot.simulation.run import walk
 from scpg.robot.specs import ROBOTS
 
 DT = 0.01   # control period of every robot, s

@@ -6,8 +6,8 @@ import pytest
 from scpg.analysis.summary import summarize
 from scpg.errors import ConfigError
 from scpg.robot.compose import ControllerConfig, FootSensors, SensorChain
-from scpg.robot.controller import LoopTiming, SCPGController, gait_legs
-from scpg.robot.fsr import FSRModel
+from scpg.robot.control.controller import LoopTiming, SCPGController, gait_legs
+from scpg.sensors.fsr import FSRModel
 from scpg.sensors.mapping import SensorMapping
 
 
@@ -54,7 +54,7 @@ def test_more_foot_force_raises_the_cpg_frequency():
 
 
 def test_an_inverting_conditioning_stage_makes_more_force_lower_the_cpg_frequency():
-    from scpg.robot.fsr import SensorConditioning
+    from scpg.sensors.fsr import SensorConditioning
 
     fsr, inv = FSRModel(), SensorConditioning(gain=-1.0, offset_v=5.0)
     freqs = {}
@@ -107,7 +107,7 @@ def test_a_locked_network_is_detected_reported_and_recovered():
     (tests/paper/test_robustness.py). The guard finds no A/B switch for 500 ms, reports it and resets
     the network's state; the rhythm comes back (the preset re-locks now and then: each time again)."""
     from scpg.model.presets import preset
-    from scpg.robot.controller import LockGuard
+    from scpg.robot.control.controller import LockGuard
 
     def switches_after(ctrl, t_ms):
         on = np.array(ctrl.motor.onsets_ms)
@@ -132,7 +132,7 @@ def test_a_reset_that_re_enters_the_lock_escalates_to_clamping():
     Ref to 0 Hz for 300 ms, and the rhythm stays. The online frequency of the frozen network reads what
     it is (a few switches per second), not the last healthy value."""
     from scpg.model.presets import preset
-    from scpg.robot.controller import LockGuard
+    from scpg.robot.control.controller import LockGuard
 
     kw = dict(network=preset("paper-v2"), seed=50088, open_loop_voltage_v=5.0)
     frozen = drive(controller("trot", guard=None, **kw), [0.0] * 4, 10.0)
@@ -150,7 +150,7 @@ def test_a_reset_that_re_enters_the_lock_escalates_to_clamping():
 
 
 def test_the_escalation_ladder_doubles_the_clamp_up_to_its_cap():
-    from scpg.robot.controller import LockGuard
+    from scpg.robot.control.controller import LockGuard
 
     g = LockGuard(clamp_ms=300.0, max_clamp_ms=1000.0)
     assert g.recovery(0, True) == (True, 0.0) and g.recovery(0, False) == (False, 300.0)
@@ -168,7 +168,7 @@ def test_the_guard_stays_quiet_on_a_healthy_rhythm():
 def test_the_guard_is_chosen_by_name_and_a_bad_name_is_refused(capsys, tmp_path):
     from scpg.cli import main
     from scpg.errors import ConfigError
-    from scpg.robot.controller import LockGuard, lock_guard
+    from scpg.robot.control.controller import LockGuard, lock_guard
 
     assert lock_guard("off") is None and lock_guard("clamp") == LockGuard(action="clamp")
     with pytest.raises(ConfigError, match="lock_guard = 'sometimes' is not allowed; allowed: 'reset', 'clamp', 'off'"):

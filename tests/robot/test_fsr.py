@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from scpg.errors import ConfigError
-from scpg.robot.fsr import FSRModel
+from scpg.sensors.fsr import FSRModel
 
 
 def test_divider_arithmetic_at_known_points():
@@ -57,7 +57,7 @@ def test_sized_for_puts_half_scale_and_the_steepest_slope_at_the_nominal_load():
 
 
 def test_sensor_conditioning_is_an_affine_stage_clipped_to_the_adc_range():
-    from scpg.robot.fsr import SensorConditioning
+    from scpg.sensors.fsr import SensorConditioning
 
     assert SensorConditioning().apply(1.234) == 1.234          # the paper's direct reading
     inv = SensorConditioning(gain=-4.0, offset_v=6.9)
@@ -75,7 +75,7 @@ def test_sensor_conditioning_is_an_affine_stage_clipped_to_the_adc_range():
 def test_a_few_feet_read_exactly_what_the_array_formula_gives():
     """A controller's few feet take an element-by-element path (every control step); it must give the
     array formula's numbers bit for bit: the same ``np.power`` on the same array, exact arithmetic for the rest."""
-    from scpg.robot.fsr import SMALL
+    from scpg.sensors.fsr import SMALL
 
     rng = np.random.default_rng(3)
     for m in (FSRModel(), FSRModel(exponent=0.7, activation_force_n=0.5), FSRModel().sized_for(20.0)):

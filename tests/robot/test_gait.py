@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from scpg.errors import ConfigError
-from scpg.robot.gait import GAITS, GaitParameters, Leg, MotorFilter, group_of, joint_targets
+from scpg.robot.control.gait import GAITS, GaitParameters, Leg, MotorFilter, group_of, joint_targets
 
 N = 100
 DT = 1.0

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from scpg.robot.gait_quality import CONTACT_N, STALL_WINDOW_S, leg_quality, robot_quality
+from scpg.robot.simulation.gait_quality import CONTACT_N, STALL_WINDOW_S, leg_quality, robot_quality
 
 
 def test_a_leg_with_a_known_step_cycle():
@@ -72,7 +72,7 @@ def test_cost_of_transport_heading_and_stall():
 @pytest.mark.robot
 def test_a_walk_reports_its_gait_quality_per_leg():
     """The hexapod's tripod, 4 s: every leg steps, lifts its foot and is loaded in stance."""
-    from scpg.robot.run import WalkConfig, summarize_walk, walk
+    from scpg.robot.simulation.run import WalkConfig, summarize_walk, walk
 
     s = summarize_walk(walk(WalkConfig(model="hexapod", duration_s=4.0, seed=1)))
     q = s["gait_quality"]

@@ -1,10 +1,10 @@
 """The gait targets on seeds the tuning never saw: every leg loaded 0.5-0.75 of the time, every foot
-lifting 2 cm, slip under 10 %, no stall, no fall (docs/robots.md; ``python -m scpg.robot.targets``)."""
+lifting 2 cm, slip under 10 %, no stall, no fall (docs/robots.md; ``python -m scpg.robot.studies.targets``)."""
 
 import pytest
 
 from scpg.errors import ConfigError
-from scpg.robot.targets import _seeds, check_targets, markdown, walk_quality
+from scpg.robot.studies.targets import _seeds, check_targets, markdown, walk_quality
 
 pytestmark = pytest.mark.robot
 

@@ -156,7 +156,7 @@ def test_safe_state_holds_then_falls_back():
 ])
 def test_live_config_errors_name_field_and_value(field, value, needle):
     from scpg.errors import ConfigError
-    from scpg.robot.live import LiveConfig
+    from scpg.robot.hardware.live import LiveConfig
 
     with pytest.raises(ConfigError, match=needle.replace("(", r"\(")):
         LiveConfig(port="/dev/null", **{field: value})

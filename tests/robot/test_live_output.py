@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from scpg.robot.compose import ControllerConfig
-from scpg.robot.controller import LoopTiming, SCPGController
-from scpg.robot.live import LiveConfig, LiveLoop, SampleFormat
+from scpg.robot.control.controller import LoopTiming, SCPGController
+from scpg.robot.hardware.live import LiveConfig, LiveLoop, SampleFormat
 from scpg.robot.specs import robot_spec
 
 DT = 0.01

@@ -1,11 +1,11 @@
-"""``python -m scpg.robot.load_response``: the CPG frequency against payload, per robot and preset."""
+"""``python -m scpg.robot.studies.load_response``: the CPG frequency against payload, per robot and preset."""
 
 import numpy as np
 import pytest
 
 pytest.importorskip("mujoco")
 
-from scpg.robot.load_response import load_response, main, markdown, slope  # noqa: E402
+from scpg.robot.studies.load_response import load_response, main, markdown, slope  # noqa: E402
 
 
 def test_slope_and_its_standard_error():

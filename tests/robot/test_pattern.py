@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from scpg.errors import ConfigError
-from scpg.robot.gait import PHASE_RUN_ON, GaitParameters, MotorFilter
-from scpg.robot.pattern import (
+from scpg.robot.control.gait import PHASE_RUN_ON, GaitParameters, MotorFilter
+from scpg.robot.control.pattern import (
     GAIT_PATTERNS,
     ROBOT_GAITS,
     Command,
@@ -172,7 +172,7 @@ def test_the_smooth_lift_leaves_and_meets_the_ground_at_zero_vertical_speed():
 
 
 def test_leg_ik_puts_the_foot_on_a_flat_stance_line_and_refuses_what_it_cannot_reach():
-    from scpg.robot.gait import LegIK
+    from scpg.robot.control.gait import LegIK
 
     ik = LegIK(0.24, 0.24, 0.42, 0.12, 0.06)
     x = np.linspace(-0.12, 0.12, 25)

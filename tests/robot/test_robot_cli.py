@@ -109,8 +109,8 @@ def test_a_robot_study_made_with_another_network_is_not_resumed(monkeypatch):
     """The study's fingerprint holds the network the controller runs: walks made with another preset
     (the committed results, say, after a recalibration) are refused, never mixed with new ones."""
     import scpg.model.presets as presets
-    from scpg.robot.adapt import study_fingerprint
-    from scpg.robot.run import WalkConfig
+    from scpg.robot.simulation.run import WalkConfig
+    from scpg.robot.studies.adapt import study_fingerprint
 
     base = WalkConfig(model="quadruped", duration_s=20.0)
     now = study_fingerprint(base, "payload", (0.0, 1.0), (1, 2))

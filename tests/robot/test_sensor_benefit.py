@@ -10,8 +10,8 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from scpg.robot.adapt import robot_adapt  # noqa: E402
-from scpg.robot.fsr import SensorConditioning  # noqa: E402
+from scpg.robot.studies.adapt import robot_adapt  # noqa: E402
+from scpg.sensors.fsr import SensorConditioning  # noqa: E402
 
 #: The stage used in docs/robots.md and `make robot-results`: the closed loop's mean FSR readings at 0 and
 #: 4 kg (0.7210 and 1.7077 V, docs/results/robot/adapt-ant-payload/report.json) mapped to 4 V and 0 V.
@@ -48,7 +48,7 @@ def test_with_the_papers_direct_reading_the_closed_loop_is_slower_than_the_open_
 
 
 def test_only_a_forward_walk_can_beat_on_speed_and_a_margin_is_required():
-    from scpg.robot.adapt import _verdict
+    from scpg.robot.studies.adapt import _verdict
 
     def pv(value, speed, sd=0.0, cot=None):
         return {"value": value, "cpg_frequency_hz": 10.0, "mean_speed_m_s": speed, "mean_speed_sd_m_s": sd,
@@ -65,7 +65,7 @@ def test_only_a_forward_walk_can_beat_on_speed_and_a_margin_is_required():
 
 
 def test_a_closed_loop_that_falls_more_does_not_beat_the_open_loop():
-    from scpg.robot.adapt import _title, _verdict
+    from scpg.robot.studies.adapt import _title, _verdict
 
     def pv(value, speed, falls, cot=5.0):
         return {"value": value, "cpg_frequency_hz": 10.0, "mean_speed_m_s": speed, "mean_speed_sd_m_s": 0.0,

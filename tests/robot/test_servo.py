@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from scpg.robot.compose import ControllerConfig
-from scpg.robot.env import SCPGWrapper
-from scpg.robot.models import make_base_env
+from scpg.robot.simulation.env import SCPGWrapper
+from scpg.robot.simulation.models import make_base_env
 from scpg.robot.specs import robot_spec
 
 pytestmark = pytest.mark.robot

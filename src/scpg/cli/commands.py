@@ -174,7 +174,7 @@ def _add_robot_adapt(a) -> None:
 
 def _add_live(v) -> None:
     from scpg.flags import add_options
-    from scpg.robot.live import LiveConfig, SampleFormat
+    from scpg.robot.hardware.live import LiveConfig, SampleFormat
 
     add_options(v, LiveConfig, skip=("sample_format",))
     add_options(v, SampleFormat)
@@ -315,7 +315,7 @@ def _legs(text: str | None) -> tuple[str, ...] | None:
 
 def _cmd_robot(args) -> int:
     from scpg.flags import options_of
-    from scpg.robot.run import WalkConfig, walk, write_walk
+    from scpg.robot.simulation.run import WalkConfig, walk, write_walk
 
     cfg = WalkConfig(**options_of(args, WalkConfig))
     summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4")
@@ -350,8 +350,8 @@ def _numbers(field: str, text: str | None) -> tuple[float, ...] | None:
 
 def _cmd_robot_adapt(args) -> int:
     from scpg.errors import check_choice, check_number
-    from scpg.robot.adapt import robot_adapt
     from scpg.robot.config import CONDITIONS, DEFAULT_VALUES
+    from scpg.robot.studies.adapt import robot_adapt
 
     check_choice("condition", args.condition, list(CONDITIONS))
     n = check_number("seeds", args.seeds, low=1, high=1000, integer=True)
@@ -370,7 +370,7 @@ def _cmd_robot_adapt(args) -> int:
 
 def _cmd_live(args) -> int:
     from scpg.flags import options_of
-    from scpg.robot.live import LiveConfig, SampleFormat, run_live
+    from scpg.robot.hardware.live import LiveConfig, SampleFormat, run_live
 
     fmt = SampleFormat(**options_of(args, SampleFormat))
     cfg = LiveConfig(**options_of(args, LiveConfig, skip=("sample_format",)), sample_format=fmt)

@@ -1,13 +1,13 @@
 """A walk composed of parts: the body, the world, the controller (with its sensor chain), the camera, the pacing.
 
 Each part is a frozen, keyword-only record with units in its field names (FlyGym's ``compose``);
-:func:`scpg.robot.env.make_robot_env` takes them whole. :class:`~scpg.robot.config.WalkConfig`
+:func:`scpg.robot.simulation.env.make_robot_env` takes them whole. :class:`~scpg.robot.config.WalkConfig`
 is the flat form the command line and the studies speak, and composes these records
 (:meth:`~scpg.robot.config.WalkConfig.parts`). Nothing here imports MuJoCo.
 
 The sensor chain is FSR -> conditioning -> rate map: each foot's force (N) becomes an FSR
-voltage (:class:`~scpg.robot.fsr.FSRModel`), the voltages of ``feet`` are averaged into one
-reading, :class:`~scpg.robot.fsr.SensorConditioning` turns it into the voltage Ref is
+voltage (:class:`~scpg.sensors.fsr.FSRModel`), the voltages of ``feet`` are averaged into one
+reading, :class:`~scpg.sensors.fsr.SensorConditioning` turns it into the voltage Ref is
 given, and :class:`~scpg.sensors.mapping.SensorMapping` into Ref's rate (Hz).
 """
 
@@ -19,7 +19,7 @@ import numpy as np
 
 from scpg.errors import ConfigError, check_number
 from scpg.model.network import Network
-from scpg.robot.fsr import FSRModel, SensorConditioning
+from scpg.sensors.fsr import FSRModel, SensorConditioning
 from scpg.sensors.mapping import SensorMapping, check_voltage
 
 
@@ -85,7 +85,7 @@ class ControllerConfig:
     network : the description (None: the calibrated ``paper`` preset).
     backend : a backend that streams. seed : run seed of the network.
     gait : one of the robot's gaits (None: its first). mapping : ``phase`` or ``drive`` (None: the robot's).
-    guard : the lock-up guard (:class:`~scpg.robot.controller.LockGuard`; None: off).
+    guard : the lock-up guard (:class:`~scpg.robot.control.controller.LockGuard`; None: off).
     time_scale : robot s per network s (None: the robot's).
     sensors : the sensor chain.
     keep_spikes : keep every spike for the walk's record (False for runs of hours).
@@ -111,7 +111,7 @@ class ControllerConfig:
 
 
 def _default_guard():
-    from scpg.robot.controller import LockGuard
+    from scpg.robot.control.controller import LockGuard
 
     return LockGuard()
 
@@ -132,7 +132,7 @@ class Camera:
 
 @dataclass(frozen=True, kw_only=True)
 class Pacing:
-    """``realtime``: pace the loop against the wall clock (:class:`~scpg.robot.pacing.Pacer`)."""
+    """``realtime``: pace the loop against the wall clock (:class:`~scpg.robot.control.pacing.Pacer`)."""
 
     realtime: bool = False
 

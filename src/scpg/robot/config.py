@@ -32,7 +32,7 @@ def legs_list(text: str | None) -> tuple[str, ...] | None:
 #: The built-in robots (:func:`scpg.robot.specs.robot_names` lists every registered one).
 ROBOT_NAMES = ("quadruped", "hexapod", "biped", "ant")
 
-#: ``lock_guard`` values: the guard's recovery action, or ``off`` (:class:`scpg.robot.controller.LockGuard`).
+#: ``lock_guard`` values: the guard's recovery action, or ``off`` (:class:`scpg.robot.control.controller.LockGuard`).
 LOCK_GUARDS = ("reset", "clamp", "off")
 
 #: Network presets a walk can run (the full sCPG; docs/model.md): the graded ``paper`` and the earlier ones.
@@ -62,10 +62,10 @@ class WalkConfig:
 
     A rough floor (``roughness_m`` > 0) is drawn from ``seed``, like the network. ``gait`` (default:
     the robot's), ``speed``, ``turn`` and ``heading_deg`` (held by steering) are the commands at the
-    start; ``commands`` changes them during the walk (:func:`scpg.robot.pattern.parse_commands`).
+    start; ``commands`` changes them during the walk (:func:`scpg.robot.control.pattern.parse_commands`).
     ``mapping`` (``phase`` or ``drive``; default the robot's) chooses the gait mapping.
     ``sensor_gain`` and ``sensor_offset_v`` condition the FSR reading before the Ref mapping
-    (:class:`~scpg.robot.fsr.SensorConditioning`; 1 and 0 V: the paper's direct reading).
+    (:class:`~scpg.sensors.fsr.SensorConditioning`; 1 and 0 V: the paper's direct reading).
     ``preset`` names the network (:data:`NETWORK_PRESETS`).
     """
 
@@ -122,7 +122,7 @@ class WalkConfig:
         """This walk as composed records: body, world, controller (with its sensor chain), camera, pacing."""
         from scpg.model.presets import preset
         from scpg.robot.compose import Body, Camera, ControllerConfig, Pacing, SensorChain, World
-        from scpg.robot.controller import lock_guard
+        from scpg.robot.control.controller import lock_guard
 
         sensors = SensorChain(conditioning=self.conditioning(), feet=self.sensor_feet, rate_hz=self.sensor_rate_hz,
                               open_loop_voltage_v=self.open_loop_voltage_v)
@@ -137,13 +137,13 @@ class WalkConfig:
                          Pacing(realtime=self.realtime))
 
     def conditioning(self):
-        """The :class:`~scpg.robot.fsr.SensorConditioning` of ``sensor_gain`` and ``sensor_offset_v``."""
-        from scpg.robot.fsr import SensorConditioning
+        """The :class:`~scpg.sensors.fsr.SensorConditioning` of ``sensor_gain`` and ``sensor_offset_v``."""
+        from scpg.sensors.fsr import SensorConditioning
 
         return SensorConditioning(self.sensor_gain, self.sensor_offset_v)
 
     def __post_init__(self) -> None:
-        from scpg.robot.pattern import Command, parse_commands
+        from scpg.robot.control.pattern import Command, parse_commands
         from scpg.robot.specs import robot_spec
 
         gaits = robot_spec(self.model).gait_names

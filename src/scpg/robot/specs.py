@@ -9,7 +9,7 @@ package adds one the same way, with no other edit::
 
 with ``SPEC = RobotSpec("my-robot", "trot", legs, GaitParameters(), kp=..., ..., model_file="/path/robot.xml")``.
 ``scpg live`` reads these on a robot's own computer to emit the same joint targets as the
-simulation; :mod:`scpg.robot.models` builds the MuJoCo environments from them.
+simulation; :mod:`scpg.robot.simulation.models` builds the MuJoCo environments from them.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Iterator
 
 from scpg.errors import ConfigError, check_number
-from scpg.robot.gait import GaitParameters, Leg, LegIK
+from scpg.robot.control.gait import GaitParameters, Leg, LegIK
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,7 @@ class RobotSpec:
     Parameters
     ----------
     name : ``quadruped``, ``hexapod`` or ``biped``.
-    gait : key of :data:`~scpg.robot.gait.GAITS`.
+    gait : key of :data:`~scpg.robot.control.gait.GAITS`.
     legs : hip/lift joints, foot geom and joint conventions of every leg.
     gait_parameters : motor filter and amplitudes (rad).
     kp : PD stiffness, N m / rad; kd : PD damping, N m s / rad.
@@ -40,13 +40,13 @@ class RobotSpec:
     min_height_m : the body is fallen below this height (m) ...
     min_upright : ... or when the z component of its up axis falls below this.
     notes : where the model comes from (copied into every walk's summary).
-    model_file : the MJCF file: a name in scpg's ``robot/assets`` folder, or a path; with ``gym_id``, a
+    model_file : the MJCF file: a name in scpg's ``robot/simulation/assets`` folder, or a path; with ``gym_id``, a
         name in Gymnasium's MuJoCo assets (the rough floor is built from it).
     gym_id : build the robot as this registered Gymnasium environment (e.g. ``Ant-v5``) instead of
         scpg's walker around ``model_file``; ``gym_options`` are passed to ``gymnasium.make``.
     planar : the model's root is x/z slides (a boom), not a free joint: the observation drops x only.
     gaits : the gaits it walks, its default first (default: ``gait``, then every gait of
-        :data:`~scpg.robot.pattern.GAIT_PATTERNS` that names exactly its legs).
+        :data:`~scpg.robot.control.pattern.GAIT_PATTERNS` that names exactly its legs).
     feedforward : ``(velocity, inertia)`` fractions (0..1): the targets' velocity times ``kd`` and their
         acceleration times the joint's inertia (the mass matrix's diagonal, armature included) are added
         to the PD torque in these proportions, so the joints track the gait instead of lagging it.
@@ -101,7 +101,7 @@ class RobotSpec:
         """The gaits it walks, its default first."""
         if self.gaits is not None:
             return self.gaits
-        from scpg.robot.pattern import GAIT_PATTERNS
+        from scpg.robot.control.pattern import GAIT_PATTERNS
 
         legs = {leg.name for leg in self.legs}
         fits = [n for n, p in GAIT_PATTERNS.items() if set(p.offsets) == legs]
@@ -117,7 +117,7 @@ class RobotSpec:
         if not path.is_absolute():
             from importlib import resources
 
-            path = Path(str(resources.files("scpg.robot") / "assets" / self.model_file))
+            path = Path(str(resources.files("scpg.robot.simulation") / "assets" / self.model_file))
         return str(path)
 
 

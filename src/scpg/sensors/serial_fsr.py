@@ -7,7 +7,7 @@ comma-separated values (one FSR per foot, or one), each either ADC counts in
 partial fragments; :class:`SerialPort` opens the port (pyserial, the ``robot`` extra) and
 reopens it after a failure; :class:`SafeState` is the watchdog that says what to do when no
 valid sample comes (``ok`` / ``hold`` / ``fallback`` / ``waiting``). ``scpg live``
-(:mod:`scpg.robot.live`) drives the sCPG with them.
+(:mod:`scpg.robot.hardware.live`) drives the sCPG with them.
 """
 
 from __future__ import annotations

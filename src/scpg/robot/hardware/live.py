@@ -9,7 +9,7 @@ range*; a fragment without its start (the first line after (re)connecting) or wi
 end (when the port drops) is *partial*. All three are counted and skipped.
 
 Commands (``--commands stdin``): one per line on standard input, the fields of
-:func:`scpg.robot.pattern.parse_command_fields` (``speed=0.5,turn=-0.2``, ``gait=walk``,
+:func:`scpg.robot.control.pattern.parse_command_fields` (``speed=0.5,turn=-0.2``, ``gait=walk``,
 ``stop``); a bad line is counted (``bad_commands``) and reported on stderr, never fatal.
 
 Safe state, when no valid sample arrives (documented in docs/robots.md):
@@ -48,10 +48,10 @@ from scpg.errors import ConfigError, check_choice, check_number
 from scpg.flags import option
 from scpg.robot.compose import ControllerConfig
 from scpg.robot.config import _robot_names
-from scpg.robot.controller import LoopTiming, SCPGController, gait_legs, lock_guard
-from scpg.robot.gait import GaitParameters
-from scpg.robot.pacing import Pacer
-from scpg.robot.pattern import GAIT_PATTERNS, Command, Steering, parse_command_fields
+from scpg.robot.control.controller import LoopTiming, SCPGController, gait_legs, lock_guard
+from scpg.robot.control.gait import GaitParameters
+from scpg.robot.control.pacing import Pacer
+from scpg.robot.control.pattern import GAIT_PATTERNS, Command, Steering, parse_command_fields
 from scpg.sensors.mapping import V_MAX, V_MIN
 from scpg.sensors.serial_fsr import LineReader, SafeState, SampleFormat, SerialPort
 

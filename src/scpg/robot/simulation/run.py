@@ -20,10 +20,10 @@ from scpg.analysis.bursts import RhythmCriteria, switch_frequency_hz
 from scpg.analysis.summary import _json_safe, population_bursts, summarize, time_resolved_frequency
 from scpg.model.network import HALF_CENTRE
 from scpg.robot.config import WalkConfig
-from scpg.robot.env import make_robot_env
-from scpg.robot.gait_quality import gait_quality
-from scpg.robot.pacing import Pacer
-from scpg.robot.pattern import parse_commands
+from scpg.robot.control.pacing import Pacer
+from scpg.robot.control.pattern import parse_commands
+from scpg.robot.simulation.env import make_robot_env
+from scpg.robot.simulation.gait_quality import gait_quality
 from scpg.robot.specs import ROBOTS
 
 #: Network transient excluded from the whole-run CPG frequency, ms of network time.

@@ -1,4 +1,4 @@
-"""Does the rhythm move with the load where the robots walk? ``python -m scpg.robot.load_response``.
+"""Does the rhythm move with the load where the robots walk? ``python -m scpg.robot.studies.load_response``.
 
 Each robot walks on a flat floor with its defaults in closed loop, carrying 0, 0.5 and 1 times its
 own mass, under each network preset (the graded ``paper`` and the plateaued ``paper-v2``). The
@@ -25,14 +25,14 @@ PRESETS = ("paper", "paper-v2")
 
 def body_mass_kg(model: str) -> float:
     """The robot's own mass (kg, no payload), read from its MuJoCo model."""
-    from scpg.robot.env import make_robot_env
+    from scpg.robot.simulation.env import make_robot_env
 
     return make_robot_env(model).mass_kg
 
 
 def one_walk(model: str, preset: str, fraction: float, mass_kg: float, seed: int, duration_s: float) -> dict:
     from scpg.robot.config import WalkConfig
-    from scpg.robot.run import summarize_walk, walk
+    from scpg.robot.simulation.run import summarize_walk, walk
 
     s = summarize_walk(walk(WalkConfig(model=model, duration_s=duration_s, seed=seed, preset=preset,
                                        payload_kg=round(fraction * mass_kg, 4))))
@@ -102,9 +102,9 @@ def markdown(report: dict) -> str:
 
 
 def main(argv=None) -> int:
-    from scpg.robot.targets import _seeds, print_and_save
+    from scpg.robot.studies.targets import _seeds, print_and_save
 
-    p = argparse.ArgumentParser(prog="python -m scpg.robot.load_response", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m scpg.robot.studies.load_response", description=__doc__.splitlines()[0])
     p.add_argument("--models", default=",".join(MODELS))
     p.add_argument("--presets", default=",".join(PRESETS))
     p.add_argument("--fractions", default=",".join(f"{f:g}" for f in FRACTIONS), help="payload / body mass")

@@ -15,7 +15,7 @@ report.json (per mode: the least-squares slope of CPG frequency on foot force, a
 the largest change of one seed's frequency across the values, exactly 0 in open loop).
 
 ``sensor_gain`` and ``sensor_offset_v`` condition the FSR reading before the Ref mapping
-(:class:`~scpg.robot.fsr.SensorConditioning`). ``open_voltages`` adds a sweep: open-loop walks
+(:class:`~scpg.sensors.fsr.SensorConditioning`). ``open_voltages`` adds a sweep: open-loop walks
 with Ref fixed at each of those voltages, at every value and seed, so the report can say which
 fixed frequency is best at each value and how the closed loop compares with it
 (``report["sweep"]``).
@@ -39,14 +39,14 @@ import numpy as np
 from scpg import __version__
 from scpg.errors import check_choice
 from scpg.robot.config import CONDITIONS, DEFAULT_VALUES, WalkConfig
-from scpg.robot.run import summarize_walk, walk
+from scpg.robot.simulation.run import summarize_walk, walk
 from scpg.sensors.mapping import check_voltage
 from scpg.studies import INLINE, StudyContext, run_chunks
 
 ROW_KEYS = ("condition", "value", "mode", "seed", "mean_total_foot_force_n", "mean_voltage_v", "mean_ref_rate_hz",
             "cpg_frequency_hz", "step_frequency_hz", "alternation", "distance_m", "mean_speed_m_s", "falls",
             "open_loop_voltage_v", "rhythm_healthy", "longest_gap_ms", "tonic")
-#: Whole-robot gait quality in every row (:mod:`scpg.robot.gait_quality`); per-leg columns follow them.
+#: Whole-robot gait quality in every row (:mod:`scpg.robot.simulation.gait_quality`); per-leg columns follow them.
 QUALITY_KEYS = ("cost_of_transport", "slip_fraction", "stall_time_s", "heading_drift_deg")
 #: The closed loop's CPG frequency "follows" the condition when its per-value means span at least this, Hz
 #: (two bursts in the network time of a 20 s quadruped walk) with a positive slope on the foot force.
@@ -87,7 +87,7 @@ def study_fingerprint(base: WalkConfig, condition: str, values, seeds) -> str:
     """What a robot-adapt folder was written by: the walk, the condition, the values, the seeds and the
     network description the controller runs (so a folder made with another preset is refused, not mixed)."""
     from scpg.model.presets import paper_network
-    from scpg.robot.gait_quality import QUALITY_VERSION
+    from scpg.robot.simulation.gait_quality import QUALITY_VERSION
 
     study = (__version__, asdict(base), condition, tuple(values), tuple(seeds), repr(paper_network()),
              QUALITY_VERSION)

@@ -2,7 +2,7 @@
 
 The sCPG is the *rhythm generator*; this module is the *pattern-formation* layer of the
 two-level CPG of locomotion physiology (rhythm generator, then pattern formation, then
-motor neurons). It needs only the network phase ``phi`` that :class:`~scpg.robot.gait.MotorFilter`
+motor neurons). It needs only the network phase ``phi`` that :class:`~scpg.robot.control.gait.MotorFilter`
 tracks continuously from the A/B burst onsets (A onset: ``phi = 0``, B onset: ``phi = pi``).
 
 * A :class:`GaitPattern` gives every leg a phase *offset* (the fraction of a cycle by which its

@@ -8,7 +8,7 @@ one second of robot time is half a second of network time. The spikes are kept
 controller that runs for hours keeps none, and its memory stays flat.
 
 Commands (robot time): :meth:`SCPGController.set_drives` / :meth:`set_command` set the
-descending drive of each side (:mod:`scpg.robot.pattern`; 0 = stand), low-passed with
+descending drive of each side (:mod:`scpg.robot.control.pattern`; 0 = stand), low-passed with
 ``drive_tau_s``; :meth:`set_gait` switches gait online.
 """
 
@@ -27,8 +27,8 @@ from scpg.model.network import HALF_CENTRE
 from scpg.model.presets import paper_network
 from scpg.results import SimulationResult, SpikeData
 from scpg.robot.compose import ControllerConfig
-from scpg.robot.gait import GAITS, GaitParameters, Leg, LegGeometry, MotorFilter, joint_targets
-from scpg.robot.pattern import Command, DriveFilter, GaitBlend, gait_pattern, leg_side
+from scpg.robot.control.gait import GAITS, GaitParameters, Leg, LegGeometry, MotorFilter, joint_targets
+from scpg.robot.control.pattern import Command, DriveFilter, GaitBlend, gait_pattern, leg_side
 from scpg.sensors.mapping import check_voltage
 from scpg.sensors.schedule import constant
 
@@ -141,7 +141,7 @@ class SCPGController:
     ----------
     legs : the robot's legs.
     config : the controller (:class:`~scpg.robot.compose.ControllerConfig`): network, backend, seed, the
-        gait (required here; :class:`~scpg.robot.env.SCPGWrapper` fills in the robot's), the guard, the
+        gait (required here; :class:`~scpg.robot.simulation.env.SCPGWrapper` fills in the robot's), the guard, the
         sensor chain's conditioning and rate map, open loop. With ``mapping = "drive"`` the gait must be
         a two-group one.
     gait_parameters : motor filter, amplitudes and the mapping (the robot's, with ``config.mapping``).
@@ -232,7 +232,7 @@ class SCPGController:
         self._drive_target = self.drive.target
 
     def set_command(self, command: Command) -> None:
-        """Speed and turn (:class:`~scpg.robot.pattern.Command`) as the two side drives."""
+        """Speed and turn (:class:`~scpg.robot.control.pattern.Command`) as the two side drives."""
         self.set_drives(*command.drives())
 
     def stand(self) -> None:

@@ -1,4 +1,4 @@
-"""The closed loop as a Gymnasium wrapper: any robot of :mod:`scpg.robot.models`, driven by the sCPG.
+"""The closed loop as a Gymnasium wrapper: any robot of :mod:`scpg.robot.simulation.models`, driven by the sCPG.
 
 ``SCPGWrapper(env, spec)`` reads the foot contact forces from the wrapped MuJoCo
 environment, feeds them through the FSR to the sCPG, turns the leg phases into
@@ -7,8 +7,8 @@ steps the wrapped environment. Its action (``action=``):
 
 * ``"residual"`` (default): an optional residual added to the joint targets (rad, within
   +-:data:`RESIDUAL_RAD`; zeros or ``None`` = the pure sCPG gait), so a learning agent can sit on top;
-* ``"command"``: the descending drive ``[left, right]`` (:mod:`scpg.robot.pattern`: 1 = nominal
-  stride, 0 = stand, < 0 = that side steps backwards, within +-:data:`~scpg.robot.pattern.DRIVE_MAX`);
+* ``"command"``: the descending drive ``[left, right]`` (:mod:`scpg.robot.control.pattern`: 1 = nominal
+  stride, 0 = stand, < 0 = that side steps backwards, within +-:data:`~scpg.robot.control.pattern.DRIVE_MAX`);
   equal drives walk straight, ``right > left`` turns left (+yaw). ``None`` keeps the last drive.
 
 Between steps, :meth:`SCPGWrapper.set_command` sets speed, turn or a held heading and
@@ -29,10 +29,10 @@ from gymnasium.spaces import Box
 from scpg.errors import check_choice
 from scpg.model.network import HALF_CENTRE
 from scpg.robot.compose import Body, Camera, ControllerConfig, FootSensors, World
-from scpg.robot.controller import LoopTiming, SCPGController
-from scpg.robot.fsr import FSRModel
-from scpg.robot.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
-from scpg.robot.models import (
+from scpg.robot.control.controller import LoopTiming, SCPGController
+from scpg.robot.control.pattern import DRIVE_MAX, Steering
+from scpg.robot.simulation.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
+from scpg.robot.simulation.models import (
     RobotSpec,
     foot_forces_n,
     foot_ids,
@@ -41,7 +41,7 @@ from scpg.robot.models import (
     nominal_foot_force_n,
     robot_spec,
 )
-from scpg.robot.pattern import DRIVE_MAX, Steering
+from scpg.sensors.fsr import FSRModel
 
 #: Bound of the residual action, rad.
 RESIDUAL_RAD = 0.5

@@ -18,12 +18,12 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
 from scpg.errors import ConfigError, check_number
-from scpg.robot.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
+from scpg.robot.simulation.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
 from scpg.robot.specs import RobotSpec, robot_spec
 
 
 def asset_path(filename: str) -> str:
-    return str(resources.files("scpg.robot") / "assets" / filename)
+    return str(resources.files("scpg.robot.simulation") / "assets" / filename)
 
 
 class WalkerEnv(MujocoEnv):
@@ -69,11 +69,11 @@ class WalkerEnv(MujocoEnv):
         return self._get_obs()
 
 
-gym.register(id="scpg/Walker-v0", entry_point="scpg.robot.models:WalkerEnv")
+gym.register(id="scpg/Walker-v0", entry_point="scpg.robot.simulation.models:WalkerEnv")
 # The built-in models under their own ids, for users who make them with gymnasium.make.
 for _name, _file, _excluded in (("Quadruped", "quadruped.xml", 2), ("Hexapod", "hexapod.xml", 2),
                                 ("PlanarBiped", "planar_biped.xml", 1)):
-    gym.register(id=f"scpg/{_name}-v0", entry_point="scpg.robot.models:WalkerEnv",
+    gym.register(id=f"scpg/{_name}-v0", entry_point="scpg.robot.simulation.models:WalkerEnv",
                  kwargs={"xml_file": asset_path(_file), "n_excluded": _excluded})
 
 

@@ -1,7 +1,7 @@
 """From the spikes of A and B to leg commands.
 
 :class:`MotorFilter` reads the half-centre's spikes. It keeps the continuous network phase
-``phi`` (rad), which every gait of :mod:`scpg.robot.pattern` is built from (``mapping =
+``phi`` (rad), which every gait of :mod:`scpg.robot.control.pattern` is built from (``mapping =
 "phase"``, the default): a phase-locked tracker that advances at the measured burst rate
 and is pulled, never snapped, toward 0 at each A burst onset and pi at each B onset, so it
 has no jumps and stops when the network stops switching.
@@ -33,7 +33,7 @@ import numpy as np
 
 from scpg.errors import ConfigError, check_choice, check_number
 from scpg.model.network import HALF_CENTRE
-from scpg.robot.pattern import DRIVE_MAX, GAIT_PATTERNS, LIFT_PROFILES, leg_trajectory
+from scpg.robot.control.pattern import DRIVE_MAX, GAIT_PATTERNS, LIFT_PROFILES, leg_trajectory
 
 _A, _B = HALF_CENTRE
 
@@ -118,12 +118,12 @@ class GaitParameters:
     rate_floor_hz : added to the normaliser so that silence gives u = 0, Hz.
     hip_amplitude_rad : hip excursion for v = +-1 (drive) or x = +-1 (phase), rad.
     lift_amplitude_rad : lift joint excursion at full swing drive (drive) or at mid-swing (phase), rad.
-    mapping : ``phase`` (any gait from the network phase, :mod:`scpg.robot.pattern`) or ``drive``
+    mapping : ``phase`` (any gait from the network phase, :mod:`scpg.robot.control.pattern`) or ``drive``
         (two anti-phase groups from the normalised drive, the first mapping).
     tau_phase_ms : how fast the phase tracker absorbs a burst onset's phase error, ms (network time).
     duty_factor : overrides the gait's duty factor (fraction of a cycle in stance); ``None`` keeps it.
     lift_profile : the swing lift of the ``phase`` mapping, ``smooth`` (sin^2) or ``sine``
-        (:func:`~scpg.robot.pattern.leg_trajectory`).
+        (:func:`~scpg.robot.control.pattern.leg_trajectory`).
     leg_ik : a :class:`LegIK` to drive sagittal legs in foot coordinates (``phase`` mapping; the
         amplitudes and ``lift_zero`` are then unused); ``None``: joint space.
     """
@@ -316,7 +316,7 @@ class LegGeometry:
 
         Leg i's phase is the network phase (as a cycle fraction) minus ``offsets[i]``; its hip
         sweep (scaled by ``drives[i]``) and lift (scaled by ``lift_scale``) follow
-        :func:`~scpg.robot.pattern.leg_trajectory` with ``duty_factor``. With a :class:`LegIK`
+        :func:`~scpg.robot.control.pattern.leg_trajectory` with ``duty_factor``. With a :class:`LegIK`
         they are the foot's stroke and height, and the joint angles come from its inverse kinematics.
         """
         leg_phase = np.mod(phase_rad / (2.0 * math.pi) - offsets, 1.0)

@@ -1,4 +1,4 @@
-"""The gait targets, checked on many seeds: ``python -m scpg.robot.targets --seeds 31-60``.
+"""The gait targets, checked on many seeds: ``python -m scpg.robot.studies.targets --seeds 31-60``.
 
 A walk *meets the targets* (docs/robots.md, "Gait quality, measured") when, on a flat floor with
 the robot's defaults, every leg's duty factor lies in :data:`TARGETS` (``duty_min``..``duty_max``),
@@ -29,7 +29,7 @@ TARGETS = {
 def walk_quality(model: str, seed: int, duration_s: float = 10.0) -> dict:
     """One flat-floor walk with the robot's defaults: its per-leg extremes and whether it meets the targets."""
     from scpg.robot.config import WalkConfig
-    from scpg.robot.run import summarize_walk, walk
+    from scpg.robot.simulation.run import summarize_walk, walk
 
     s = summarize_walk(walk(WalkConfig(model=model, duration_s=duration_s, seed=seed)))
     q, t = s["gait_quality"], TARGETS[model]
@@ -103,7 +103,7 @@ def _seeds(text: str) -> list[int]:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m scpg.robot.targets", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m scpg.robot.studies.targets", description=__doc__.splitlines()[0])
     p.add_argument("--models", default="quadruped,hexapod,biped,ant")
     p.add_argument("--seeds", default="31-60", help="A-B or A,B,... (default 31-60: seeds the tuning never saw)")
     p.add_argument("--duration-s", type=float, default=10.0)

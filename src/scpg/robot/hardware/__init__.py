@@ -1,0 +1,1 @@
+"""A real robot: ``scpg live`` drives the sCPG from a serial FSR and streams joint targets."""

@@ -1,6 +1,7 @@
 """The saved calibration is what the presets use, and re-evaluating it reproduces its scores."""
 
 import json
+from dataclasses import replace
 from importlib import resources
 
 import numpy as np
@@ -9,8 +10,11 @@ import pytest
 from scpg.experiments.calibration import (
     PAPER_DIRECTIONS,
     SPACE,
+    AblationRow,
+    Score,
     Settings,
     Targets,
+    Trial,
     decode,
     encode,
     evaluate_generation,
@@ -68,7 +72,7 @@ def test_saved_fit_scores_are_reproducible():
     assert set(m) == set(SAVED["fit"]["metrics"])
     for key, value in SAVED["fit"]["metrics"].items():
         assert m[key] == pytest.approx(value), key
-    assert score(m, s)["graded_error"] == pytest.approx(SAVED["fit"]["graded_error"])
+    assert score(m, s).graded_error == pytest.approx(SAVED["fit"]["graded_error"])
     assert set(s.fit_seeds).isdisjoint(s.validation_seeds)
 
 
@@ -79,8 +83,9 @@ def test_the_saved_record_is_consistent():
     trials = SAVED["trials"]
     assert len(trials) == s.trials and {t["leg"] for t in trials} == {leg.name for leg in s.legs}
     front = SAVED["pareto_front"]
-    assert [t["trial"] for t in front] == [t["trial"] for t in pareto_front(trials, s)]
-    assert SAVED["checks"] == validation_checks(SAVED["validation"], SAVED["ablation"])
+    assert [t["trial"] for t in front] == [t.trial for t in pareto_front([Trial.from_json(d) for d in trials], s)]
+    assert [Trial.from_json(d).front_json() for d in front] == front   # the record's entries read back whole
+    assert SAVED["checks"] == validation_checks(SAVED["validation"], [AblationRow.from_json(d) for d in SAVED["ablation"]])
     assert SAVED["validation"]["n_seeds"] >= 200
     held_out = set(s.validation_seeds)
     for seen in (s.fit_seeds, s.size40_seeds, s.selection_seeds, s.selection_size40_seeds, s.ablation_seeds):
@@ -102,11 +107,10 @@ def test_unit_cube_round_trip():
 
 def test_pareto_front_keeps_only_non_dominated_trials():
     s = Settings(failure_weight=10.0)
-    recs = [{"graded_error": g, "failure": 0.0, "eight_hz_error": e}
-            for g, e in [(1, 0.5), (2, 0.0), (0.5, 1.0), (2, 0.5), (3, 0.0), (0.4, -2.0)]]
-    assert [(r["graded_error"], r["eight_hz_error"]) for r in pareto_front(recs, s)] == [
+    recs = [Score({}, g, 0.0, e) for g, e in [(1, 0.5), (2, 0.0), (0.5, 1.0), (2, 0.5), (3, 0.0), (0.4, -2.0)]]
+    assert [(r.graded_error, r.eight_hz_error) for r in pareto_front(recs, s)] == [
         (0.4, -2.0), (0.5, 1.0), (1, 0.5), (2, 0.0)]
-    failing = {"graded_error": 0.1, "failure": 0.5, "eight_hz_error": 0.0}   # 0.1 + 10 * 0.5 = 5.1: dominated
+    failing = Score({}, 0.1, 0.5, 0.0)   # 0.1 + 10 * 0.5 = 5.1: dominated
     assert failing not in pareto_front(recs + [failing], s)
 
 
@@ -130,7 +134,14 @@ def test_a_role_acts_only_in_the_papers_direction():
     intact, slower = [10.0, 12.0, 14.0], [10.0, 11.0, 12.5]
     assert role_effect(intact, slower, -1) == pytest.approx(1.5)
     assert role_effect(intact, slower, +1) == pytest.approx(0.0)
-    rows = [{"removed": name, "effect_hz": 0.5} for name in PAPER_DIRECTIONS]
+    rows = [AblationRow(name, "role", {}, {}, effect_hz=0.5) for name in PAPER_DIRECTIONS]
     assert roles_act(rows)
-    rows[-1]["effect_hz"] = 0.29           # one role below 0.3 Hz: the set does not count
+    rows[-1] = replace(rows[-1], effect_hz=0.29)    # one role below 0.3 Hz: the set does not count
     assert not roles_act(rows) and not roles_act(rows[:-1])
+
+
+def test_an_ablation_row_reads_back_what_it_writes():
+    """The record's flat keys (f_ref60_hz, ...) are built and parsed in one place, and round-trip."""
+    for d in SAVED["ablation"]:
+        assert AblationRow.from_json(d).to_json() == d
+    assert list(AblationRow.from_json(SAVED["ablation"][1]).frequency_hz) == list(Settings().ablation_rates_hz)

@@ -124,3 +124,9 @@ def test_the_document_shows_every_part_and_never():
         assert f"| {name} |" in text, f"docs/architecture.md does not list part {name}"
     for source, target, why in load()["never"]:
         assert f"| {source} | {target} | {why} |" in text, f"docs/architecture.md lacks the never {source} -> {target}"
+
+
+def test_every_arrow_is_an_import():
+    """The drawing shows nothing the code does not do: each declared arrow is used by some import."""
+    unused = [a for a in load()["arrows"] if tuple(a) not in part_edges()]
+    assert unused == [], f"arrows of docs/architecture.json that no import uses: {unused}"

@@ -381,16 +381,14 @@ def _cmd_live(args) -> int:
 def _cmd_export(args) -> int:
     from scpg.errors import check_number
     from scpg.experiments.config import load_config
-    from scpg.instantiation import RunSeeds, build_connections
     from scpg.model.presets import preset
-    from scpg.neuromorphic.exporters import exporter
+    from scpg.neuromorphic.exporters import export_network, exporter
 
     fmt = exporter(args.format)
     check_number("seed", args.seed, low=0, high=2**63 - 1, integer=True)
     network = load_config(args.config).network if args.config else preset(args.preset or "paper")
-    connections = build_connections(network, RunSeeds.from_seed(args.seed).connectivity)
     options = {"receptors": args.receptors} if "receptors" in (fmt.options or {}) else {}
-    path = fmt.write(args.out, network, connections, **options)
+    path, connections = export_network(fmt.name, args.out, network, args.seed, **options)
     info = {"file": str(path), "format": fmt.name, "network": network.name, "seed": args.seed,
             "receptors": args.receptors,
             "populations": {p.name: p.size for p in network.populations}, "synapses": connections.n_synapses}

@@ -36,7 +36,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
@@ -264,17 +264,37 @@ def measure(result, start_ms: float, criteria: RhythmCriteria, windows=None) -> 
     return row
 
 
-def _condition(rows: list[dict]) -> dict:
-    f = np.array([r["frequency_hz"] for r in rows], float)
-    worst = min(rows, key=lambda r: (r["healthy"], r["alternation"], -r["longest_gap_ms"]))
-    return {"mean_hz": float(f.mean()), "sd_hz": float(f.std(ddof=1)) if len(f) > 1 else 0.0,
-            "min_hz": float(f.min()), "max_hz": float(f.max()),
-            "interval_mean_hz": float(np.mean([r["interval_hz"] for r in rows])),
-            "healthy_fraction": float(np.mean([r["healthy"] for r in rows])),
-            "locked_fraction": float(np.mean([r["locked"] for r in rows])), "n": len(rows),
-            "locked_seeds": [int(r["seed"]) for r in rows if r["locked"]],
-            "worst_seed": int(worst["seed"]), "worst_alternation": float(worst["alternation"]),
-            "worst_gap_ms": float(worst["longest_gap_ms"])}
+@dataclass(frozen=True)
+class Condition:
+    """One condition over its seeds: the A+B frequency (counted; Hz) and its spread, the mean from the burst
+    intervals, the fractions of healthy and locked runs, the locked seeds and the worst one."""
+
+    mean_hz: float
+    sd_hz: float
+    min_hz: float
+    max_hz: float
+    interval_mean_hz: float
+    healthy_fraction: float
+    locked_fraction: float
+    n: int
+    locked_seeds: list[int]
+    worst_seed: int
+    worst_alternation: float
+    worst_gap_ms: float
+
+    @classmethod
+    def of(cls, rows: list[dict]) -> "Condition":
+        """The condition of :func:`measure` rows, one per seed."""
+        f = np.array([r["frequency_hz"] for r in rows], float)
+        worst = min(rows, key=lambda r: (r["healthy"], r["alternation"], -r["longest_gap_ms"]))
+        return cls(float(f.mean()), float(f.std(ddof=1)) if len(f) > 1 else 0.0, float(f.min()), float(f.max()),
+                   float(np.mean([r["interval_hz"] for r in rows])), float(np.mean([r["healthy"] for r in rows])),
+                   float(np.mean([r["locked"] for r in rows])), len(rows),
+                   [int(r["seed"]) for r in rows if r["locked"]], int(worst["seed"]), float(worst["alternation"]),
+                   float(worst["longest_gap_ms"]))
+
+    def to_json(self) -> dict:
+        return asdict(self)
 
 
 #: Each process keeps the connection pairs of the seeds it has drawn: a weight change never changes
@@ -470,20 +490,84 @@ def graded_errors(m: dict, s: Settings, t: Targets = Targets()) -> dict[str, flo
     return {k: float(v) for k, v in e.items()}
 
 
-def score(m: dict, s: Settings, t: Targets = Targets()) -> dict:
-    """``graded_error`` (weighted RMS of :func:`graded_errors`), ``failure`` (worst unhealthy fraction)
-    and ``eight_hz_error`` (0 V steps' distance from 8 Hz, in tolerances)."""
+@dataclass(frozen=True)
+class Score:
+    """A candidate's score: each term of the objective in tolerances (``errors``), ``graded_error`` (their
+    weighted RMS), ``failure`` (the worst unhealthy fraction) and ``eight_hz_error`` (the 0 V steps'
+    distance from 8 Hz, in tolerances)."""
+
+    errors: dict[str, float]
+    graded_error: float
+    failure: float
+    eight_hz_error: float
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, d: dict) -> "Score":
+        return cls(d["errors"], d["graded_error"], d["failure"], d["eight_hz_error"])
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One candidate the search tried: its weights (nA), fit metrics and :class:`Score`, and where the
+    search made it (``trial`` number, ``leg``, ``generation``; None for a candidate scored again)."""
+
+    params: dict | None
+    metrics: dict | None
+    score: Score
+    trial: int | None = None
+    leg: str | None = None
+    generation: int | None = None
+
+    @property
+    def graded_error(self) -> float:
+        return self.score.graded_error
+
+    @property
+    def failure(self) -> float:
+        return self.score.failure
+
+    @property
+    def eight_hz_error(self) -> float:
+        return self.score.eight_hz_error
+
+    @property
+    def errors(self) -> dict[str, float]:
+        return self.score.errors
+
+    def to_json(self) -> dict:
+        """The record's ``trials`` entry."""
+        return {"trial": self.trial, "leg": self.leg, "generation": self.generation, "graded_error": self.graded_error,
+                "failure": self.failure, "eight_hz_error": self.eight_hz_error, "errors": self.errors}
+
+    def front_json(self) -> dict:
+        """The record's ``pareto_front`` entry."""
+        return {"trial": self.trial, "leg": self.leg, "graded_error": self.graded_error, "failure": self.failure,
+                "eight_hz_error": self.eight_hz_error, "errors": self.errors,
+                "steps_low_hz": self.metrics["steps_low_hz"], "sweep_hz": self.metrics["sweep_hz"],
+                "params": self.params}
+
+    @classmethod
+    def from_json(cls, d: dict) -> "Trial":
+        """A ``trials`` or ``pareto_front`` entry read back (without what the entry does not keep)."""
+        metrics = {k: d[k] for k in ("steps_low_hz", "sweep_hz") if k in d} or None   # what a front entry keeps
+        return cls(d.get("params"), metrics, Score.from_json(d), d.get("trial"), d.get("leg"), d.get("generation"))
+
+
+def score(m: dict, s: Settings, t: Targets = Targets()) -> Score:
+    """The :class:`Score` of fit metrics ``m``."""
     e = graded_errors(m, s, t)
     graded = math.sqrt(sum(WEIGHTS[k] * v * v for k, v in e.items()) / sum(WEIGHTS.values()))
     healthy = m["sweep_healthy"] + [m["steps_healthy"], m["ab_healthy"], m["ab40_healthy"]]
-    return {"errors": e, "graded_error": float(graded), "failure": float(1.0 - min(healthy)),
-            "eight_hz_error": float((m["steps_low_hz"] - t.f_steps_0v) / t.tol_steps)}
+    return Score(e, float(graded), float(1.0 - min(healthy)), float((m["steps_low_hz"] - t.f_steps_0v) / t.tol_steps))
 
 
-def scalar(rec: dict, s: Settings, leg: Leg | None = None) -> float:
+def scalar(rec: Score | Trial, s: Settings, leg: Leg | None = None) -> float:
     """What a leg's CMA-ES minimises: ``graded_error + failure_weight * failure (+ w8 * |eight_hz_error|)``."""
     w8 = 0.0 if leg is None else leg.eight_hz_weight
-    return rec["graded_error"] + s.failure_weight * rec["failure"] + w8 * abs(rec["eight_hz_error"])
+    return rec.graded_error + s.failure_weight * rec.failure + w8 * abs(rec.eight_hz_error)
 
 
 # --------------------------------------------------------------------------- searching
@@ -505,7 +589,7 @@ def _fingerprint(settings: Settings, *extra) -> str:
 
 
 def _score_candidates(name: str, params: list[dict], settings: Settings, seeds, seeds40, ctx: StudyContext,
-                      prefix: str) -> list[dict]:
+                      prefix: str) -> list[Trial]:
     """Score ``params`` in chunks of ``chunk_candidates`` (one runner task each); records in order."""
     s = settings.to_dict()
     k = settings.chunk_candidates
@@ -513,17 +597,17 @@ def _score_candidates(name: str, params: list[dict], settings: Settings, seeds, 
     tasks = [(f"{prefix}-part{j}", evaluate_generation, (part, s, list(seeds), list(seeds40)))
              for j, part in enumerate(parts)]
     done = run_chunks(name, _fingerprint(settings, name), tasks, ctx)
-    return [{"params": p, "metrics": m, **score(m, settings)} for p, m in zip(params, [m for d in done for m in d])]
+    return [Trial(p, m, score(m, settings)) for p, m in zip(params, [m for d in done for m in d])]
 
 
-def search(settings: Settings, ctx: StudyContext, say: Callable[[str], None]) -> list[dict]:
+def search(settings: Settings, ctx: StudyContext, say: Callable[[str], None]) -> list[Trial]:
     """Every leg's CMA-ES, generation by generation; returns every trial's record."""
     import cma
 
-    records: list[dict] = []
+    records: list[Trial] = []
     for k, leg in enumerate(settings.legs):
         if leg.start == "best" and records:
-            x0 = encode(min(records, key=lambda r: scalar(r, settings))["params"])
+            x0 = encode(min(records, key=lambda r: scalar(r, settings)).params)
         else:
             x0 = encode(dict(settings.start))
         es = cma.CMAEvolutionStrategy(list(x0), leg.sigma, {"seed": settings.search_seed + k, "verbose": -9,
@@ -535,20 +619,20 @@ def search(settings: Settings, ctx: StudyContext, say: Callable[[str], None]) ->
                                      ctx, f"{leg.name}-gen{g:03d}")
             es.tell(xs, [scalar(r, settings, leg) for r in recs])
             n0 = len(records)
-            records += [{"trial": n0 + j, "leg": leg.name, "generation": g, **r} for j, r in enumerate(recs)]
-            best = min((r for r in records if r["leg"] == leg.name), key=lambda r: scalar(r, settings, leg))
-            say(f"{leg.name} generation {g + 1}/{leg.generations}: best trial {best['trial']}: graded error "
-                f"{best['graded_error']:.3f}, failure {best['failure']:.3f}, 0 V steps "
-                f"{best['metrics']['steps_low_hz']:.2f} Hz")
+            records += [replace(r, trial=n0 + j, leg=leg.name, generation=g) for j, r in enumerate(recs)]
+            best = min((r for r in records if r.leg == leg.name), key=lambda r: scalar(r, settings, leg))
+            say(f"{leg.name} generation {g + 1}/{leg.generations}: best trial {best.trial}: graded error "
+                f"{best.graded_error:.3f}, failure {best.failure:.3f}, 0 V steps "
+                f"{best.metrics['steps_low_hz']:.2f} Hz")
     return records
 
 
-def pareto_front(records: list[dict], s: Settings | None = None) -> list[dict]:
+def pareto_front(records: list[Trial], s: Settings | None = None) -> list[Trial]:
     """The trials no other trial beats on both (graded error + failure penalty, |8 Hz error|), by the first."""
     s = s or Settings()
 
     def key(r):
-        return scalar(r, s), abs(r["eight_hz_error"])
+        return scalar(r, s), abs(r.eight_hz_error)
 
     keys = [key(r) for r in records]
     front = [r for r, (a, b) in zip(records, keys)
@@ -558,7 +642,45 @@ def pareto_front(records: list[dict], s: Settings | None = None) -> list[dict]:
 
 # --------------------------------------------------------------------------- ablation and validation
 
-def ablation(params: dict, settings: Settings, seeds=None, rates_hz=None) -> list[dict]:
+@dataclass(frozen=True)
+class AblationRow:
+    """CPG_AB with one role's (or part's) projections removed: its frequency at each Ref rate (Hz, from the
+    burst intervals), the healthy fraction there, the change against the intact network, and for a role
+    of :data:`PAPER_DIRECTIONS` the paper's direction and the largest change in it (``effect_hz``)."""
+
+    removed: str
+    kind: str                                 # intact | role | part
+    frequency_hz: dict[float, float]          # Ref rate (Hz) -> Hz
+    healthy: dict[float, float]               # Ref rate (Hz) -> fraction
+    delta_hz: dict[float, float] | None = None
+    direction: str | None = None
+    effect_hz: float | None = None
+
+    def to_json(self) -> dict:
+        """The record's flat form: ``f_ref<rate>_hz``, ``healthy_ref<rate>``, ``delta_ref<rate>_hz`` (built here only)."""
+        out: dict = {"removed": self.removed, "kind": self.kind}
+        for r in self.frequency_hz:
+            out[f"f_ref{r:g}_hz"] = self.frequency_hz[r]
+            out[f"healthy_ref{r:g}"] = self.healthy[r]
+        for r, d in (self.delta_hz or {}).items():
+            out[f"delta_ref{r:g}_hz"] = d
+        if self.direction is not None:
+            out["direction"], out["effect_hz"] = self.direction, self.effect_hz
+        return out
+
+    @classmethod
+    def from_json(cls, d: dict) -> "AblationRow":
+        """Read the flat form back (parsed here only)."""
+        def by_rate(prefix: str, suffix: str) -> dict[float, float]:
+            return {float(k[len(prefix):len(k) - len(suffix)]): v for k, v in d.items()
+                    if k.startswith(prefix) and k.endswith(suffix)}
+
+        delta = by_rate("delta_ref", "_hz")
+        return cls(d["removed"], d["kind"], by_rate("f_ref", "_hz"), by_rate("healthy_ref", ""),
+                   delta or None, d.get("direction"), d.get("effect_hz"))
+
+
+def ablation(params: dict, settings: Settings, seeds=None, rates_hz=None) -> list[AblationRow]:
     """CPG_AB frequency at each Ref rate with each role's projections removed (weight 0), against intact.
 
     One batched run. Rows of :data:`ROLES` have ``kind`` ``role``; those of :data:`PARTS` ``part``;
@@ -576,29 +698,27 @@ def ablation(params: dict, settings: Settings, seeds=None, rates_hz=None) -> lis
     res = run_batch([m[0] for m in members], [m[1] for m in members], _rates([m[2] for m in members], n_steps),
                     settings.duration_ms)
     k = len(seeds)
-    rows, at = [], 0
+    measured, at = [], 0
     for name, kind, _ in variants:
-        row = {"removed": name, "kind": kind}
+        f, healthy = {}, {}
         for r in rates:
-            c = _condition([measure(x, settings.transient_ms, settings.criteria) for x in res[at:at + k]])
+            c = Condition.of([measure(x, settings.transient_ms, settings.criteria) for x in res[at:at + k]])
             at += k
-            row[f"f_ref{r:g}_hz"] = c["interval_mean_hz"]
-            row[f"healthy_ref{r:g}"] = c["healthy_fraction"]
-        rows.append(row)
-    intact = rows[0]
-    for row in rows[1:]:
-        for r in rates:
-            row[f"delta_ref{r:g}_hz"] = row[f"f_ref{r:g}_hz"] - intact[f"f_ref{r:g}_hz"]
-        if row["removed"] in PAPER_DIRECTIONS:
-            d = PAPER_DIRECTIONS[row["removed"]]
-            row["direction"] = "faster" if d > 0 else "slower"
-            row["effect_hz"] = max(d * row[f"delta_ref{r:g}_hz"] for r in rates)
+            f[r], healthy[r] = c.interval_mean_hz, c.healthy_fraction
+        measured.append((name, kind, f, healthy))
+    intact = measured[0][2]
+    rows = [AblationRow(*measured[0])]
+    for name, kind, f, healthy in measured[1:]:
+        delta = {r: f[r] - intact[r] for r in rates}
+        d = PAPER_DIRECTIONS.get(name)
+        rows.append(AblationRow(name, kind, f, healthy, delta, None if d is None else "faster" if d > 0 else "slower",
+                                None if d is None else max(d * delta[r] for r in rates)))
     return rows
 
 
-def roles_act(rows: list[dict], t: Targets = Targets()) -> bool:
+def roles_act(rows: list[AblationRow], t: Targets = Targets()) -> bool:
     """Every role of :data:`PAPER_DIRECTIONS` changes the frequency by ``min_role_effect_hz`` in its direction."""
-    effects = [r["effect_hz"] for r in rows if "effect_hz" in r]
+    effects = [r.effect_hz for r in rows if r.effect_hz is not None]
     return len(effects) == len(PAPER_DIRECTIONS) and min(effects) >= t.min_role_effect_hz
 
 
@@ -612,17 +732,17 @@ def _validation_task(arg) -> dict:
         rate = value if kind == "rate" else SensorMapping().rate_hz(value)
         dur = s.validation_duration_ms if kind == "rate" else s.lockup_duration_ms
         res = run_batch([net] * len(seeds), seeds, _rates([rate] * len(seeds), int(round(dur))), dur)
-        return {"ref_rate_hz": rate, **_condition([measure(r, t0, c) for r in res])}
+        return {"ref_rate_hz": rate, **Condition.of([measure(r, t0, c) for r in res]).to_json()}
     if kind == "steps":
         per = paper_protocol("paper-steps").rate_hz_at(np.arange(int(STEPS_MS)) * 1.0)
         res = run_batch([net] * len(seeds), seeds, np.broadcast_to(per, (len(seeds), len(per))), STEPS_MS)
         rows = [measure(r, t0, c, STEPS_0V + STEPS_5V) for r in res]
-        return {**_condition(rows), "low_hz": float(np.mean([np.mean(r["windows_hz"][:3]) for r in rows])),
+        return {**Condition.of(rows).to_json(), "low_hz": float(np.mean([np.mean(r["windows_hz"][:3]) for r in rows])),
                 "high_hz": float(np.mean([np.mean(r["windows_hz"][3:]) for r in rows]))}
     n, i_st = value
     ab = cpg_ab_network(n=n, i_st=i_st, **{**params, **s.fixed()})
     res = run_batch([ab] * len(seeds), seeds, None, s.validation_duration_ms)
-    return _condition([measure(r, t0, c) for r in res])
+    return Condition.of([measure(r, t0, c) for r in res]).to_json()
 
 
 def validation(params: dict, settings: Settings, ctx: StudyContext) -> dict:
@@ -651,7 +771,7 @@ def validation(params: dict, settings: Settings, ctx: StudyContext) -> dict:
     }
 
 
-def validation_checks(v: dict, ablation_rows: list[dict], t: Targets = Targets()) -> dict[str, bool]:
+def validation_checks(v: dict, ablation_rows: list[AblationRow], t: Targets = Targets()) -> dict[str, bool]:
     """The graded preset's acceptance targets on the validation record and the ablation."""
     sweep = list(v["sweep"].values())
     steps = v["sweep_steps_hz"]
@@ -676,29 +796,29 @@ def validation_checks(v: dict, ablation_rows: list[dict], t: Targets = Targets()
 
 # --------------------------------------------------------------------------- the whole calibration
 
-def choose(records: list[dict], settings: Settings, ctx: StudyContext,
-           say: Callable[[str], None]) -> tuple[dict, list[dict], list[dict]]:
+def choose(records: list[Trial], settings: Settings, ctx: StudyContext,
+           say: Callable[[str], None]) -> tuple[Trial, list[AblationRow], list[dict]]:
     """The preset: the graded leg's ``shortlist`` best trials scored again on the selection seeds; in that
     order, the first whose four roles act (:func:`ablation`, :func:`roles_act`), else the best.
 
     Returns the chosen trial's record, its ablation rows, and the selection table.
     """
-    graded = [r for r in records if r["leg"] == settings.legs[0].name]
+    graded = [r for r in records if r.leg == settings.legs[0].name]
     shortlist = sorted(graded, key=lambda r: scalar(r, settings))[: settings.shortlist]
-    again = _score_candidates("calibrate-selection", [r["params"] for r in shortlist], settings,
+    again = _score_candidates("calibrate-selection", [r.params for r in shortlist], settings,
                               settings.selection_seeds, settings.selection_size40_seeds, ctx.under("selection"),
                               "select")
-    table = sorted(({"trial": r["trial"], "fit_graded_error": r["graded_error"], "fit_failure": r["failure"],
-                     "graded_error": x["graded_error"], "failure": x["failure"], "errors": x["errors"],
-                     "eight_hz_error": x["eight_hz_error"], "scalar": scalar(x, settings)}
+    table = sorted(({"trial": r.trial, "fit_graded_error": r.graded_error, "fit_failure": r.failure,
+                     "graded_error": x.graded_error, "failure": x.failure, "errors": x.errors,
+                     "eight_hz_error": x.eight_hz_error, "scalar": scalar(x, settings)}
                     for r, x in zip(shortlist, again)), key=lambda t: t["scalar"])
-    by_trial = {r["trial"]: r for r in records}
+    by_trial = {r.trial: r for r in records}
     chosen = None
     for row in table[: settings.ablation_tries]:
         rec = by_trial[row["trial"]]
-        rows = _ablation_chunk(rec["params"], settings, ctx)
-        row["role_effects_hz"] = {r["removed"]: r["effect_hz"] for r in rows if "effect_hz" in r}
-        say(f"trial {rec['trial']}: on the selection seeds graded error {row['graded_error']:.3f}, failure "
+        rows = _ablation_chunk(rec.params, settings, ctx)
+        row["role_effects_hz"] = {r.removed: r.effect_hz for r in rows if r.effect_hz is not None}
+        say(f"trial {rec.trial}: on the selection seeds graded error {row['graded_error']:.3f}, failure "
             f"{row['failure']:.3f}; smallest role effect {min(row['role_effects_hz'].values()):.2f} Hz")
         if chosen is None:
             chosen = (rec, rows)
@@ -710,14 +830,15 @@ def choose(records: list[dict], settings: Settings, ctx: StudyContext,
 
 def _ablation_task(arg) -> list[dict]:
     params, s = arg
-    return ablation(params, Settings.from_dict(s))
+    return [row.to_json() for row in ablation(params, Settings.from_dict(s))]
 
 
-def _ablation_chunk(params: dict, settings: Settings, ctx: StudyContext) -> list[dict]:
+def _ablation_chunk(params: dict, settings: Settings, ctx: StudyContext) -> list[AblationRow]:
     key = hashlib.sha256(repr(sorted(params.items())).encode()).hexdigest()[:12]
-    return run_chunks("calibrate-ablation", _fingerprint(settings, "ablation"),
+    rows = run_chunks("calibrate-ablation", _fingerprint(settings, "ablation"),
                       [(f"ablation-{key}", _ablation_task, (params, settings.to_dict()))],
                       ctx.under("ablation"))[0]
+    return [AblationRow.from_json(d) for d in rows]
 
 
 def calibrate(settings: Settings = Settings(), work: str | Path = "out/calibration.work", scheduler: str = "inline",
@@ -728,25 +849,20 @@ def calibrate(settings: Settings = Settings(), work: str | Path = "out/calibrati
     with StudyContext(Path(work), scheduler, workers, progress).connected() as ctx:
         records = search(settings, ctx, say)
         chosen, ablation_rows, selection = choose(records, settings, ctx, say)
-        params = {**{k: chosen["params"][k] for k in SPACE}, **settings.fixed()}
+        params = {**{k: chosen.params[k] for k in SPACE}, **settings.fixed()}
         say("validating on held-out seeds")
         valid = validation(params, settings, ctx)
     front = pareto_front(records, settings)
     return {
         "parameters": {k: params[k] for k in PAPER_FREE_PARAMETERS},
-        "chosen_trial": chosen["trial"],
-        "fit": {k: chosen[k] for k in ("metrics", "errors", "graded_error", "failure", "eight_hz_error")},
+        "chosen_trial": chosen.trial,
+        "fit": {"metrics": chosen.metrics, **chosen.score.to_json()},
         "selection": selection,
         "validation": valid,
         "checks": validation_checks(valid, ablation_rows),
-        "ablation": ablation_rows,
-        "pareto_front": [{"trial": r["trial"], "leg": r["leg"], "graded_error": r["graded_error"],
-                          "failure": r["failure"], "eight_hz_error": r["eight_hz_error"], "errors": r["errors"],
-                          "steps_low_hz": r["metrics"]["steps_low_hz"], "sweep_hz": r["metrics"]["sweep_hz"],
-                          "params": r["params"]} for r in front],
-        "trials": [{"trial": r["trial"], "leg": r["leg"], "generation": r["generation"],
-                    "graded_error": r["graded_error"], "failure": r["failure"],
-                    "eight_hz_error": r["eight_hz_error"], "errors": r["errors"]} for r in records],
+        "ablation": [r.to_json() for r in ablation_rows],
+        "pareto_front": [r.front_json() for r in front],
+        "trials": [r.to_json() for r in records],
         "space": {k: list(v) for k, v in SPACE.items()},
         "weights": dict(WEIGHTS),
         "settings": settings.to_dict(),
@@ -761,25 +877,26 @@ def plot_front(record: dict, path: Path) -> None:
     """The trade-off (graded error against the 0 V steps' distance from 8 Hz), and the front's sweeps."""
     from scpg.plotting import figure, save_figure
 
-    trials, front = record["trials"], record["pareto_front"]
+    trials = [Trial.from_json(d) for d in record["trials"]]
+    front = [Trial.from_json(d) for d in record["pareto_front"]]
     s = Settings.from_dict(record["settings"])
     fig, (ax, ax2) = figure(1, 2, figsize=(12, 4.6))
     for leg, colour in zip([leg.name for leg in s.legs], ("tab:blue", "tab:orange", "tab:green")):
-        sel = [t for t in trials if t["leg"] == leg]
-        ax.scatter([scalar(t, s) for t in sel], [abs(t["eight_hz_error"]) for t in sel], s=8, c=colour,
+        sel = [t for t in trials if t.leg == leg]
+        ax.scatter([scalar(t, s) for t in sel], [abs(t.eight_hz_error) for t in sel], s=8, c=colour,
                    alpha=0.6, label=f"{leg} leg")
-    ax.plot([scalar(t, s) for t in front], [abs(t["eight_hz_error"]) for t in front], "o-", color="tab:red", ms=4,
+    ax.plot([scalar(t, s) for t in front], [abs(t.eight_hz_error) for t in front], "o-", color="tab:red", ms=4,
             label="Pareto front")
-    chosen = next(t for t in trials if t["trial"] == record["chosen_trial"])
-    ax.plot([scalar(chosen, s)], [abs(chosen["eight_hz_error"])], "*", color="k", ms=14, label="preset")
+    chosen = next(t for t in trials if t.trial == record["chosen_trial"])
+    ax.plot([scalar(chosen, s)], [abs(chosen.eight_hz_error)], "*", color="k", ms=14, label="preset")
     ax.set_xscale("log")
     ax.set_xlabel("graded error + failure penalty (RMS, in tolerances)")
     ax.set_ylabel("|0 V steps - 8 Hz| (Hz)")
     ax.set_title(f"{len(trials)} trials of CMA-ES")
     ax.legend(fontsize=8)
     for t in front:
-        ax2.plot(s.rates_hz, t["sweep_hz"], "-", lw=1, alpha=0.7,
-                 label=f"trial {t['trial']} (0 V steps {t['steps_low_hz']:.1f} Hz)")
+        ax2.plot(s.rates_hz, t.metrics["sweep_hz"], "-", lw=1, alpha=0.7,
+                 label=f"trial {t.trial} (0 V steps {t.metrics['steps_low_hz']:.1f} Hz)")
     v = record["validation"]
     ax2.plot([float(r) for r in v["sweep"]], [c["mean_hz"] for c in v["sweep"].values()], "k-o", lw=2, ms=4,
              label=f"preset, {v['n_seeds']} held-out seeds")
@@ -829,16 +946,17 @@ def write_markdown(record: dict, path: Path) -> None:
         eff = t.get("role_effects_hz")
         lines.append(f"| {t['trial']} | {t['fit_graded_error']:.3f} | {t['fit_failure']:.3f} | "
                      f"{t['graded_error']:.3f} | {t['failure']:.3f} | {'' if not eff else f'{min(eff.values()):.2f}'} |")
-    rates = [k[len("f_ref"):-len("_hz")] for k in record["ablation"][0] if k.startswith("f_ref")]
+    ablation_rows = [AblationRow.from_json(d) for d in record["ablation"]]
+    rates = list(ablation_rows[0].frequency_hz)
     lines += ["", f"## Ablation ({len(s['ablation_seeds'])} other seeds; each role's projections removed; "
               "Hz from the burst intervals)", "",
-              "| removed | " + " | ".join(f"Ref {r} Hz" for r in rates) + " | paper's direction | effect Hz |",
+              "| removed | " + " | ".join(f"Ref {r:g} Hz" for r in rates) + " | paper's direction | effect Hz |",
               "|---|" + "---:|" * len(rates) + "---|---:|"]
-    for r in record["ablation"]:
-        cells = [f"{r[f'f_ref{q}_hz']:.2f}" + ("" if r["kind"] == "intact" else f" ({r[f'delta_ref{q}_hz']:+.2f})")
+    for r in ablation_rows:
+        cells = [f"{r.frequency_hz[q]:.2f}" + ("" if r.kind == "intact" else f" ({r.delta_hz[q]:+.2f})")
                  for q in rates]
-        lines.append(f"| {r['removed']} | " + " | ".join(cells) + f" | {r.get('direction', '')} | "
-                     + (f"{r['effect_hz']:.2f}" if "effect_hz" in r else "") + " |")
+        lines.append(f"| {r.removed} | " + " | ".join(cells) + f" | {r.direction or ''} | "
+                     + (f"{r.effect_hz:.2f}" if r.effect_hz is not None else "") + " |")
     lines += ["", "## Pareto front: graded error against the 0 V steps' 8 Hz", "",
               "| trial | leg | graded error | failure | 0 V steps Hz | Ref 0 Hz | Ref 180 Hz | worst term |",
               "|---:|---|---:|---:|---:|---:|---:|---|"]

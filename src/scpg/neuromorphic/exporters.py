@@ -115,6 +115,16 @@ def exporter(name: str) -> ExporterSpec:
     return specs[name]
 
 
+def export_network(name: str, path: str | Path, network, seed: int, **options):
+    """Draw ``network``'s synapses from run ``seed`` (the instantiation layer) and write them as format
+    ``name``; returns ``(path written, the connections)``."""
+    from scpg.instantiation import RunSeeds, build_connections
+
+    fmt = exporter(name)
+    connections = build_connections(network, RunSeeds.from_seed(seed).connectivity)
+    return fmt.write(path, network, connections, **options), connections
+
+
 def format_for(path: str | Path) -> str:
     """The readable format whose suffix ``path`` has (the first registered one when none matches)."""
     suffix = Path(path).suffix.lower()

@@ -45,7 +45,7 @@ def test_a_plugged_in_format_is_listed_and_written_by_scpg_export(monkeypatch, t
     ep = md.EntryPoint("pairs", f"{__name__}:PAIRS", exporters.ENTRY_POINT_GROUP)
     monkeypatch.setattr(md, "entry_points", lambda **kw: list(real(**kw)) + [ep]
                         if kw.get("group") == exporters.ENTRY_POINT_GROUP else real(**kw))
-    exporters._specs.cache_clear()
+    exporters.REGISTRY.clear_cache()
     try:
         assert exporters.available_formats() == ["nir", "pairs"] and exporters.readable() == ["nir"]
         with pytest.raises(SystemExit):
@@ -64,5 +64,5 @@ def test_a_plugged_in_format_is_listed_and_written_by_scpg_export(monkeypatch, t
             exporters.exporter("pairs").read(out)
     finally:
         monkeypatch.undo()
-        exporters._specs.cache_clear()
+        exporters.REGISTRY.clear_cache()
     assert exporters.available_formats() == ["nir"]

@@ -94,3 +94,12 @@ def test_any_serial_byte_stream_gives_samples_in_range_or_counted_rejects(chunks
             else:
                 assert volts is None
     assert len(reader.buffer) <= MAX_LINE_BYTES + max((len(c) for c in chunks), default=0)
+
+
+def test_a_cell_type_with_a_newline_is_one_line():
+    """Found by the property above: a cell_type of '\\n' with parameters used to reach a message unquoted."""
+    import pytest
+
+    with pytest.raises(ConfigError) as err:
+        config_from_dict({"network": {"populations": [{"name": "A", "size": 2, "cell_type": "\n", "parameters": {}}]}})
+    assert "\n" not in str(err.value) and "cell_type = '\\n' is not allowed" in str(err.value)

@@ -18,12 +18,12 @@ that was never installed (no entry points). :func:`register_backend` adds one at
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass, field, replace
-from functools import lru_cache
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 from scpg.backends.base import Backend, Capabilities
 from scpg.errors import ConfigError
+from scpg.plugins import EntryPoints
 
 ENTRY_POINT_GROUP = "scpg.backends"
 
@@ -66,60 +66,24 @@ BUILTIN = {
     "loihi-emulated": "scpg.backends.loihi_emulated:LOIHI_EMULATED",
 }
 
-#: Specs added at run time by :func:`register_backend` (they override entry points of the same name).
-_RUNTIME: dict[str, BackendSpec] = {}
-
-
-@lru_cache(maxsize=1)
-def _entry_points() -> dict:
-    """Name -> entry point of every registered backend (nothing is loaded: listing names stays cheap)."""
-    from importlib.metadata import EntryPoint, entry_points
-
-    points = {name: EntryPoint(name, value, ENTRY_POINT_GROUP) for name, value in BUILTIN.items()}
-    points.update({ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)})
-    return points
-
-
-@lru_cache(maxsize=None)
-def _load(name: str, value: str) -> BackendSpec | None:
-    """The spec an entry point names (its engine module is imported, its simulator is not)."""
-    ep = _entry_points()[name]
-    try:
-        spec = ep.load()
-    except Exception as err:  # a broken plug-in must not take the command line down
-        import warnings
-
-        warnings.warn(f"backend entry point {name!r} ({value}) cannot be loaded: {err}", stacklevel=3)
-        return None
-    if not isinstance(spec, BackendSpec):
-        raise ConfigError(f"backend entry point {name!r} = {value!r} is a {type(spec).__name__}; "
-                          "allowed: a scpg.backends.registry.BackendSpec")
-    return replace(spec, name=name)
-
-
-def _entry_point_specs() -> dict[str, BackendSpec]:
-    """Every entry point's spec, loaded (the ones that cannot be loaded are left out, with a warning)."""
-    specs = {name: _load(name, ep.value) for name, ep in _entry_points().items()}
-    return {name: spec for name, spec in specs.items() if spec is not None}
+#: The backends by name (:class:`~scpg.plugins.EntryPoints` of ``scpg.backends``; run-time ones by
+#: :func:`register_backend`).
+REGISTRY = EntryPoints(ENTRY_POINT_GROUP, BUILTIN, BackendSpec, "backend")
 
 
 def clear_cache() -> None:
     """Forget the entry points read so far (after installing a plug-in in a running process; tests)."""
-    _entry_points.cache_clear()
-    _load.cache_clear()
+    REGISTRY.clear_cache()
 
 
 def available_backends() -> list[str]:
     """Names of every registered backend, installed or not (no engine module is imported)."""
-    return sorted({**_entry_points(), **_RUNTIME})
+    return sorted(REGISTRY.names())
 
 
 def backend_spec(name: str) -> BackendSpec:
     """The spec registered as ``name``; an unknown name lists the known ones."""
-    if name in _RUNTIME:
-        return _RUNTIME[name]
-    points = _entry_points()
-    spec = _load(name, points[name].value) if name in points else None
+    spec = REGISTRY.get(name)
     if spec is None:
         raise ConfigError(f"backend = {name!r} is unknown; allowed: {', '.join(map(repr, available_backends()))}")
     return spec
@@ -132,8 +96,7 @@ def capabilities(name: str) -> Capabilities:
 
 def backends_with(**wanted: bool) -> list[str]:
     """Names of the backends whose capabilities have the given values, e.g. ``backends_with(streams=True)``."""
-    specs = {**_entry_point_specs(), **_RUNTIME}
-    return [n for n, s in sorted(specs.items()) if all(getattr(s.capabilities, k) == v for k, v in wanted.items())]
+    return [n for n, s in sorted(REGISTRY.loaded().items()) if all(getattr(s.capabilities, k) == v for k, v in wanted.items())]
 
 
 def check_installed(name: str) -> BackendSpec:
@@ -157,10 +120,10 @@ def register_backend(name: str, module: str, cls: str, capabilities: Capabilitie
                      **options) -> BackendSpec:
     """Make a backend available by ``name`` (imported lazily, built with ``options``)."""
     spec = BackendSpec(name, module, cls, capabilities or Capabilities(), options)
-    _RUNTIME[name] = spec
+    REGISTRY.add(name, spec)
     return spec
 
 
 def unregister_backend(name: str) -> None:
     """Remove a backend added by :func:`register_backend`."""
-    _RUNTIME.pop(name, None)
+    REGISTRY.remove(name)

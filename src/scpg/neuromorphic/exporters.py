@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 from typing import Callable
 
 from scpg.errors import ConfigError
+from scpg.plugins import EntryPoints
 
 ENTRY_POINT_GROUP = "scpg.exporters"
 
@@ -75,26 +75,12 @@ class ExporterSpec:
         return self._function(self.reader)(path)
 
 
-@lru_cache(maxsize=1)
+#: The formats by name (:class:`~scpg.plugins.EntryPoints` of ``scpg.exporters``).
+REGISTRY = EntryPoints(ENTRY_POINT_GROUP, BUILTIN, ExporterSpec, "format")
+
+
 def _specs() -> dict[str, ExporterSpec]:
-    from importlib.metadata import EntryPoint, entry_points
-
-    points = {name: EntryPoint(name, value, ENTRY_POINT_GROUP) for name, value in BUILTIN.items()}
-    points.update({ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)})
-    specs = {}
-    for name, ep in points.items():
-        try:
-            spec = ep.load()
-        except Exception as err:  # a broken plug-in must not take the command line down
-            import warnings
-
-            warnings.warn(f"format entry point {name!r} ({ep.value}) cannot be loaded: {err}", stacklevel=2)
-            continue
-        if not isinstance(spec, ExporterSpec):
-            raise ConfigError(f"format entry point {name!r} = {ep.value!r} is a {type(spec).__name__}; "
-                              "allowed: a scpg.neuromorphic.exporters.ExporterSpec")
-        specs[name] = spec
-    return specs
+    return REGISTRY.loaded()
 
 
 def available_formats() -> list[str]:

@@ -15,12 +15,12 @@ simulation; :mod:`scpg.robot.simulation.models` builds the MuJoCo environments f
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
-from functools import lru_cache
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
 from scpg.errors import ConfigError, check_number
+from scpg.plugins import EntryPoints
 from scpg.robot.control.gait import GaitParameters, Leg, LegIK
 
 
@@ -163,57 +163,37 @@ ENTRY_POINT_GROUP = "scpg.robots"
 #: pyproject.toml, repeated for a source tree that was never installed; tested).
 BUILTIN = {"quadruped": "scpg.robot.specs:QUADRUPED", "hexapod": "scpg.robot.specs:HEXAPOD",
            "biped": "scpg.robot.specs:BIPED", "ant": "scpg.robot.specs:ANT"}
-#: Robots added at run time (:func:`register_robot`).
-_RUNTIME: dict[str, RobotSpec] = {}
-
-
-@lru_cache(maxsize=1)
-def _entry_points() -> dict:
-    from importlib.metadata import EntryPoint, entry_points
-
-    points = {name: EntryPoint(name, value, ENTRY_POINT_GROUP) for name, value in BUILTIN.items()}
-    points.update({ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)})
-    return points
-
-
-@lru_cache(maxsize=None)
-def _load(name: str) -> RobotSpec:
-    ep = _entry_points()[name]
-    spec = ep.load()
-    if not isinstance(spec, RobotSpec):
-        raise ConfigError(f"robot entry point {name!r} = {ep.value!r} is a {type(spec).__name__}; "
-                          "allowed: a scpg.robot.specs.RobotSpec")
-    return replace(spec, name=name)
+#: The robots by name (:class:`~scpg.plugins.EntryPoints` of ``scpg.robots``; run-time ones by
+#: :func:`register_robot`).
+REGISTRY = EntryPoints(ENTRY_POINT_GROUP, BUILTIN, RobotSpec, "robot")
 
 
 def robot_names() -> tuple[str, ...]:
     """Every registered robot, the built-in ones first (nothing is loaded)."""
-    return tuple(dict.fromkeys([*BUILTIN, *sorted(_entry_points()), *sorted(_RUNTIME)]))
+    return tuple(REGISTRY.names())
 
 
 def robot_spec(name: str) -> RobotSpec:
     """The robot registered as ``name``; an unknown name lists the registered ones."""
-    if name in _RUNTIME:
-        return _RUNTIME[name]
-    if name not in _entry_points():
+    spec = REGISTRY.get(name)
+    if spec is None:
         raise ConfigError(f"model = {name!r} is not allowed; allowed: {', '.join(map(repr, robot_names()))}")
-    return _load(name)
+    return spec
 
 
 def register_robot(spec: RobotSpec) -> RobotSpec:
     """Make ``spec`` available by its name in this process (an entry point does it for an installed package)."""
-    _RUNTIME[spec.name] = spec
+    REGISTRY.add(spec.name, spec)
     return spec
 
 
 def unregister_robot(name: str) -> None:
-    _RUNTIME.pop(name, None)
+    REGISTRY.remove(name)
 
 
 def clear_cache() -> None:
     """Forget the entry points read so far (tests; after installing a plug-in in a running process)."""
-    _entry_points.cache_clear()
-    _load.cache_clear()
+    REGISTRY.clear_cache()
 
 
 class _Robots(Mapping):

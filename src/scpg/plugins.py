@@ -1,0 +1,76 @@
+"""Named objects from an entry-point group: the one mechanism behind the backend, format and robot registries.
+
+Each registry is an :class:`EntryPoints`: an entry-point group (``scpg.backends``,
+``scpg.exporters``, ``scpg.robots``), the built-in entries as ``module:attribute`` strings
+(what pyproject.toml declares, for a source tree that was never installed), the type every
+entry must be, and the objects added at run time. Listing names loads nothing; an entry is
+loaded (its module imported) on first use and kept. An entry that cannot be loaded is left
+out with a warning, so that a broken plug-in never takes the command line down.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields, is_dataclass, replace
+from functools import lru_cache
+
+from scpg.errors import ConfigError
+
+
+class EntryPoints:
+    """The objects of entry-point ``group``; ``what`` names them in messages (``backend``, ``format``, ``robot``)."""
+
+    def __init__(self, group: str, builtin: dict[str, str], kind: type, what: str):
+        self.group, self.builtin, self.kind, self.what = group, dict(builtin), kind, what
+        self.runtime: dict[str, object] = {}
+        self._points = lru_cache(maxsize=1)(self._read_points)
+        self._load = lru_cache(maxsize=None)(self._load_one)
+
+    def _read_points(self) -> dict:
+        from importlib.metadata import EntryPoint, entry_points
+
+        points = {name: EntryPoint(name, value, self.group) for name, value in self.builtin.items()}
+        points.update({ep.name: ep for ep in entry_points(group=self.group)})
+        return points
+
+    def _load_one(self, name: str):
+        ep = self._points()[name]
+        try:
+            obj = ep.load()
+        except Exception as err:  # a broken plug-in must not take the command line down
+            import warnings
+
+            warnings.warn(f"{self.what} entry point {name!r} ({ep.value}) cannot be loaded: {err}", stacklevel=4)
+            return None
+        if not isinstance(obj, self.kind):
+            raise ConfigError(f"{self.what} entry point {name!r} = {ep.value!r} is a {type(obj).__name__}; "
+                              f"allowed: a {self.kind.__module__}.{self.kind.__qualname__}")
+        if is_dataclass(obj) and "name" in {f.name for f in fields(obj)}:
+            obj = replace(obj, name=name)      # the entry point's name is the object's
+        return obj
+
+    def names(self) -> list[str]:
+        """Every registered name: the built-in ones in their order, then the others sorted (nothing is loaded)."""
+        return list(dict.fromkeys([*self.builtin, *sorted(self._points()), *sorted(self.runtime)]))
+
+    def get(self, name: str):
+        """The object registered as ``name``, or None (unknown, or its entry point cannot be loaded)."""
+        if name in self.runtime:
+            return self.runtime[name]
+        return self._load(name) if name in self._points() else None
+
+    def loaded(self) -> dict[str, object]:
+        """Every object that loads, by name (this imports every entry's module)."""
+        objs = {name: self.get(name) for name in self.names()}
+        return {name: obj for name, obj in objs.items() if obj is not None}
+
+    def add(self, name: str, obj) -> None:
+        """Register ``obj`` as ``name`` in this process (it overrides an entry point of that name)."""
+        self.runtime[name] = obj
+
+    def remove(self, name: str) -> None:
+        self.runtime.pop(name, None)
+
+    def clear_cache(self) -> None:
+        """Read the entry points again (after installing a plug-in in a running process; tests)."""
+        self._points.cache_clear()
+        self._load.cache_clear()

@@ -64,14 +64,11 @@ def _population(d: dict, k: int) -> Population:
         if key not in d:
             raise ConfigError(f"network.populations[{k}].{key} is missing")
     cell = d.get("cell_type", CellType.IF_CURR_EXP.value)
-    cells = [c.value for c in CellType]
-    if cell not in cells:   # checked first: a value never reaches a message unquoted
-        raise ConfigError(f"network.populations[{k}].cell_type = {cell!r} is not allowed; allowed: {', '.join(cells)}")
     params = None
     if cell == CellType.IF_CURR_EXP.value:
         params = LIFParameters.from_dict(d.get("parameters", {}), f"populations.{d['name']}.parameters")
     elif "parameters" in d:
-        raise ConfigError(f"network.populations[{k}].parameters is not allowed for {cell}")
+        raise ConfigError(f"network.populations[{k}].parameters is not allowed for cell_type {cell!r}")
     return Population(d["name"], d["size"], cell, params)
 
 

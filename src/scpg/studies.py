@@ -27,6 +27,7 @@ from typing import Any, Callable, Iterator, Sequence
 
 from scpg import __version__
 from scpg.errors import ConfigError
+from scpg.outputs import FolderLock, write_atomic
 
 #: ``--scheduler`` values that are not addresses: an embedded LocalCluster, or no Dask at all (in-process).
 LOCAL, INLINE = "local", "inline"
@@ -76,12 +77,6 @@ def chunk_path(out: Path, key: str) -> Path:
     return out / "chunks" / (re.sub(r"[^A-Za-z0-9_.=-]+", "_", key) + ".json")
 
 
-def write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def check_folder(out: Path, name: str, fingerprint: str) -> None:
     """Claim ``out`` for this study, or refuse it if another configuration wrote chunks there.
 
@@ -106,59 +101,6 @@ def check_folder(out: Path, name: str, fingerprint: str) -> None:
                               f"{name}, {fingerprint}); allowed: the same configuration, or a new --out")
     write_atomic(manifest, json.dumps({"study": name, "fingerprint": fingerprint, "scpg_version": __version__},
                                        indent=1) + "\n")
-
-
-class FolderLock:
-    """``<out>/.lock`` holding this process's PID while a study writes into ``out``.
-
-    A second run into the same folder is refused with one line; a lock left by a dead process
-    (killed, crashed) is taken over.
-    """
-
-    def __init__(self, out: Path):
-        self.path = Path(out) / ".lock"
-        self.mine = False
-
-    def __enter__(self) -> "FolderLock":
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        for _ in range(2):
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
-                pid = _read_pid(self.path)
-                if pid is not None and pid != os.getpid() and _alive(pid):
-                    raise ConfigError(f"results folder {self.path.parent} is in use by process {pid} (its "
-                                      f"{self.path.name}); allowed: wait for it, or another --out") from None
-                if pid == os.getpid():
-                    return self  # re-entered by the same process (nested study): the outer holds it
-                self.path.unlink(missing_ok=True)  # stale: its process is gone
-                continue
-            with os.fdopen(fd, "w") as fh:
-                fh.write(f"{os.getpid()}\n")
-            self.mine = True
-            return self
-        raise ConfigError(f"results folder {self.path.parent}: could not take {self.path.name}")
-
-    def __exit__(self, *exc) -> None:
-        if self.mine:
-            self.path.unlink(missing_ok=True)
-
-
-def _read_pid(path: Path) -> int | None:
-    try:
-        return int(path.read_text().strip())
-    except (OSError, ValueError):
-        return None
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def read_chunk(path: Path):
@@ -223,11 +165,22 @@ def close(client, scheduler: str) -> None:
         cluster.close()
 
 
+def rows_of_dicts(chunk) -> bool:
+    """A chunk that is a list of JSON objects (table rows)."""
+    return isinstance(chunk, list) and all(isinstance(r, dict) for r in chunk)
+
+
+def one_dict(chunk) -> bool:
+    """A chunk that is one JSON object."""
+    return isinstance(chunk, dict)
+
+
 def run_chunks(name: str, fingerprint: str, tasks: Sequence[tuple[str, Callable, object]],
-               context: StudyContext) -> list:
+               context: StudyContext, valid: Callable[[object], bool] | None = None) -> list:
     """Run every ``(key, fn, arg)`` whose chunk file is missing; write ``fn(arg)`` (JSON) as each finishes.
 
-    Returns the results of all tasks, in task order, read back from the chunk files. The
+    Returns the results of all tasks, in task order, read back from the chunk files. A chunk file that
+    does not parse, or whose result ``valid`` refuses (the wrong shape), is named on stderr and computed again. The
     context's ``client`` is reused (and left open); without one, a client is made from its
     ``scheduler`` and closed at the end.
     """
@@ -240,9 +193,14 @@ def run_chunks(name: str, fingerprint: str, tasks: Sequence[tuple[str, Callable,
         pending = []
         for t in tasks:
             path = chunk_path(out, t[0])
-            if path.exists() and read_chunk(path) is None:
-                print(f"scpg: chunk {path} is empty or corrupt; it is computed again", file=sys.stderr)
-                path.unlink()
+            if path.exists():
+                got = read_chunk(path)
+                if got is None:
+                    print(f"scpg: chunk {path} is empty or corrupt; it is computed again", file=sys.stderr)
+                    path.unlink()
+                elif valid is not None and not valid(got):
+                    print(f"scpg: chunk {path} has the wrong shape; it is computed again", file=sys.stderr)
+                    path.unlink()
             if not path.exists():
                 pending.append(t)
         if pending:

@@ -139,16 +139,60 @@ def _check_outputs(cmd: Command, args) -> None:
         (check_output_file if kind == "file" else check_output_folder)(flag, path)
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised where the process is (like KeyboardInterrupt for Ctrl-C)."""
+
+
+def _terminate(signum, frame):
+    raise Terminated()
+
+
+def _folders(cmd: Command, args) -> list[Path]:
+    """The folders ``cmd`` writes into (a file's folder for a file), each once."""
+    return list(dict.fromkeys(Path(path) if kind == "folder" else Path(path).parent
+                              for _, path, kind in cmd.outputs(args)))
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command. Bad input: one line and exit 2; Ctrl-C: 130; SIGTERM: 143 (one line, finished work kept)."""
+    import signal
+    from contextlib import ExitStack
+
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser(_command(argv)).parse_args(argv)
     cmd = BY_NAME[args.command]
+    folders: list[Path] = []
+    previous = signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
     try:
         _check_outputs(cmd, args)
-        return cmd.run(args)
+        folders = _folders(cmd, args)
+        with ExitStack() as locks:
+            from scpg.outputs import FolderLock
+
+            for folder in folders:      # one writer per folder: a second one is refused in one line
+                locks.enter_context(FolderLock(folder))
+            return cmd.run(args)
     except ConfigError as err:
         print(f"scpg: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OSError as err:
+        from scpg.outputs import describe
+
+        print(f"scpg: error: {describe(err)}", file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, Terminated) as err:
+        kept = f"; finished work kept in {', '.join(map(str, folders))}; rerun to resume" if folders else ""
+        print(f"scpg: interrupted{kept}", file=sys.stderr)
+        return 143 if isinstance(err, Terminated) else 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -302,9 +302,11 @@ def _cmd_calibrate(args) -> int:
     record = calibrate(settings, work, args.scheduler, args.workers, progress=not args.no_progress,
                        say=lambda m: print(m, file=sys.stderr, flush=True))
     save(record, args.out)
-    report.mkdir(parents=True, exist_ok=True)
-    plot_front(record, report / "pareto.png")
-    write_markdown(record, report / "calibration.md")
+    from scpg.outputs import staged
+
+    with staged(report) as tmp:
+        plot_front(record, tmp / "pareto.png")
+        write_markdown(record, tmp / "calibration.md")
     print(json.dumps({"parameters": record["parameters"], "checks": record["checks"]}))
     return 0
 
@@ -401,11 +403,12 @@ def _cmd_export(args) -> int:
 def _cmd_import(args) -> int:
     from scpg.experiments.config import RunConfig, save_config
     from scpg.neuromorphic.exporters import exporter, format_for
+    from scpg.outputs import staged
 
     network, connections = exporter(args.format or format_for(args.file)).read(args.file)
-    args.out.mkdir(parents=True, exist_ok=True)
-    save_config(RunConfig(network, seed=connections.seed), args.out / "config.toml")
-    connections.save(args.out / "connections.npz")
+    with staged(args.out) as tmp:        # the earlier import stays whole until this one is written
+        save_config(RunConfig(network, seed=connections.seed), tmp / "config.toml")
+        connections.save(tmp / "connections.npz")
     info = {"network": network.name, "seed": connections.seed, "synapses": connections.n_synapses,
             "populations": {p.name: p.size for p in network.populations}, "out": str(args.out)}
     print(json.dumps(info) if args.json else

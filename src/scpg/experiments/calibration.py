@@ -55,7 +55,7 @@ from scpg.model.network import HALF_CENTRE, Network
 from scpg.model.presets import PAPER_FREE_PARAMETERS, cpg_ab_network, paper_network
 from scpg.sensors.mapping import SensorMapping
 from scpg.sensors.schedule import paper_protocol
-from scpg.studies import StudyContext, run_chunks
+from scpg.studies import StudyContext, one_dict, rows_of_dicts, run_chunks
 
 #: The search space: weight name -> (low, high) in nA, searched in log space.
 SPACE: dict[str, tuple[float, float]] = {
@@ -596,7 +596,7 @@ def _score_candidates(name: str, params: list[dict], settings: Settings, seeds, 
     parts = [params[i:i + k] for i in range(0, len(params), k)]
     tasks = [(f"{prefix}-part{j}", evaluate_generation, (part, s, list(seeds), list(seeds40)))
              for j, part in enumerate(parts)]
-    done = run_chunks(name, _fingerprint(settings, name), tasks, ctx)
+    done = run_chunks(name, _fingerprint(settings, name), tasks, ctx, rows_of_dicts)
     return [Trial(p, m, score(m, settings)) for p, m in zip(params, [m for d in done for m in d])]
 
 
@@ -755,7 +755,7 @@ def validation(params: dict, settings: Settings, ctx: StudyContext) -> dict:
     tasks += [("validate-ab-10na", _validation_task, ("ab", params, (100, 10.0), s))]
     fp = hashlib.sha256(repr((params, s)).encode()).hexdigest()[:16]
     done = dict(zip([t[0] for t in tasks], run_chunks("calibrate-validation", fp, tasks,
-                                                       ctx.under("validation"))))
+                                                       ctx.under("validation"), one_dict)))
     sweep = {f"{r:g}": done[f"validate-rate={r:g}"] for r in settings.validation_rates_hz}
     means = [c["mean_hz"] for c in sweep.values()]
     return {
@@ -837,7 +837,7 @@ def _ablation_chunk(params: dict, settings: Settings, ctx: StudyContext) -> list
     key = hashlib.sha256(repr(sorted(params.items())).encode()).hexdigest()[:12]
     rows = run_chunks("calibrate-ablation", _fingerprint(settings, "ablation"),
                       [(f"ablation-{key}", _ablation_task, (params, settings.to_dict()))],
-                      ctx.under("ablation"))[0]
+                      ctx.under("ablation"), rows_of_dicts)[0]
     return [AblationRow.from_json(d) for d in rows]
 
 
@@ -969,7 +969,7 @@ def write_markdown(record: dict, path: Path) -> None:
 
 
 def save(record: dict, path: str | Path) -> None:
-    from scpg.studies import write_atomic
+    from scpg.outputs import write_atomic
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     write_atomic(Path(path), json.dumps(record, indent=1) + "\n")

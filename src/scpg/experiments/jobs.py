@@ -15,7 +15,7 @@ from typing import Callable, Sequence
 
 from scpg.model.network import FEEDBACK_PAIR, HALF_CENTRE, Network
 from scpg.sensors.schedule import Stimulus
-from scpg.studies import StudyContext, run_chunks
+from scpg.studies import StudyContext, rows_of_dicts, run_chunks
 
 #: The layout of a chunk's rows; part of every fingerprint, so that chunks of another layout are never read.
 ROWS_FORMAT = "rows-3"
@@ -95,5 +95,6 @@ def study_fingerprint(jobs: Sequence[Job]) -> str:
 
 def run_jobs(name: str, jobs: Sequence[Job], context: StudyContext) -> list[dict]:
     """Run every job that has no chunk file yet; return all rows in job order."""
-    chunks = run_chunks(name, study_fingerprint(jobs), [(j.key, run_job, j) for j in jobs], context)
+    chunks = run_chunks(name, study_fingerprint(jobs), [(j.key, run_job, j) for j in jobs], context,
+                        valid=rows_of_dicts)
     return [row for rows in chunks for row in rows]

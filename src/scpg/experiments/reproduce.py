@@ -32,6 +32,7 @@ from scpg import __version__
 from scpg.errors import ConfigError
 from scpg.experiments.jobs import Job, run_jobs
 from scpg.model.presets import cpg_ab_network, paper_network
+from scpg.outputs import staged
 from scpg.plotting import figure, save_figure
 from scpg.sensors.schedule import constant, paper_protocol, random_values
 from scpg.studies import LOCAL, StudyContext
@@ -49,16 +50,18 @@ class Size:
 
 @dataclass(frozen=True)
 class Context:
-    """One experiment's run: where and how its chunks run (``study``), its size, backends and first seed."""
+    """One experiment's run: where and how its chunks run (``study``), its size, backends and first seed;
+    ``results``: where its figures and tables go until they replace the earlier ones (a staging folder)."""
 
     study: StudyContext
     size: Size
     backends: tuple[str, ...]
     seed_base: int = 1
+    results: Path | None = None
 
     @property
     def out(self) -> Path:
-        return self.study.out
+        return self.results or self.study.out
 
     def seeds(self, n: int) -> tuple[int, ...]:
         """``n`` consecutive run seeds from ``--seed`` (default 1)."""
@@ -545,6 +548,11 @@ def _versions(backends) -> dict:
     return out
 
 
+#: Files an experiment's result may hold besides its figures (an earlier result's that a rerun does not write go).
+RESULT_FILES = ("table.csv", "table.parquet", "summary.csv", "summary.parquet", "extras.json", "config.json",
+                "report.json")
+
+
 def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = LOCAL, workers: int | None = None,
               backends: tuple[str, ...] | None = None, progress: bool = True, seed_base: int = 1) -> dict:
     """Run experiment ``name`` (or ``all``) into ``out``; returns the report rows per experiment.
@@ -565,29 +573,32 @@ def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = 
     out = Path(out)
     done = {}
     for n in names:
-        ctx = Context(study.under(n) if name == "all" or len(names) > 1 else study, Size(quick), tuple(backends),
-                      seed_base)
-        ctx.out.mkdir(parents=True, exist_ok=True)
-        res = EXPERIMENTS[n](ctx)
-        _write_table(res.rows, ctx.out / "table.csv")
-        if res.summary:
-            _write_table(res.summary, ctx.out / "summary.csv")
-        if res.extras:
-            (ctx.out / "extras.json").write_text(json.dumps(res.extras, indent=1, default=float) + "\n")
-        config = {"experiment": n, "size": "quick" if quick else "full", "backends": list(backends),
-                  "seed_base": seed_base,
-                  "scheduler": scheduler, "versions": _versions(backends),
-                  "jobs": [{"key": j.key, "network": j.network.name,
-                            "population_sizes": {p.name: p.size for p in j.network.populations},
-                            "stimulus": j.stimulus.spec, "duration_ms": j.duration_ms, "seeds": list(j.seeds),
-                            "backend": j.backend, "transient_ms": j.transient_ms} for j in res.jobs]}
-        (ctx.out / "config.json").write_text(json.dumps(config, indent=1) + "\n")
-        (ctx.out / "report.json").write_text(json.dumps([r.to_json() for r in res.report], indent=1,
+        study_n = study.under(n) if name == "all" or len(names) > 1 else study
+        # Figures and tables go to a staging folder and replace the earlier ones only when all are written
+        # (the chunks are kept in the folder as they finish: a rerun resumes).
+        with staged(study_n.out, replaces=RESULT_FILES) as tmp:
+            ctx = Context(study_n, Size(quick), tuple(backends), seed_base, results=tmp)
+            res = EXPERIMENTS[n](ctx)
+            _write_table(res.rows, tmp / "table.csv")
+            if res.summary:
+                _write_table(res.summary, tmp / "summary.csv")
+            if res.extras:
+                (tmp / "extras.json").write_text(json.dumps(res.extras, indent=1, default=float) + "\n")
+            config = {"experiment": n, "size": "quick" if quick else "full", "backends": list(backends),
+                      "seed_base": seed_base,
+                      "scheduler": scheduler, "versions": _versions(backends),
+                      "jobs": [{"key": j.key, "network": j.network.name,
+                                "population_sizes": {p.name: p.size for p in j.network.populations},
+                                "stimulus": j.stimulus.spec, "duration_ms": j.duration_ms, "seeds": list(j.seeds),
+                                "backend": j.backend, "transient_ms": j.transient_ms} for j in res.jobs]}
+            (tmp / "config.json").write_text(json.dumps(config, indent=1) + "\n")
+            (tmp / "report.json").write_text(json.dumps([r.to_json() for r in res.report], indent=1,
                                                         default=float) + "\n")
         done[n] = {"report": [r.to_json() for r in res.report],
-                   "figures": [str(Path(ctx.out.name if name == "all" else ".") / f) for f in res.figures]}
+                   "figures": [str(Path(study_n.out.name if name == "all" else ".") / f) for f in res.figures]}
     if name == "all":
-        write_report(done, out / "report.md", quick, seed_base)
+        with staged(out) as tmp:
+            write_report(done, tmp / "report.md", quick, seed_base)
     return done
 
 

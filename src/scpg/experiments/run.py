@@ -24,9 +24,10 @@ import numpy as np
 from scpg import __version__
 from scpg.analysis.summary import population_bursts, summarize, time_resolved_frequency
 from scpg.backends.registry import get_backend
-from scpg.errors import ConfigError
+from scpg.errors import ConfigError, check_output_folder
 from scpg.experiments.config import RunConfig, load_config, save_config
 from scpg.model.network import FEEDBACK_PAIR, HALF_CENTRE
+from scpg.outputs import check_room, staged
 from scpg.plotting import plot_run
 from scpg.results import SimulationResult
 
@@ -130,28 +131,36 @@ RUN_FILES = ("summary.json", "spikes.npz", "connections.npz", "config.toml", "fr
 
 def write_outputs(cfg: RunConfig, result: SimulationResult, out: str | Path, plot: bool = True,
                   compress_spikes: bool = False) -> dict:
-    """Write every output file of a run into ``out`` and return the summary (``compress_spikes``: zlib)."""
+    """Write every output file of a run into ``out`` and return the summary (``compress_spikes``: zlib).
+
+    The files are written into a staging folder and replace the earlier run's only when all are
+    written (:func:`scpg.outputs.staged`): a full disk or a file-size limit leaves the earlier
+    result whole, and says so in one line. The room they need is checked first.
+    """
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    for name in RUN_FILES:  # an earlier run's files go first: what is left afterwards is this run's
-        (out / name).unlink(missing_ok=True)
-    bursts = population_bursts(result.spikes)  # detected once, used by summary, CSV and figure
+    s = result.spikes
+    conn_bytes = 0 if result.connections is None else sum(c.pre.nbytes + c.post.nbytes + c.weight.nbytes
+                                                          + c.delay.nbytes for c in result.connections)
+    spike_bytes = s.times_ms.nbytes + s.senders.nbytes
+    check_output_folder("--out", out)
+    check_room(out, spike_bytes + conn_bytes + 2**20, max(spike_bytes, conn_bytes))
+    bursts = population_bursts(s)  # detected once, used by summary, CSV and figure
     summary = summarize(result, bursts=bursts).to_json()
     summary["provenance"] = {"scpg_version": __version__, "python": platform.python_version(),
                              "stimulus": cfg.stimulus.spec, "network": cfg.network.name,
                              "kernel": result.info.get("kernel")}
     summary["backend_info"] = result.backend_info()
-    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-    s = result.spikes
-    s.save(out / "spikes.npz", compressed=compress_spikes)
-    if result.connections is not None:
-        result.connections.save(out / "connections.npz")
-    save_config(cfg, out / "config.toml")
-    f = None
-    if result.network.has_half_centre:
-        f = time_resolved_frequency(s, bursts=bursts)
-        np.savetxt(out / "frequency.csv", np.column_stack([f["window_t_ms"], f["window_hz"]]), delimiter=",",
-                   header="time_ms,frequency_hz", comments="", fmt="%.6g")
-    if plot:
-        plot_run(result, out / "raster.png", frequency=f)
+    with staged(out, replaces=RUN_FILES) as tmp:
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+        s.save(tmp / "spikes.npz", compressed=compress_spikes)
+        if result.connections is not None:
+            result.connections.save(tmp / "connections.npz")
+        save_config(cfg, tmp / "config.toml")
+        f = None
+        if result.network.has_half_centre:
+            f = time_resolved_frequency(s, bursts=bursts)
+            np.savetxt(tmp / "frequency.csv", np.column_stack([f["window_t_ms"], f["window_hz"]]), delimiter=",",
+                       header="time_ms,frequency_hz", comments="", fmt="%.6g")
+        if plot:
+            plot_run(result, tmp / "raster.png", frequency=f)
     return summary

@@ -105,10 +105,16 @@ def export_network(name: str, path: str | Path, network, seed: int, **options):
     """Draw ``network``'s synapses from run ``seed`` (the instantiation layer) and write them as format
     ``name``; returns ``(path written, the connections)``."""
     from scpg.instantiation import RunSeeds, build_connections
+    from scpg.outputs import check_room, staged_file
 
     fmt = exporter(name)
     connections = build_connections(network, RunSeeds.from_seed(seed).connectivity)
-    return fmt.write(path, network, connections, **options), connections
+    path = Path(path)
+    dense = sum(8 * network.population(p.pre).size * network.population(p.post).size for p in network.projections)
+    check_room(path.parent, dense + 2**20)       # weight matrices are written dense (NIR's Linear)
+    with staged_file(path) as tmp:                # the earlier file stays whole until this one is
+        fmt.write(tmp, network, connections, **options)
+    return path, connections
 
 
 def format_for(path: str | Path) -> str:

@@ -242,10 +242,18 @@ def _network_from_nodes(graph, nir) -> Network:
 
 
 def write_nir(path: str | Path, network: Network, connections: Connections, receptors: str = "split") -> Path:
-    """Write the graph as an NIR (HDF5) file."""
+    """Write the graph as an NIR (HDF5) file.
+
+    HDF5 builds the file in memory and Python writes it out: a full disk or a file-size limit is then
+    an ``OSError`` (HDF5 writing to a file itself crashes the process on ``EFBIG``).
+    """
+    import io
+
     nir = _nir()
     path = Path(path)
-    nir.write(str(path), to_nir(network, connections, receptors))
+    buffer = io.BytesIO()
+    nir.write(buffer, to_nir(network, connections, receptors))
+    path.write_bytes(buffer.getvalue())
     return path
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from scpg.analysis.bursts import RhythmCriteria, switch_frequency_hz
 from scpg.analysis.summary import _json_safe, population_bursts, summarize, time_resolved_frequency
 from scpg.model.network import HALF_CENTRE
+from scpg.outputs import check_room, staged
 from scpg.robot.config import WalkConfig
 from scpg.robot.control.pacing import Pacer
 from scpg.robot.control.pattern import parse_commands
@@ -324,17 +325,24 @@ def write_traces(w: Walk, path: str | Path) -> Path:
     return Path(path)
 
 
+#: Files of a walk's result (an earlier walk's that this one does not write are removed with it).
+WALK_FILES = ("summary.json", "traces.csv", "walk.png", "walk.mp4", "walk.gif")
+
+
 def write_walk(w: Walk, out: str | Path, video_name: str = "walk.mp4") -> dict:
     """Write summary.json, traces.csv, walk.png and (with frames) the video into ``out``; return the summary."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    n = len(w.traces["t_s"])
+    frame_bytes = sum(f.nbytes for f in w.frames[:1]) * len(w.frames) // 20     # a compressed video, roughly
+    check_room(out, n * 40 * 12 * (1 + len(w.leg_names)) + frame_bytes + 2**20)  # traces.csv: ~12 characters a value
     bursts = population_bursts(w.network_result.spikes)
     summary = summarize_walk(w, bursts)
-    files = {"summary": "summary.json", "traces": write_traces(w, out / "traces.csv").name,
-             "plot": plot_walk(w, out / "walk.png", bursts).name}
-    if w.frames:
-        files["video"] = write_video(w.frames, out / video_name, w.config.video_fps).name
-    summary["files"] = files
-    summary["config"] = _json_safe({k: v for k, v in asdict(w.config).items()})
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    with staged(out, replaces=WALK_FILES) as tmp:     # the earlier walk stays whole until this one is
+        files = {"summary": "summary.json", "traces": write_traces(w, tmp / "traces.csv").name,
+                 "plot": plot_walk(w, tmp / "walk.png", bursts).name}
+        if w.frames:
+            files["video"] = write_video(w.frames, tmp / video_name, w.config.video_fps).name
+        summary["files"] = files
+        summary["config"] = _json_safe({k: v for k, v in asdict(w.config).items()})
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

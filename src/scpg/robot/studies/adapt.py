@@ -38,10 +38,11 @@ import numpy as np
 
 from scpg import __version__
 from scpg.errors import check_choice
+from scpg.outputs import staged
 from scpg.robot.config import CONDITIONS, DEFAULT_VALUES, WalkConfig
 from scpg.robot.simulation.run import summarize_walk, walk
 from scpg.sensors.mapping import check_voltage
-from scpg.studies import INLINE, StudyContext, run_chunks
+from scpg.studies import INLINE, StudyContext, one_dict, run_chunks
 
 ROW_KEYS = ("condition", "value", "mode", "seed", "mean_total_foot_force_n", "mean_voltage_v", "mean_ref_rate_hz",
             "cpg_frequency_hz", "step_frequency_hz", "alternation", "distance_m", "mean_speed_m_s", "falls",
@@ -124,20 +125,15 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
         return [(f"{mode}_{field}={v:g}_seed={s}", walk_row,
                  (replace(base, seed=s, **{field: v}, **extra), condition, v, mode)) for v, s in plan]
 
-    rows = run_chunks("robot-adapt", fingerprint, tasks("closed"), study)
+    rows = run_chunks("robot-adapt", fingerprint, tasks("closed"), study, one_dict)
     nominal = [r["mean_voltage_v"] for r in rows if r["value"] == values[0]]
     v_open = round(float(np.mean(nominal)), 4)
-    rows += run_chunks("robot-adapt", fingerprint, tasks("open", open_loop_voltage_v=v_open), study)
+    rows += run_chunks("robot-adapt", fingerprint, tasks("open", open_loop_voltage_v=v_open), study, one_dict)
     for v in sweep:
         rows += run_chunks("robot-adapt", fingerprint,
                            [(f"sweep_{k}", fn, (cfg, c, val, "sweep"))
                             for k, fn, (cfg, c, val, _) in tasks(f"{v:g}V", open_loop_voltage_v=v)],
-                           study)
-    with open(out / "adapt.csv", "w", newline="") as fh:
-        extra = [k for k in rows[0] if k not in ROW_KEYS]
-        w = csv.DictWriter(fh, fieldnames=list(ROW_KEYS) + extra)
-        w.writeheader()
-        w.writerows(rows)
+                           study, one_dict)
     report = {"model": model, "condition": condition, "unit": unit, "values": list(values), "seeds": list(seeds),
               "duration_s": duration_s, "sensor_feet": list(sensor_feet) if sensor_feet else "all",
               "open_loop_voltage_v": v_open, "sensor_conditioning": {"gain": sensor_gain, "offset_v": sensor_offset_v},
@@ -175,9 +171,15 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
     if sweep:
         report["sweep"] = _sweep(rows, values, sweep, report)
     report["verdict"] = _verdict(report)
-    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
-    (out / "table.md").write_text(_table(report))
-    _figure(report, rows, out / "adapt.png")
+    with staged(out) as tmp:    # the earlier tables stay whole until these are written (the chunks are kept)
+        with open(tmp / "adapt.csv", "w", newline="") as fh:
+            extra = [k for k in rows[0] if k not in ROW_KEYS]
+            w = csv.DictWriter(fh, fieldnames=list(ROW_KEYS) + extra)
+            w.writeheader()
+            w.writerows(rows)
+        (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+        (tmp / "table.md").write_text(_table(report))
+        _figure(report, rows, tmp / "adapt.png")
     return report
 
 

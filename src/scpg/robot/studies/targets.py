@@ -119,7 +119,7 @@ def print_and_save(report: dict, table: str, out: str | None) -> None:
     """Print a study's table; with ``out``, write ``report.json`` and ``table.md`` there (each atomically)."""
     import json
 
-    from scpg.studies import write_atomic
+    from scpg.outputs import write_atomic
 
     print(table, end="")
     if out:

@@ -1,0 +1,202 @@
+"""Nothing lost: results replaced whole, one writer per folder, room checked before writing.
+
+* :func:`staged` gives a command a temporary folder beside its result; the files written there
+  replace the earlier ones only when all are written. On any failure the temporary folder is
+  removed, the earlier result stays, and an ``OSError`` becomes one :class:`ConfigError` naming
+  the path and the cause (disk full, file too large, permission).
+* :class:`FolderLock` (``<folder>/.lock``) refuses a second writer with one line naming the
+  first. A lock is stale when its process is gone or is another process than the one that took
+  it (a reused PID: its start time differs).
+* :func:`check_room` refuses, before writing, what the disk or the file-size limit
+  (``RLIMIT_FSIZE``) cannot take.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import shutil
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterable, Iterator
+
+from scpg.errors import ConfigError
+
+#: Prefix of a staging folder (``<folder>/.partial-<pid>-<random>``).
+STAGING_PREFIX = ".partial-"
+
+_CAUSES = {errno.ENOSPC: "the disk is full", errno.EFBIG: "a file would exceed the file-size limit",
+           errno.EACCES: "permission denied", errno.EPERM: "permission denied", errno.EROFS: "read-only file system",
+           errno.EDQUOT: "the disk quota is exceeded"}
+
+
+def describe(err: OSError) -> str:
+    """One line for an ``OSError``: the cause in words and the file."""
+    cause = _CAUSES.get(err.errno, err.strerror or type(err).__name__)
+    return f"{cause}: {err.filename}" if err.filename else cause
+
+
+def write_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file beside it: the file is the old one or the new one."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _remove_stale_staging(folder: Path) -> None:
+    """Staging folders left by killed processes (their PID no longer runs) are removed."""
+    for p in folder.glob(STAGING_PREFIX + "*"):
+        pid = p.name[len(STAGING_PREFIX):].split("-", 1)[0]
+        if pid.isdigit() and int(pid) != os.getpid() and process_start(int(pid)) is None:
+            shutil.rmtree(p, ignore_errors=True)
+
+
+@contextmanager
+def staged(folder: str | Path, replaces: Iterable[str] = ()) -> Iterator[Path]:
+    """A temporary folder whose files replace those of ``folder`` when the block succeeds.
+
+    ``replaces``: names of the earlier result that the new one does not write are removed then, so
+    that what is left is this result's (e.g. an earlier run's raster after a ``--no-plot`` run).
+    """
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        _remove_stale_staging(folder)
+        tmp = Path(tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{os.getpid()}-", dir=folder))
+    except OSError as err:
+        raise ConfigError(f"cannot write into {folder} ({describe(err)})") from None
+    try:
+        yield tmp
+        names = [p.name for p in tmp.iterdir()]
+        for name in names:
+            os.replace(tmp / name, folder / name)
+        for name in set(replaces) - set(names):
+            (folder / name).unlink(missing_ok=True)
+    except OSError as err:
+        raise ConfigError(f"cannot write the result into {folder} ({describe(err)}); the earlier result there "
+                          "is kept") from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+@contextmanager
+def staged_file(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` (same suffix) that replaces it when the block succeeds."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.partial-{os.getpid()}{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except OSError as err:
+        raise ConfigError(f"cannot write {path} ({describe(err)}); the earlier file there is kept") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def check_room(folder: str | Path, need_bytes: float, largest_file_bytes: float | None = None) -> None:
+    """Refuse, before writing, ``need_bytes`` that the disk under ``folder`` cannot take, or a file of
+    ``largest_file_bytes`` beyond the process's file-size limit."""
+    folder = Path(folder)
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        return
+    if need_bytes > free:
+        raise ConfigError(f"{folder}: the result needs about {need_bytes / 2**20:.3g} MiB and the disk has "
+                          f"{free / 2**20:.3g} MiB free; allowed: a folder on a disk with room")
+    try:
+        import resource
+
+        limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    except (ImportError, ValueError, OSError):  # pragma: no cover - not on POSIX
+        return
+    biggest = need_bytes if largest_file_bytes is None else largest_file_bytes
+    if limit != resource.RLIM_INFINITY and biggest > limit:
+        raise ConfigError(f"{folder}: a file of the result needs about {biggest / 2**20:.3g} MiB and the file-size "
+                          f"limit (ulimit -f) is {limit / 2**20:.3g} MiB; allowed: a larger limit")
+
+
+def process_start(pid: int) -> str | None:
+    """A token for when process ``pid`` started (Linux: /proc start time), "" where that is unknown but the
+    process runs, and None when no such process runs."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            stat = fh.read().decode(errors="replace")
+        return stat.rsplit(")", 1)[1].split()[19]       # field 22, starttime, after the command's ")"
+    except FileNotFoundError:
+        return None
+    except (OSError, IndexError):
+        pass
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return None
+    except PermissionError:
+        return ""
+    return ""
+
+
+class FolderLock:
+    """``<folder>/.lock`` naming this process (PID and start time) while it writes into ``folder``.
+
+    A second writer is refused with one line; a lock whose process is gone, or whose PID now belongs
+    to a process started at another time, is stale and taken over.
+    """
+
+    def __init__(self, folder: str | Path, what: str = "results folder"):
+        self.path = Path(folder) / ".lock"
+        self.what = what
+        self.mine = False
+
+    def _holder(self) -> dict | None:
+        try:
+            text = self.path.read_text().strip()
+        except OSError:
+            return None
+        if text.isdigit():
+            return {"pid": int(text), "start": None}    # a lock of an earlier version: the PID alone
+        try:
+            holder = json.loads(text)
+        except ValueError:
+            return None
+        return holder if isinstance(holder, dict) and isinstance(holder.get("pid"), int) else None
+
+    def __enter__(self) -> "FolderLock":
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise ConfigError(f"cannot write into {self.path.parent} ({describe(err)})") from None
+        me = {"pid": os.getpid(), "start": process_start(os.getpid())}
+        for _ in range(3):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                holder = self._holder()
+                if holder is not None and holder["pid"] == os.getpid():
+                    return self  # re-entered by the same process (a nested study): the outer one holds it
+                if holder is not None:
+                    running = process_start(holder["pid"])
+                    recorded = holder.get("start")
+                    if running is not None and (not recorded or not running or recorded == running):
+                        raise ConfigError(f"{self.what} {self.path.parent} is in use by process {holder['pid']} "
+                                          f"(its {self.path.name}); allowed: wait for it, or another --out") from None
+                self.path.unlink(missing_ok=True)  # stale: its process is gone, or the PID is another process's
+                continue
+            except OSError as err:
+                raise ConfigError(f"cannot write into {self.path.parent} ({describe(err)})") from None
+            with os.fdopen(fd, "w") as fh:
+                fh.write(json.dumps(me) + "\n")
+            self.mine = True
+            return self
+        raise ConfigError(f"{self.what} {self.path.parent}: could not take {self.path.name}")
+
+    def __exit__(self, *exc) -> None:
+        if self.mine:
+            self.path.unlink(missing_ok=True)

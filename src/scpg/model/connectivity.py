@@ -59,6 +59,30 @@ class Connections:
     def n_synapses(self) -> int:
         return sum(len(c) for c in self.lists)
 
+    def checked(self, where: str = "connections") -> "Connections":
+        """These lists, after refusing what no engine can run: one list per projection, cell indices
+        outside their populations, non-finite or negative weights, delays that are not finite or shorter
+        than one time step. For lists from outside (a file, an NIR graph)."""
+        if len(self.lists) != len(self.network.projections):
+            raise ConfigError(f"{where}: {len(self.lists)} connection lists for {len(self.network.projections)} "
+                              "projections; allowed: one per projection")
+        dt = self.network.dt
+        for c in self.lists:
+            p = c.projection
+            n_pre, n_post = self.network.population(p.pre).size, self.network.population(p.post).size
+            if not (len(c.pre) == len(c.post) == len(c.weight) == len(c.delay)):
+                raise ConfigError(f"{where}: projection {p.label}: pre, post, weight and delay differ in length")
+            for name, idx, n in (("pre", c.pre, n_pre), ("post", c.post, n_post)):
+                if len(idx) and (np.min(idx) < 0 or np.max(idx) >= n):
+                    raise ConfigError(f"{where}: projection {p.label}: a {name} index is outside [0, {n - 1}]")
+            if len(c.weight) and not (np.all(np.isfinite(c.weight)) and np.min(c.weight) >= 0):
+                raise ConfigError(f"{where}: projection {p.label}: a weight is negative or not finite; allowed: "
+                                  "finite magnitudes >= 0 nA (the receptor gives the sign)")
+            if len(c.delay) and not (np.all(np.isfinite(c.delay)) and np.min(c.delay) >= dt - 1e-9):
+                raise ConfigError(f"{where}: projection {p.label}: a delay is shorter than dt = {dt:g} ms or not "
+                                  f"finite; allowed: finite delays >= {dt:g} ms")
+        return self
+
     def save(self, path: str | Path) -> None:
         """Write the lists to ``.npz`` (arrays ``<k>_pre``, ``<k>_post``, ... per projection k)."""
         arrays = {"seed": np.array(self.seed)}
@@ -78,7 +102,7 @@ class Connections:
             if f"{k}_label" not in data or str(data[f"{k}_label"]) != label:
                 raise ConfigError(f"connections file {path}: projection {k} is not {label!r}")
             lists.append(ConnectionList(proj, *(data[f"{k}_{n}"] for n in ("pre", "post", "weight", "delay"))))
-        return cls(network, int(data["seed"]), tuple(lists))
+        return cls(network, int(data["seed"]), tuple(lists)).checked(f"connections file {path}")
 
 
 #: Bytes held per synapse while it is drawn and compiled: the connection list (pre, post int32;

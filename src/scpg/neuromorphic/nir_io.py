@@ -193,7 +193,7 @@ def from_nir(graph) -> tuple[Network, Connections]:
         order = np.lexsort((post, pre))
         out.append(ConnectionList(proj, pre[order].astype(np.int32), post[order].astype(np.int32),
                                   w[order].astype(np.float64), d[order].astype(np.float64)))
-    return network, Connections(network, seed, tuple(out))
+    return network, Connections(network, seed, tuple(out)).checked("NIR graph")
 
 
 def _text(x) -> str:
@@ -257,14 +257,89 @@ def write_nir(path: str | Path, network: Network, connections: Connections, rece
     return path
 
 
+#: NIR node types an sCPG graph is made of (what :func:`to_nir` writes; others are refused by name).
+NODE_TYPES = ("Input", "Output", "LIF", "CubaLIF", "LI", "Linear", "Delay")
+#: Most values one NIR file may declare, over all its arrays (checked before any is read).
+MAX_DECLARED_VALUES = 50_000_000
+
+
+def check_file(path: Path) -> None:
+    """Refuse, before reading any array, an NIR file whose node types scpg does not map or whose declared
+    arrays would not fit (:data:`MAX_DECLARED_VALUES`, and the memory limit)."""
+    import h5py
+
+    from scpg.model.connectivity import memory_limit_bytes
+
+    try:
+        with h5py.File(path, "r") as f:
+            nodes = f["node"]["nodes"]
+            declared = 0
+
+            def visit(name, obj):
+                nonlocal declared
+                if isinstance(obj, h5py.Dataset):
+                    declared += int(np.prod(obj.shape, dtype=np.float64)) if obj.shape else 1
+
+            f["node"].visititems(visit)
+            for name in nodes:
+                kind = nodes[name]["type"][()] if "type" in nodes[name] else None
+                kind = _text(kind) if kind is not None else None
+                if kind not in NODE_TYPES:
+                    raise ConfigError(f"{path}: NIR node {name!r} is a {kind or 'node without a type'}; allowed: "
+                                      f"{', '.join(NODE_TYPES)} (the sCPG's populations, synapses and delays)")
+    except (OSError, KeyError, TypeError, ValueError, AttributeError) as err:
+        raise ConfigError(f"{path}: not an NIR file ({type(err).__name__}: {err})") from None
+    limit = min(MAX_DECLARED_VALUES, memory_limit_bytes() // 8)
+    if declared > limit:
+        raise ConfigError(f"{path}: its arrays declare {declared:.3g} values; allowed: at most {limit:.3g} "
+                          "(MAX_DECLARED_VALUES, and the memory limit)")
+
+
+def check_graph(graph, path: Path) -> None:
+    """Refuse non-finite parameters, and edges that lead from a Linear node nowhere or round in a circle."""
+    for name, node in graph.nodes.items():
+        for field, value in vars(node).items():
+            if field in ("metadata", "input_type", "output_type"):
+                continue
+            arr = np.asarray(value)
+            if arr.dtype.kind in "fiu" and not np.all(np.isfinite(arr)):
+                raise ConfigError(f"{path}: NIR node {name!r} has a non-finite {field}; allowed: finite values")
+    out_of = {}
+    for a, b in graph.edges:
+        if a not in graph.nodes or b not in graph.nodes:
+            raise ConfigError(f"{path}: NIR edge {a!r} -> {b!r} names a node the graph lacks")
+        out_of.setdefault(a, []).append(b)
+    neurons = {n for n, node in graph.nodes.items() if type(node).__name__ in ("LIF", "CubaLIF", "Input", "Output")}
+    for name, node in graph.nodes.items():
+        if type(node).__name__ != "Linear":
+            continue
+        if not any(b == name for _, b in graph.edges) or name not in out_of:
+            raise ConfigError(f"{path}: NIR node {name!r} (Linear) is not between two populations")
+        seen, target = {name}, out_of[name][0]
+        while target not in neurons:          # through Delay and LI nodes to a population, never round a circle
+            if target in seen or target not in out_of:
+                raise ConfigError(f"{path}: NIR node {name!r} leads to {'a circle' if target in seen else target!r} "
+                                  "without reaching a population; allowed: Linear -> [Delay] -> [LI] -> LIF/CubaLIF")
+            seen.add(target)
+            target = out_of[target][0]
+
+
 def read_nir(path: str | Path) -> tuple[Network, Connections]:
-    """Read an NIR file back into a network and its connections."""
+    """Read an NIR file back into a network and its connections, after checking it (:func:`check_file`,
+    :func:`check_graph`): a hostile file is one ConfigError, never a hang or an allocation it cannot hold."""
     nir = _nir()
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"nir file = {str(path)!r} does not exist")
+    check_file(path)
     try:
         graph = nir.read(str(path), type_check=False)
-    except (OSError, KeyError, ValueError) as err:
+    except (OSError, KeyError, ValueError, TypeError, AttributeError) as err:
         raise ConfigError(f"{path}: not an NIR file ({type(err).__name__}: {err})") from None
-    return from_nir(graph)
+    check_graph(graph, path)
+    try:
+        return from_nir(graph)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+    except (KeyError, ValueError, TypeError, IndexError, AttributeError, StopIteration, json.JSONDecodeError) as err:
+        raise ConfigError(f"{path}: not an sCPG NIR graph ({type(err).__name__}: {err})") from None

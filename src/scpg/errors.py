@@ -10,6 +10,10 @@ import math
 from typing import Any, Iterable
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised where the process is (as KeyboardInterrupt is for Ctrl-C); the command line installs it."""
+
+
 class ConfigError(ValueError):
     """An invalid model description, stimulus, sensor value or option."""
 

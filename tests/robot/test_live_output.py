@@ -183,3 +183,26 @@ def test_live_cli_takes_commands_on_stdin_and_emits_joint_targets(tmp_path):
     assert set(records[-1]["joints"]) == {"hip_L", "knee_L", "hip_R", "knee_R"}
     assert records[-1]["command_drive"]["left"] < records[len(records) // 3]["command_drive"]["left"]
     assert records[-1]["bad_commands"] == 1 and "refused" in err
+
+
+def test_a_stop_puts_the_legs_in_the_safe_state_at_once():
+    """Ctrl-C or SIGTERM: the last record stands the robot (drives 0 now, not after the low-pass)."""
+    loop, records, _ = run_loop(LiveConfig(port="x", model="quadruped", timeout_s=1.0), 2.0)
+    assert records[-1]["command_drive"]["left"] > 0.9 and not records[-1]["standing"]
+    last = loop.stop(2.0)
+    assert last["state"] == "stopped" and last["standing"]
+    assert last["command_drive"] == {"left": 0.0, "right": 0.0}
+
+
+def test_a_wrong_channel_count_is_said_once_after_a_few_lines():
+    logs = []
+    loop = LiveLoop(LiveConfig(port="x", sample_format=SampleFormat(channels=4)), logs.append)
+    for k in range(12):
+        loop.feed(k * DT, [b"512"])
+    warnings = [m for m in logs if "--channels" in m]
+    assert len(warnings) == 1 and "1 value each and --channels is 4" in warnings[0] and "--channels 1" in warnings[0]
+    assert loop.counts["garbage"] == 12
+    good = LiveLoop(LiveConfig(port="x", sample_format=SampleFormat(channels=2)), logs.append)
+    for k in range(12):
+        good.feed(k * DT, [b"512,400"])
+    assert len([m for m in logs if "--channels" in m]) == 1 and good.counts["valid"] == 12

@@ -266,6 +266,10 @@ if HAVE_NUMBA:
         return n_out, wraps, clips
 
 
+#: The smallest exact decay per step (in 1/4096) a 12-bit register represents within 10 %.
+MIN_DECAY_REGISTER = 5.0
+
+
 class LoihiEmulatedBackend(IntegerEngine):
     """Loihi 2's integer LIF (Lava's bit-accurate models) on the CPU (needs numba).
 
@@ -279,6 +283,23 @@ class LoihiEmulatedBackend(IntegerEngine):
     def __init__(self, voltage_scale: float | None = None):
         super().__init__()
         self.voltage_scale = voltage_scale
+
+    def check(self, network: Network) -> None:
+        """Refuse a time step at which a 12-bit decay register cannot hold a time constant: the exact decay
+        per step, ``4096 (1 - exp(-dt/tau))``, must be at least :data:`MIN_DECAY_REGISTER` (its rounding then
+        errs by at most 10 %); at dt = 0.001 ms every decay rounds to 0 and A and B stay silent."""
+        for pop in network.populations:
+            if pop.is_source:
+                continue
+            q = pop.parameters
+            for name in ("tau_m", "tau_syn_E", "tau_syn_I"):
+                tau = getattr(q, name)
+                exact = DECAY_UNITY * (1.0 - math.exp(-network.dt / tau))
+                if exact < MIN_DECAY_REGISTER:
+                    dt_min = -tau * math.log(1.0 - MIN_DECAY_REGISTER / DECAY_UNITY)
+                    raise ConfigError(f"dt = {network.dt:g} ms is too fine for {self.name}: {pop.name}.{name} = "
+                                      f"{tau:g} ms decays by {exact:.3g}/4096 a step, which a 12-bit register "
+                                      f"rounds to {round(exact)}; allowed: dt >= {dt_min:.2g} ms")
 
     def quantise(self, network: Network, inputs: RunInputs) -> LoihiRun:
         low = lower(network, [inputs.connections])

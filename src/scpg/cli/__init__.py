@@ -17,7 +17,7 @@ from typing import Callable
 
 from scpg import __version__
 from scpg.cli import commands as c
-from scpg.errors import ConfigError
+from scpg.errors import ConfigError, Terminated
 
 EXIT_BAD_INPUT = 2
 
@@ -137,10 +137,6 @@ def _check_outputs(cmd: Command, args) -> None:
         check_scheduler(args.scheduler)
     for flag, path, kind in cmd.outputs(args):
         (check_output_file if kind == "file" else check_output_folder)(flag, path)
-
-
-class Terminated(BaseException):
-    """SIGTERM, raised where the process is (like KeyboardInterrupt for Ctrl-C)."""
 
 
 def _terminate(signum, frame):

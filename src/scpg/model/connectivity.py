@@ -122,16 +122,27 @@ def memory_limit_bytes() -> int:
     """What one run may allocate: ``SCPG_MEMORY_LIMIT_GB`` if set, else 80 % of the available memory."""
     env = os.environ.get("SCPG_MEMORY_LIMIT_GB")
     if env:
-        try:
-            return int(float(env) * 2**30)
-        except ValueError:
-            raise ConfigError(f"SCPG_MEMORY_LIMIT_GB = {env!r} is not a number; allowed: a size in GiB") from None
+        from scpg.errors import check_number
+
+        total_gib = _physical_bytes() / 2**30
+        gib = check_number("SCPG_MEMORY_LIMIT_GB", env, low=0.0, low_open=True, high=round(total_gib, 2), unit="GiB")
+        return int(gib * 2**30)
     try:
         import psutil
 
         return int(0.8 * psutil.virtual_memory().available)
     except ImportError:  # pragma: no cover - psutil comes with the [distributed] extra
         return int(0.8 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES"))
+
+
+def _physical_bytes() -> int:
+    """The machine's physical memory (bytes): what SCPG_MEMORY_LIMIT_GB may not exceed."""
+    try:
+        import psutil
+
+        return int(psutil.virtual_memory().total)
+    except ImportError:  # pragma: no cover
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
 
 
 def check_memory(network: Network, n_networks: int = 1, extra_bytes: float = 0.0) -> None:

@@ -160,6 +160,10 @@ class Network:
                         f"projections.{proj.label}.{end} = {getattr(proj, end)!r} is an unknown population; "
                         f"allowed: {', '.join(map(repr, names))}"
                     )
+            if proj.delay < self.dt - 1e-9:
+                raise ConfigError(f"projections.{proj.label}.delay = {proj.delay:g} ms is shorter than dt = "
+                                  f"{self.dt:g} ms; allowed: delays >= dt (a spike cannot arrive within the step "
+                                  "it is fired in; delays are whole steps)")
             if self.population(proj.post).is_source:
                 raise ConfigError(f"projections.{proj.label}.post = {proj.post!r} is a spike source; "
                                   "allowed: IF_curr_exp populations")

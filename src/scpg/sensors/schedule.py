@@ -286,11 +286,19 @@ def parse_stimulus(spec: str, mapping: SensorMapping | None = None) -> Stimulus:
                       "paper-steps, paper-random, paper-ramp, or a .csv file")
 
 
+#: The largest stimulus CSV read (bytes): a million rows of ``time_ms,value`` and more.
+MAX_CSV_BYTES = 24 * 2**20
+
+
 def read_stimulus_csv(path: str | Path, mapping: SensorMapping | None = None) -> Stimulus:
     """Read ``time_ms,voltage_v`` or ``time_ms,rate_hz`` rows (header required; ``#`` comments)."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"stimulus file = {str(path)!r} does not exist")
+    size = path.stat().st_size
+    if size > MAX_CSV_BYTES:   # refused before it is read: a schedule has far fewer changes than a run has steps
+        raise ConfigError(f"stimulus file = {str(path)!r} is {size / 2**20:.3g} MiB; allowed: at most "
+                          f"{MAX_CSV_BYTES / 2**20:g} MiB (about {MAX_CSV_BYTES // 20:,} rows)")
     try:
         text = path.read_text()
     except UnicodeDecodeError:

@@ -44,7 +44,7 @@ import sys
 import threading
 from dataclasses import dataclass, field
 
-from scpg.errors import ConfigError, check_choice, check_number
+from scpg.errors import ConfigError, Terminated, check_choice, check_number
 from scpg.flags import option
 from scpg.robot.compose import ControllerConfig
 from scpg.robot.config import _robot_names
@@ -55,6 +55,8 @@ from scpg.robot.control.pattern import GAIT_PATTERNS, Command, Steering, parse_c
 from scpg.sensors.mapping import V_MAX, V_MIN
 from scpg.sensors.serial_fsr import LineReader, SafeState, SampleFormat, SerialPort
 
+#: Lines in a row with another channel count than ``--channels`` before ``scpg live`` says so.
+CHANNEL_WARNING_LINES = 5
 #: ``safe_state`` values: what the legs do while no valid sample drives Ref.
 SAFE_STATES = ("stand", "step")
 
@@ -170,6 +172,7 @@ class LiveLoop:
         self.foot_v: tuple[float, ...] | None = None
         self.steps = 0
         self.standing = False
+        self._warned_channels, self._other_counts, self._other_n = False, 0, None
         self._apply_safe_state(self.safe.state)
 
     def feed(self, now: float, lines: list[bytes]) -> None:
@@ -180,6 +183,20 @@ class LiveLoop:
             if values is not None:
                 self.foot_v = values
                 self.safe.sample(now, sum(values) / len(values))
+            elif not self._warned_channels:
+                self._check_channel_count(line)
+
+    def _check_channel_count(self, line: bytes) -> None:
+        """After :data:`CHANNEL_WARNING_LINES` lines in a row with one other number of values than
+        ``--channels`` (and none valid), say so once: a wrong ``--channels`` looks like garbage otherwise."""
+        n = len(line.split(b","))
+        expected = self.cfg.sample_format.channels
+        self._other_counts = self._other_counts + 1 if n != expected and n == self._other_n else int(n != expected)
+        self._other_n = n
+        if self._other_counts >= CHANNEL_WARNING_LINES and self.counts["valid"] == 0:
+            self._warned_channels = True
+            self.log(f"warning: the last {self._other_counts} lines have {n} value{'s' * (n != 1)} each and "
+                     f"--channels is {expected}: every line is counted as garbage; allowed: --channels {n}")
 
     def command(self, text: str) -> None:
         """Apply one command line (``speed=..``, ``turn=..``, ``gait=..``, ``stop``); a bad one is counted and logged."""
@@ -199,6 +216,15 @@ class LiveLoop:
     def _apply_safe_state(self, state: str) -> None:
         self.standing = self.cfg.safe_state == "stand" and state in ("fallback", "waiting")
         self.ctrl.set_drives(*((0.0, 0.0) if self.standing else self.steering.drives()))
+
+    def stop(self, now: float) -> dict:
+        """The safe state at once (legs stand: the drives are set to 0 without the low-pass) and its record."""
+        self.standing = True
+        self.ctrl.set_drives(0.0, 0.0)
+        self.ctrl.drive.left = self.ctrl.drive.right = 0.0
+        record = self.tick(now, record=True)
+        record["state"] = "stopped"
+        return record
 
     def tick(self, now: float, record: bool = False) -> dict | None:
         """One control period at wall time ``now`` (s); the record if asked for."""
@@ -279,8 +305,15 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
                     out.write(line + "\n")
                     out.flush()
             pacer.wait(loop.steps * dt_s)
-    except KeyboardInterrupt:
-        log("interrupted")
+    except (KeyboardInterrupt, Terminated):
+        line = json.dumps({**loop.stop(pacer.elapsed_s()), "disconnects": port.disconnects,
+                           "missed_deadlines": pacer.missed})
+        if sock is not None:       # the outputs go to the safe state first, then the command stops
+            sock.sendto(line.encode(), addr)
+        else:
+            out.write(line + "\n")
+            out.flush()
+        raise       # the command line says "interrupted" in one line
     finally:
         port.close()
         if sock is not None:

@@ -18,6 +18,7 @@ import numpy as np
 
 from scpg.analysis.bursts import RhythmCriteria, switch_frequency_hz
 from scpg.analysis.summary import _json_safe, population_bursts, summarize, time_resolved_frequency
+from scpg.errors import ConfigError
 from scpg.model.network import HALF_CENTRE
 from scpg.outputs import check_room, staged
 from scpg.robot.config import WalkConfig
@@ -107,10 +108,38 @@ class FallHandler:
         self.x_offset -= float(self.env.body_position()[0])
 
 
+def walk_memory_bytes(config: WalkConfig, n_steps: int, n_legs: int, n_cells: int, time_scale: float) -> float:
+    """What a walk holds until it ends (bytes): its traces, the network's spikes (at the recording bound
+    of :data:`scpg.instantiation.RECORDING_RATE_BOUND_HZ`, 16 bytes each while kept) and the video frames."""
+    from scpg.instantiation import RECORDING_RATE_BOUND_HZ
+
+    traces = n_steps * 8 * (13 + 6 * n_legs)
+    spikes = n_cells * RECORDING_RATE_BOUND_HZ * config.duration_s / time_scale * 16
+    frames = config.video * config.duration_s * config.video_fps * config.width * config.height * 3
+    return traces + spikes + frames
+
+
+def check_walk_memory(config: WalkConfig, env) -> None:
+    """Refuse, before it starts, a walk whose recording would not fit in memory (the limit in the message)."""
+    from scpg.model.connectivity import memory_limit_bytes
+
+    ctrl = env.controller
+    n = max(1, int(round(config.duration_s / env.dt)))
+    need = walk_memory_bytes(config, n, len(env.robot.legs), sum(p.size for p in ctrl.network.populations),
+                             ctrl.timing.time_scale)
+    limit = memory_limit_bytes()
+    if need > limit:
+        raise ConfigError(f"duration_s = {config.duration_s:g} would hold about {need / 2**30:.3g} GiB of traces, "
+                          f"{'spikes and video frames' if config.video else 'and spikes'}; allowed: at most {limit / 2**30:.3g} "
+                          "GiB (80 % of the available memory, or SCPG_MEMORY_LIMIT_GB): a shorter walk"
+                          + (", or no video" if config.video else ""))
+
+
 def walk(config: WalkConfig, progress: bool = False) -> Walk:
-    """Run one closed-loop walk and return its recording."""
+    """Run one closed-loop walk and return its recording (refused first if it would not fit in memory)."""
     parts = config.parts()
     env = make_robot_env(parts.body, parts.world, parts.controller, parts.camera)
+    check_walk_memory(config, env)
     ctrl, camera = env.controller, parts.camera
     env.set_command(config.speed, config.turn, config.heading_deg)
     schedule = list(parse_commands(config.commands))

@@ -1,0 +1,59 @@
+"""What cannot work is refused before any work, in one line naming the value and the allowed range."""
+
+from __future__ import annotations
+
+import pytest
+
+from scpg.cli import main
+
+
+def one_line(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+@pytest.mark.parametrize("value, says", [("inf", "is not finite"), ("nan", "is not a number"),
+                                         ("1e30", "is out of range"), ("-1", "is out of range"),
+                                         ("lots", "is not a number")])
+def test_the_memory_limit_is_validated_like_any_option(value, says, monkeypatch, tmp_path, capsys):
+    monkeypatch.setenv("SCPG_MEMORY_LIMIT_GB", value)
+    assert main(["run", "--duration-ms", "100", "--no-plot", "--out", str(tmp_path)]) == 2
+    line = one_line(capsys)
+    assert "SCPG_MEMORY_LIMIT_GB" in line and says in line and "allowed: (0," in line and "GiB" in line
+
+
+def test_a_walk_that_would_not_fit_in_memory_is_refused_before_it_starts(tmp_path, capsys):
+    pytest.importorskip("mujoco")
+    assert main(["robot", "--duration-s", "86400", "--out", str(tmp_path)]) == 2
+    line = one_line(capsys)
+    assert "duration_s = 86400 would hold about" in line and "GiB" in line and "a shorter walk, or no video" in line
+    assert not list(tmp_path.iterdir()) or not (tmp_path / "summary.json").exists()
+
+
+def test_a_huge_stimulus_file_is_refused_before_it_is_read(tmp_path, capsys):
+    from scpg.sensors.schedule import MAX_CSV_BYTES
+
+    path = tmp_path / "big.csv"
+    with open(path, "wb") as fh:            # sparse: the size is declared, nothing is written
+        fh.truncate(MAX_CSV_BYTES + 1)
+    assert main(["run", "--stimulus", str(path), "--out", str(tmp_path / "o")]) == 2
+    line = one_line(capsys)
+    assert "big.csv" in line and "MiB; allowed: at most 24 MiB" in line
+
+
+def test_a_time_step_too_fine_for_loihis_decays_is_refused(tmp_path, capsys):
+    cfg = tmp_path / "fine.toml"
+    cfg.write_text('[network]\npreset = "paper"\ndt = 0.001\n')
+    assert main(["run", "--backend", "loihi-emulated", "--config", str(cfg), "--duration-ms", "10",
+                 "--out", str(tmp_path / "o")]) == 2
+    line = one_line(capsys)
+    assert "dt = 0.001 ms is too fine for loihi-emulated" in line and "allowed: dt >=" in line
+
+
+def test_a_delay_shorter_than_the_time_step_is_refused(tmp_path, capsys):
+    cfg = tmp_path / "coarse.toml"
+    cfg.write_text('[network]\npreset = "paper"\ndt = 10.0\n')
+    assert main(["run", "--config", str(cfg), "--duration-ms", "1000", "--out", str(tmp_path / "o")]) == 2
+    line = one_line(capsys)
+    assert "delay = 1 ms is shorter than dt = 10 ms; allowed: delays >= dt" in line

@@ -22,6 +22,18 @@ def option(help: str | Callable[[], str], *, flag: str | None = None, parse: Cal
                     "required": required, "choices": choices}}
 
 
+class LazyHelp(str):
+    """A help line made only when argparse prints it (its choices may come from a registry that imports)."""
+
+    def __new__(cls, make: Callable[[], str]):
+        text = super().__new__(cls, "...")
+        text.make = make
+        return text
+
+    def __mod__(self, params):
+        return self.make() % params
+
+
 def flag_name(f) -> str:
     spec = f.metadata["cli"]
     return spec["negate"] or spec["flag"] or "--" + f.name.replace("_", "-")
@@ -46,16 +58,18 @@ def add_options(parser: argparse.ArgumentParser, cls, skip: tuple[str, ...] = ()
             raise TypeError(f"{cls.__name__}.{f.name} has no flag (metadata=option(...))")
         spec = f.metadata["cli"]
         default = (defaults or {}).get(f.name, f.default if f.default is not MISSING else None)
-        text = spec["help"]() if callable(spec["help"]) else spec["help"]
-        if spec["negate"]:
-            parser.add_argument(spec["negate"], dest=f.name, action="store_false", help=text)
+        if spec["negate"] or _kind(f) is bool:
+            text = LazyHelp(spec["help"]) if callable(spec["help"]) else spec["help"]
+            parser.add_argument(spec["negate"] or flag_name(f), dest=f.name,
+                                action="store_false" if spec["negate"] else "store_true", help=text)
             continue
-        if _kind(f) is bool:
-            parser.add_argument(flag_name(f), dest=f.name, action="store_true", help=text)
-            continue
-        shown = "" if default in (None, "") or "(default" in text else f" (default {default:g})" \
-            if isinstance(default, float) else f" (default {default})"
-        kwargs = {"dest": f.name, "help": text + shown, "metavar": spec["metavar"], "choices": spec["choices"]}
+        shown = "" if default in (None, "") else f" (default {default:g})" if isinstance(default, float) \
+            else f" (default {default})"
+        if callable(spec["help"]):
+            text = LazyHelp(lambda make=spec["help"], shown=shown: make() + ("" if "(default" in make() else shown))
+        else:
+            text = spec["help"] + ("" if "(default" in spec["help"] else shown)
+        kwargs = {"dest": f.name, "help": text, "metavar": spec["metavar"], "choices": spec["choices"]}
         if spec["required"]:
             kwargs["required"] = True
         else:

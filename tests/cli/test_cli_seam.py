@@ -131,3 +131,14 @@ def test_a_record_field_without_a_flag_is_refused():
 
     with pytest.raises(TypeError, match="Half.a has no flag"):
         add_options(argparse.ArgumentParser(), Half)
+
+
+@pytest.mark.parametrize("argv", [["run", "--sensor-voltage", "nan"], ["robot", "--model", "dog"],
+                                  ["robot", "--speed", "9"], ["reproduce", "nope"], ["calibrate", "--trials", "0"],
+                                  ["compare", "--seeds", "0"]])
+def test_a_refused_value_loads_no_scipy_mujoco_or_plotting(argv, tmp_path):
+    """A bad value is refused before the heavy imports: what a refused command loads is what its check needs
+    (this is why it answers in a fraction of a second; the time itself is not asserted)."""
+    out = ["--out", str(tmp_path / ("c.json" if argv[0] == "calibrate" else "o"))]
+    mods = imported_by(argv + out)
+    assert not {"scipy", "matplotlib", "mujoco", "gymnasium", "brian2", "dask"} & mods, argv

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
-from scipy.signal import welch
 
 
 def mean_rate_hz(times_ms: np.ndarray, n_cells: int, duration_ms: float) -> float:
@@ -27,6 +25,8 @@ def population_rate(times_ms: np.ndarray, n_cells: int, duration_ms: float, bin_
     counts = np.bincount(idx, minlength=n_bins).astype(float)
     rate = counts / max(n_cells, 1) / (bin_ms * 1e-3)
     if sigma_ms > 0:
+        from scipy.ndimage import gaussian_filter1d  # here: importing scpg costs no SciPy
+
         rate = gaussian_filter1d(rate, sigma_ms / bin_ms, mode="constant")
     centres = (np.arange(n_bins) + 0.5) * bin_ms
     return centres, rate
@@ -43,6 +43,8 @@ def spectral_peak_hz(rate_hz: np.ndarray, bin_ms: float = 1.0, fmin_hz: float = 
     if len(x) < 16 or np.allclose(x, x[0]):
         return float("nan")
     fs = 1e3 / bin_ms
+    from scipy.signal import welch
+
     f, pxx = welch(x - x.mean(), fs=fs, nperseg=min(len(x), 4096), detrend="constant")
     sel = (f >= fmin_hz) & (f <= fmax_hz)
     if not np.any(sel) or not np.any(pxx[sel] > 0):

@@ -317,9 +317,11 @@ def _legs(text: str | None) -> tuple[str, ...] | None:
 
 def _cmd_robot(args) -> int:
     from scpg.flags import options_of
-    from scpg.robot.simulation.run import WalkConfig, walk, write_walk
+    from scpg.robot.config import WalkConfig
 
-    cfg = WalkConfig(**options_of(args, WalkConfig))
+    cfg = WalkConfig(**options_of(args, WalkConfig))      # checked before MuJoCo and the rest are imported
+    from scpg.robot.simulation.run import walk, write_walk
+
     summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4")
     if args.json:
         print(json.dumps(summary))

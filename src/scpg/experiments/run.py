@@ -22,13 +22,11 @@ from typing import Callable
 import numpy as np
 
 from scpg import __version__
-from scpg.analysis.summary import population_bursts, summarize, time_resolved_frequency
 from scpg.backends.registry import get_backend
 from scpg.errors import ConfigError, check_output_folder
 from scpg.experiments.config import RunConfig, load_config, save_config
 from scpg.model.network import FEEDBACK_PAIR, HALF_CENTRE
 from scpg.outputs import check_room, staged
-from scpg.plotting import plot_run
 from scpg.results import SimulationResult
 
 #: ``--isolate-ab`` is ``--preset`` of the CPG_AB-alone counterpart of the chosen preset.
@@ -144,6 +142,10 @@ def write_outputs(cfg: RunConfig, result: SimulationResult, out: str | Path, plo
     spike_bytes = s.times_ms.nbytes + s.senders.nbytes
     check_output_folder("--out", out)
     check_room(out, spike_bytes + conn_bytes + 2**20, max(spike_bytes, conn_bytes))
+    # Measuring and plotting are imported here, not with the module: a refused option costs no SciPy import.
+    from scpg.analysis.summary import population_bursts, summarize, time_resolved_frequency
+    from scpg.plotting import plot_run
+
     bursts = population_bursts(s)  # detected once, used by summary, CSV and figure
     summary = summarize(result, bursts=bursts).to_json()
     summary["provenance"] = {"scpg_version": __version__, "python": platform.python_version(),

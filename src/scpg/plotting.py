@@ -66,8 +66,15 @@ def plot_run(result: SimulationResult, path: str | Path, title: str | None = Non
     if twin.lines:
         twin.legend(loc="upper right", fontsize=7)
     t_ms = np.arange(0, spikes.duration_ms, result.dt)
-    axes[1].step(t_ms, result.stimulus.rate_hz_at(t_ms), where="post", color="tab:gray")
+    stim = result.stimulus
+    axes[1].step(t_ms, stim.rate_hz_at(t_ms), where="post", color="tab:gray", label="Ref rate")
     axes[1].set_ylabel("Ref rate (Hz)")
+    if stim.unit.value == "V" and len(t_ms):      # the sensor's reading, in volts, beside the rate it maps to
+        volts = np.asarray(stim.values)[np.searchsorted(stim.times_ms, t_ms, side="right") - 1]
+        sensor = axes[1].twinx()
+        sensor.step(t_ms, volts, where="post", color="tab:orange", lw=0.9, ls="--", label="sensor")
+        sensor.set_ylabel("sensor (V)", color="tab:orange")
+        sensor.set_ylim(-0.2, 5.2)
     if has_cpg:
         f = frequency if frequency is not None else time_resolved_frequency(spikes)
         axes[2].plot(f["instant_t_ms"], f["instant_hz"], ".", ms=3, color="tab:purple", label="1 / onset interval")

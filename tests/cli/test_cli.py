@@ -37,6 +37,8 @@ def test_readme_cli_example_runs(line, tmp_path, capsys):
         summary = json.loads((out / "summary.json").read_text())
         assert summary["duration_ms"] == float(argv[argv.index("--duration-ms") + 1])
         assert summary["frequency_hz"] > 0  # the CPG oscillates in every example
+        if "paper-v1" not in argv:          # ... and its rhythm is healthy (the paper-v1 example shows a lock-up)
+            assert summary["rhythm"] is None or summary["rhythm"]["healthy"], (line, summary["rhythm"])
         assert (out / "raster.png").exists() == ("--no-plot" not in argv)
     elif argv[0] == "compare":
         record = json.loads((out / "compare.json").read_text())
@@ -70,6 +72,7 @@ def test_readme_python_examples_run(index, capsys):
     block = readme_blocks("python")[index]
     exec(compile(block, "README.md", "exec"), {})
     printed = capsys.readouterr().out
+    assert "np." not in printed        # plain numbers, not numpy reprs
     if index == 0:
         assert "Hz;" in printed
     else:

@@ -180,8 +180,9 @@ def segment_frequencies(result: SimulationResult, bursts: dict[str, Bursts] | No
         if start == 0.0 and startup == startup:      # not NaN
             lo = min(max(lo, startup), stop)
         i, j = np.searchsorted(onsets, [lo, stop], side="left")
-        rows.append(Segment(start, stop, rate, (j - i) / ((stop - lo) * 1e-3) if stop > lo else float("nan"),
-                            interval_frequency_hz(onsets[i:j], lo, stop)))
+        rows.append(Segment(float(start), float(stop), float(rate),
+                            float((j - i) / ((stop - lo) * 1e-3)) if stop > lo else float("nan"),
+                            float(interval_frequency_hz(onsets[i:j], lo, stop))))   # plain floats: they print plainly
     return rows
 
 

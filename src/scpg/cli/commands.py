@@ -239,7 +239,29 @@ def _cmd_run(args) -> int:
         alt = summary.get("alternation")
         print(f"CPG_AB frequency {f if f is None else round(f, 2)} Hz, alternation {alt if alt is None else round(alt, 3)}"
               f"{health}; wrote {args.out}/")
+        levels = _per_sensor_level(cfg, summary)
+        if levels:
+            print(levels)
     return 0
+
+
+#: The paper's numbers for its step protocol (section 3.1.2), printed beside a run of it.
+PAPER_STEPS = "the paper, section 3.1.2: about 8 Hz at 0 V and 15 Hz at 5 V"
+
+
+def _per_sensor_level(cfg, summary: dict) -> str | None:
+    """``0 V: 10.1 Hz, 5 V: 14.4 Hz``: the mean segment frequency at each sensor voltage of a stepped run."""
+    from scpg.sensors.schedule import Unit
+
+    segments, stim = summary.get("segments") or [], cfg.stimulus
+    if stim.unit is not Unit.VOLT or len(segments) != len(stim.values) or len(set(stim.values)) < 2:
+        return None
+    by_level: dict[float, list[float]] = {}
+    for v, s in zip(stim.values, segments):
+        if s.get("frequency_hz") is not None:
+            by_level.setdefault(float(v), []).append(float(s["frequency_hz"]))
+    text = ", ".join(f"{v:g} V: {sum(f) / len(f):.1f} Hz" for v, f in sorted(by_level.items()))
+    return f"per sensor level: {text}" + (f" ({PAPER_STEPS})" if stim.spec == "paper-steps" else "")
 
 
 def _cmd_compare(args) -> int:

@@ -152,10 +152,16 @@ def test_python_m_scpg_entry_point():
     ["reproduce", "steps", "--quick", "--scheduler", "inline"],
     ["robot", "--duration-s", "1", "--no-video"],
 ])
-def test_a_bad_output_location_is_refused_before_any_work(argv, tmp_path, capsys):
-    """A file where a folder should be, a folder under a file, an unwritable place: one line, exit 2, fast."""
-    import time
+def test_a_bad_output_location_is_refused_before_any_work(argv, tmp_path, capsys, monkeypatch):
+    """A file where a folder should be, a folder under a file, an unwritable place: one line, exit 2, and
+    nothing simulated (the engine is not called: no test of speed)."""
+    from scpg.backends.native.engine import NativeBackend, NativeSession
 
+    def not_called(*a, **k):
+        raise AssertionError("the engine ran before the output location was checked")
+
+    monkeypatch.setattr(NativeBackend, "run", not_called)
+    monkeypatch.setattr(NativeSession, "advance", not_called)
     a_file = tmp_path / "f"
     a_file.write_text("x")
     bad_places = (a_file, a_file / "sub", Path("/proc/scpg-out"))
@@ -163,8 +169,6 @@ def test_a_bad_output_location_is_refused_before_any_work(argv, tmp_path, capsys
         bad_places = (tmp_path, a_file / "sub" / "cal.json", Path("/proc/scpg-out/cal.json"))
     for bad in bad_places:
         out = bad
-        t0 = time.monotonic()
         assert main(argv + ["--out", str(out)]) == 2
-        assert time.monotonic() - t0 < 5.0   # refused before simulating (a run or calibration takes longer)
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "--out" in err[0] and (str(bad) in err[0] or str(bad.parent) in err[0]), err

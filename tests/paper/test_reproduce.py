@@ -84,11 +84,9 @@ def test_unknown_experiment_lists_the_known_ones(tmp_path, capsys):
 
 
 def test_unreachable_scheduler_fails_fast(tmp_path, capsys):
-    import time
 
-    t0 = time.monotonic()
     assert main(["reproduce", "cpg-ab", "--quick", "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)]) == 2
-    assert time.monotonic() - t0 < 20
+    assert not list((tmp_path / "chunks").glob("*.json"))       # failed before any work (the connect timeout is 5 s)
     assert "scheduler = 'tcp://127.0.0.1:9' is unreachable" in capsys.readouterr().err
 
 

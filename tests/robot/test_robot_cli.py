@@ -53,11 +53,18 @@ def test_realtime_mode_paces_the_loop_and_reports_deadlines(tmp_path, capsys):
     assert all(0 < t <= 1.0 for t in rt["missed_at_s"]) and rt["missed_at_s"] == sorted(rt["missed_at_s"])
 
 
-def test_headless_run_is_much_faster_than_real_time(tmp_path, capsys):
-    # The speed itself is measured in benchmarks/bench_robot.py; here only that the loop is not paced.
+def test_a_headless_run_is_not_paced(tmp_path, capsys, monkeypatch):
+    # The speed itself is measured in benchmarks/bench_robot.py; here only that the loop never waits for
+    # the wall clock (a test of speed would depend on the machine).
+    import time
+
+    def no_sleep(s):
+        raise AssertionError(f"a headless walk slept {s} s")
+
+    monkeypatch.setattr(time, "sleep", no_sleep)
     assert main(["robot", "--model", "biped", "--duration-s", "4", "--no-video", "--json", "--out", str(tmp_path)]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert "realtime" not in summary and summary["real_time_factor"] > 2
+    assert "realtime" not in summary and summary["real_time_factor"] > 0
     lines = (tmp_path / "traces.csv").read_text().splitlines()
     header = lines[0].split(",")
     assert {"hip_L_rad", "lift_L_rad", "force_R_n", "hip_R_rad", "drive_left", "drive_right"} <= set(header)

@@ -94,7 +94,7 @@ def fill(disk: Path, leave_bytes: int) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["run", "export", "robot"])
+@pytest.mark.parametrize("name", list(COMMANDS))
 def test_a_full_disk_keeps_the_earlier_result(name, small_disk):
     skip_without_mujoco(name)
     out = small_disk / "out"

@@ -150,6 +150,12 @@ def test_a_scheduler_killed_mid_run_is_one_line_and_loses_nothing(tmp_path):
     work = subprocess.Popen([dask, "worker", addr, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"], **quiet)
     out = tmp_path / "pop"
     try:
+        # The worker registers first (an event, not a sleep): on a loaded machine the study could otherwise
+        # find the scheduler without workers and say so on a line of its own.
+        from dask.distributed import Client
+
+        with Client(addr, timeout="60s") as probe:
+            probe.wait_for_workers(1, timeout=120)
         run = subprocess.Popen([sys.executable, "-m", "scpg", "reproduce", "population-size", "--quick",
                                 "--no-progress", "--scheduler", addr, "--out", str(out)],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

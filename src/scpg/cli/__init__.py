@@ -52,6 +52,10 @@ def _calibrate_outputs(args) -> list:
             ("--work", args.work or args.out.with_suffix(".work"), "folder")]
 
 
+def _convert_outputs(args) -> list:
+    return [("folder", args.folder, "folder")]
+
+
 def _export_outputs(args) -> list:
     return [("--out", args.out, "file")]
 
@@ -85,6 +89,10 @@ COMMANDS: tuple[Command, ...] = (
             'For each value of a condition, walk closed-loop and open-loop (Ref fixed at the nominal closed-loop '
             'voltage). Writes adapt.csv, table.md, adapt.png, report.json; resumes after a kill.',
             c._add_robot_adapt, c._cmd_robot_adapt, _out_folder),
+    Command("convert", "write a run's spikes as NWB or Neo",
+            "Read a run folder written by scpg run (spikes.npz, config.toml, connections.npz) and write its "
+            "spikes, stimulus, connections and provenance as NWB (spikes.nwb) or Neo (spikes.neo.pkl) into it.",
+            c._add_convert, c._cmd_convert, _convert_outputs),
     Command("export", 'write the network, with the synapses drawn from --seed, as an NIR graph',
             'Export the sCPG to NIR (the neuromorphic interchange format read by snnTorch, Norse, Spyx, Lava, '
             'Rockpool and others): one LIF membrane per population with one LI synapse node per receptor '

@@ -61,6 +61,11 @@ def _add_run(r) -> None:
     r.add_argument("--out", type=Path, default=Path("out"), help="output folder (default ./out)")
     r.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     r.add_argument("--no-plot", action="store_true", help="skip the figure")
+    r.add_argument("--format", default="npz",
+                   help="also write the spikes in the field's formats, beside spikes.npz: npz (only), nwb "
+                        "(spikes.nwb: Units per cell, the Ref rate and sensor voltage, the connections), neo "
+                        "(spikes.neo.pkl: a Neo Block, one Group per population); comma-separated for several "
+                        "(needs pip install 'scpg[formats]')")
     r.add_argument("--compress-spikes", action="store_true",
                    help="write spikes.npz compressed (smaller; costs about as long as simulating)")
 
@@ -214,12 +219,18 @@ def _flag(name: str) -> str:
 
 
 def _cmd_run(args) -> int:
+    from scpg.errors import check_choice
+    from scpg.experiments.formats import SPIKE_FORMATS
     from scpg.experiments.run import RunOptions, resolve_run, run_config, write_outputs
 
+    formats = tuple(dict.fromkeys(f.strip() for f in args.format.split(",") if f.strip() and f.strip() != "npz"))
+    for name in formats:
+        check_choice("format", name, ["npz", *SPIKE_FORMATS])
     options = RunOptions(**{f.name: getattr(args, f.name) for f in fields(RunOptions)})
     cfg = resolve_run(options, label=_flag)
     result = run_config(cfg)
-    summary = write_outputs(cfg, result, args.out, plot=not args.no_plot, compress_spikes=args.compress_spikes)
+    summary = write_outputs(cfg, result, args.out, plot=not args.no_plot, compress_spikes=args.compress_spikes,
+                            formats=formats)
     if result.info.get("spikes_valid") is False:
         print(f"scpg: warning: {cfg.backend} ran on a virtual SpiNNaker board: the network was built, mapped and "
               f"its data generated ({result.info.get('n_cores')} cores, {result.info.get('data_spec_bytes')} "
@@ -401,6 +412,27 @@ def _cmd_live(args) -> int:
     fmt = SampleFormat(**options_of(args, SampleFormat))
     cfg = LiveConfig(**options_of(args, LiveConfig, skip=("sample_format",)), sample_format=fmt)
     run_live(cfg)
+    return 0
+
+
+def _add_convert(c) -> None:
+    from scpg.experiments.formats import SPIKE_FORMATS
+
+    c.add_argument("folder", type=Path, help="a run folder written by scpg run (spikes.npz, config.toml, ...)")
+    c.add_argument("--to", required=True, help=f"format: {_names(SPIKE_FORMATS)} (written into the folder)")
+
+
+def _cmd_convert(args) -> int:
+    from scpg.errors import check_choice
+    from scpg.experiments.formats import SPIKE_FORMATS, RunRecord, write_format
+    from scpg.outputs import staged
+
+    check_choice("to", args.to, list(SPIKE_FORMATS))
+    record = RunRecord.from_folder(args.folder)
+    with staged(args.folder) as tmp:
+        path = write_format(record, tmp, args.to)
+    print(f"wrote {args.folder / path.name}: {record.spikes.times_ms.size} spikes of "
+          f"{sum(b - a for a, b in record.spikes.slices.values())} cells")
     return 0
 
 

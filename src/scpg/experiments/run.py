@@ -124,12 +124,14 @@ def run_config(cfg: RunConfig) -> SimulationResult:
 
 #: The files a run writes into its folder; those it did not write this time are removed, so that a
 #: folder never mixes results of two runs (e.g. an old raster.png beside a new --no-plot summary).
-RUN_FILES = ("summary.json", "spikes.npz", "connections.npz", "config.toml", "frequency.csv", "raster.png")
+RUN_FILES = ("summary.json", "spikes.npz", "connections.npz", "config.toml", "frequency.csv", "raster.png",
+             "spikes.nwb", "spikes.neo.pkl")
 
 
 def write_outputs(cfg: RunConfig, result: SimulationResult, out: str | Path, plot: bool = True,
-                  compress_spikes: bool = False) -> dict:
-    """Write every output file of a run into ``out`` and return the summary (``compress_spikes``: zlib).
+                  compress_spikes: bool = False, formats: tuple[str, ...] = ()) -> dict:
+    """Write every output file of a run into ``out`` and return the summary (``compress_spikes``: zlib;
+    ``formats``: also the spikes as NWB and/or Neo, :mod:`scpg.experiments.formats`).
 
     The files are written into a staging folder and replace the earlier run's only when all are
     written (:func:`scpg.outputs.staged`): a full disk or a file-size limit leaves the earlier
@@ -165,4 +167,11 @@ def write_outputs(cfg: RunConfig, result: SimulationResult, out: str | Path, plo
                        header="time_ms,frequency_hz", comments="", fmt="%.6g")
         if plot:
             plot_run(result, tmp / "raster.png", frequency=f)
+        if formats:
+            from scpg.experiments.formats import RunRecord, write_format
+
+            record = RunRecord(s, cfg.stimulus, result.connections, (tmp / "config.toml").read_text(), cfg.seed,
+                               cfg.backend, cfg.network.name, cfg.network.dt)
+            for name in formats:
+                write_format(record, tmp, name)
     return summary

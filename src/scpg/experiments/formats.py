@@ -1,0 +1,261 @@
+"""A run's spikes in the field's own formats: Neo (what PyNN's ``get_data()`` returns, what Elephant
+reads) and NWB (what DANDI shares, what nwbinspector checks).
+
+Both hold the same things (:class:`RunRecord`): one spike train per cell, grouped by population
+(NWB ``Units`` with ``population`` and ``cell`` columns; one Neo ``Group`` per population), the
+Ref rate (Hz) and the sensor voltage (V) as time series sampled every millisecond, the resolved
+configuration (TOML), seed, backend and versions as metadata, and the connection lists as a table
+(NWB ``DynamicTable`` ``connections`` in the ``network`` processing module; Neo annotations keep
+their counts only, Neo has no table). Times: ms in scpg, s in NWB and Neo (their convention).
+
+The packages are optional (``pip install 'scpg[formats]'``); each is imported only here, and a
+missing one is one line naming the extra.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from scpg import __version__
+from scpg.errors import ConfigError
+from scpg.model.connectivity import Connections
+from scpg.results import SpikeData
+from scpg.sensors.schedule import Stimulus, Unit
+
+#: ``--format`` values of ``scpg run`` and ``--to`` values of ``scpg convert``, and the files they write.
+SPIKE_FORMATS = {"nwb": "spikes.nwb", "neo": "spikes.neo.pkl"}
+#: Sampling interval of the Ref-rate and sensor-voltage series, ms.
+SIGNAL_STEP_MS = 1.0
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """What a run's files hold, read from a run folder or given by a fresh run."""
+
+    spikes: SpikeData
+    stimulus: Stimulus
+    connections: Connections | None
+    config_toml: str
+    seed: int
+    backend: str
+    network_name: str
+    dt_ms: float
+
+    @classmethod
+    def from_folder(cls, folder: str | Path) -> "RunRecord":
+        """A run folder written by ``scpg run`` (``spikes.npz``, ``config.toml``, ``connections.npz``)."""
+        from scpg.experiments.config import load_config
+
+        folder = Path(folder)
+        for name in ("spikes.npz", "config.toml"):
+            if not (folder / name).is_file():
+                raise ConfigError(f"run folder = {str(folder)!r} has no {name}; allowed: a folder written by scpg run")
+        cfg = load_config(folder / "config.toml")
+        conn = folder / "connections.npz"
+        return cls(SpikeData.load(folder / "spikes.npz"), cfg.stimulus,
+                   Connections.load(conn, cfg.network) if conn.is_file() else None,
+                   (folder / "config.toml").read_text(), cfg.seed, cfg.backend, cfg.network.name, cfg.network.dt)
+
+    def signals(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """``(t_ms, ref_rate_hz, sensor_v or None)`` every :data:`SIGNAL_STEP_MS` over the run."""
+        t = np.arange(0.0, self.spikes.duration_ms, SIGNAL_STEP_MS)
+        rate = np.asarray(self.stimulus.rate_hz_at(t), float)
+        volts = None
+        if self.stimulus.unit is Unit.VOLT:
+            volts = np.asarray(self.stimulus.values, float)[np.searchsorted(self.stimulus.times_ms, t, side="right") - 1]
+        return t, rate, volts
+
+    def trains(self):
+        """``(population, cell, spike times in ms)`` for every cell, populations in numbering order."""
+        s = self.spikes
+        order = np.argsort(s.senders, kind="stable")
+        senders, times = s.senders[order], s.times_ms[order]
+        bounds = np.searchsorted(senders, np.arange(max(b for _, b in s.slices.values()) + 1))
+        for name, (lo, hi) in s.slices.items():
+            for cell in range(lo, hi):
+                yield name, cell - lo, times[bounds[cell]:bounds[cell + 1]]
+
+    def provenance(self) -> dict:
+        from scpg.backends.base import package_version
+
+        return {"scpg_version": __version__, "seed": self.seed, "backend": self.backend, "network": self.network_name,
+                "duration_ms": self.spikes.duration_ms,
+                "stimulus": self.stimulus.spec, "versions": {p: package_version(p) for p in ("numpy", "neo", "pynwb")}}
+
+
+def _need(module: str):
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as err:
+        raise ConfigError(f"format needs {module.split('.')[0]} ({err}); install it with: "
+                          "pip install 'scpg[formats]'") from None
+
+
+def to_neo(record: RunRecord):
+    """A Neo ``Block``: one ``Segment`` with every cell's ``SpikeTrain`` (s) and the two signals, one ``Group``
+    per population holding its trains; provenance and the configuration as annotations."""
+    neo = _need("neo")
+    import quantities as pq
+
+    duration_s = record.spikes.duration_ms * 1e-3
+    block = neo.Block(name=f"scpg {record.network_name}", file_origin="scpg",
+                      **{"scpg": json.dumps(record.provenance()), "config_toml": record.config_toml})
+    seg = neo.Segment(name="run")
+    block.segments.append(seg)
+    groups: dict[str, object] = {}
+    for pop, cell, times in record.trains():
+        st = neo.SpikeTrain(times * 1e-3 * pq.s, t_start=0.0 * pq.s, t_stop=duration_s * pq.s,
+                            name=f"{pop}[{cell}]", population=pop, cell=int(cell))
+        seg.spiketrains.append(st)
+        if pop not in groups:
+            groups[pop] = neo.Group(name=pop)
+            block.groups.append(groups[pop])
+        groups[pop].add(st)
+    t, rate, volts = record.signals()
+    period = SIGNAL_STEP_MS * 1e-3 * pq.s
+    seg.analogsignals.append(neo.AnalogSignal(rate[:, None] * pq.Hz, sampling_period=period, name="ref_rate"))
+    if volts is not None:
+        seg.analogsignals.append(neo.AnalogSignal(volts[:, None] * pq.V, sampling_period=period, name="sensor_voltage"))
+    if record.connections is not None:
+        block.annotate(synapses={c.projection.label + f"#{k}": len(c) for k, c in enumerate(record.connections)})
+    return block
+
+
+def write_neo(record: RunRecord, path: str | Path) -> Path:
+    """Write :func:`to_neo` through Neo's own ``PickleIO`` (NIX where ``nixio`` is installed and the suffix is .nix)."""
+    neo = _need("neo")
+    path = Path(path)
+    if path.suffix == ".nix":
+        _need("nixio")
+        io = neo.io.NixIO(str(path), mode="ow")
+    else:
+        io = neo.io.PickleIO(str(path))
+    io.write_block(to_neo(record))
+    if hasattr(io, "close"):
+        io.close()
+    return path
+
+
+def read_neo(path: str | Path):
+    """The Neo ``Block`` of a file written by :func:`write_neo`."""
+    neo = _need("neo")
+    path = Path(path)
+    io = neo.io.NixIO(str(path), mode="ro") if path.suffix == ".nix" else neo.io.PickleIO(str(path))
+    block = io.read_block()
+    if hasattr(io, "close"):
+        io.close()
+    return block
+
+
+def to_nwb(record: RunRecord, session_start_time=None):
+    """An ``NWBFile``: ``Units`` (spike times in s, ``population`` and ``cell`` columns), the Ref rate and the
+    sensor voltage as stimulus ``TimeSeries``, the connection lists as a table, provenance and configuration
+    in the file's description fields."""
+    pynwb = _need("pynwb")
+    from datetime import datetime, timezone
+    from uuid import NAMESPACE_URL, uuid5
+
+    from hdmf.common import DynamicTable, VectorData
+
+    prov = record.provenance()
+    nwb = pynwb.NWBFile(
+        session_description=f"scpg simulation of the adaptive spiking CPG ({record.network_name}) under "
+                            f"{record.stimulus.spec or 'a stimulus'}",
+        identifier=str(uuid5(NAMESPACE_URL, f"scpg:{json.dumps(prov, sort_keys=True)}:{record.spikes.times_ms.size}")),
+        session_start_time=session_start_time or datetime.now(timezone.utc),
+        institution="scpg (simulation)", lab="scpg",
+        experiment_description="Lopez-Osorio et al., neuromorphic adaptive spiking CPG: a simulated network run",
+        keywords=["central pattern generator", "spiking neural network", "simulation", "locomotion"],
+        notes=json.dumps(prov), source_script=record.config_toml, source_script_file_name="config.toml",
+        data_collection=f"simulated by scpg {__version__} on backend {record.backend}, seed {record.seed}")
+    # A simulation has no animal; DANDI's subject fields are filled as for one that is made, not born: NCBI's
+    # "synthetic construct" (taxon 32630), age 0 days (the network starts with the run), sex unknown.
+    nwb.subject = pynwb.file.Subject(subject_id=f"scpg-{record.network_name}-seed{record.seed}",
+                                     description="a simulated spiking network (no animal): the paper's sCPG",
+                                     species="http://purl.obolibrary.org/obo/NCBITaxon_32630", age="P0D", sex="U")
+    nwb.units = pynwb.misc.Units(name="units", description="every simulated cell, one unit each",
+                                 resolution=record.dt_ms * 1e-3)     # spike times lie on the time step's grid
+    nwb.add_unit_column(name="population", description="the sCPG population the cell belongs to")
+    nwb.add_unit_column(name="cell", description="the cell's index within its population")
+    for pop, cell, times in record.trains():
+        nwb.add_unit(spike_times=times * 1e-3, population=pop, cell=int(cell))
+    t, rate, volts = record.signals()
+    rate_hz = SIGNAL_STEP_MS * 1e-3
+    nwb.add_stimulus(pynwb.TimeSeries(name="ref_rate", data=rate, unit="Hz", rate=1.0 / rate_hz, starting_time=0.0,
+                                      description="rate of the Ref Poisson population"))
+    if volts is not None:
+        nwb.add_stimulus(pynwb.TimeSeries(name="sensor_voltage", data=volts, unit="V", rate=1.0 / rate_hz,
+                                          starting_time=0.0, description="the FSR sensor voltage (0-5 V)"))
+    if record.connections is not None:
+        module = nwb.create_processing_module(name="misc", description="the simulated network's projections "
+                                                                           "and every synapse of the run")
+        lists = list(record.connections)
+        projections = {"pre_population": [c.projection.pre for c in lists],
+                       "post_population": [c.projection.post for c in lists],
+                       "receptor": [c.projection.receptor.value for c in lists],
+                       "probability": [c.projection.probability for c in lists]}
+        described = {"pre_population": "presynaptic population", "post_population": "postsynaptic population",
+                     "receptor": "excitatory or inhibitory", "probability": "connection probability"}
+        module.add(DynamicTable(name="projections", description="the description's projections, in order",
+                                columns=[VectorData(name=k, description=described[k], data=v)
+                                         for k, v in projections.items()]))
+        synapses = {"projection": np.concatenate([np.full(len(c), k, np.int32) for k, c in enumerate(lists)]),
+                    "pre": np.concatenate([c.pre for c in lists]), "post": np.concatenate([c.post for c in lists]),
+                    "weight_na": np.concatenate([c.weight for c in lists]),
+                    "delay_ms": np.concatenate([c.delay for c in lists])}
+        described = {"projection": "row of the projections table", "pre": "presynaptic cell within its population",
+                     "post": "postsynaptic cell within its population", "weight_na": "weight magnitude, nA",
+                     "delay_ms": "synaptic delay, ms"}
+        module.add(DynamicTable(name="connections", description="every synapse of the run, drawn from its seed",
+                                columns=[VectorData(name=k, description=described[k], data=v)
+                                         for k, v in synapses.items()]))
+    return nwb
+
+
+def write_nwb(record: RunRecord, path: str | Path) -> Path:
+    pynwb = _need("pynwb")
+    path = Path(path)
+    with pynwb.NWBHDF5IO(str(path), "w") as io:
+        io.write(to_nwb(record))
+    return path
+
+
+def read_nwb_spikes(path: str | Path) -> SpikeData:
+    """The spikes of an NWB file written by :func:`write_nwb`, as :class:`SpikeData` (ms, the run's numbering)."""
+    pynwb = _need("pynwb")
+    with pynwb.NWBHDF5IO(str(path), "r") as io:
+        nwb = io.read()
+        units = nwb.units
+        pops = list(units["population"][:])
+        cells = list(units["cell"][:])
+        slices, start = {}, 0
+        for p in dict.fromkeys(pops):
+            n = pops.count(p)
+            slices[p] = (start, start + n)
+            start += n
+        times, senders = [], []
+        for k in range(len(units)):
+            st = np.asarray(units.get_unit_spike_times(k), float) * 1e3
+            times.append(st)
+            senders.append(np.full(st.size, slices[pops[k]][0] + int(cells[k]), np.int32))
+        duration_ms = float(json.loads(nwb.notes).get("duration_ms", 0.0)) if nwb.notes else 0.0
+        t = np.concatenate(times) if times else np.zeros(0)
+        s = np.concatenate(senders) if senders else np.zeros(0, np.int32)
+        order = np.lexsort((s, t))
+        series = nwb.stimulus["ref_rate"]
+        duration_ms = duration_ms or len(series.data) * 1e3 / series.rate
+        return SpikeData(t[order], s[order], slices, duration_ms)
+
+
+def write_format(record: RunRecord, folder: str | Path, name: str) -> Path:
+    """Write ``record`` as format ``name`` (:data:`SPIKE_FORMATS`) into ``folder``."""
+    if name not in SPIKE_FORMATS:
+        raise ConfigError(f"format = {name!r} is not allowed; allowed: npz, {', '.join(SPIKE_FORMATS)}")
+    path = Path(folder) / SPIKE_FORMATS[name]
+    return write_nwb(record, path) if name == "nwb" else write_neo(record, path)

@@ -1,0 +1,131 @@
+"""A run's spikes as NWB and Neo: nwbinspector finds nothing to fix, both read back to the same spikes,
+and Elephant computes on the Neo trains what scpg computes on its own (rates, ISIs, a smoothed rate, the
+spectral peak)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pynwb = pytest.importorskip("pynwb", reason="pynwb is not installed (pip install 'scpg[formats]')")
+neo = pytest.importorskip("neo", reason="neo is not installed (pip install 'scpg[formats]')")
+
+from scpg.cli import main  # noqa: E402
+from scpg.experiments.formats import RunRecord, read_neo, read_nwb_spikes  # noqa: E402
+from scpg.results import SpikeData  # noqa: E402
+
+#: ``make run``'s command, with the NWB and Neo files asked for.
+MAKE_RUN = ["run", "--stimulus", "paper-steps", "--duration-ms", "5000", "--seed", "1", "--no-plot"]
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    assert main(MAKE_RUN + ["--format", "nwb,neo", "--out", str(out)]) == 0
+    return out
+
+
+def test_nwbinspector_finds_no_critical_issue_or_violation(run_folder):
+    from nwbinspector import Importance, inspect_nwbfile
+
+    issues = list(inspect_nwbfile(nwbfile_path=str(run_folder / "spikes.nwb")))
+    serious = [(i.check_function_name, i.message) for i in issues
+               if i.importance in (Importance.CRITICAL, Importance.BEST_PRACTICE_VIOLATION)]
+    assert serious == []
+
+
+def test_the_nwb_file_reads_back_to_the_same_spikes(run_folder):
+    npz = SpikeData.load(run_folder / "spikes.npz")
+    back = read_nwb_spikes(run_folder / "spikes.nwb")
+    assert back.slices == npz.slices and back.duration_ms == npz.duration_ms
+    assert np.array_equal(back.senders, npz.senders)
+    assert np.allclose(back.times_ms, npz.times_ms, rtol=0, atol=1e-9)      # ms -> s -> ms in float64
+    with pynwb.NWBHDF5IO(str(run_folder / "spikes.nwb"), "r") as io:
+        nwb = io.read()
+        assert len(nwb.units) == sum(b - a for a, b in npz.slices.values())
+        assert set(nwb.units["population"][:]) == set(npz.slices)
+        rate = np.asarray(nwb.stimulus["ref_rate"].data[:])
+        volts = np.asarray(nwb.stimulus["sensor_voltage"].data[:])
+        assert rate[500] == 0.0 and rate[1500] == pytest.approx(171.0) and volts[1500] == 5.0
+        conns = nwb.processing["misc"]["connections"]
+        saved = np.load(run_folder / "connections.npz")
+        assert len(conns) == sum(saved[f"{k}_pre"].size for k in range(20))
+        assert "seed" in nwb.notes and "[network]" in nwb.source_script
+
+
+def test_the_neo_block_groups_cells_by_population(run_folder):
+    npz = SpikeData.load(run_folder / "spikes.npz")
+    block = read_neo(run_folder / "spikes.neo.pkl")
+    assert [g.name for g in block.groups] == list(npz.slices)
+    for group in block.groups:
+        t, _ = npz.population(group.name)
+        got = np.sort(np.concatenate([st.rescale("ms").magnitude for st in group.spiketrains]))
+        assert len(group.spiketrains) == npz.size(group.name) and np.allclose(got, np.sort(t), atol=1e-9)
+    assert {s.name for s in block.segments[0].analogsignals} == {"ref_rate", "sensor_voltage"}
+
+
+def test_convert_writes_what_run_writes(run_folder, tmp_path):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(run_folder, copy)
+    (copy / "spikes.nwb").unlink()
+    assert main(["convert", str(copy), "--to", "nwb"]) == 0
+    a, b = read_nwb_spikes(run_folder / "spikes.nwb"), read_nwb_spikes(copy / "spikes.nwb")
+    assert np.array_equal(a.times_ms, b.times_ms) and np.array_equal(a.senders, b.senders)
+
+
+def test_a_missing_run_folder_is_one_line(tmp_path, capsys):
+    assert main(["convert", str(tmp_path / "nothing"), "--to", "neo"]) == 2
+    assert "has no spikes.npz" in capsys.readouterr().err
+
+
+def test_elephant_agrees_with_scpgs_own_measures(run_folder):
+    """On the same Neo spike trains: per-population firing rates (exact), ISIs (exact), the Gaussian-smoothed
+    population rate (the same kernel: correlation > 0.999) and the spectral peak of A+B (within one bin)."""
+    elephant = pytest.importorskip("elephant")
+    import quantities as pq
+    from elephant.kernels import GaussianKernel
+    from elephant.spectral import welch_psd
+    from elephant.statistics import instantaneous_rate, isi, mean_firing_rate
+
+    from scpg.analysis.rates import mean_rate_hz, population_rate, spectral_peak_hz
+
+    assert elephant.__version__
+    npz = SpikeData.load(run_folder / "spikes.npz")
+    block = read_neo(run_folder / "spikes.neo.pkl")
+    groups = {g.name: g.spiketrains for g in block.groups}
+    for name, trains in groups.items():
+        t, _ = npz.population(name)
+        ours = mean_rate_hz(t, npz.size(name), npz.duration_ms)
+        theirs = np.mean([float(mean_firing_rate(st).rescale("Hz")) for st in trains])
+        assert theirs == pytest.approx(ours, rel=1e-12), name
+        cell = max(trains, key=len)
+        assert np.allclose(isi(cell).rescale("ms").magnitude, np.diff(cell.rescale("ms").magnitude))
+    # the A population's rate per cell, smoothed with a 5 ms Gaussian, 1 ms bins
+    t_a, _ = npz.population("A")
+    _, ours = population_rate(t_a, npz.size("A"), npz.duration_ms, 1.0, 5.0)
+    theirs = instantaneous_rate(list(groups["A"]), sampling_period=1 * pq.ms, kernel=GaussianKernel(5 * pq.ms),
+                                border_correction=False)
+    theirs = np.asarray(theirs.rescale("Hz").magnitude).mean(axis=1)
+    # One bin apart by convention: a spike stamped at the end of its step, k ms, is in scpg's bin k - 1
+    # ((k-1, k], the step it fired in) and in Elephant's bin k ([k, k+1)). Aligned, the two are the same
+    # smoothed rate (measured: correlation 0.99999999; unaligned 0.989).
+    n = min(len(ours), len(theirs)) - 1
+    assert np.corrcoef(ours[:n], theirs[1:n + 1])[0, 1] > 0.9999
+    assert theirs[1:n + 1].mean() == pytest.approx(ours[:n].mean(), rel=0.01)
+    # the spectral peak of the A+B rate (Welch): Elephant's on the same signal, the same segment length
+    t_ab = np.concatenate([t_a, npz.population("B")[0]])
+    _, rate_ab = population_rate(t_ab, npz.size("A") + npz.size("B"), npz.duration_ms, 1.0, 5.0)
+    freqs, psd = welch_psd(rate_ab - rate_ab.mean(), n_segments=1, len_segment=min(len(rate_ab), 4096),
+                           fs=1000.0 * pq.Hz, overlap=0.5)
+    freqs = freqs.rescale("Hz").magnitude
+    band = (freqs >= 0.5) & (freqs <= 100.0)
+    theirs_peak = freqs[band][np.argmax(np.asarray(psd)[band])]
+    assert abs(theirs_peak - spectral_peak_hz(rate_ab)) <= 1000.0 / 4096 + 1e-9
+
+
+def test_the_record_of_a_run_folder_has_its_provenance(run_folder):
+    record = RunRecord.from_folder(run_folder)
+    prov = record.provenance()
+    assert prov["seed"] == 1 and prov["backend"] == "native" and prov["duration_ms"] == 5000.0

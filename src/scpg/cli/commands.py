@@ -140,6 +140,10 @@ def _add_robot(w) -> None:
 
     add_options(w, WalkConfig, defaults={"video": True})
     w.add_argument("--gif", action="store_true", help="write walk.gif instead of walk.mp4")
+    w.add_argument("--mcap", action="store_true",
+                   help="also write walk.mcap: joint states and targets, body pose, foot forces, sensor, Ref rate, "
+                        "A/B phase and drives, CPG frequency, gait and commands, ROS 2 schemas, robot time "
+                        "(Foxglove: docs/foxglove_layout.json)")
     w.add_argument("--out", type=Path, default=Path("out/robot"), help="output folder (default out/robot)")
     w.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
 
@@ -355,7 +359,8 @@ def _cmd_robot(args) -> int:
     cfg = WalkConfig(**options_of(args, WalkConfig))      # checked before MuJoCo and the rest are imported
     from scpg.robot.simulation.run import walk, write_walk
 
-    summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4")
+    summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4",
+                         mcap=args.mcap)
     if args.json:
         print(json.dumps(summary))
     else:

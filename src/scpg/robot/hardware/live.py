@@ -102,6 +102,9 @@ class LiveConfig:
         lambda: f"legs while no valid sample drives Ref: {', '.join(SAFE_STATES)}"))
     speed: float = field(default=1.0, metadata=option("stride scale, 0 stand"))
     turn: float = field(default=0.0, metadata=option("-1 to 1, > 0 turns left"))
+    mcap: str | None = field(default=None, metadata=option(
+        "also record the session as MCAP into this file (ROS 2 schemas, session time; scpg.robot.mcap_log)",
+        metavar="FILE"))
     commands: str | None = field(default=None, metadata=option(
         "read commands from stdin, one per line: speed=0.5,turn=-0.2 | gait=walk | stop", choices=("stdin",)))
 
@@ -260,6 +263,33 @@ class LiveLoop:
         return out
 
 
+class _McapSession:
+    """Streamed records into the MCAP channels of :mod:`scpg.robot.mcap_log` (session time, s)."""
+
+    def __init__(self, recorder):
+        self.rec, self.state, self.gait = recorder, None, None
+
+    def write(self, record: dict) -> None:
+        rec, t = self.rec, record["t_s"]
+        if "joints" in record:
+            rec.joints("/joint_targets", t, list(record["joints"]), list(record["joints"].values()))
+        if record.get("foot_voltages_v"):
+            volts = record["foot_voltages_v"]
+            rec.array("/sensor/foot_voltages", t, [f"ch{k}" for k in range(len(volts))], volts)
+        rec.scalar("/sensor/voltage", t, record["voltage_v"])
+        rec.scalar("/cpg/ref_rate", t, record["ref_rate_hz"])
+        rec.scalar("/cpg/phase_a", t, record["phase_rad"]["A"])
+        rec.scalar("/cpg/frequency", t, record["cpg_frequency_hz"])
+        drive = record["command_drive"]
+        rec.array("/cpg/drive", t, ("left", "right"), (drive["left"], drive["right"]))
+        if record["state"] != self.state:
+            self.state = record["state"]
+            rec.text("/sensor/state", t, self.state)
+        if record["gait"] != self.gait:
+            self.gait = record["gait"]
+            rec.text("/gait", t, self.gait)
+
+
 def _stdin_commands(q: queue.Queue) -> None:
     for line in sys.stdin:
         if line.strip():
@@ -281,6 +311,12 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
     if cfg.udp:
         addr = _udp_address(cfg.udp)
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    recorder = session = None
+    if cfg.mcap:
+        from scpg.robot.mcap_log import McapRecorder
+
+        recorder = McapRecorder(cfg.mcap)
+        session = _McapSession(recorder)
     next_out = 0.0
     pacer = Pacer(dt_s)
     pacer.start()
@@ -299,6 +335,8 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
                 next_out += 1.0 / cfg.output_rate_hz
                 record["disconnects"], record["missed_deadlines"] = port.disconnects, pacer.missed
                 line = json.dumps(record)
+                if session is not None:
+                    session.write(record)
                 if sock is not None:
                     sock.sendto(line.encode(), addr)
                 else:
@@ -306,8 +344,10 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
                     out.flush()
             pacer.wait(loop.steps * dt_s)
     except (KeyboardInterrupt, Terminated):
-        line = json.dumps({**loop.stop(pacer.elapsed_s()), "disconnects": port.disconnects,
-                           "missed_deadlines": pacer.missed})
+        final = {**loop.stop(pacer.elapsed_s()), "disconnects": port.disconnects, "missed_deadlines": pacer.missed}
+        if session is not None:
+            session.write(final)
+        line = json.dumps(final)
         if sock is not None:       # the outputs go to the safe state first, then the command stops
             sock.sendto(line.encode(), addr)
         else:
@@ -316,6 +356,8 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
         raise       # the command line says "interrupted" in one line
     finally:
         port.close()
+        if recorder is not None:
+            recorder.close()
         if sock is not None:
             sock.close()
     summary = {"counts": loop.counts, "disconnects": port.disconnects, "missed_deadlines": pacer.missed,

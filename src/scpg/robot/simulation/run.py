@@ -67,8 +67,11 @@ class TraceRecorder:
         self.traces["lift_q_rad"] = np.zeros((n_steps, n_legs))
         self.traces["hip_q_rad"] = np.zeros((n_steps, n_legs))
         self.traces["foot_xyz_m"] = np.zeros((n_steps, n_legs, 3))
-        for k in ("yaw_rad", "power_w", "drive_left", "drive_right"):
+        for k in ("yaw_rad", "power_w", "drive_left", "drive_right", "cpg_frequency_hz"):
             self.traces[k] = np.zeros(n_steps)
+        self.traces["target_q_rad"] = np.zeros((n_steps, 2 * n_legs))
+        self.traces["foot_fsr_v"] = np.zeros((n_steps, n_legs))
+        self.traces["phase_b_rad"] = np.zeros(n_steps)
 
     def record(self, k: int, t_s: float, x_m: float, env) -> None:
         """Row ``k``: robot time (s), the body's x along the walk (m), and the rest read from ``env``."""
@@ -87,6 +90,10 @@ class TraceRecorder:
         tr["yaw_rad"][k] = env.body_yaw()
         tr["power_w"][k] = env.actuator_power()
         tr["drive_left"][k], tr["drive_right"][k] = ctrl.drive.left, ctrl.drive.right
+        tr["target_q_rad"][k] = env.targets
+        tr["foot_fsr_v"][k] = env.sensors.fsr.voltage_v(env.foot_forces)   # each foot's FSR, before the mean
+        tr["phase_b_rad"][k] = ctrl.motor.phase_rad(HALF_CENTRE[1])
+        tr["cpg_frequency_hz"][k] = ctrl.motor.frequency_hz()     # online, network time; NaN before two bursts
 
 
 class FallHandler:
@@ -113,7 +120,7 @@ def walk_memory_bytes(config: WalkConfig, n_steps: int, n_legs: int, n_cells: in
     of :data:`scpg.instantiation.RECORDING_RATE_BOUND_HZ`, 16 bytes each while kept) and the video frames."""
     from scpg.instantiation import RECORDING_RATE_BOUND_HZ
 
-    traces = n_steps * 8 * (13 + 6 * n_legs)
+    traces = n_steps * 8 * (15 + 9 * n_legs)
     spikes = n_cells * RECORDING_RATE_BOUND_HZ * config.duration_s / time_scale * 16
     frames = config.video * config.duration_s * config.video_fps * config.width * config.height * 3
     return traces + spikes + frames
@@ -355,11 +362,12 @@ def write_traces(w: Walk, path: str | Path) -> Path:
 
 
 #: Files of a walk's result (an earlier walk's that this one does not write are removed with it).
-WALK_FILES = ("summary.json", "traces.csv", "walk.png", "walk.mp4", "walk.gif")
+WALK_FILES = ("summary.json", "traces.csv", "walk.png", "walk.mp4", "walk.gif", "walk.mcap")
 
 
-def write_walk(w: Walk, out: str | Path, video_name: str = "walk.mp4") -> dict:
-    """Write summary.json, traces.csv, walk.png and (with frames) the video into ``out``; return the summary."""
+def write_walk(w: Walk, out: str | Path, video_name: str = "walk.mp4", mcap: bool = False) -> dict:
+    """Write summary.json, traces.csv, walk.png, (with frames) the video and (``mcap``) walk.mcap into ``out``;
+    return the summary."""
     out = Path(out)
     n = len(w.traces["t_s"])
     frame_bytes = sum(f.nbytes for f in w.frames[:1]) * len(w.frames) // 20     # a compressed video, roughly
@@ -371,6 +379,11 @@ def write_walk(w: Walk, out: str | Path, video_name: str = "walk.mp4") -> dict:
                  "plot": plot_walk(w, tmp / "walk.png", bursts).name}
         if w.frames:
             files["video"] = write_video(w.frames, tmp / video_name, w.config.video_fps).name
+        if mcap:
+            from scpg.robot.mcap_log import write_walk_mcap
+
+            files["mcap"] = write_walk_mcap(w, tmp / "walk.mcap", ROBOTS[w.config.model].joint_names,
+                                            list(parse_commands(w.config.commands))).name
         summary["files"] = files
         summary["config"] = _json_safe({k: v for k, v in asdict(w.config).items()})
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

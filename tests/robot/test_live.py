@@ -169,3 +169,60 @@ def test_live_config_errors_name_field_and_value(field, value, needle):
 
     with pytest.raises(ConfigError, match=needle.replace("(", r"\(")):
         LiveConfig(port="/dev/null", **{field: value})
+
+
+@pytest.mark.slow
+def test_a_consumer_that_reads_nothing_never_stalls_the_loop():
+    """Nobody reads stdout (a full pipe, a paused terminal): the loop still runs its 6 s, and the lines it
+    could not hand over are dropped and counted, not waited for. Before, the first full pipe stopped it."""
+    master, slave = os.openpty()
+    cmd = [sys.executable, "-m", "scpg", "live", "--serial", os.ttyname(slave), "--duration-s", "6",
+           "--output-rate-hz", "100", "--model", "hexapod"]       # 600 records: more than the pipe and queue hold
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)   # stdout is never read
+    err = bytearray()
+
+    def read_stderr():
+        for line in proc.stderr:
+            err.extend(line)
+
+    drain = threading.Thread(target=read_stderr, daemon=True)
+    drain.start()
+    try:
+        deadline = time.monotonic() + 120
+        while b"opened" not in err and time.monotonic() < deadline:
+            time.sleep(0.02)
+        _send(master, [b"700\n"] * 20)
+        drain.join(timeout=120)            # stderr closes when the process ends: it must end with stdout full
+        assert not drain.is_alive(), "the live loop stalled on its full stdout"
+    finally:
+        proc.kill()
+        proc.wait()
+        os.close(master)
+        os.close(slave)
+    done = [json.loads(line.split("done: ", 1)[1]) for line in err.decode().splitlines() if "done: " in line]
+    assert done and done[0]["steps"] == 600 and done[0]["dropped_outputs"] > 0, err.decode()
+    assert done[0]["counts"]["valid"] == 20
+
+
+def test_the_output_queue_drops_what_a_stalled_consumer_cannot_take():
+    from scpg.robot.hardware.live import Output
+
+    class Stalled:
+        def __init__(self):
+            self.gate = threading.Event()
+            self.lines = []
+
+        def write(self, text):
+            self.gate.wait()
+            self.lines.append(text)
+
+        def flush(self):
+            pass
+
+    out = Stalled()
+    output = Output(out, maxsize=4)
+    sent = [output.send(f"line {k}") for k in range(20)]     # never blocks, whatever the consumer does
+    assert sent.count(False) == output.dropped >= 15
+    out.gate.set()
+    output.close()
+    assert out.lines[0] == "line 0\n" and len(out.lines) == 20 - output.dropped

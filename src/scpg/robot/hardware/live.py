@@ -290,6 +290,56 @@ class _McapSession:
             rec.text("/gait", t, self.gait)
 
 
+#: Records the output may hold while its consumer lags (about 5 s at 50 records/s); more are dropped.
+OUTPUT_QUEUE = 256
+
+
+class Output:
+    """The JSON lines on their way out, from a thread of their own: the control loop never waits on a slow
+    consumer (a full stdout pipe, a paused terminal, a UDP socket without room). A line that finds the
+    queue full is dropped and counted (``dropped_outputs`` in every record and in the summary)."""
+
+    def __init__(self, out=None, sock=None, addr=None, maxsize: int = OUTPUT_QUEUE):
+        self.out, self.sock, self.addr = out, sock, addr
+        self.queue: queue.Queue = queue.Queue(maxsize=maxsize)
+        self.dropped = 0
+        self.failed: BaseException | None = None
+        self._thread = threading.Thread(target=self._drain, daemon=True)
+        self._thread.start()
+
+    def send(self, line: str) -> bool:
+        """Queue one line; False (and counted) if the consumer is too far behind."""
+        try:
+            self.queue.put_nowait(line)
+            return True
+        except queue.Full:
+            self.dropped += 1
+            return False
+
+    def _drain(self) -> None:
+        while True:
+            line = self.queue.get()
+            if line is None:
+                return
+            try:
+                if self.sock is not None:
+                    self.sock.sendto(line.encode(), self.addr)
+                else:
+                    self.out.write(line + "\n")
+                    self.out.flush()
+            except (OSError, ValueError) as err:    # the reader went away: keep the loop, drop the rest
+                self.failed = err
+                self.dropped += 1
+
+    def close(self, timeout_s: float = 2.0) -> None:
+        """Let the queued lines go for at most ``timeout_s`` (a stalled consumer does not hold the exit)."""
+        try:
+            self.queue.put(None, timeout=timeout_s)
+        except queue.Full:
+            return
+        self._thread.join(timeout=timeout_s)
+
+
 def _stdin_commands(q: queue.Queue) -> None:
     for line in sys.stdin:
         if line.strip():
@@ -317,6 +367,7 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
 
         recorder = McapRecorder(cfg.mcap)
         session = _McapSession(recorder)
+    output = Output(out, sock, addr)
     next_out = 0.0
     pacer = Pacer(dt_s)
     pacer.start()
@@ -334,33 +385,27 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
             if record is not None:
                 next_out += 1.0 / cfg.output_rate_hz
                 record["disconnects"], record["missed_deadlines"] = port.disconnects, pacer.missed
-                line = json.dumps(record)
+                record["dropped_outputs"] = output.dropped
                 if session is not None:
                     session.write(record)
-                if sock is not None:
-                    sock.sendto(line.encode(), addr)
-                else:
-                    out.write(line + "\n")
-                    out.flush()
+                output.send(json.dumps(record))
             pacer.wait(loop.steps * dt_s)
     except (KeyboardInterrupt, Terminated):
-        final = {**loop.stop(pacer.elapsed_s()), "disconnects": port.disconnects, "missed_deadlines": pacer.missed}
+        final = {**loop.stop(pacer.elapsed_s()), "disconnects": port.disconnects, "missed_deadlines": pacer.missed,
+                 "dropped_outputs": output.dropped}
         if session is not None:
             session.write(final)
-        line = json.dumps(final)
-        if sock is not None:       # the outputs go to the safe state first, then the command stops
-            sock.sendto(line.encode(), addr)
-        else:
-            out.write(line + "\n")
-            out.flush()
+        output.send(json.dumps(final))       # the outputs go to the safe state first, then the command stops
         raise       # the command line says "interrupted" in one line
     finally:
+        output.close()
         port.close()
         if recorder is not None:
             recorder.close()
         if sock is not None:
             sock.close()
     summary = {"counts": loop.counts, "disconnects": port.disconnects, "missed_deadlines": pacer.missed,
-               "steps": loop.steps, "transitions": [(round(t, 3), a, b) for t, a, b in loop.safe.transitions]}
+               "steps": loop.steps, "dropped_outputs": output.dropped,
+               "transitions": [(round(t, 3), a, b) for t, a, b in loop.safe.transitions]}
     log("done: " + json.dumps(summary))
     return summary

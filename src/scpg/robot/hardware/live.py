@@ -68,6 +68,16 @@ MESSAGES = {
 }
 
 
+def _ids(text: str | None) -> tuple[int, ...] | None:
+    """``"1,2,3"`` -> ``(1, 2, 3)``; a bad list is one line."""
+    if not text:
+        return None
+    try:
+        return tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ConfigError(f"ids = {text!r} is not a comma-separated list of servo ids") from None
+
+
 @dataclass(frozen=True)
 class LiveConfig:
     """``scpg live``'s settings (units in the names; see the module docstring). ``gait`` defaults to the
@@ -102,6 +112,14 @@ class LiveConfig:
         lambda: f"legs while no valid sample drives Ref: {', '.join(SAFE_STATES)}"))
     speed: float = field(default=1.0, metadata=option("stride scale, 0 stand"))
     turn: float = field(default=0.0, metadata=option("-1 to 1, > 0 turns left"))
+    dynamixel: str | None = field(default=None, metadata=option(
+        "also drive Dynamixel servos on this serial port: each joint target as a goal position, one sync-write "
+        "a control period (needs --model; the servo table in scpg.robot.hardware.servos)", metavar="PORT"))
+    protocol: int | None = field(default=None, metadata=option(
+        "Dynamixel protocol, 1 or 2 (default the model's servos': AX-12A 1, X-series 2)", choices=(1, 2)))
+    ids: tuple[int, ...] | None = field(default=None, metadata=option(
+        "comma-separated servo ids, one per joint in the robot's joint order (default 1, 2, ...)", parse=_ids))
+    dynamixel_baud: int = field(default=1_000_000, metadata=option("Dynamixel bus baud rate"))
     mcap: str | None = field(default=None, metadata=option(
         "also record the session as MCAP into this file (ROS 2 schemas, session time; scpg.robot.mcap_log)",
         metavar="FILE"))
@@ -112,6 +130,11 @@ class LiveConfig:
         from scpg.robot.specs import robot_spec
 
         check_number("baud", self.baud, low=50, high=10_000_000, integer=True)
+        if self.dynamixel is not None:
+            from scpg.robot.hardware.servos import servo_table
+
+            servo_table(self.model, self.ids)          # the model has a servo table, the ids fit it
+            check_number("dynamixel_baud", self.dynamixel_baud, low=9600, high=10_000_000, integer=True)
         if self.model is not None:
             gaits = robot_spec(self.model).gait_names
             if self.gait is not None:
@@ -175,6 +198,7 @@ class LiveLoop:
         self.foot_v: tuple[float, ...] | None = None
         self.steps = 0
         self.standing = False
+        self.targets = None          # the joint targets of the last tick (rad): what a servo bus is sent
         self._warned_channels, self._other_counts, self._other_n = False, 0, None
         self._apply_safe_state(self.safe.state)
 
@@ -239,6 +263,7 @@ class LiveLoop:
                                             total=c.timeout_s + c.hold_s, fallback=c.fallback_v))
             self._apply_safe_state(state)
         targets = self.ctrl.step(self.dt_s, volts)
+        self.targets = targets
         self.steps += 1
         if not record:
             return None
@@ -367,6 +392,14 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
 
         recorder = McapRecorder(cfg.mcap)
         session = _McapSession(recorder)
+    bus = None
+    if cfg.dynamixel:
+        from scpg.robot.hardware.servos import ServoBus, servo_table
+
+        bus = ServoBus(cfg.dynamixel, servo_table(cfg.model, cfg.ids), cfg.dynamixel_baud,
+                       None if cfg.protocol is None else float(cfg.protocol))
+        bus.open()                                   # torque on; every servo must answer
+        log(f"dynamixel: {len(bus.table.joints)} {bus.table.model.name} servos on {cfg.dynamixel}")
     output = Output(out, sock, addr)
     next_out = 0.0
     pacer = Pacer(dt_s)
@@ -382,6 +415,8 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
                 loop.command(commands.get_nowait())
             due = (loop.steps + 1) * dt_s >= next_out
             record = loop.tick(now, record=due)
+            if bus is not None and loop.targets is not None:
+                bus.goal(loop.targets)                 # one sync-write packet a control period
             if record is not None:
                 next_out += 1.0 / cfg.output_rate_hz
                 record["disconnects"], record["missed_deadlines"] = port.disconnects, pacer.missed
@@ -398,6 +433,10 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
         output.send(json.dumps(final))       # the outputs go to the safe state first, then the command stops
         raise       # the command line says "interrupted" in one line
     finally:
+        if bus is not None:                          # the stand pose, held, on every way out
+            if not loop.standing:
+                loop.stop(pacer.elapsed_s())
+            bus.close(loop.targets)
         output.close()
         port.close()
         if recorder is not None:

@@ -129,3 +129,18 @@ def test_the_record_of_a_run_folder_has_its_provenance(run_folder):
     record = RunRecord.from_folder(run_folder)
     prov = record.provenance()
     assert prov["seed"] == 1 and prov["backend"] == "native" and prov["duration_ms"] == 5000.0
+
+
+def test_a_study_exports_each_jobs_first_run(tmp_path):
+    """``scpg reproduce steps --format nwb``: the job's first run as NWB, the same spikes as a run of that seed."""
+    from scpg import get_backend, paper_network, paper_protocol
+
+    out = tmp_path / "steps"
+    assert main(["reproduce", "steps", "--quick", "--scheduler", "inline", "--no-progress", "--format", "nwb",
+                 "--out", str(out)]) == 0
+    files = sorted(out.glob("run_*.nwb"))
+    assert [f.name for f in files] == ["run_steps_paper-steps_seed1.nwb"]
+    back = read_nwb_spikes(files[0])
+    direct = get_backend("native").run(paper_network(), paper_protocol("paper-steps"), back.duration_ms, [1])[0]
+    assert np.array_equal(back.senders, direct.spikes.senders)
+    assert np.allclose(back.times_ms, direct.spikes.times_ms, atol=1e-9)

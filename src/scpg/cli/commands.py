@@ -109,6 +109,8 @@ def _add_reproduce(e) -> None:
     e.add_argument("--out", type=Path, default=None, help="output folder (default out/reproduce/NAME)")
     _add_scheduling(e, LOCAL)
     e.add_argument("--backends", default=None, help="sweep/compare: comma-separated backends (first = reference)")
+    e.add_argument("--format", default=None, help="also each job's first run as nwb and/or neo (comma-separated; "
+                                                  "run_<job>_seed<k>.nwb beside the tables; docs/formats.md)")
     seed = _param_default(reproduce, "seed_base")
     e.add_argument("--seed", type=int, default=seed,
                    help=f"first run seed: every experiment uses consecutive seeds from it (default {seed})")
@@ -309,8 +311,9 @@ def _cmd_reproduce(args) -> int:
     backends = tuple(b.strip() for b in args.backends.split(",") if b.strip()) if args.backends else None
     out = args.out or Path("out/reproduce") / args.name
     check_number("seed", args.seed, low=0, high=2**31 - 1_000_000, integer=True)
+    formats = tuple(f.strip() for f in (args.format or "").split(",") if f.strip())
     done = reproduce(args.name, out, quick=args.quick, scheduler=args.scheduler, workers=args.workers,
-                     backends=backends, progress=not args.no_progress, seed_base=args.seed)
+                     backends=backends, progress=not args.no_progress, seed_base=args.seed, formats=formats)
     for name, d in done.items():
         for r in d["report"]:
             mark = {True: "ok  ", False: "MISS", None: "    "}[r["within"]]

@@ -253,9 +253,19 @@ def read_nwb_spikes(path: str | Path) -> SpikeData:
         return SpikeData(t[order], s[order], slices, duration_ms)
 
 
-def write_format(record: RunRecord, folder: str | Path, name: str) -> Path:
+def record_of(cfg, result) -> RunRecord:
+    """The :class:`RunRecord` of a fresh run of ``cfg`` (a :class:`~scpg.experiments.config.RunConfig`)."""
+    import tomli_w
+
+    from scpg.experiments.config import config_to_dict
+
+    return RunRecord(result.spikes, cfg.stimulus, result.connections, tomli_w.dumps(config_to_dict(cfg)), cfg.seed,
+                     cfg.backend, cfg.network.name, cfg.network.dt)
+
+
+def write_format(record: RunRecord, folder: str | Path, name: str, stem: str = "spikes") -> Path:
     """Write ``record`` as format ``name`` (:data:`SPIKE_FORMATS`) into ``folder``."""
     if name not in SPIKE_FORMATS:
         raise ConfigError(f"format = {name!r} is not allowed; allowed: npz, {', '.join(SPIKE_FORMATS)}")
-    path = Path(folder) / SPIKE_FORMATS[name]
+    path = Path(folder) / SPIKE_FORMATS[name].replace("spikes", stem, 1)
     return write_nwb(record, path) if name == "nwb" else write_neo(record, path)

@@ -29,7 +29,7 @@ from typing import Any, Callable
 import numpy as np
 
 from scpg import __version__
-from scpg.errors import ConfigError
+from scpg.errors import ConfigError, check_choice
 from scpg.experiments.jobs import Job, run_jobs
 from scpg.model.presets import cpg_ab_network, paper_network
 from scpg.outputs import staged
@@ -553,13 +553,39 @@ RESULT_FILES = ("table.csv", "table.parquet", "summary.csv", "summary.parquet", 
                 "report.json")
 
 
+def _export_runs(jobs, folder: Path, formats: tuple[str, ...]) -> None:
+    """Each job's first run, simulated again on its backend, in the field's formats."""
+    import re
+
+    from scpg.backends.isolated import backend_for
+    from scpg.experiments.config import RunConfig
+    from scpg.experiments.formats import record_of, write_format
+
+    for job in jobs:
+        seed = job.seeds[0]
+        result = backend_for(job.backend, **dict(job.options)).run(job.network, job.stimulus, job.duration_ms,
+                                                                   [seed])[0]
+        cfg = RunConfig(job.network, job.stimulus, job.duration_ms, seed, job.backend)
+        stem = "run_" + re.sub(r"[^A-Za-z0-9_.=-]+", "_", job.key) + f"_seed{seed}"
+        for name in formats:
+            write_format(record_of(cfg, result), folder, name, stem)
+
+
 def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = LOCAL, workers: int | None = None,
-              backends: tuple[str, ...] | None = None, progress: bool = True, seed_base: int = 1) -> dict:
+              backends: tuple[str, ...] | None = None, progress: bool = True, seed_base: int = 1,
+              formats: tuple[str, ...] = ()) -> dict:
     """Run experiment ``name`` (or ``all``) into ``out``; returns the report rows per experiment.
+
+    ``formats`` (``nwb``, ``neo``): also each job's first run, simulated again, as ``run_<job>_seed<k>.nwb``
+    (or ``.neo.pkl``) beside the tables (:mod:`scpg.experiments.formats`).
 
     ``seed_base``: the first run seed of every experiment (``--seed``); each uses consecutive seeds from it.
     """
     study = StudyContext(Path(out), scheduler, workers, progress)   # a bad scheduler fails here
+    from scpg.experiments.formats import SPIKE_FORMATS
+
+    for f in formats:
+        check_choice("format", f, list(SPIKE_FORMATS))
     names = list(dict.fromkeys(n for n in EXPERIMENTS if n != "compare")) if name == "all" else [name]
     for n in names:
         if n not in EXPERIMENTS:
@@ -592,6 +618,8 @@ def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = 
                                 "stimulus": j.stimulus.spec, "duration_ms": j.duration_ms, "seeds": list(j.seeds),
                                 "backend": j.backend, "transient_ms": j.transient_ms} for j in res.jobs]}
             (tmp / "config.json").write_text(json.dumps(config, indent=1) + "\n")
+            if formats:
+                _export_runs(res.jobs, tmp, formats)
             (tmp / "report.json").write_text(json.dumps([r.to_json() for r in res.report], indent=1,
                                                         default=float) + "\n")
         done[n] = {"report": [r.to_json() for r in res.report],

@@ -90,3 +90,15 @@ def test_the_foxglove_layout_shows_written_channels():
     paths = [p["value"] for panel in layout["configById"].values() for p in panel.get("paths", [])]
     paths += [panel["topicPath"] for panel in layout["configById"].values() if "topicPath" in panel]
     assert paths and {p.split(".")[0] for p in paths} <= WALK_TOPICS
+
+
+def test_robot_adapt_records_each_walk(tmp_path):
+    from rosbags.highlevel import AnyReader
+
+    out = tmp_path / "adapt"
+    assert main(["robot-adapt", "--values", "0", "--seeds", "1", "--duration-s", "1", "--no-progress", "--mcap",
+                 "--out", str(out)]) == 0
+    walks = sorted((out / "walks").glob("*.mcap"))
+    assert [w.name for w in walks] == ["closed_payload_kg=0_seed=1.mcap", "open_payload_kg=0_seed=1.mcap"]
+    with AnyReader([walks[0]]) as reader:
+        assert {c.topic for c in reader.connections} == WALK_TOPICS - {"/commands"}

@@ -179,6 +179,8 @@ def _add_robot_adapt(a) -> None:
     a.add_argument("--open-voltages", default=None, metavar="V,...",
                    help="also walk open loop with Ref fixed at each of these voltages (a sweep: which fixed "
                         "frequency is best at each value, beside the closed loop)")
+    a.add_argument("--mcap", action="store_true",
+                   help="also each walk computed now as walks/<task>.mcap (ROS 2 channels; docs/robots.md)")
     a.add_argument("--out", type=Path, default=Path("out/robot-adapt"), help="output folder")
     _add_scheduling(a, INLINE)
 
@@ -407,7 +409,8 @@ def _cmd_robot_adapt(args) -> int:
                          args.duration_s, progress=not args.no_progress, scheduler=args.scheduler,
                          workers=args.workers, sensor_feet=_legs(args.sensor_feet), sensor_gain=args.sensor_gain,
                          sensor_offset_v=args.sensor_offset_v, open_voltages=_numbers("open_voltages",
-                                                                                        args.open_voltages))
+                                                                                        args.open_voltages),
+                         mcap=args.mcap)
     print((args.out / "table.md").read_text(), end="")
     print(f"wrote {args.out}/ (slope closed {report['modes']['closed']['slope_hz_per_n']} Hz/N)")
     return 0

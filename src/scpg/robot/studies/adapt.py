@@ -59,10 +59,19 @@ BEATS_MARGIN_SD = 1.0
 BEATS_MIN_RELATIVE = 0.05
 
 
-def walk_row(task: tuple[WalkConfig, str, float, str]) -> dict:
-    """One walk of the study as a table row: ``(config, condition, value, mode)``."""
-    cfg, condition, value, mode = task
-    s = summarize_walk(walk(cfg))
+def walk_row(task: tuple) -> dict:
+    """One walk of the study as a table row: ``(config, condition, value, mode[, mcap path])``; with a path,
+    the walk is also written there as MCAP (by the process that walks it)."""
+    cfg, condition, value, mode = task[:4]
+    w = walk(cfg)
+    if len(task) > 4 and task[4]:
+        from scpg.robot.control.pattern import parse_commands
+        from scpg.robot.mcap_log import write_walk_mcap
+        from scpg.robot.specs import robot_spec
+
+        Path(task[4]).parent.mkdir(parents=True, exist_ok=True)
+        write_walk_mcap(w, task[4], robot_spec(cfg.model).joint_names, list(parse_commands(cfg.commands)))
+    s = summarize_walk(w)
     row = {"condition": condition, "value": value, "mode": mode}
     row.update({k: s.get(k) for k in ROW_KEYS if k not in row})
     rhythm = s.get("rhythm") or {}
@@ -100,10 +109,13 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
                 duration_s: float = 20.0, progress: bool = False, scheduler: str = INLINE,
                 workers: int | None = None, sensor_feet: tuple[str, ...] | None = None,
                 sensor_gain: float = 1.0, sensor_offset_v: float = 0.0,
-                open_voltages: Sequence[float] | None = None) -> dict:
+                open_voltages: Sequence[float] | None = None, mcap: bool = False) -> dict:
     """Run the study (resuming from ``out``) and write its table, figure and report; return the report.
 
     ``values`` of the condition default to :data:`~scpg.robot.config.DEFAULT_VALUES`.
+
+    ``mcap``: also each walk computed now as ``<out>/walks/<task>.mcap`` (written where the walk runs: with a
+    remote scheduler, on the worker's disk; walks resumed from chunks are not walked again).
 
     ``scheduler``: ``inline`` (default: in this process), ``local`` (an embedded Dask
     LocalCluster of ``workers`` processes) or a Dask scheduler address.
@@ -122,8 +134,10 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
     plan = [(v, s) for v in values for s in seeds]
 
     def tasks(mode: str, **extra) -> list:
-        return [(f"{mode}_{field}={v:g}_seed={s}", walk_row,
-                 (replace(base, seed=s, **{field: v}, **extra), condition, v, mode)) for v, s in plan]
+        keys = [f"{mode}_{field}={v:g}_seed={s}" for v, s in plan]
+        return [(key, walk_row, (replace(base, seed=s, **{field: v}, **extra), condition, v, mode)
+                 + ((str(out / "walks" / f"{key}.mcap"),) if mcap else ()))
+                for key, (v, s) in zip(keys, plan)]
 
     rows = run_chunks("robot-adapt", fingerprint, tasks("closed"), study, one_dict)
     nominal = [r["mean_voltage_v"] for r in rows if r["value"] == values[0]]
@@ -131,8 +145,8 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
     rows += run_chunks("robot-adapt", fingerprint, tasks("open", open_loop_voltage_v=v_open), study, one_dict)
     for v in sweep:
         rows += run_chunks("robot-adapt", fingerprint,
-                           [(f"sweep_{k}", fn, (cfg, c, val, "sweep"))
-                            for k, fn, (cfg, c, val, _) in tasks(f"{v:g}V", open_loop_voltage_v=v)],
+                           [(f"sweep_{k}", fn, (cfg, c, val, "sweep", *rest))
+                            for k, fn, (cfg, c, val, _, *rest) in tasks(f"{v:g}V", open_loop_voltage_v=v)],
                            study, one_dict)
     report = {"model": model, "condition": condition, "unit": unit, "values": list(values), "seeds": list(seeds),
               "duration_s": duration_s, "sensor_feet": list(sensor_feet) if sensor_feet else "all",

@@ -10,6 +10,7 @@ command line starts at once; the commands themselves are in :mod:`scpg.cli.comma
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -162,6 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     import signal
     from contextlib import ExitStack
 
+    program = argv is None          # run as the command line (not called from Python with its own argv)
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser(_command(argv)).parse_args(argv)
     cmd = BY_NAME[args.command]
@@ -187,7 +189,15 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, Terminated) as err:
         kept = f"; finished work kept in {', '.join(map(str, folders))}; rerun to resume" if folders else ""
         print(f"scpg: interrupted{kept}", file=sys.stderr)
-        return 143 if isinstance(err, Terminated) else 130
+        code = 143 if isinstance(err, Terminated) else 130
+        if program:
+            # Locks and staging folders are released above. Python marks a KeyboardInterrupt raised while
+            # C code ran Python code (an import, say) as unhandled and would end the process by SIGINT
+            # (status -2) even though it was handled here: the status is set now, as the command line says.
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
+        return code
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+from tests.waiting import wait_until
+
 from scpg.cli import main
 
 QUICK = ["--quick", "--scheduler", "inline", "--no-progress"]
@@ -22,7 +24,8 @@ def test_a_claim_without_finished_chunks_is_taken_over(tmp_path, capsys):
 def test_a_folder_in_use_by_a_live_process_is_refused_and_a_stale_lock_taken_over(tmp_path, capsys):
     out = tmp_path / "x"
     out.mkdir()
-    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    # a live process that waits on its stdin (no clock): it runs until it is killed
+    holder = subprocess.Popen([sys.executable, "-c", "import sys; sys.stdin.read()"], stdin=subprocess.PIPE)
     try:
         (out / ".lock").write_text(f"{holder.pid}\n")
         assert main(["reproduce", "steps", *QUICK, "--out", str(out)]) == 2
@@ -135,7 +138,6 @@ def test_a_run_whose_spikes_cannot_fit_is_refused_before_simulating(tmp_path, ca
 def test_a_scheduler_killed_mid_run_is_one_line_and_loses_nothing(tmp_path):
     """Before: 64 lines and 3 tracebacks. Now one line: how many chunks are safe, and how to resume."""
     import socket
-    import time
     from pathlib import Path
 
     sock = socket.socket()
@@ -159,9 +161,7 @@ def test_a_scheduler_killed_mid_run_is_one_line_and_loses_nothing(tmp_path):
         run = subprocess.Popen([sys.executable, "-m", "scpg", "reproduce", "population-size", "--quick",
                                 "--no-progress", "--scheduler", addr, "--out", str(out)],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < 90 and not list((out / "chunks").glob("*.json")):
-            time.sleep(0.05)
+        wait_until(lambda: list((out / "chunks").glob("*.json")) or run.poll() is not None, 300, "a first chunk")
         sched.kill()
         _, err = run.communicate(timeout=120)
     finally:

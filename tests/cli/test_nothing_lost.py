@@ -13,10 +13,10 @@ import resource
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from tests.waiting import wait_until
 
 QUICK = ["--quick", "--scheduler", "inline", "--no-progress"]
 #: Commands that write a folder (``--out`` is appended) and a small, fast form of each.
@@ -115,9 +115,9 @@ def test_a_second_writer_is_refused_and_a_reused_pid_is_not_a_writer(tmp_path, c
     from scpg.outputs import FolderLock
 
     out = tmp_path / "o"
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from scpg.outputs import FolderLock\n"
-                               f"with FolderLock({str(out)!r}):\n    print('held', flush=True); time.sleep(600)"],
-                              stdout=subprocess.PIPE, text=True)
+    holder = subprocess.Popen([sys.executable, "-c", "import sys; from scpg.outputs import FolderLock\n"
+                               f"with FolderLock({str(out)!r}):\n    print('held', flush=True); sys.stdin.read()"],
+                              stdout=subprocess.PIPE, stdin=subprocess.PIPE, text=True)   # holds until killed
     try:
         assert holder.stdout.readline().strip() == "held"
         assert main(["run", "--duration-ms", "500", "--no-plot", "--out", str(out)]) == 2
@@ -142,9 +142,7 @@ def test_ctrl_c_and_sigterm_stop_with_one_line(sig, code, tmp_path):
                              "--no-progress", "--out", str(out)], stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "MPLBACKEND": "Agg"})
     try:
-        deadline = time.monotonic() + 300
-        while not (out / ".lock").exists() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_until(lambda: (out / ".lock").exists() or proc.poll() is not None, 300, "the study's lock")
         assert proc.poll() is None, proc.stderr.read()
         proc.send_signal(sig)
         err = proc.communicate(timeout=300)[1]

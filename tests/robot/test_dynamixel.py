@@ -9,9 +9,9 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 
 import pytest
+from tests.waiting import wait_until
 
 pytest.importorskip("dynamixel_sdk")
 pytestmark = pytest.mark.serial
@@ -144,9 +144,7 @@ def test_the_goal_positions_are_the_simulations_joint_targets(model, protocol):
             loop.tick(k * DT)
             servos.goal(loop.targets)
         servos.close(loop.stop(1.5) and loop.targets)
-        deadline = time.monotonic() + 30
-        while len(bus.goals) < 151 and time.monotonic() < deadline:
-            time.sleep(0.01)
+        wait_until(lambda: len(bus.goals) >= 151, 60, "the bus receiving every packet")
     finally:
         bus.close()
     assert bus.bad == 0
@@ -184,10 +182,11 @@ def test_scpg_live_drives_the_bus_and_holds_the_stand_pose_on_ctrl_c():
                              "hexapod", "--dynamixel", bus.name, "--safe-state", "stand"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
-        deadline = time.monotonic() + 120
-        while len(bus.goals) < 100 and proc.poll() is None and time.monotonic() < deadline:
+        # One sensor line for each packet the bus receives: the feed follows the loop, not a clock.
+        while len(bus.goals) < 100 and proc.poll() is None:
+            seen = len(bus.goals)
             os.write(fsr_master, b"700\n")
-            time.sleep(0.01)
+            wait_until(lambda: len(bus.goals) > seen or proc.poll() is not None, 120, "a goal packet")
         assert proc.poll() is None and len(bus.goals) >= 100
         moving = len({tuple(g.values()) for g in bus.goals[-50:]}) > 5
         proc.send_signal(signal.SIGINT)

@@ -8,9 +8,9 @@ import socket
 import subprocess
 import sys
 import threading
-import time
 
 import pytest
+from tests.waiting import wait_until
 
 from scpg.cli import main
 from scpg.sensors.serial_fsr import LineReader, SafeState, SampleFormat
@@ -29,10 +29,18 @@ class Live:
                          for f, buf in ((self.proc.stdout, self.out), (self.proc.stderr, self.err))]
         for t in self._threads:
             t.start()
-        deadline = time.monotonic() + 60
-        while b"opened" not in self.err:      # the port is open (and its input flushed): start sending
-            assert time.monotonic() < deadline and self.proc.poll() is None, self.err.decode()
-            time.sleep(0.02)
+        # the port is open (and its input flushed): start sending
+        wait_until(lambda: b"opened" in self.err or self.proc.poll() is not None, 120, "the port opening")
+        assert self.proc.poll() is None, self.err.decode()
+
+    def records(self) -> list[dict]:
+        """The JSON records streamed so far (whole lines only)."""
+        return [json.loads(line) for line in bytes(self.out).split(b"\n")[:-1] if line.strip()]
+
+    def wait_for(self, condition, what: str) -> None:
+        """Until a streamed record satisfies ``condition`` (an event of the live loop, not a time)."""
+        wait_until(lambda: any(condition(r) for r in self.records()) or self.proc.poll() is not None, 120, what)
+        assert self.proc.poll() is None, self.err.decode()
 
     @staticmethod
     def _drain(f, buf):
@@ -52,28 +60,28 @@ def _in_order(wanted: list[str], seen: list[str]) -> bool:
     return all(any(s == w for s in it) for w in wanted)
 
 
-def _send(fd, lines, gap_s=0.02):
-    for line in lines:
-        os.write(fd, line)
-        time.sleep(gap_s)
+def _send(fd, lines):
+    os.write(fd, b"".join(lines))
 
 
 @pytest.mark.slow
 def test_live_over_a_pty_with_garbage_timeout_and_disconnect():
     master, slave = os.openpty()
-    # Timeout and hold are long against the 20 ms line gap, so a stall of the (shared) machine
-    # cannot make a state change of its own.
-    live = Live(os.ttyname(slave), "--duration-s", "7.5", "--timeout-s", "1.0", "--hold-s", "1.0",
+    # Each step waits for what the live loop streams (its records), never for a time.
+    live = Live(os.ttyname(slave), "--duration-s", "10", "--timeout-s", "1.0", "--hold-s", "1.0",
                        "--output-rate-hz", "50")
     _send(master, [b"x12\n"])                                     # first fragment after connect: partial
     _send(master, [b"800\n"] * 10)
     _send(master, [b"hello\n", b"\xff\xfe\n", b"1.5.2\n",          # garbage
                    b"2000\n", b"-3\n", b"nan\n"])                 # out of range (full scale 1023)
     _send(master, [b"800\n"] * 10)
-    time.sleep(2.6)                                                # silence: hold, then fallback
+    live.wait_for(lambda r: r["counts"]["valid"] == 20, "the first 20 samples read")
+    live.wait_for(lambda r: r["state"] == "fallback", "silence: hold, then fallback")
     _send(master, [b"900\n"] * 10)                                 # sensor back
+    live.wait_for(lambda r: r["counts"]["valid"] == 30, "the next 10 samples read")
     os.write(master, b"51")                                        # unterminated, then the board goes away
-    time.sleep(0.05)
+    seen = len(live.records())
+    live.wait_for(lambda r: len(live.records()) > seen + 3, "the loop reading the port again")
     os.close(master)
     rc, out, err = live.wait()
     os.close(slave)
@@ -188,9 +196,7 @@ def test_a_consumer_that_reads_nothing_never_stalls_the_loop():
     drain = threading.Thread(target=read_stderr, daemon=True)
     drain.start()
     try:
-        deadline = time.monotonic() + 120
-        while b"opened" not in err and time.monotonic() < deadline:
-            time.sleep(0.02)
+        wait_until(lambda: b"opened" in err or proc.poll() is not None, 120, "the port opening")
         _send(master, [b"700\n"] * 20)
         drain.join(timeout=120)            # stderr closes when the process ends: it must end with stdout full
         assert not drain.is_alive(), "the live loop stalled on its full stdout"

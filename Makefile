@@ -3,6 +3,10 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+AOT    := $(VENV)/.aot
+# The compiled functions a single run calls, built ahead of time (scpg.aot): a run then loads no numba.
+KERNEL_SOURCES := src/scpg/pairs.py src/scpg/lowering_jit.py src/scpg/backends/native/kernels_jit.py \
+                  src/scpg/backends/native/kernels.py src/scpg/backends/native/compiled.py
 
 .PHONY: run test bench reproduce calibrate robot-results clean
 
@@ -13,14 +17,22 @@ $(STAMP): pyproject.toml requirements.lock
 	$(PY) -m pip install --quiet --no-deps -e .
 	touch $(STAMP)
 
-run: $(STAMP)
+# Without a C compiler the build says so and runs use numba's JIT (same spikes, ~0.4 s more per run).
+# compileall: bytecode for the package even where PYTHONDONTWRITEBYTECODE is set (0.1 s per run).
+$(AOT): $(STAMP) $(KERNEL_SOURCES)
+	$(PY) -m scpg.aot
+	$(PY) -m compileall -q src
+	touch $(AOT)
+
+run: $(AOT)
 	$(PY) -m scpg run --stimulus paper-steps --duration-ms 5000 --seed 1 --out out
 
-test: $(STAMP)
+test: $(AOT)
 	$(VENV)/bin/ruff check .
 	MPLBACKEND=Agg $(PY) -m pytest -q
 
-bench: $(STAMP)
+bench: $(AOT)
+	$(PY) benchmarks/bench_cli.py --peers
 	$(PY) benchmarks/bench_engine.py
 	$(PY) benchmarks/bench_backends.py
 	$(PY) benchmarks/bench_study.py

@@ -29,6 +29,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_engine import machine  # noqa: E402
 from scpg.experiments.reproduce import Context, Size, population_size_jobs, reproduce  # noqa: E402
+from scpg.studies import StudyContext  # noqa: E402
 
 
 def sample_compute(sample: int) -> tuple[float, float, int, int]:
@@ -39,7 +40,7 @@ def sample_compute(sample: int) -> tuple[float, float, int, int]:
     from scpg.experiments.jobs import MEASURES
 
     numba.set_num_threads(1)     # as on a worker (NUMBA_NUM_THREADS=1)
-    _, _, jobs = population_size_jobs(Context(Path("."), Size(False), "inline", None, ("native",), False))
+    _, _, jobs = population_size_jobs(Context(StudyContext(Path("."), "inline", progress=False), Size(False), ("native",)))
     backend = NativeBackend()
     backend.run(jobs[0].network, jobs[0].stimulus, 200.0, list(jobs[0].seeds[:2]))   # warm-up
     t_sim = t_measure = 0.0

@@ -136,12 +136,10 @@ def with_weights(connections: Connections, network: Network) -> Connections:
 def split_pairs(flat: np.ndarray, n_post: int) -> tuple[np.ndarray, np.ndarray]:
     """``divmod(flat, n_post)`` as int32 ``(pre, post)`` for row-major pair positions ``flat >= 0`` (compiled,
     releasing the GIL, where numba is installed)."""
-    from scpg.jit import HAVE_NUMBA  # here, not at import: a backend's checks load no numba
+    from scpg.jit import HAVE_NUMBA, compiled  # here, not at import: a backend's checks load no numba
 
     if HAVE_NUMBA:
-        from scpg.pairs import split_pairs_compiled
-
-        return split_pairs_compiled(flat, n_post)
+        return compiled("scpg.pairs", "split_pairs_compiled")(flat, n_post)
     pre, post = np.divmod(flat, n_post)
     return pre.astype(np.int32), post.astype(np.int32)
 

@@ -1,17 +1,186 @@
-"""Whether numba is here, decided once for the whole package.
+"""numba for the whole package: whether it is here, and the compiled functions a run calls.
 
-numba is a pinned dependency; without it the built-in engine falls back to its
-numpy kernel and the fixed-point engine is unavailable. Every compiled module
-imports ``numba`` and ``HAVE_NUMBA`` from here instead of trying the import itself.
+numba is a pinned dependency; without it the built-in engine falls back to its numpy kernel and
+the fixed-point engines are unavailable. ``HAVE_NUMBA`` is decided without importing numba, and
+``scpg.jit.numba`` imports it on first access (half a second, its cache loads included).
+
+:func:`compiled` is how the run path gets a compiled function: the ahead-of-time build of it
+(:mod:`scpg.aot`, made by ``make``), which loads without numba, when that build is present and
+was made from the current source; else the JIT-compiled one from its module (numba imported).
+``SCPG_AOT=0`` always takes the JIT one. pycc's functions do not check their arguments (a wrong
+dtype or a strided view reads wrong memory), so :class:`AheadOfTime` checks each call against its
+signatures and calls the JIT for anything else.
 """
 
 from __future__ import annotations
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - exercised only where numba is absent
-    numba = None
+import hashlib
+import importlib
+import importlib.util
+import json
+import os
+import sys
+from pathlib import Path
 
-HAVE_NUMBA = numba is not None
+import numpy as np
 
-__all__ = ["HAVE_NUMBA", "numba"]
+HAVE_NUMBA = importlib.util.find_spec("numba") is not None
+
+_resolved: dict[tuple, object] = {}
+
+
+def __getattr__(name: str):
+    if name == "numba":   # imported on first use, not with scpg.jit
+        if not HAVE_NUMBA:  # pragma: no cover - exercised only where numba is absent
+            return None
+        import numba
+
+        globals()["numba"] = numba
+        return numba
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def compiled(module: str, name: str):
+    """The compiled function ``module.name``: its ahead-of-time build where fresh, else numba's JIT."""
+    key = (module, name, os.environ.get("SCPG_AOT"), os.environ.get(DIR_VARIABLE))
+    fn = _resolved.get(key)
+    if fn is None:
+        fn = None if os.environ.get("SCPG_AOT") == "0" else _ahead_of_time(module, name)
+        if fn is None:
+            fn = getattr(importlib.import_module(module), name)
+        _resolved[key] = fn
+    return fn
+
+
+def using_ahead_of_time(module: str, name: str) -> bool:
+    """Whether :func:`compiled` gives the ahead-of-time build of ``module.name``."""
+    return isinstance(compiled(module, name), AheadOfTime)
+
+
+#: The ahead-of-time build: ``_aot.<tag>.so`` and its record ``_aot.json``.
+MODULE = "_aot"
+PACKAGE_DIR = Path(__file__).resolve().parent
+#: Where a build is looked for: ``SCPG_AOT_DIR`` (a folder holding ``_aot*.so`` and ``_aot.json``), else the package.
+DIR_VARIABLE = "SCPG_AOT_DIR"
+
+
+class AheadOfTime:
+    """One exported function: its pycc builds, one per signature, called only with arguments that match.
+
+    A signature is a tuple per argument: ``("array", dtype, ndim)`` (C-contiguous, aligned) or
+    ``("int",)`` / ``("float",)``. Anything else goes to the JIT function (imported then).
+    """
+
+    def __init__(self, module: str, name: str, builds: list[tuple[tuple, object]]):
+        self.module, self.name = module, name
+        self.builds = builds
+        self._jit = None
+
+    def __call__(self, *args):
+        for signature, fn in self.builds:
+            if _matches(signature, args):
+                return fn(*args)
+        if self._jit is None:
+            import importlib
+
+            self._jit = getattr(importlib.import_module(self.module), self.name)
+        return self._jit(*args)
+
+    def __repr__(self) -> str:
+        return f"<ahead-of-time {self.module}.{self.name}: {len(self.builds)} signatures>"
+
+
+def _matches(signature: tuple, args: tuple) -> bool:
+    if len(signature) != len(args):
+        return False
+    for spec, a in zip(signature, args):
+        kind = spec[0]
+        if kind == "array":
+            if type(a) is not np.ndarray or a.dtype != spec[1] or a.ndim != spec[2]:
+                return False
+            flags = a.flags
+            if not (flags.c_contiguous and flags.aligned):
+                return False
+        elif kind == "int":
+            if type(a) is not int and not isinstance(a, np.integer) or isinstance(a, (bool, np.bool_)):
+                return False
+        elif kind == "float":
+            if type(a) is not float and not isinstance(a, np.floating):
+                return False
+        else:   # pragma: no cover - build() writes only these kinds
+            return False
+    return True
+
+
+def _folder() -> Path:
+    return Path(os.environ.get(DIR_VARIABLE) or PACKAGE_DIR)
+
+
+_loaded: dict[str, object] = {}
+
+
+def record(folder: Path | None = None) -> dict | None:
+    """The build's record (``_aot.json``) in ``folder`` when it is there and fresh, else ``None``."""
+    folder = Path(folder or _folder())
+    try:
+        rec = json.loads((folder / f"{MODULE}.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if rec.get("python") != sys.implementation.cache_tag or rec.get("digest") != source_digest(rec.get("sources", [])):
+        return None
+    return rec
+
+
+def _ahead_of_time(module: str, name: str):
+    """The ahead-of-time build of ``module.name`` (an :class:`AheadOfTime`), or ``None`` where there is
+    no fresh build holding it."""
+    folder = _folder()
+    key = str(folder)
+    if key not in _loaded:
+        _loaded[key] = _import_build(folder)
+    rec, ext = _loaded[key] or (None, None)
+    if rec is None:
+        return None
+    entries = rec["functions"].get(f"{module}:{name}")
+    if not entries:
+        return None
+    builds = [(tuple(_signature(s) for s in e["signature"]), getattr(ext, e["symbol"])) for e in entries]
+    return AheadOfTime(module, name, builds)
+
+
+def _import_build(folder: Path):
+    import importlib.util
+
+    rec = record(folder)
+    if rec is None:
+        return None
+    found = sorted(folder.glob(f"{MODULE}.{sys.implementation.cache_tag}*.so")) or sorted(folder.glob(f"{MODULE}.*.so"))
+    if not found:
+        return None
+    spec = importlib.util.spec_from_file_location(f"scpg.{MODULE}", found[0])
+    ext = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(ext)
+    except ImportError:
+        return None
+    return rec, ext
+
+
+def _signature(spec: list):
+    return (spec[0], np.dtype(spec[1]), spec[2]) if spec[0] == "array" else (spec[0],)
+
+
+def source_digest(sources: list[str]) -> str:
+    """sha256 over the named source files (paths relative to the package's parent folder)."""
+    h = hashlib.sha256()
+    root = PACKAGE_DIR.parent
+    for rel in sources:
+        h.update(rel.encode() + b"\0")
+        try:
+            h.update((root / rel).read_bytes())
+        except OSError:
+            h.update(b"missing")
+    return h.hexdigest()
+
+
+__all__ = ["HAVE_NUMBA", "AheadOfTime", "compiled", "record", "using_ahead_of_time"]  # and numba, on first access

@@ -25,7 +25,7 @@ from typing import Sequence
 import numpy as np
 
 from scpg.errors import ConfigError
-from scpg.jit import HAVE_NUMBA, numba
+from scpg.jit import HAVE_NUMBA, compiled
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network, Receptor
 from scpg.model.parameters import LIFParameters
@@ -150,7 +150,7 @@ def lower(network: Network, connections: Sequence[Connections]) -> LoweredNetwor
     parts = {name: [] for name in ("targets", "weights", "delays", "seg_start", "seg_stop", "seg_receptor",
                                    "seg_delay", "projection")}
     base = seg_base = 0
-    sort_member = _sort_member_numba if HAVE_NUMBA else _sort_member_numpy
+    sort_member = compiled("scpg.lowering_jit", "sort_member") if HAVE_NUMBA else _sort_member_numpy
     for b, conns in enumerate(connections):
         lists = [(k, c) for k, c in enumerate(conns) if len(c)]
         lengths = np.array([len(c) for _, c in lists], np.int64)
@@ -192,7 +192,7 @@ def _cat(arrays: list, dtype) -> np.ndarray:
 
 def _sort_member_numpy(pre_local, post_local, weight, delay_ms, lengths, pre_offset, post_offset, sign,
                        projection, h, n_pre, n_slots):
-    """One batch member's synapses in the lowered order (numpy; :func:`_sort_member_numba` is the same).
+    """One batch member's synapses in the lowered order (numpy; :func:`scpg.lowering_jit.sort_member` is the same).
 
     In: the member's connection lists concatenated (local indices, weights nA >= 0, delays ms), and per
     list its length, the offsets of its populations, its sign (+1 excitatory) and its projection index.
@@ -215,69 +215,10 @@ def _sort_member_numpy(pre_local, post_local, weight, delay_ms, lengths, pre_off
     return post[order], w[order], d[order], proj[order], bounds, used, seg_ptr
 
 
-if HAVE_NUMBA:
-
-    @numba.njit(cache=True, nogil=True)
-    def _sort_member_numba(pre_local, post_local, weight, delay_ms, lengths, pre_offset, post_offset, sign,
-                           projection, h, n_pre, n_slots):
-        """:func:`_sort_member_numpy` in one compiled pass that releases the GIL (a batch's thread groups
-        lower their members in parallel); the same arrays, element for element."""
-        n = pre_local.shape[0]
-        n_keys = n_pre * 2 * n_slots
-        key = np.empty(n, np.int64)
-        keep = np.empty(n, np.bool_)
-        d = np.empty(n, np.int32)
-        bounds = np.zeros(n_keys + 1, np.int64)
-        j = 0
-        for li in range(lengths.shape[0]):
-            for _ in range(lengths[li]):
-                w = weight[j] * sign[li]
-                steps = np.rint(delay_ms[j] / h)
-                d[j] = np.int32(max(1.0, steps))
-                keep[j] = w != 0.0
-                key[j] = ((pre_local[j] + pre_offset[li]) * 2 + (1 if w < 0 else 0)) * n_slots + d[j]
-                if keep[j]:
-                    bounds[key[j] + 1] += 1
-                j += 1
-        for k in range(n_keys):
-            bounds[k + 1] += bounds[k]
-        m = bounds[n_keys]
-        fill = bounds[:-1].copy()
-        targets = np.empty(m, np.int32)
-        weights = np.empty(m, np.float64)
-        delays = np.empty(m, np.int32)
-        proj = np.empty(m, np.int16)
-        j = 0
-        for li in range(lengths.shape[0]):
-            for _ in range(lengths[li]):
-                if keep[j]:
-                    at = fill[key[j]]
-                    fill[key[j]] += 1
-                    targets[at] = post_local[j] + post_offset[li]
-                    weights[at] = weight[j] * sign[li]
-                    delays[at] = d[j]
-                    proj[at] = projection[li]
-                j += 1
-        n_used = 0
-        for k in range(n_keys):
-            n_used += bounds[k + 1] > bounds[k]
-        used = np.empty(n_used, np.int64)
-        seg_ptr = np.zeros(n_pre + 1, np.int64)
-        u = 0
-        for k in range(n_keys):
-            if bounds[k + 1] > bounds[k]:
-                used[u] = k
-                u += 1
-                seg_ptr[k // (2 * n_slots) + 1] += 1
-        for i in range(n_pre):
-            seg_ptr[i + 1] += seg_ptr[i]
-        return targets, weights, delays, proj, bounds, used, seg_ptr
-
-
 def spike_events(chunk: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(step, cell)`` of the nonzero entries of a (n_steps, cells) uint8 chunk, in step then cell order."""
     if HAVE_NUMBA:
-        return _spike_events(chunk)
+        return compiled("scpg.lowering_jit", "spike_events")(chunk)
     step, cell = np.nonzero(chunk)
     return step.astype(np.int64), cell.astype(np.int32)
 
@@ -285,42 +226,8 @@ def spike_events(chunk: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def stable_counting_sort(keys: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.ndarray]:
     """``(order, bounds)``: a stable order of ``keys`` (ints in [0, n_keys)) and the start of each key's run."""
     if HAVE_NUMBA:
-        return _counting_sort(keys, n_keys)
+        return compiled("scpg.lowering_jit", "counting_sort")(keys, n_keys)
     order = np.argsort(keys, kind="stable")
     bounds = np.zeros(n_keys + 1, np.int64)
     np.cumsum(np.bincount(keys, minlength=n_keys), out=bounds[1:])
     return order, bounds
-
-
-if HAVE_NUMBA:
-
-    @numba.njit(cache=True, nogil=True)
-    def _counting_sort(keys, n_keys):
-        bounds = np.zeros(n_keys + 1, np.int64)
-        for k in keys:
-            bounds[k + 1] += 1
-        for i in range(n_keys):
-            bounds[i + 1] += bounds[i]
-        fill = bounds[:-1].copy()
-        order = np.empty(len(keys), np.int64)
-        for j in range(len(keys)):
-            order[fill[keys[j]]] = j
-            fill[keys[j]] += 1
-        return order, bounds
-
-    @numba.njit(cache=True, nogil=True)
-    def _spike_events(chunk):
-        n = 0
-        for s in range(chunk.shape[0]):
-            for k in range(chunk.shape[1]):
-                n += chunk[s, k] != 0
-        steps = np.empty(n, np.int64)
-        cells = np.empty(n, np.int32)
-        j = 0
-        for s in range(chunk.shape[0]):
-            for k in range(chunk.shape[1]):
-                if chunk[s, k]:
-                    steps[j] = s
-                    cells[j] = k
-                    j += 1
-        return steps, cells

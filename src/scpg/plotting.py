@@ -11,6 +11,9 @@ from scpg.analysis.summary import time_resolved_frequency
 from scpg.model.network import HALF_CENTRE
 from scpg.results import SimulationResult
 
+#: The run figure's layout (10 x 8 in): room for the population labels, both twin axes and the title.
+RUN_MARGINS = {"left": 0.1, "right": 0.92, "bottom": 0.065, "top": 0.955, "hspace": 0.12}
+
 COLOURS = {"A": "tab:blue", "B": "tab:orange", "P1": "tab:green", "P2": "tab:red", "Ref": "tab:gray"}
 
 
@@ -25,10 +28,17 @@ def figure(nrows: int = 1, ncols: int = 1, figsize=(6.4, 4.8), **subplots):
     return fig, fig.subplots(nrows, ncols, **subplots)
 
 
-def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
-    """Lay out and write ``fig`` as PNG (a :class:`~matplotlib.figure.Figure` renders with Agg by itself)."""
-    fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+def save_figure(fig, path: str | Path, dpi: int = 130, margins: dict | None = None) -> Path:
+    """Lay out and write ``fig`` as PNG (a :class:`~matplotlib.figure.Figure` renders with Agg by itself).
+
+    ``margins`` (``Figure.subplots_adjust`` fractions) fix the layout instead of ``tight_layout``, which
+    measures every label first (a third of a figure's time). PNG at zlib level 1: a fifth of the encoding time.
+    """
+    if margins is None:
+        fig.tight_layout()
+    else:
+        fig.subplots_adjust(**margins)
+    fig.savefig(path, dpi=dpi, pil_kwargs={"compress_level": 1})
     return Path(path)
 
 
@@ -50,8 +60,8 @@ def plot_run(result: SimulationResult, path: str | Path, title: str | None = Non
         start = spikes.slices[name][0]
         # A Poisson source at 171 Hz on 50 cells is a solid block of dots: show every 5th cell, lighter.
         keep = (idx % 5 == 0) if name in sources else slice(None)
-        ax.scatter(t[keep], idx[keep] + start, s=0.3, color=COLOURS.get(name, "k"), rasterized=True,
-                   alpha=0.5 if name in sources else 1.0)
+        ax.plot(t[keep], idx[keep] + start, ls="", marker=".", ms=2.0, mew=0, color=COLOURS.get(name, "k"),
+                rasterized=True, alpha=0.5 if name in sources else 1.0)   # markers: 5x faster than scatter
     ax.set_yticks([sum(spikes.slices[n]) / 2 for n in names], names)  # one tick per population
     ax.set_yticklabels([f"{n}\n(1 cell in 5)" if n in sources else n for n in names])
     for tick, name in zip(ax.get_yticklabels(), names):
@@ -65,8 +75,9 @@ def plot_run(result: SimulationResult, path: str | Path, title: str | None = Non
     twin.set_ylabel("rate per cell (Hz)")
     if twin.lines:
         twin.legend(loc="upper right", fontsize=7)
-    t_ms = np.arange(0, spikes.duration_ms, result.dt)
-    stim = result.stimulus
+    stim = result.stimulus     # the schedule's breakpoints (and the end): a step line needs no more points
+    t_ms = np.unique(np.append(np.asarray(stim.times_ms)[np.asarray(stim.times_ms) < spikes.duration_ms],
+                               spikes.duration_ms))
     axes[1].step(t_ms, stim.rate_hz_at(t_ms), where="post", color="tab:gray", label="Ref rate")
     axes[1].set_ylabel("Ref rate (Hz)")
     if stim.unit.value == "V" and len(t_ms):      # the sensor's reading, in volts, beside the rate it maps to
@@ -86,4 +97,4 @@ def plot_run(result: SimulationResult, path: str | Path, title: str | None = Non
     axes[-1].set_xlabel("time (ms)")
     axes[0].set_title(title or f"{result.network.name}, {result.stimulus.spec or 'stimulus'}, "
                                f"{result.backend}, seed {result.seed}")
-    return save_figure(fig, path, dpi=110)
+    return save_figure(fig, path, dpi=110, margins=RUN_MARGINS)

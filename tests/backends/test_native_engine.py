@@ -251,9 +251,11 @@ def test_the_kernels_arguments_are_named_in_its_order():
 
     if not kernels.HAVE_NUMBA:
         pytest.skip("numba is not installed")
+    from scpg.backends.native import kernels_jit
+
     names = kernels.KernelStep._fields + KernelArrays._fields
-    for fn in (kernels._advance_serial, kernels._advance_batch):
+    for fn in (kernels_jit.advance_serial, kernels_jit.advance_batch):
         assert tuple(inspect.signature(fn.py_func).parameters) == names
-    assert tuple(inspect.signature(kernels._advance_one.py_func).parameters) == ("b",) + names
+    assert tuple(inspect.signature(kernels_jit.advance_one.py_func).parameters) == ("b",) + names
     arrays = compile_batch(NET, [build_connections(NET, 3)]).kernel_arrays
     assert isinstance(arrays, KernelArrays) and arrays.v_thresh.shape == arrays.v_reset.shape

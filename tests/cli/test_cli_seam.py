@@ -29,6 +29,18 @@ def test_run_help_loads_no_scipy_numba_or_matplotlib():
     assert not {"scipy", "numba", "matplotlib", "brian2", "mujoco", "scpg.analysis.summary"} & mods
 
 
+def test_a_short_run_loads_no_scipy_or_matplotlib_and_with_the_build_no_numba(tmp_path):
+    """A 5 s ``scpg run --no-plot`` measures with numpy alone (SciPy's import was most of its wall time);
+    where ``make`` built the run path ahead of time (scpg.aot), it does not import numba either."""
+    from scpg import jit
+
+    mods = imported_by(["run", "--no-plot", "--duration-ms", "5000", "--out", str(tmp_path / "r")])
+    assert (tmp_path / "r" / "summary.json").exists()
+    assert not {"scipy", "matplotlib", "brian2", "mujoco", "dask"} & mods
+    if jit.record() is not None:
+        assert "numba" not in mods and "llvmlite" not in mods
+
+
 def test_help_lists_what_the_registries_hold(capsys):
     from scpg.backends.registry import available_backends, backends_with
     from scpg.model.presets import PRESETS

@@ -154,3 +154,37 @@ def test_switch_frequency_counts_clean_alternations_only():
     same = bursts(np.arange(2, 1000, 100))                                        # B 2 ms after A: in phase
     assert switch_frequency_hz(a, same, 0.0, 1000.0) == 0.0
     assert switch_frequency_hz(a, bursts([]), 0.0, 1000.0) == 0.0
+
+
+@pytest.mark.parametrize("sigma", [0.5, 1.0, 2.0, 5.0, 7.5])
+def test_gaussian_smoothing_equals_scipy_bit_for_bit(sigma):
+    """The numpy smoothing that replaced SciPy's on the run path must give the same bits (burst edges are
+    threshold crossings of it): random spike-count signals of many lengths, scaled as rates."""
+    from scipy.ndimage import gaussian_filter1d
+
+    from scpg.analysis.rates import gaussian_smooth
+
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        x = rng.poisson(rng.uniform(0.01, 3.0), int(rng.integers(1, 6000))) * rng.uniform(1.0, 1000.0)
+        assert np.array_equal(gaussian_smooth(x, sigma), gaussian_filter1d(x, sigma, mode="constant"))
+
+
+def test_welch_psd_equals_scipy_and_finds_the_same_peak():
+    """Same frequencies, power within 1e-12 of the peak (numpy's FFT, not SciPy's), same argmax in band."""
+    from scipy.signal import welch
+
+    from scpg.analysis.rates import gaussian_smooth, welch_psd
+
+    rng = np.random.default_rng(3)
+    for n in (16, 100, 4095, 4096, 5000, 20000):
+        t = np.arange(n)
+        x = gaussian_smooth(rng.poisson(1.0 + np.sin(2 * np.pi * rng.uniform(2, 20) * t / 1e3) ** 2, n) * 20.0, 5.0)
+        x = x - x.mean()
+        nper = min(n, 4096)
+        f_ref, p_ref = welch(x, fs=1e3, nperseg=nper, detrend="constant")
+        f, p = welch_psd(x, 1e3, nper)
+        assert np.array_equal(f, f_ref)
+        assert np.max(np.abs(p - p_ref)) <= 1e-12 * np.max(p_ref)
+        band = (f >= 0.5) & (f <= 100.0)
+        assert np.argmax(p[band]) == np.argmax(p_ref[band])

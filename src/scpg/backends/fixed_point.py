@@ -18,6 +18,7 @@ spike record.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -87,8 +88,12 @@ class IntegerEngine(ReplayBackend):
         cap = spike_capacity(n, q.n_cells)
         out_steps = np.zeros(cap, np.int64)
         out_cells = np.zeros(cap, np.int64)
-        n_out, settings, diagnostics = self.simulate(q, inputs, src_ptr, src_cells.astype(np.int64),
-                                                     out_steps, out_cells)
+        src_cells = src_cells.astype(np.int64)
+        # a call of no steps loads (or compiles) the kernel: setup, so that run_s is the loop alone
+        self.simulate(q, replace(inputs, n_steps=0), src_ptr[:1], src_cells[:0], out_steps[:0], out_cells[:0])
+        t_setup = time.perf_counter() - t0
+        n_out, settings, diagnostics = self.simulate(q, inputs, src_ptr, src_cells, out_steps, out_cells)
+        t_run = time.perf_counter() - t0 - t_setup
         if n_out > cap:
             raise ConfigError(f"the run fired {n_out} cell spikes; allowed: at most {cap} per {self.name} run "
                               f"(MAX_LISTED_SPIKES): a shorter run, or several")
@@ -96,4 +101,4 @@ class IntegerEngine(ReplayBackend):
         wall = time.perf_counter() - t0
         return SimulationResult(spikes, network, stimulus, inputs.seed, self.name, network.dt, wall,
                                 connections=inputs.connections, info=self.backend_info(settings, diagnostics),
-                                timings=Timings(total_s=wall, run_s=wall))
+                                timings=Timings(total_s=wall, setup_s=t_setup, run_s=t_run))

@@ -30,7 +30,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from scpg.jit import HAVE_NUMBA, numba
+from scpg.jit import HAVE_NUMBA, compiled
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network
@@ -193,19 +193,10 @@ def synapse_runs(batch: CompiledBatch) -> SynapseRuns:
 def _fill_masks(first, length, lo, mask_offset, dense, targets, mask):
     """Set ``mask[mask_offset[r] + target - lo[r]] = 1`` for every synapse of every dense run ``r``."""
     if HAVE_NUMBA:
-        return _fill_masks_numba(first, length, lo, mask_offset, dense, targets, mask)
+        return compiled("scpg.backends.native.kernels_jit", "fill_masks")(first, length, lo, mask_offset, dense,
+                                                                         targets, mask)
     for r in np.nonzero(dense)[0]:  # pragma: no cover - without numba there is no compiled kernel to use it
         mask[mask_offset[r] + targets[first[r]:first[r] + length[r]] - lo[r]] = 1
-
-
-if HAVE_NUMBA:
-
-    @numba.njit(cache=True, nogil=True)
-    def _fill_masks_numba(first, length, lo, mask_offset, dense, targets, mask):
-        for r in range(len(first)):
-            if dense[r]:
-                for j in range(first[r], first[r] + length[r]):
-                    mask[mask_offset[r] + targets[j] - lo[r]] = 1
 
 
 def compile_lowered(low: LoweredNetwork) -> CompiledBatch:

@@ -17,6 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
+from scpg import jit
 from scpg.backends.base import Agreement, BackendBase, Capabilities, check_run
 from scpg.backends.native.compiled import CompiledBatch, compile_batch
 from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel
@@ -30,7 +31,6 @@ from scpg.instantiation import (
     draw_source_block,
     initial_voltages,
 )
-from scpg.jit import HAVE_NUMBA, numba
 from scpg.lowering import spike_events
 from scpg.model.connectivity import Connections, check_memory
 from scpg.model.network import Network
@@ -85,6 +85,10 @@ class NativeSession:
         self._rngs = [np.random.default_rng(s.input_spikes) for s in self.seeds]
         b = len(self.seeds)   # event buffers of capacity 0 for the dense path (nothing listed; count not read)
         self._no_events = (np.zeros((b, 0), np.int32), np.zeros((b, 0), np.int32), np.zeros(b, np.int64))
+        if self.kernel_name == "numba":   # a call of no steps loads the kernel (JIT cache or ahead-of-time build):
+            n, s = self.batch.n_cells, self.batch.n_sources   # setup, so that the first advance is the loop alone
+            self._kernel(self.batch, self.state, np.zeros((b, 0, s), np.uint8), np.zeros((b, 0, n), np.uint8),
+                         self._no_events)
 
     @property
     def dt(self) -> float:
@@ -288,6 +292,6 @@ MIN_GROUP = 2
 def run_threads(kernel: str, n_networks: int, threads: int | None = None) -> int:
     """Threads a batch of ``n_networks`` runs in: ``threads``, or numba's thread count (``NUMBA_NUM_THREADS``,
     ``numba.set_num_threads``), at most one per :data:`MIN_GROUP` networks; 1 for the numpy kernel."""
-    if kernel != "numba" or not HAVE_NUMBA:
+    if kernel != "numba" or not jit.HAVE_NUMBA or n_networks < 2 * MIN_GROUP:
         return 1
-    return max(1, min(threads or numba.get_num_threads(), n_networks // MIN_GROUP))
+    return max(1, min(threads or jit.numba.get_num_threads(), n_networks // MIN_GROUP))

@@ -27,8 +27,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from scpg.backends.native.compiled import RUN_DENSE, RUN_UNIFORM, CompiledBatch
-from scpg.jit import HAVE_NUMBA, numba
+from scpg.backends.native.compiled import CompiledBatch
+from scpg.jit import HAVE_NUMBA, compiled
+
+_JIT = "scpg.backends.native.kernels_jit"
 
 #: Synaptic currents (nA) below this are set to 0 after each step's decay (never subnormal).
 FLUSH_NA = 1e-300
@@ -140,122 +142,6 @@ def _sparse_by_delay(batch: CompiledBatch) -> dict:
     return mats
 
 
-if HAVE_NUMBA:
-
-    @numba.njit(cache=True, nogil=True, inline="always")
-    def _push(b, pre, slot, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo, run_offset,
-              run_length, mask, targets, magnitudes, ring_e, ring_i):
-        """Schedule cell ``pre``'s weights into their delay slots: per segment (receptor, delay), per run
-        (:class:`~scpg.backends.native.compiled.SynapseRuns`), in synapse order."""
-        d_ring = ring_e.shape[1]
-        for g in range(seg_ptr[b, pre], seg_ptr[b, pre + 1]):
-            dst = slot + seg_delay[g]  # delays < d_ring: one subtraction, no modulo
-            if dst >= d_ring:
-                dst -= d_ring
-            row = ring_e[b, dst] if seg_receptor[g] == 0 else ring_i[b, dst]
-            for r in range(seg_run_ptr[g], seg_run_ptr[g + 1]):
-                w, a, n_k, kind = run_weight[r], run_offset[r], run_length[r], run_kind[r]
-                if kind == RUN_DENSE:      # slices: indices LLVM knows are >= 0, so the loop vectorises
-                    lo = run_lo[r]
-                    cells = row[lo:lo + n_k]
-                    m = mask[a:a + n_k]
-                    for k in range(n_k):
-                        cells[k] += w * m[k]
-                elif kind == RUN_UNIFORM:
-                    for j in range(a, a + n_k):
-                        row[targets[j]] += w
-                else:
-                    for j in range(a, a + n_k):
-                        row[targets[j]] += magnitudes[j]
-
-    @numba.njit(cache=True, nogil=True)
-    def _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
-                     ev_step, ev_cell, ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight,
-                     run_lo, run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
-                     v_thresh, v_reset, refrac_steps):
-        n = v.shape[1]
-        n8 = n - n % 8
-        d_ring = ring_e.shape[1]
-        n_src = source_spikes.shape[2]
-        vb, ieb, iib, rb = v[b], i_e[b], i_i[b], refrac[b]
-        cap = ev_step.shape[1]   # spikes are also listed, in step then cell order, while they fit
-        c = ev_count[b]
-        for s in range(n_steps):
-            t = t0 + s
-            slot = t % d_ring
-            re, ri, ob = ring_e[b, slot], ring_i[b, slot], out[b, s]
-            for q in range(block_start.shape[0] - 1):   # integrate, update the currents, flag threshold crossings,
-                lo, hi = block_start[q], block_start[q + 1]   # block by block: constants in registers, slices
-                rest, reset, p22, drive = block_par[q, 0], block_par[q, 1], block_par[q, 2], block_par[q, 3]
-                p21_e, p21_i, decay_e, decay_i = block_par[q, 4], block_par[q, 5], block_par[q, 6], block_par[q, 7]
-                thresh = block_par[q, 8]
-                vv, ie, ii, rr, ee, jj = vb[lo:hi], ieb[lo:hi], iib[lo:hi], rb[lo:hi], re[lo:hi], ri[lo:hi]
-                oo = ob[lo:hi]
-                for k in range(hi - lo):   # branch-free: LLVM vectorises it
-                    v_int = rest + (vv[k] - rest) * p22 + drive + ie[k] * p21_e - ii[k] * p21_i
-                    held = rr[k] > 0
-                    v_new = reset if held else v_int
-                    vv[k] = v_new
-                    rr[k] -= held
-                    oo[k] = v_new >= thresh
-                    x = ie[k] * decay_e + ee[k]
-                    ie[k] = x if x >= FLUSH_NA else 0.0
-                    x = ii[k] * decay_i + jj[k]
-                    ii[k] = x if x >= FLUSH_NA else 0.0
-                ee[:] = 0.0
-                jj[:] = 0.0
-            words = ob[:n8].view(np.uint64)
-            for w8 in range(n8 // 8 + 1):   # reset and push the flagged cells, skipping 8 unflagged at a time
-                if w8 < n8 // 8:
-                    if words[w8] == 0:
-                        continue
-                    first, last = 8 * w8, 8 * w8 + 8
-                else:
-                    first, last = n8, n
-                for k in range(first, last):
-                    if ob[k]:
-                        vb[k] = v_reset[k]
-                        rb[k] = refrac_steps[k]
-                        if c < cap:
-                            ev_step[b, c] = s
-                            ev_cell[b, c] = k
-                        c += 1
-                        _push(b, k, slot, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
-                              run_offset, run_length, mask, targets, magnitudes, ring_e, ring_i)
-            src = source_spikes[b, s]
-            for k in range(n_src):
-                if src[k]:
-                    if c < cap:
-                        ev_step[b, c] = s
-                        ev_cell[b, c] = n + k
-                    c += 1
-                    _push(b, n + k, slot, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
-                          run_offset, run_length, mask, targets, magnitudes, ring_e, ring_i)
-        ev_count[b] = c
-
-    @numba.njit(cache=True, parallel=True)
-    def _advance_batch(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
-                       ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
-                       run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
-                       v_thresh, v_reset, refrac_steps):
-        for b in numba.prange(v.shape[0]):
-            _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
-                         ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
-                         run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
-                         v_thresh, v_reset, refrac_steps)
-
-    @numba.njit(cache=True, nogil=True)
-    def _advance_serial(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
-                        ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
-                        run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
-                       v_thresh, v_reset, refrac_steps):
-        for b in range(v.shape[0]):
-            _advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
-                         ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
-                         run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
-                         v_thresh, v_reset, refrac_steps)
-
-
 def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.ndarray,
                   out: np.ndarray, events: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
                   parallel: bool = True) -> None:
@@ -274,12 +160,10 @@ def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.nd
                       refrac=state.refrac, ring_e=state.ring_e, ring_i=state.ring_i, source_spikes=source_spikes,
                       out=out, ev_step=events[0], ev_cell=events[1], ev_count=events[2])
     args = (*step, *batch.kernel_arrays)
-    if state.v.shape[0] == 1:
-        _advance_one(0, *args)  # no thread pool for a single network (lower latency when streaming)
-    elif parallel:
-        _advance_batch(*args)
+    if state.v.shape[0] == 1:   # no thread pool for a single network (lower latency when streaming)
+        compiled(_JIT, "advance_one")(0, *args)
     else:
-        _advance_serial(*args)
+        compiled(_JIT, "advance_batch" if parallel else "advance_serial")(*args)
     state.step += out.shape[1]
 
 

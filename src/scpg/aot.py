@@ -1,0 +1,136 @@
+"""The compiled functions a single run calls, built ahead of time so that a run loads no numba.
+
+``python -m scpg.aot`` (run by ``make`` after installing) compiles :data:`EXPORTS` with
+``numba.pycc`` into the extension module ``scpg._aot`` beside this file, for this machine's CPU,
+with the signatures a short run of the built-in engine gives numba's JIT (so the two compile the
+same typed code), and records in ``_aot.json`` a digest of the source files they are built from.
+:func:`scpg.jit.compiled` hands one out only while that digest still matches the files: an edited
+kernel falls back to the JIT until ``make`` builds again. Without a C compiler the build says so and every run
+uses the JIT (the same spikes, about 0.4 s more per process).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from scpg.jit import MODULE, PACKAGE_DIR, source_digest
+
+#: ``(module, function)`` of every compiled function an ahead-of-time build holds.
+EXPORTS = (
+    ("scpg.pairs", "split_pairs_compiled"),
+    ("scpg.lowering_jit", "sort_member"),
+    ("scpg.backends.native.kernels_jit", "fill_masks"),
+    ("scpg.backends.native.kernels_jit", "advance_one"),
+)
+def _sources() -> list[str]:
+    """The files the exported functions are compiled from: their modules and the scpg modules those import
+    names from (constants are frozen into the build)."""
+    import ast
+    import importlib
+
+    root = PACKAGE_DIR.parent
+    modules = {m for m, _ in EXPORTS}
+    for m in list(modules):
+        for node in ast.walk(ast.parse(Path(importlib.import_module(m).__file__).read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("scpg."):
+                modules.add(node.module)
+    modules.discard("scpg.jit")
+    return sorted(str(Path(importlib.import_module(m).__file__).resolve().relative_to(root)) for m in modules)
+
+
+def _collect_signatures() -> dict[str, list]:
+    """Run the built-in engine briefly with the JIT and read the signatures numba compiled."""
+    import importlib
+
+    os.environ["SCPG_AOT"] = "0"
+    from scpg.backends.native.engine import NativeBackend
+    from scpg.model.presets import preset
+    from scpg.sensors.schedule import constant
+
+    NativeBackend().run(preset("paper"), constant(2.5), 50.0, seeds=[1])
+    out = {}
+    for module, name in EXPORTS:
+        dispatcher = getattr(importlib.import_module(module), name)
+        out[f"{module}:{name}"] = list(dispatcher.signatures)
+    return out
+
+
+def _describe(numba_type) -> list:
+    from numba.core import types
+
+    if isinstance(numba_type, types.Array):
+        if numba_type.layout != "C":   # pragma: no cover - the engine passes C-contiguous arrays
+            raise TypeError(f"{numba_type}: only C-contiguous arrays are exported")
+        return ["array", str(np.dtype(str(numba_type.dtype))), numba_type.ndim]
+    if isinstance(numba_type, types.Integer):
+        return ["int"]
+    if isinstance(numba_type, types.Float):
+        return ["float"]
+    raise TypeError(f"{numba_type}: not an exportable argument")   # pragma: no cover
+
+
+def build(folder: Path | str | None = None) -> dict:
+    """Compile :data:`EXPORTS` into ``folder`` (default: the package) and write their record; returns it."""
+    import importlib
+    import shutil
+    import tempfile
+    import warnings
+
+    import numba
+    from numba.core.errors import NumbaPendingDeprecationWarning
+
+    folder = Path(folder or PACKAGE_DIR)
+    signatures = _collect_signatures()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumbaPendingDeprecationWarning)
+        from numba.pycc import CC
+
+        with tempfile.TemporaryDirectory(prefix=".aot-", dir=folder) as tmp:
+            cc = CC(MODULE)
+            cc.output_dir = tmp
+            cc.target_cpu = "host"
+            cc.verbose = False
+            functions: dict[str, list] = {}
+            for module, name in EXPORTS:
+                py_func = getattr(importlib.import_module(module), name).py_func
+                for k, sig in enumerate(signatures[f"{module}:{name}"]):
+                    symbol = f"{name}__{k}"
+                    cc.export(symbol, sig)(py_func)
+                    functions.setdefault(f"{module}:{name}", []).append(
+                        {"symbol": symbol, "signature": [_describe(t) for t in sig]})
+            cc.compile()
+            (built,) = Path(tmp).glob(f"{MODULE}*.so")
+            (folder / f"{MODULE}.json").unlink(missing_ok=True)   # never a record beside a half-written module
+            for old in folder.glob(f"{MODULE}.*.so"):
+                old.unlink()
+            shutil.move(str(built), folder / built.name)
+    sources = _sources()
+    rec = {"python": sys.implementation.cache_tag, "numba": numba.__version__, "sources": sources,
+           "digest": source_digest(sources), "functions": functions}
+    from scpg.outputs import write_atomic
+
+    write_atomic(folder / f"{MODULE}.json", json.dumps(rec, indent=1) + "\n")
+    return rec
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m scpg.aot [FOLDER]``: build; without a C compiler, say so and leave the JIT in use."""
+    args = sys.argv[1:] if argv is None else argv
+    try:
+        rec = build(args[0] if args else None)
+    except Exception as err:   # a missing compiler shows up as several error types: each means "no build"
+        print(f"scpg.aot: no ahead-of-time build ({type(err).__name__}: {err}); runs use numba's JIT",
+              file=sys.stderr)
+        return 0
+    n = sum(len(v) for v in rec["functions"].values())
+    print(f"scpg.aot: built {n} compiled functions ahead of time from {len(rec['sources'])} source files")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

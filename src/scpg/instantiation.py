@@ -91,7 +91,7 @@ def bernoulli_pairs(rng: np.random.Generator, n_pre: int, n_post: int, p: float)
     return split_pairs(flat, n_post)
 
 
-def build_connections(network: Network, seed: int | np.random.SeedSequence) -> Connections:
+def build_connections(network: Network, seed: int | np.random.SeedSequence, checked: bool = False) -> Connections:
     """Draw every projection's synapses (independent Bernoulli trials per ordered pair).
 
     Parameters
@@ -99,9 +99,11 @@ def build_connections(network: Network, seed: int | np.random.SeedSequence) -> C
     network : the description.
     seed : an integer or a ``SeedSequence``; projection k uses child k of it.
 
-    A network whose expected synapses do not fit in memory is refused first (:func:`check_memory`).
+    A network whose expected synapses do not fit in memory is refused first (:func:`check_memory`),
+    unless the caller has ``checked`` it for a whole batch (it asks the OS for free memory: 0.1 ms a network).
     """
-    check_memory(network)
+    if not checked:
+        check_memory(network)
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
     children = seq.spawn(len(network.projections))
     lists = []

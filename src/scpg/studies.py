@@ -176,8 +176,12 @@ def one_dict(chunk) -> bool:
 
 
 def run_chunks(name: str, fingerprint: str, tasks: Sequence[tuple[str, Callable, object]],
-               context: StudyContext, valid: Callable[[object], bool] | None = None) -> list:
+               context: StudyContext, valid: Callable[[object], bool] | None = None,
+               cost: Callable[[object], float] | None = None) -> list:
     """Run every ``(key, fn, arg)`` whose chunk file is missing; write ``fn(arg)`` (JSON) as each finishes.
+
+    ``cost(arg)`` (any unit) orders the pending tasks, largest first, so that the last tasks a
+    worker takes are short and the workers finish together; without it, task order.
 
     Returns the results of all tasks, in task order, read back from the chunk files. A chunk file that
     does not parse, or whose result ``valid`` refuses (the wrong shape), is named on stderr and computed again. The
@@ -204,6 +208,8 @@ def run_chunks(name: str, fingerprint: str, tasks: Sequence[tuple[str, Callable,
             if not path.exists():
                 pending.append(t)
         if pending:
+            if cost is not None:
+                pending.sort(key=lambda t: -cost(t[2]))    # stable: equal costs keep task order
             _run_pending(name, fingerprint, tasks, pending, context)
         return [read_chunk(chunk_path(out, key)) for key in keys]
 

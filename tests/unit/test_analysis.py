@@ -188,3 +188,40 @@ def test_welch_psd_equals_scipy_and_finds_the_same_peak():
         assert np.max(np.abs(p - p_ref)) <= 1e-12 * np.max(p_ref)
         band = (f >= 0.5) & (f <= 100.0)
         assert np.argmax(p[band]) == np.argmax(p_ref[band])
+
+
+def test_burst_detection_equals_the_loop_it_replaced():
+    """Runs kept when they reach on_hz and merged across gaps < merge_ms, now with array operations:
+    the same onsets, offsets and counts as the loop over runs (the reference below) on random trains."""
+    from scpg.analysis.bursts import BurstParameters, detect_bursts
+    from scpg.analysis.rates import population_rate
+
+    def reference(times, n_cells, duration, p):
+        times = np.sort(times)
+        _, rate = population_rate(times, n_cells, duration, 1.0, p.sigma_ms)
+        on, off = rate >= p.on_hz, rate >= p.off_hz
+        if not on.any():
+            return np.zeros(0), np.zeros(0)
+        edges = np.diff(np.concatenate([[0], off.astype(np.int8), [0]]))
+        runs = [(a, b) for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)) if on[a:b].any()]
+        merged = [list(runs[0])]
+        for a, b in runs[1:]:
+            if a - merged[-1][1] < p.merge_ms:
+                merged[-1][1] = b
+            else:
+                merged.append([a, b])
+        return np.array([m[0] for m in merged], float), np.array([m[1] for m in merged], float)
+
+    rng = np.random.default_rng(11)
+    p = BurstParameters()
+    for _ in range(60):
+        n, duration = int(rng.integers(5, 60)), 3000.0
+        centres = np.sort(rng.uniform(0, duration, int(rng.integers(1, 40))))
+        times = np.concatenate([c + rng.exponential(rng.uniform(2, 30), int(rng.integers(1, 8 * n))) for c in centres])
+        times = np.clip(times, 0.0, duration)
+        got = detect_bursts(times, n, duration, p)
+        on_ref, off_ref = reference(times, n, duration, p)
+        counts = np.searchsorted(np.sort(times), off_ref, "right") - np.searchsorted(np.sort(times), on_ref, "left")
+        ok = counts >= max(1, p.min_fraction * n)
+        assert np.array_equal(got.offsets_ms, off_ref[ok]) and np.array_equal(got.spike_counts, counts[ok])
+        assert len(got.onsets_ms) == ok.sum()

@@ -56,17 +56,14 @@ def detect_bursts(times_ms: np.ndarray, n_cells: int, duration_ms: float,
     # Runs where rate >= off_hz that contain at least one sample >= on_hz.
     edges = np.diff(np.concatenate([[0], above_off.astype(np.int8), [0]]))
     starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    keep = np.array([above_on[a:b].any() for a, b in zip(starts, stops)], dtype=bool)
+    n_on = np.concatenate([[0], np.cumsum(above_on)])     # samples >= on_hz before each index
+    keep = n_on[stops] - n_on[starts] > 0
     starts, stops = starts[keep], stops[keep]
-    # Merge bursts separated by less than merge_ms.
-    merged = [[starts[0], stops[0]]]
-    for a, b in zip(starts[1:], stops[1:]):
-        if a - merged[-1][1] < params.merge_ms:
-            merged[-1][1] = b
-        else:
-            merged.append([a, b])
-    onsets = np.array([m[0] for m in merged], float)
-    offsets = np.array([m[1] for m in merged], float)
+    # Merge bursts separated by less than merge_ms: a run starts a new burst when its gap to the previous is longer.
+    first = np.concatenate([[True], starts[1:] - stops[:-1] >= params.merge_ms])
+    last = np.append(first[1:], True)
+    onsets = starts[first].astype(float)
+    offsets = stops[last].astype(float)
     counts = np.searchsorted(times_ms, offsets, side="right") - np.searchsorted(times_ms, onsets, side="left")
     # Refine onset to the first spike inside the interval (sub-bin precision of the smoothed edge).
     first = np.searchsorted(times_ms, onsets, side="left")

@@ -93,8 +93,13 @@ def study_fingerprint(jobs: Sequence[Job]) -> str:
     return h.hexdigest()[:16]
 
 
+def job_cost(job: Job) -> float:
+    """A job's work in cell-milliseconds (networks x cells x simulated ms): what the study runner orders by."""
+    return len(job.seeds) * sum(p.size for p in job.network.populations) * job.duration_ms
+
+
 def run_jobs(name: str, jobs: Sequence[Job], context: StudyContext) -> list[dict]:
     """Run every job that has no chunk file yet; return all rows in job order."""
     chunks = run_chunks(name, study_fingerprint(jobs), [(j.key, run_job, j) for j in jobs], context,
-                        valid=rows_of_dicts)
+                        valid=rows_of_dicts, cost=job_cost)
     return [row for rows in chunks for row in rows]

@@ -22,6 +22,7 @@ from __future__ import annotations
 import csv
 import json
 import platform
+from contextlib import ExitStack
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -597,6 +598,17 @@ def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = 
     for b in backends:
         check_installed(b)  # a missing extra fails before any work (no simulator imported here)
     out = Path(out)
+    with ExitStack() as cluster:
+        if len(names) > 1:   # one warm cluster for every study of ``all`` (a single study starts one only if it must)
+            study = cluster.enter_context(study.connected())
+        done = _reproduce(names, name, study, quick, backends, seed_base, scheduler, formats)
+    if name == "all":
+        with staged(out) as tmp:
+            write_report(done, tmp / "report.md", quick, seed_base)
+    return done
+
+
+def _reproduce(names, name, study, quick, backends, seed_base, scheduler, formats) -> dict:
     done = {}
     for n in names:
         study_n = study.under(n) if name == "all" or len(names) > 1 else study
@@ -624,9 +636,6 @@ def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = 
                                                         default=float) + "\n")
         done[n] = {"report": [r.to_json() for r in res.report],
                    "figures": [str(Path(study_n.out.name if name == "all" else ".") / f) for f in res.figures]}
-    if name == "all":
-        with staged(out) as tmp:
-            write_report(done, tmp / "report.md", quick, seed_base)
     return done
 
 

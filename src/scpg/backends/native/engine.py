@@ -68,7 +68,7 @@ class NativeSession:
             n_cells = sum(p.size for p in network.populations)
             # synapses of every network, plus the state (~6 float64 per cell) and one chunk of spikes
             check_memory(network, len(self.seeds), len(self.seeds) * n_cells * (48.0 + CHUNK_STEPS))
-            connections = [build_connections(network, s.connectivity) for s in self.seeds]
+            connections = [build_connections(network, s.connectivity, checked=True) for s in self.seeds]
         elif len(connections) != len(self.seeds):
             raise ConfigError(f"connections has {len(connections)} entries for {len(self.seeds)} seeds; "
                               "allowed: one per seed")

@@ -24,6 +24,7 @@ from scpg.jit import MODULE, PACKAGE_DIR, source_digest
 EXPORTS = (
     ("scpg.pairs", "split_pairs_compiled"),
     ("scpg.lowering_jit", "sort_member"),
+    ("scpg.lowering_jit", "spike_events"),
     ("scpg.backends.native.kernels_jit", "fill_masks"),
     ("scpg.backends.native.kernels_jit", "advance_one"),
 )
@@ -49,10 +50,14 @@ def _collect_signatures() -> dict[str, list]:
 
     os.environ["SCPG_AOT"] = "0"
     from scpg.backends.native.engine import NativeBackend
+    from scpg.lowering import spike_events
     from scpg.model.presets import preset
     from scpg.sensors.schedule import constant
 
-    NativeBackend().run(preset("paper"), constant(2.5), 50.0, seeds=[1])
+    NativeBackend().run(preset("paper"), constant(2.5), 50.0, seeds=[1])      # a run: spike lists
+    session = NativeBackend().open(preset("paper"), [1])                        # a closed loop: dense chunks
+    for _ in range(3):
+        spike_events(session.advance(100, 120.0)[0])
     out = {}
     for module, name in EXPORTS:
         dispatcher = getattr(importlib.import_module(module), name)
@@ -64,9 +69,9 @@ def _describe(numba_type) -> list:
     from numba.core import types
 
     if isinstance(numba_type, types.Array):
-        if numba_type.layout != "C":   # pragma: no cover - the engine passes C-contiguous arrays
-            raise TypeError(f"{numba_type}: only C-contiguous arrays are exported")
-        return ["array", str(np.dtype(str(numba_type.dtype))), numba_type.ndim]
+        if numba_type.layout not in ("C", "A") or not numba_type.aligned:   # pragma: no cover
+            raise TypeError(f"{numba_type}: only aligned C-contiguous or strided arrays are exported")
+        return ["array", str(np.dtype(str(numba_type.dtype))), numba_type.ndim, numba_type.layout]
     if isinstance(numba_type, types.Integer):
         return ["int"]
     if isinstance(numba_type, types.Float):

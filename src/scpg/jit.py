@@ -20,6 +20,8 @@ import importlib.util
 import json
 import os
 import sys
+from itertools import compress
+from operator import is_not
 from pathlib import Path
 
 import numpy as np
@@ -41,15 +43,26 @@ def __getattr__(name: str):
 
 
 def compiled(module: str, name: str):
-    """The compiled function ``module.name``: its ahead-of-time build where fresh, else numba's JIT."""
-    key = (module, name, os.environ.get("SCPG_AOT"), os.environ.get(DIR_VARIABLE))
-    fn = _resolved.get(key)
+    """The compiled function ``module.name``: its ahead-of-time build where fresh, else numba's JIT.
+
+    Resolved once per process (``SCPG_AOT`` and ``SCPG_AOT_DIR`` are read then; :func:`reset` forgets):
+    a closed loop calls it every control step.
+    """
+    try:
+        return _resolved[(module, name)]
+    except KeyError:
+        pass
+    fn = None if os.environ.get("SCPG_AOT") == "0" else _ahead_of_time(module, name)
     if fn is None:
-        fn = None if os.environ.get("SCPG_AOT") == "0" else _ahead_of_time(module, name)
-        if fn is None:
-            fn = getattr(importlib.import_module(module), name)
-        _resolved[key] = fn
+        fn = getattr(importlib.import_module(module), name)
+    _resolved[(module, name)] = fn
     return fn
+
+
+def reset() -> None:
+    """Forget every resolved function and loaded build (after changing ``SCPG_AOT`` or ``SCPG_AOT_DIR``)."""
+    _resolved.clear()
+    _loaded.clear()
 
 
 def using_ahead_of_time(module: str, name: str) -> bool:
@@ -67,19 +80,27 @@ DIR_VARIABLE = "SCPG_AOT_DIR"
 class AheadOfTime:
     """One exported function: its pycc builds, one per signature, called only with arguments that match.
 
-    A signature is a tuple per argument: ``("array", dtype, ndim)`` (C-contiguous, aligned) or
-    ``("int",)`` / ``("float",)``. Anything else goes to the JIT function (imported then).
+    A signature is a tuple per argument: ``("array", dtype, ndim, layout)`` (layout ``C``: C-contiguous;
+    ``A``: any strides; aligned either way) or ``("int",)`` / ``("float",)``. Anything else goes to the
+    JIT function (imported then). An array already checked at a position is not checked again while it is
+    the same object (a session passes its synapse arrays, the same objects, on every step), and the build
+    that matched last is tried first: about 2 us a call, numba's own dispatch about 5.
     """
 
     def __init__(self, module: str, name: str, builds: list[tuple[tuple, object]]):
         self.module, self.name = module, name
         self.builds = builds
+        self._checks = [_Check(signature) for signature, _ in builds]
+        self._order = list(range(len(builds)))
         self._jit = None
 
     def __call__(self, *args):
-        for signature, fn in self.builds:
-            if _matches(signature, args):
-                return fn(*args)
+        for k in self._order:
+            if self._checks[k].accepts(args):
+                if k != self._order[0]:
+                    self._order.remove(k)
+                    self._order.insert(0, k)
+                return self.builds[k][1](*args)
         if self._jit is None:
             import importlib
 
@@ -90,26 +111,44 @@ class AheadOfTime:
         return f"<ahead-of-time {self.module}.{self.name}: {len(self.builds)} signatures>"
 
 
-def _matches(signature: tuple, args: tuple) -> bool:
-    if len(signature) != len(args):
-        return False
-    for spec, a in zip(signature, args):
-        kind = spec[0]
-        if kind == "array":
-            if type(a) is not np.ndarray or a.dtype != spec[1] or a.ndim != spec[2]:
-                return False
-            flags = a.flags
-            if not (flags.c_contiguous and flags.aligned):
-                return False
-        elif kind == "int":
-            if type(a) is not int and not isinstance(a, np.integer) or isinstance(a, (bool, np.bool_)):
-                return False
-        elif kind == "float":
-            if type(a) is not float and not isinstance(a, np.floating):
-                return False
-        else:   # pragma: no cover - build() writes only these kinds
+class _Check:
+    """One signature's argument check. It remembers the last arguments it accepted: on the next call only
+    the positions holding other objects are checked (found in C: ``compress`` over ``is_not``)."""
+
+    def __init__(self, signature: tuple):
+        self.n = len(signature)
+        self.specs = tuple((spec[0], spec[1], spec[2], spec[3] == "C") if spec[0] == "array" else (spec[0],)
+                           for spec in signature)
+        self.everything = range(self.n)
+        self.last: tuple | None = None
+
+    def accepts(self, args: tuple) -> bool:
+        if len(args) != self.n:
             return False
-    return True
+        last = self.last
+        positions = self.everything if last is None else compress(self.everything, map(is_not, args, last))
+        specs = self.specs
+        for i in positions:
+            a, spec = args[i], specs[i]
+            kind = spec[0]
+            if kind == "array":
+                if type(a) is not np.ndarray or a.ndim != spec[2] or a.dtype != spec[1]:
+                    return False
+                flags = a.flags
+                if not flags.aligned or (spec[3] and not flags.c_contiguous):
+                    return False
+            elif kind == "int":
+                if type(a) is not int and (not isinstance(a, np.integer) or isinstance(a, np.bool_)):
+                    return False
+            elif type(a) is not float and not isinstance(a, np.floating):
+                return False
+        self.last = args
+        return True
+
+
+def _matches(signature: tuple, args: tuple) -> bool:
+    """Whether ``args`` fit ``signature`` (a fresh check: nothing remembered)."""
+    return _Check(signature).accepts(args)
 
 
 def _folder() -> Path:
@@ -167,7 +206,7 @@ def _import_build(folder: Path):
 
 
 def _signature(spec: list):
-    return (spec[0], np.dtype(spec[1]), spec[2]) if spec[0] == "array" else (spec[0],)
+    return (spec[0], np.dtype(spec[1]), spec[2], spec[3]) if spec[0] == "array" else (spec[0],)
 
 
 def source_digest(sources: list[str]) -> str:
@@ -183,4 +222,4 @@ def source_digest(sources: list[str]) -> str:
     return h.hexdigest()
 
 
-__all__ = ["HAVE_NUMBA", "AheadOfTime", "compiled", "record", "using_ahead_of_time"]  # and numba, on first access
+__all__ = ["HAVE_NUMBA", "AheadOfTime", "compiled", "record", "reset", "using_ahead_of_time"]  # and numba, on first access

@@ -67,8 +67,10 @@ def test_a_build_made_from_other_sources_is_not_used(build_dir, tmp_path, monkey
     (tmp_path / f"{jit.MODULE}.json").write_text(json.dumps({**rec, "digest": "0" * 64}))
     assert jit.record(tmp_path) is None
     monkeypatch.setenv(jit.DIR_VARIABLE, str(tmp_path))
+    jit.reset()
     assert not jit.using_ahead_of_time("scpg.pairs", "split_pairs_compiled")
     monkeypatch.setenv(jit.DIR_VARIABLE, str(build_dir))
+    jit.reset()
     assert jit.using_ahead_of_time("scpg.pairs", "split_pairs_compiled")
 
 
@@ -76,6 +78,7 @@ def test_arguments_no_signature_matches_go_to_the_jit(build_dir, monkeypatch):
     """pycc's functions read whatever memory they are given: a strided view or another dtype must not reach
     them (a strided int64 array read as contiguous gave wrong pairs, an int32 one crashed)."""
     monkeypatch.setenv(jit.DIR_VARIABLE, str(build_dir))
+    jit.reset()
     split = jit.compiled("scpg.pairs", "split_pairs_compiled")
     assert isinstance(split, jit.AheadOfTime)
     flat = np.arange(40, dtype=np.int64)
@@ -84,3 +87,11 @@ def test_arguments_no_signature_matches_go_to_the_jit(build_dir, monkeypatch):
         assert np.array_equal(pre, arg // 7) and np.array_equal(post, arg % 7)
     assert split._jit is not None      # the odd ones went to the JIT
     assert not jit._matches(split.builds[0][0], (flat, 7.5)) and not jit._matches(split.builds[0][0], (flat, True))
+
+
+@pytest.fixture(autouse=True)
+def _forget_resolved():
+    """Each test resolves the compiled functions afresh, and leaves none resolved from its environment."""
+    jit.reset()
+    yield
+    jit.reset()

@@ -64,6 +64,8 @@ class SensorMapping:
 
 def check_voltage(voltage_v, field: str = "sensor voltage") -> None:
     """Raise :class:`ConfigError` unless every value is a finite number in [0, 5] V."""
+    if type(voltage_v) is float and V_MIN <= voltage_v <= V_MAX:   # a controller's sample, every control step
+        return
     v = np.asarray(voltage_v, dtype=float)
     bad = ~np.isfinite(v) | (v < V_MIN) | (v > V_MAX)
     if np.any(bad):

@@ -6,6 +6,10 @@ Each registry is an :class:`EntryPoints`: an entry-point group (``scpg.backends`
 entry must be, and the objects added at run time. Listing names loads nothing; an entry is
 loaded (its module imported) on first use and kept. An entry that cannot be loaded is left
 out with a warning, so that a broken plug-in never takes the command line down.
+
+A built-in name is loaded from its own ``module:attribute`` without reading the installed
+packages' entry points (a tenth of a second with a few hundred packages), and a plug-in cannot
+take a built-in name: it is listed under it but the built-in is what loads.
 """
 
 from __future__ import annotations
@@ -33,7 +37,12 @@ class EntryPoints:
         return points
 
     def _load_one(self, name: str):
-        ep = self._points()[name]
+        if name in self.builtin:
+            from importlib.metadata import EntryPoint
+
+            ep = EntryPoint(name, self.builtin[name], self.group)
+        else:
+            ep = self._points()[name]
         try:
             obj = ep.load()
         except Exception as err:  # a broken plug-in must not take the command line down
@@ -56,7 +65,7 @@ class EntryPoints:
         """The object registered as ``name``, or None (unknown, or its entry point cannot be loaded)."""
         if name in self.runtime:
             return self.runtime[name]
-        return self._load(name) if name in self._points() else None
+        return self._load(name) if name in self.builtin or name in self._points() else None
 
     def loaded(self) -> dict[str, object]:
         """Every object that loads, by name (this imports every entry's module)."""

@@ -154,3 +154,20 @@ def test_a_refused_value_loads_no_scipy_mujoco_or_plotting(argv, tmp_path):
     out = ["--out", str(tmp_path / ("c.json" if argv[0] == "calibrate" else "o"))]
     mods = imported_by(argv + out)
     assert not {"scipy", "matplotlib", "mujoco", "gymnasium", "brian2", "dask"} & mods, argv
+
+
+def test_a_builtin_backend_loads_without_reading_the_installed_entry_points(monkeypatch):
+    """Reading every installed package's entry points costs about 0.1 s; ``scpg run`` on a built-in engine
+    does not pay it (listing the backends, e.g. for --help, still does)."""
+    import importlib.metadata as md
+
+    from scpg.backends import registry
+
+    registry.REGISTRY.clear_cache()
+
+    def refuse(**kw):
+        raise AssertionError("entry points were read")
+
+    monkeypatch.setattr(md, "entry_points", refuse)
+    assert registry.backend_spec("native").name == "native"
+    registry.REGISTRY.clear_cache()

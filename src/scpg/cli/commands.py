@@ -14,6 +14,7 @@ from dataclasses import fields, replace
 from pathlib import Path
 
 from scpg.errors import ConfigError
+from scpg.flags import LazyHelp
 
 
 def _field_default(cls, name: str):
@@ -38,8 +39,8 @@ def _add_run(r) -> None:
 
     r.add_argument("--config", type=Path, help="TOML run configuration (see docs/model.md)")
     r.add_argument("--preset", default=None, help=f"network preset: {_names(PRESETS)} (default paper)")
-    r.add_argument("--backend", default=None, help=f"simulator backend: {_names(available_backends())} "
-                                                    f"(default {_field_default(RunConfig, 'backend')})")
+    r.add_argument("--backend", default=None, help=LazyHelp(   # listing them reads every installed package
+        lambda: f"simulator backend: {_names(available_backends())} (default {_field_default(RunConfig, 'backend')})"))
     r.add_argument("--duration-ms", type=float, default=None,
                    help=f"simulated time in ms (default {_field_default(RunConfig, 'duration_ms'):g})")
     r.add_argument("--seed", type=int, default=None, help="run seed: connectivity, initial V, Poisson input "

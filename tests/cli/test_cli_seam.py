@@ -171,3 +171,15 @@ def test_a_builtin_backend_loads_without_reading_the_installed_entry_points(monk
     monkeypatch.setattr(md, "entry_points", refuse)
     assert registry.backend_spec("native").name == "native"
     registry.REGISTRY.clear_cache()
+
+
+def test_listing_the_backends_loads_no_numba():
+    """Every engine module declares its spec without its simulator: the integer engines' kernels live apart
+    (numba's import also imports SciPy: about a second of `scpg robot`'s start before they did)."""
+    code = ("import sys; from scpg.backends.registry import backends_with, capabilities\n"
+            "names = backends_with(streams=True); [capabilities(n) for n in names]\n"
+            "print(','.join(sorted(sys.modules)), file=sys.stderr)")
+    err = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stderr
+    mods = set(err.strip().splitlines()[-1].split(","))
+    assert "scpg.backends.loihi_emulated" in mods and "scpg.backends.spinnaker_emulated" in mods
+    assert not {"numba", "scipy", "brian2", "nest"} & mods

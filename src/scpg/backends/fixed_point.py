@@ -9,7 +9,7 @@ kernel (:meth:`IntegerEngine.simulate`).
 
 Both engines replay the shared draws tick by tick: after the neurons of tick ``t`` have been
 updated, the cells that fired, then the Poisson sources that fired in that tick, send their
-weights. :func:`tick_sender` gives the presynaptic index (lowered numbering) of the ``k``-th
+weights. :func:`scpg.backends.integer_kernels.tick_sender` gives the presynaptic index (lowered numbering) of the ``k``-th
 candidate of the tick, or -1 for a cell that did not fire; loop ``k`` over
 ``n_cells + (src_ptr[t + 1] - src_ptr[t])``. :func:`merged_spikes` turns what they list into one
 spike record.
@@ -26,23 +26,13 @@ import numpy as np
 from scpg.backends.replay import ReplayBackend
 from scpg.errors import ConfigError
 from scpg.instantiation import RunInputs
-from scpg.jit import HAVE_NUMBA, numba
+from scpg.jit import HAVE_NUMBA
 from scpg.model.network import Network
 from scpg.results import SimulationResult, SpikeData, Timings
 from scpg.sensors.schedule import Stimulus
 
 #: Most cell spikes one integer-engine run lists (16 bytes each, 800 MB at the cap).
 MAX_LISTED_SPIKES = 50_000_000
-
-if HAVE_NUMBA:
-
-    @numba.njit(cache=True, nogil=True, inline="always")
-    def tick_sender(k, t, n_cells, fired, src_ptr, src_cells):
-        """Presynaptic index of candidate ``k`` of tick ``t``: cells that fired, then the tick's sources; -1: skip."""
-        if k < n_cells:
-            return k if fired[k] else -1
-        return n_cells + src_cells[src_ptr[t] + k - n_cells]
-
 
 def merged_spikes(out_steps: np.ndarray, out_cells: np.ndarray, n_out: int, src_steps: np.ndarray,
                   src_cells: np.ndarray, n_cells: int, slices: dict, n_steps: int, dt_ms: float) -> SpikeData:

@@ -36,14 +36,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from scpg.backends.base import Agreement, Capabilities
-from scpg.backends.fixed_point import IntegerEngine, tick_sender
+from scpg.backends.fixed_point import IntegerEngine
 from scpg.backends.registry import BackendSpec
 from scpg.errors import ConfigError, check_number
 from scpg.instantiation import RunInputs
-from scpg.jit import HAVE_NUMBA, numba
+from scpg.jit import compiled
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.network import Network
 
+KERNELS = "scpg.backends.integer_kernels"   # the compiled kernel, imported when a run needs it
 UV_BITS = 24
 UV_MAX = 1 << (UV_BITS - 1)          # 2^23
 DECAY_BITS = 12
@@ -189,83 +190,6 @@ def quantise(low: LoweredNetwork, voltage_scale: float | None = None) -> LoihiNe
     return LoihiNetwork(k, vth, dv, du, bias, low.refrac_steps.astype(np.int64), w_int, exps, rec, err, low)
 
 
-if HAVE_NUMBA:
-
-    @numba.njit(cache=True)
-    def _shift(x, e):
-        return x << e if e >= 0 else x >> (-e)
-
-    @numba.njit(cache=True)
-    def _decay(x, d):
-        m = (abs(x) * (4096 - d)) >> 12
-        return m if x >= 0 else -m
-
-    @numba.njit(cache=True)
-    def _simulate(v, n_steps, src_ptr, src_cells, n_cells, vth_eff, dv, du, bias, refrac_ticks, indptr, targets,
-                  delays, proj, w_int, exps, proj_receptor, out_steps, out_cells):
-        n_proj = len(exps)
-        n_slots = 2
-        for j in range(len(delays)):
-            n_slots = max(n_slots, delays[j] + 2)
-        ring = np.zeros((n_proj, n_slots, n_cells), np.int64)
-        u = np.zeros((2, n_cells), np.int64)
-        a_in = np.zeros((2, n_cells), np.int64)
-        timer = np.zeros(n_cells, np.int64)
-        fired = np.zeros(n_cells, np.bool_)
-        n_out = 0
-        wraps = 0
-        clips = 0
-        umax = 1 << 23
-        for t in range(n_steps):
-            slot = t % n_slots
-            a_in[:, :] = 0
-            for p in range(n_proj):        # each Dense block: summed weights, shifted by its exponent
-                r = proj_receptor[p]
-                for k in range(n_cells):
-                    x = ring[p, slot, k]
-                    if x != 0:
-                        a_in[r, k] += _shift(x, exps[p])
-                        ring[p, slot, k] = 0
-            for k in range(n_cells):
-                fired[k] = False
-                for r in range(2):         # current: decay, then the input << 6; wraps at 24 bits
-                    x = _decay(u[r, k], du[r, k] + 1) + (a_in[r, k] << 6)
-                    if x > umax:
-                        x -= 2 * umax
-                        wraps += 1
-                    elif x <= -umax:
-                        x += 2 * umax
-                        wraps += 1
-                    u[r, k] = x
-                if timer[k] > 0:           # refractory: v held at 0, u goes on
-                    timer[k] -= 1
-                    continue
-                x = _decay(v[k], dv[k]) + u[0, k] - u[1, k] + bias[k]
-                if x > umax - 1:
-                    x = umax - 1
-                    clips += 1
-                elif x < -umax + 1:
-                    x = -umax + 1
-                    clips += 1
-                v[k] = x
-                if x > vth_eff[k]:
-                    v[k] = 0
-                    timer[k] = refrac_ticks[k]
-                    fired[k] = True
-                    if n_out < out_steps.shape[0]:   # counted past the end, never written there
-                        out_steps[n_out] = t
-                        out_cells[n_out] = k
-                    n_out += 1
-            for k in range(n_cells + (src_ptr[t + 1] - src_ptr[t])):   # this tick's spikes, cells then sources
-                pre = tick_sender(k, t, n_cells, fired, src_ptr, src_cells)
-                if pre < 0:
-                    continue
-                for j in range(indptr[pre], indptr[pre + 1]):
-                    dst = (slot + delays[j] + 1) % n_slots
-                    ring[proj[j], dst, targets[j]] += w_int[j]
-        return n_out, wraps, clips
-
-
 #: The smallest exact decay per step (in 1/4096) a 12-bit register represents within 10 %.
 MIN_DECAY_REGISTER = 5.0
 
@@ -310,7 +234,7 @@ class LoihiEmulatedBackend(IntegerEngine):
         v_rest = low.cell_parameters["v_rest"]
         v = np.clip(np.rint((inputs.v_init_mv - v_rest) * lq.voltage_scale), -UV_MAX + 1, UV_MAX - 1)
         lo, hi = low.indptr[0, 0], low.indptr[0, -1]
-        n_out, wraps, clips = _simulate(
+        n_out, wraps, clips = compiled(KERNELS, "loihi_simulate")(
             v.astype(np.int64), inputs.n_steps, src_ptr, src_cells, low.n_cells, lq.vth << VTH_SHIFT, lq.dv, lq.du,
             lq.bias, lq.refrac_ticks, low.indptr[0] - lo, low.targets[lo:hi].astype(np.int64),
             low.delays[lo:hi].astype(np.int64), low.projection[lo:hi].astype(np.int64), lq.weight_int,

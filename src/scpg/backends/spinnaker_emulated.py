@@ -30,15 +30,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from scpg.backends.base import Agreement, Capabilities
-from scpg.backends.fixed_point import IntegerEngine, tick_sender
+from scpg.backends.fixed_point import IntegerEngine
 from scpg.backends.registry import BackendSpec
 from scpg.errors import ConfigError, check_number
 from scpg.instantiation import RunInputs
-from scpg.jit import HAVE_NUMBA, numba
+from scpg.jit import compiled
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network
 
+KERNELS = "scpg.backends.integer_kernels"   # the compiled kernel, imported when a run needs it
 FRACTION_BITS = 15
 ONE = 1 << FRACTION_BITS                      # 1.0 in s16.15
 ACCUM_MAX = (1 << 31) - 1                     # 65535.999969...
@@ -238,64 +239,6 @@ def lower_network(network: Network, connections: Connections, spikes_per_second:
     return lower_fixed_point(lower(network, [connections]), spikes_per_second, sigma)
 
 
-if HAVE_NUMBA:
-
-    @numba.njit(cache=True)
-    def _simulate(v, n_steps, src_ptr, src_cells, n_cells, v_rest, v_reset, v_thresh, i_offset, r_m, exp_tc,
-                  decay, init, refrac_steps, cell_shifts, indptr, targets, receptor, delays, weight_int,
-                  out_steps, out_cells):
-        n_slots = 1
-        for j in range(len(delays)):
-            n_slots = max(n_slots, delays[j] + 1)
-        ring = np.zeros((2, n_slots, n_cells), np.int64)
-        i_syn = np.zeros((2, n_cells), np.int64)
-        timer = np.zeros(n_cells, np.int64)
-        fired = np.zeros(n_cells, np.bool_)
-        n_out = 0
-        saturated = 0
-        half = 1 << 14
-        for t in range(n_steps):
-            slot = t % n_slots
-            for k in range(n_cells):
-                fired[k] = False
-                for r in range(2):  # 1. ring buffer -> input, scaled by init
-                    value = ring[r, slot, k]
-                    if value > 0:
-                        i_syn[r, k] += ((value << cell_shifts[r, k]) * init[r, k]) >> 32
-                    ring[r, slot, k] = 0
-                if timer[k] <= 0:  # 2. membrane
-                    total = i_syn[0, k] - i_syn[1, k] + i_offset[k]
-                    alpha = ((total * r_m[k] + half) >> 15) + v_rest[k]
-                    alpha = min(max(alpha, -2147483648), 2147483647)
-                    vk = alpha - ((exp_tc[k] * (alpha - v[k]) + half) >> 15)
-                    v[k] = min(max(vk, -2147483648), 2147483647)
-                else:
-                    timer[k] -= 1
-                if v[k] >= v_thresh[k]:  # 3. threshold
-                    v[k] = v_reset[k]
-                    timer[k] = refrac_steps[k]
-                    fired[k] = True
-                    if n_out < out_steps.shape[0]:   # counted past the end, never written there
-                        out_steps[n_out] = t
-                        out_cells[n_out] = k
-                    n_out += 1
-                for r in range(2):  # 4. decay
-                    i_syn[r, k] = (i_syn[r, k] * decay[r, k]) >> 32
-            # spikes of this tick (cells, then sources) land in slot t + delay
-            for k in range(n_cells + (src_ptr[t + 1] - src_ptr[t])):
-                pre = tick_sender(k, t, n_cells, fired, src_ptr, src_cells)
-                if pre < 0:
-                    continue
-                for j in range(indptr[pre], indptr[pre + 1]):
-                    dst = (slot + delays[j]) % n_slots
-                    value = ring[receptor[j], dst, targets[j]] + weight_int[j]
-                    if value > 65535:
-                        value = 65535
-                        saturated += 1
-                    ring[receptor[j], dst, targets[j]] = value
-        return n_out, saturated
-
-
 class SpiNNakerEmulatedBackend(IntegerEngine):
     """sPyNNaker's fixed-point ``IF_curr_exp`` on the CPU (needs numba).
 
@@ -319,7 +262,7 @@ class SpiNNakerEmulatedBackend(IntegerEngine):
 
     def simulate(self, fx: FixedPointNetwork, inputs: RunInputs, src_ptr, src_cells, out_steps, out_cells):
         v = to_accum(inputs.v_init_mv).astype(np.int64)
-        n_out, saturated = _simulate(v, inputs.n_steps, src_ptr, src_cells, fx.n_cells, fx.v_rest, fx.v_reset,
+        n_out, saturated = compiled(KERNELS, "spinnaker_simulate")(v, inputs.n_steps, src_ptr, src_cells, fx.n_cells, fx.v_rest, fx.v_reset,
                                      fx.v_thresh, fx.i_offset, fx.r_membrane, fx.exp_tc, fx.decay, fx.init,
                                      fx.refrac_steps, fx.cell_shifts, fx.indptr, fx.targets,
                                      fx.receptor, fx.delays, fx.weight_int, out_steps, out_cells)

@@ -48,16 +48,26 @@ def _collect_signatures() -> dict[str, list]:
     """Run the built-in engine briefly with the JIT and read the signatures numba compiled."""
     import importlib
 
-    os.environ["SCPG_AOT"] = "0"
+    from scpg import jit
     from scpg.backends.native.engine import NativeBackend
     from scpg.lowering import spike_events
     from scpg.model.presets import preset
     from scpg.sensors.schedule import constant
 
-    NativeBackend().run(preset("paper"), constant(2.5), 50.0, seeds=[1])      # a run: spike lists
-    session = NativeBackend().open(preset("paper"), [1])                        # a closed loop: dense chunks
-    for _ in range(3):
-        spike_events(session.advance(100, 120.0)[0])
+    before = os.environ.get("SCPG_AOT")
+    os.environ["SCPG_AOT"] = "0"     # the JIT compiles what the run path calls; put back after
+    jit.reset()
+    try:
+        NativeBackend().run(preset("paper"), constant(2.5), 50.0, seeds=[1])     # a run: spike lists
+        session = NativeBackend().open(preset("paper"), [1])                       # a closed loop: dense chunks
+        for _ in range(3):
+            spike_events(session.advance(100, 120.0)[0])
+    finally:
+        if before is None:
+            os.environ.pop("SCPG_AOT", None)
+        else:
+            os.environ["SCPG_AOT"] = before
+        jit.reset()
     out = {}
     for module, name in EXPORTS:
         dispatcher = getattr(importlib.import_module(module), name)

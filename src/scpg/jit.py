@@ -59,6 +59,14 @@ def compiled(module: str, name: str):
     return fn
 
 
+def thread_count() -> int:
+    """numba's thread count: asked of numba once it is imported; before, ``NUMBA_NUM_THREADS`` where set
+    (a study's workers set it to 1 and never import numba); else numba is imported to ask."""
+    if "numba" in globals() or not os.environ.get("NUMBA_NUM_THREADS", "").strip().isdigit():
+        return __getattr__("numba").get_num_threads() if HAVE_NUMBA else 1
+    return max(1, int(os.environ["NUMBA_NUM_THREADS"]))
+
+
 def reset() -> None:
     """Forget every resolved function and loaded build (after changing ``SCPG_AOT`` or ``SCPG_AOT_DIR``)."""
     _resolved.clear()
@@ -222,4 +230,4 @@ def source_digest(sources: list[str]) -> str:
     return h.hexdigest()
 
 
-__all__ = ["HAVE_NUMBA", "AheadOfTime", "compiled", "record", "reset", "using_ahead_of_time"]  # and numba, on first access
+__all__ = ["HAVE_NUMBA", "AheadOfTime", "compiled", "record", "reset", "thread_count", "using_ahead_of_time"]  # and numba, on first access

@@ -95,3 +95,25 @@ def _forget_resolved():
     jit.reset()
     yield
     jit.reset()
+
+
+#: A fresh process with one numba thread (as a study's worker): a batch of 5 seeds, then each seed alone.
+BATCH = r"""
+import hashlib, json, sys
+from scpg.backends.registry import get_backend
+from scpg.model.presets import preset
+from scpg.sensors.schedule import paper_protocol
+net, stim = preset("cpg-ab"), paper_protocol("paper-steps")
+native = get_backend("native")
+batch = native.run(net, stim, 1000.0, [4, 5, 6, 7, 8])
+alone = [native.run(net, stim, 1000.0, [s])[0] for s in (4, 5, 6, 7, 8)]
+digest = lambda r: hashlib.sha256(r.spikes.times_ms.tobytes() + r.spikes.senders.tobytes()).hexdigest()
+print(json.dumps({"same": [digest(a) == digest(b) for a, b in zip(batch, alone)], "numba": "numba" in sys.modules}))
+"""
+
+
+def test_a_one_thread_batch_runs_ahead_of_time_with_each_seeds_own_spikes(build_dir):
+    out = subprocess.run([sys.executable, "-c", BATCH], check=True, capture_output=True, text=True, timeout=300,
+                         env={**os.environ, jit.DIR_VARIABLE: str(build_dir), "NUMBA_NUM_THREADS": "1"})
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["same"] == [True] * 5 and not got["numba"], got

@@ -294,4 +294,4 @@ def run_threads(kernel: str, n_networks: int, threads: int | None = None) -> int
     ``numba.set_num_threads``), at most one per :data:`MIN_GROUP` networks; 1 for the numpy kernel."""
     if kernel != "numba" or not jit.HAVE_NUMBA or n_networks < 2 * MIN_GROUP:
         return 1
-    return max(1, min(threads or jit.numba.get_num_threads(), n_networks // MIN_GROUP))
+    return max(1, min(threads or jit.thread_count(), n_networks // MIN_GROUP))

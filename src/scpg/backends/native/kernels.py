@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from scpg.backends.native.compiled import CompiledBatch
-from scpg.jit import HAVE_NUMBA, compiled
+from scpg.jit import HAVE_NUMBA, compiled, thread_count
 
 _JIT = "scpg.backends.native.kernels_jit"
 
@@ -160,10 +160,17 @@ def advance_numba(batch: CompiledBatch, state: EngineState, source_spikes: np.nd
                       refrac=state.refrac, ring_e=state.ring_e, ring_i=state.ring_i, source_spikes=source_spikes,
                       out=out, ev_step=events[0], ev_cell=events[1], ev_count=events[2])
     args = (*step, *batch.kernel_arrays)
-    if state.v.shape[0] == 1:   # no thread pool for a single network (lower latency when streaming)
+    n_networks = state.v.shape[0]
+    if n_networks == 1:   # no thread pool for a single network (lower latency when streaming)
         compiled(_JIT, "advance_one")(0, *args)
-    else:
-        compiled(_JIT, "advance_batch" if parallel else "advance_serial")(*args)
+    elif not parallel:    # the caller's threads: the GIL released (the ahead-of-time build holds it)
+        compiled(_JIT, "advance_serial")(*args)
+    elif thread_count() > 1:
+        compiled(_JIT, "advance_batch")(*args)
+    else:                 # one thread (a study's worker): one network after the other, as advance_serial does
+        one = compiled(_JIT, "advance_one")
+        for b in range(n_networks):
+            one(b, *args)
     state.step += out.shape[1]
 
 

@@ -19,6 +19,9 @@ def test_each_robot_walks_forward_in_its_gait(model, min_speed):
     assert s["falls"] == 0
     assert s["mean_speed_m_s"] > min_speed
     assert abs(s["lateral_drift_m"]) < s["distance_m"]       # forward, not sideways
+    # a straight walk's path is its x distance (within the sway and drift) and it barely turns
+    assert s["distance_m"] <= s["path_length_m"] < 1.15 * s["distance_m"]
+    assert s["distance_along_heading_m"] > 0.9 * s["distance_m"] and abs(s["yaw_rate_deg_s"]) < 3.0
     g = gait_correlations(w)
     assert g["across_groups"] < -0.2                  # the two groups alternate (measured -0.34, feet down 65 %)
     if model != "biped":                               # (a biped has one leg per group)

@@ -82,3 +82,39 @@ def test_a_walk_reports_its_gait_quality_per_leg():
         assert leg["clearance_m"] > 0.0 and leg["slip_m"] >= 0.0
     assert q["cost_of_transport"] > 0 and q["mechanical_energy_j"] > 0
     assert abs(q["heading_drift_deg"]) < 90 and 0.0 <= q["stall_time_s"] <= 4.0
+
+
+def test_a_circle_walked_is_measured_along_its_path():
+    """A body going round a 0.5 m circle at 0.2 m/s for 10 s, swaying 1 cm sideways at 2 Hz: its path is
+    2 m (not its +x displacement), along its heading 2 m, turning at 0.4 rad/s; walked backwards, the
+    distance along the heading is -2 m."""
+    import math
+
+    from scpg.robot.simulation.gait_quality import path_quality
+
+    dt, r, v = 0.01, 0.5, 0.2
+    t = np.arange(0, 10.0, dt)
+    theta = v / r * t                              # heading: tangent to the circle
+    sway = 0.01 * np.sin(2 * np.pi * 2.0 * t)      # sideways, across the heading
+    x = r * np.sin(theta) - sway * np.sin(theta)
+    y = r * (1 - np.cos(theta)) + sway * np.cos(theta)
+    q = path_quality(x, y, theta, dt)
+    assert q["path_length_m"] == pytest.approx(v * 10.0, rel=0.02)
+    assert q["distance_along_heading_m"] == pytest.approx(v * 10.0, rel=0.02)
+    assert q["yaw_rate_deg_s"] == pytest.approx(math.degrees(v / r), rel=0.01)
+    assert abs(x[-1] - x[0]) < 0.5 * v * 10.0      # what distance_m would have said: well under the 2 m
+    back = path_quality(x, y, theta + np.pi, dt)   # the same path, the body facing the other way
+    assert back["distance_along_heading_m"] == pytest.approx(-v * 10.0, rel=0.02)
+    assert back["path_length_m"] == pytest.approx(q["path_length_m"])
+
+
+def test_a_reset_after_a_fall_is_not_walked():
+    """The jump back to the start after a fall breaks the path: two 1 m pieces make 2 m, not 3."""
+    from scpg.robot.simulation.gait_quality import path_quality
+
+    dt = 0.01
+    piece = np.linspace(0.0, 1.0, 500)
+    x = np.concatenate([piece, piece])             # put back at 0 after the first metre
+    y, yaw = np.zeros_like(x), np.zeros_like(x)
+    assert path_quality(x, y, yaw, dt, breaks=(500,))["path_length_m"] == pytest.approx(2.0, rel=0.01)
+    assert path_quality(x, y, yaw, dt)["path_length_m"] > 2.5

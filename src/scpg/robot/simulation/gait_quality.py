@@ -19,6 +19,12 @@ For the robot (:func:`robot_quality`): ``cost_of_transport`` (mechanical energy 
 ``heading_drift_deg`` (change of yaw), ``stall_time_s`` (time with the forward speed, averaged
 over ``STALL_WINDOW_S``, under ``STALL_SPEED_M_S``) and ``slip_fraction`` (the largest leg's
 stance slip over the distance walked).
+
+Along the path (:func:`path_quality`), so that turns and backward walks are measured too:
+``path_length_m`` (the body's horizontal path, its sway averaged out over ``PATH_SMOOTH_S``),
+``distance_along_heading_m`` (the same steps projected on the body's heading: negative for a
+backward walk), ``path_speed_m_s`` and ``yaw_rate_deg_s`` (heading change per second). A reset
+after a fall breaks the path: the jump back to the start is not walked.
 """
 
 from __future__ import annotations
@@ -37,6 +43,8 @@ QUALITY_VERSION = 2
 #: Forward speed (m/s) under which the robot counts as stalled, averaged over STALL_WINDOW_S.
 STALL_SPEED_M_S = 0.02
 STALL_WINDOW_S = 0.5
+#: The body sways at the stride frequency (1-4 Hz here): the path is measured on its position averaged over this.
+PATH_SMOOTH_S = 0.5
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -91,6 +99,42 @@ def robot_quality(x_m: np.ndarray, yaw_rad: np.ndarray, power_w: np.ndarray, mas
             "heading_drift_deg": float(math.degrees(yaw[-1] - yaw[0])) if len(yaw) else 0.0,
             "stall_time_s": float(np.sum(speed < STALL_SPEED_M_S) * dt_s),
             "slip_fraction": slip / distance if distance > 0.01 else None}
+
+
+def _averaged_path(x: np.ndarray, n: int) -> np.ndarray:
+    """``x`` averaged over ``n`` samples where the whole window fits (sway removed, no lag), between its
+    own first and last samples (so that the path is not shortened at its ends)."""
+    if n <= 1 or len(x) <= n:
+        return x
+    return np.concatenate([x[:1], np.convolve(x, np.ones(n) / n, mode="valid"), x[-1:]])
+
+
+def path_quality(x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray, dt_s: float,
+                 breaks: tuple[int, ...] = ()) -> dict:
+    """Path length (m), distance along the heading (m, signed), path speed (m/s) and yaw rate (deg/s).
+
+    ``breaks``: sample indices where the path restarts (a reset after a fall); each piece is
+    smoothed and measured alone, and the pieces add up.
+    """
+    x, y, yaw = (np.asarray(a, dtype=float) for a in (x_m, y_m, yaw_rad))
+    cuts = [0, *sorted(b for b in set(breaks) if 0 < b < len(x)), len(x)]
+    n = max(1, int(round(PATH_SMOOTH_S / dt_s)))
+    length = along = turned = 0.0
+    for a, b in zip(cuts, cuts[1:]):
+        if b - a < 2:
+            continue
+        xs, ys = _averaged_path(x[a:b], n), _averaged_path(y[a:b], n)
+        heading = np.unwrap(yaw[a:b])
+        dx, dy = np.diff(xs), np.diff(ys)
+        h = _averaged_path(heading, n)
+        mid = 0.5 * (h[1:] + h[:-1])
+        length += float(np.sum(np.hypot(dx, dy)))
+        along += float(np.sum(dx * np.cos(mid) + dy * np.sin(mid)))
+        turned += float(heading[-1] - heading[0])
+    duration = len(x) * dt_s
+    return {"path_length_m": length, "distance_along_heading_m": along,
+            "path_speed_m_s": length / duration if duration > 0 else 0.0,
+            "yaw_rate_deg_s": math.degrees(turned) / duration if duration > 0 else 0.0}
 
 
 def gait_quality(traces: dict, leg_names, mass_kg: float, dt_s: float, start: int = 0) -> dict:

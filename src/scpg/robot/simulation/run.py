@@ -25,7 +25,7 @@ from scpg.robot.config import WalkConfig
 from scpg.robot.control.pacing import Pacer
 from scpg.robot.control.pattern import parse_commands
 from scpg.robot.simulation.env import make_robot_env
-from scpg.robot.simulation.gait_quality import gait_quality
+from scpg.robot.simulation.gait_quality import gait_quality, path_quality
 from scpg.robot.specs import ROBOTS
 
 #: Network transient excluded from the whole-run CPG frequency, ms of network time.
@@ -55,6 +55,7 @@ class Walk:
     lockups: list = field(default_factory=list)
     mass_kg: float = 0.0
     gaits: list = field(default_factory=list)
+    fall_steps: list = field(default_factory=list)    # control steps after which the robot was put back
 
 
 class TraceRecorder:
@@ -171,6 +172,7 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
     if pacer is not None:
         pacer.t0 = t_wall
     gaits = [(0.0, ctrl.gait)]
+    fall_steps: list[int] = []
     for k in range(n):
         t_step = time.perf_counter()
         while schedule and schedule[0][0] <= k * dt + 1e-9:
@@ -188,6 +190,7 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
             next_frame += 1.0 / camera.fps
         if terminated:
             falls.fell()
+            fall_steps.append(k)
         if pacer is not None:
             compute = max(compute, time.perf_counter() - t_step)   # this step's own work, to tell it from OS stalls
             pacer.wait(tr["t_s"][k])
@@ -200,7 +203,8 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
     missed = (pacer.missed, pacer.max_lateness_s, pacer.missed_at_s) if pacer is not None else (0, 0.0, [])
     return Walk(config, tr, ctrl.result(), tuple(l.name for l in env.robot.legs), ctrl.groups,
                 ctrl.timing.time_scale, falls.falls, float(tr["x_m"][-1]), loop_wall, frames, missed[0],
-                missed[1] * 1000.0, compute * 1000.0, missed[2], list(ctrl.lockups), env.mass_kg, gaits)
+                missed[1] * 1000.0, compute * 1000.0, missed[2], list(ctrl.lockups), env.mass_kg, gaits,
+                fall_steps)
 
 
 def gait_correlations(w: Walk) -> dict[str, float]:
@@ -250,6 +254,9 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
                      "schedule": [{"t_s": t, **f} for t, f in parse_commands(cfg.commands)]},
         "distance_m": w.distance_m, "mean_speed_m_s": w.distance_m / duration,
         "lateral_drift_m": float(w.traces["y_m"][-1] - w.traces["y_m"][0]),
+        # along the path, for turns and backward walks too (distance_m and mean_speed_m_s count +x only)
+        **path_quality(w.traces["x_m"], w.traces["y_m"], w.traces["yaw_rad"], float(w.traces["t_s"][0]),
+                       tuple(k + 1 for k in w.fall_steps)),
         "falls": w.falls,
         "cpg_frequency_hz": f_cpg,
         "burst_frequency_hz": net.frequency_hz,

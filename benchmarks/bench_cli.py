@@ -7,7 +7,7 @@
    order: importing scpg and parsing, resolving the configuration, importing the engine, the
    network's setup (connections drawn, synapses compiled, the kernel loaded: the summary's
    ``setup_s``), the simulation loop (``run_s``), measuring and writing the files, the figure; the
-   connection draw alone; and the interpreter's start and teardown (end to end minus the phases).
+   connection draw alone.
 3. ``--peers``: the CLI's own ``run_s`` (``scpg run --json``) at 5 and 20 simulated s, native against
    NEST (through PyNN) and Brian 2 cpp_standalone, each from the shell as a user runs it.
 
@@ -124,15 +124,12 @@ def main() -> None:
         lines.append(f"| `{label}` | {med[label]:.3f} | {med[label] - numpy_s:+.3f} | "
                      f"{', '.join(f'{x:.2f}' for x in v)} |")
     keys = [k for k in phases["after"][0] if isinstance(phases["after"][0][k], float)]
-    lines += ["", "Phases of one run (ms, median; each repeat one fresh process with the figure; "
-              "the interpreter's start and teardown is the end-to-end wall minus the process's own time):", "",
+    lines += ["", "Phases of one run (ms, median; each repeat one fresh process with the figure; the "
+              "interpreter's own start and teardown is `python -c pass` above):", "",
               "| phase | " + " | ".join(versions) + " |", "|---|" + "---:|" * len(versions)]
     for k in keys:
         lines.append(f"| {k} | " + " | ".join(f"{statistics.median(p[k] for p in phases[t]) * 1e3:.1f}"
                                              for t in versions) + " |")
-    start = [med[f"scpg run, with the figure ({t})"] - statistics.median(p["in process"] for p in phases[t])
-             for t in versions]
-    lines.append("| interpreter start and teardown | " + " | ".join(f"{s * 1e3:.1f}" for s in start) + " |")
     lines.append("| kernel | " + " | ".join(
         f"{phases[t][0]['kernel']}{' (ahead of time)' if phases[t][0].get('ahead_of_time') else ''}"
         for t in versions) + " |")

@@ -12,7 +12,10 @@ process, one thread, timing the simulation and the measurement separately; scale
 to all chunks, that is the study's compute in CPU-seconds, against the wall time
 times the workers.
 
-    python benchmarks/bench_study.py [--workers 2] [--repeats 3] [--out out/bench-study]
+``--before SRC`` also times another checkout's ``src`` folder (e.g. a worktree of an older
+commit) in the same run, interleaved, each study from the shell (``python -m scpg reproduce``).
+
+    python benchmarks/bench_study.py [--workers 2] [--repeats 3] [--out out/bench-study] [--before OLD/src]
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import csv
 import os
 import shutil
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -56,6 +60,17 @@ def sample_compute(sample: int) -> tuple[float, float, int, int]:
     return t_sim, t_measure, len(picked), len(jobs)
 
 
+def shell_study(src: str, out: Path, workers: int | None) -> float:
+    """Wall time (s) of the full study from the shell with ``src`` first on the path, into a fresh ``out``."""
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [sys.executable, "-m", "scpg", "reproduce", "population-size", "--out", str(out), "--no-progress"]
+    if workers:
+        cmd += ["--workers", str(workers)]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, env={**os.environ, "PYTHONPATH": src}, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--workers", type=int, default=None)
@@ -63,14 +78,19 @@ def main() -> None:
     ap.add_argument("--sample", type=int, default=10, help="time every n-th chunk again in-process")
     ap.add_argument("--out", type=Path, default=Path("out/bench-study"))
     ap.add_argument("--result", type=Path, default=Path(__file__).parent / "results" / "study.md")
+    ap.add_argument("--before", help="another checkout's src folder, timed in the same run")
     args = ap.parse_args()
-    walls = []
+    ap_before = args.before
+    walls, before = [], []
     for _ in range(args.repeats):
         shutil.rmtree(args.out, ignore_errors=True)
         t0 = time.perf_counter()
         done = reproduce("population-size", args.out, quick=False, workers=args.workers, progress=False)
         walls.append(time.perf_counter() - t0)
         print(f"study wall {walls[-1]:.1f} s", flush=True)
+        if ap_before:
+            before.append(shell_study(ap_before, args.out.with_name(args.out.name + "-before"), args.workers))
+            print(f"before: study wall {before[-1]:.1f} s", flush=True)
     wall = statistics.median(walls)
     workers = args.workers or min(2, os.cpu_count() or 1)
     t_sim, t_measure, n_timed, n_chunks = sample_compute(args.sample)
@@ -84,7 +104,10 @@ def main() -> None:
              f"`scpg reproduce population-size` (full): {len(summary)} sizes, {n} simulations of 5 s "
              f"= {n * 5:,} network-seconds of CPG_AB alone, on an embedded Dask LocalCluster.", "",
              f"**Wall time: {wall:.1f} s** (median of {len(walls)}: {', '.join(f'{w:.1f}' for w in walls)} s; "
-             f"target <= 25 s), {wall / (n * 5) * 1e3:.2f} ms per network-second.", "",
+             f"issue 29's target <= 15 s on 2 cores), {wall / (n * 5) * 1e3:.2f} ms per network-second.", "",
+             *([f"Before (another checkout, `--before`, interleaved with the runs above): median "
+                f"{statistics.median(before):.1f} s ({', '.join(f'{w:.1f}' for w in before)} s): this version takes "
+                f"{wall / statistics.median(before):.2f} of its time.", ""] if before else []),
              f"Compute, from {n_timed} of the {n_chunks} chunks timed again in one thread and scaled: simulating "
              f"{t_sim * scale:.1f} CPU-s, measuring {t_measure * scale:.1f} CPU-s, {compute:.1f} CPU-s in all, against "
              f"{wall * workers:.1f} CPU-s of wall time on {workers} workers: **{100 * outside:.0f} % of the study's "
@@ -98,7 +121,7 @@ def main() -> None:
     for r in done["population-size"]["report"]:
         lines.append(f"- {r['quantity']}: paper {r['paper']}, ours {r['ours_mean']:.3g} "
                      f"({'within' if r['within'] else 'not within'})")
-    lines += ["", "Command: `python benchmarks/bench_study.py`"]
+    lines += ["", "Command: `python benchmarks/bench_study.py" + (" --before OLD/src" if before else "") + "`"]
     args.result.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

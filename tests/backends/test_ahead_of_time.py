@@ -20,10 +20,13 @@ pytestmark = pytest.mark.skipif(not jit.HAVE_NUMBA, reason="numba not installed"
 @pytest.fixture(scope="module")
 def build_dir(tmp_path_factory) -> Path:
     """The package's build where it is fresh (``make`` made it), else one made here (about 25 s)."""
+    import sysconfig
+
     if jit.record(jit.PACKAGE_DIR) is not None:
         return jit.PACKAGE_DIR
-    if shutil.which(os.environ.get("CC", "cc")) is None:
-        pytest.skip("no C compiler: runs use numba's JIT (scpg.aot says so at make)")
+    if shutil.which(os.environ.get("CC", "cc")) is None or not (Path(sysconfig.get_paths()["include"]) /
+                                                                 "Python.h").exists():
+        pytest.skip("no C compiler or no Python headers: runs use numba's JIT (scpg.aot says so at make)")
     from scpg.aot import build
 
     folder = tmp_path_factory.mktemp("aot")

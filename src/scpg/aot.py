@@ -5,8 +5,9 @@
 with the signatures a short run of the built-in engine gives numba's JIT (so the two compile the
 same typed code), and records in ``_aot.json`` a digest of the source files they are built from.
 :func:`scpg.jit.compiled` hands one out only while that digest still matches the files: an edited
-kernel falls back to the JIT until ``make`` builds again. Without a C compiler the build says so and every run
-uses the JIT (the same spikes, about 0.4 s more per process).
+kernel falls back to the JIT until ``make`` builds again. Without a C compiler the build says so
+and every run uses the JIT (the same spikes, 0.5-1 s more per process: numba's import, SciPy's
+with it, and its cache loads).
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ EXPORTS = (
     ("scpg.backends.native.kernels_jit", "fill_masks"),
     ("scpg.backends.native.kernels_jit", "advance_one"),
 )
+
+
 def _sources() -> list[str]:
     """The files the exported functions are compiled from: their modules and the scpg modules those import
     names from (constants are frozen into the build)."""

@@ -17,6 +17,19 @@ def tick_sender(k, t, n_cells, fired, src_ptr, src_cells):
     return n_cells + src_cells[src_ptr[t] + k - n_cells]
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def fire(k, t, v_after, refrac, v, timer, fired, n_out, out_steps, out_cells):
+    """Cell ``k`` fires at tick ``t``: V to ``v_after``, the refractory countdown, the tick's flag, and the
+    spike listed while the buffer has room (counted past its end, never written there); returns the count."""
+    v[k] = v_after
+    timer[k] = refrac
+    fired[k] = True
+    if n_out < out_steps.shape[0]:
+        out_steps[n_out] = t
+        out_cells[n_out] = k
+    return n_out + 1
+
+
 @numba.njit(cache=True)
 def spinnaker_simulate(v, n_steps, src_ptr, src_cells, n_cells, v_rest, v_reset, v_thresh, i_offset, r_m, exp_tc,
                        decay, init, refrac_steps, cell_shifts, indptr, targets, receptor, delays, weight_int,
@@ -49,13 +62,7 @@ def spinnaker_simulate(v, n_steps, src_ptr, src_cells, n_cells, v_rest, v_reset,
             else:
                 timer[k] -= 1
             if v[k] >= v_thresh[k]:  # 3. threshold
-                v[k] = v_reset[k]
-                timer[k] = refrac_steps[k]
-                fired[k] = True
-                if n_out < out_steps.shape[0]:   # counted past the end, never written there
-                    out_steps[n_out] = t
-                    out_cells[n_out] = k
-                n_out += 1
+                n_out = fire(k, t, v_reset[k], refrac_steps[k], v, timer, fired, n_out, out_steps, out_cells)
             for r in range(2):  # 4. decay
                 i_syn[r, k] = (i_syn[r, k] * decay[r, k]) >> 32
         # spikes of this tick (cells, then sources) land in slot t + delay
@@ -131,13 +138,7 @@ def loihi_simulate(v, n_steps, src_ptr, src_cells, n_cells, vth_eff, dv, du, bia
                 clips += 1
             v[k] = x
             if x > vth_eff[k]:
-                v[k] = 0
-                timer[k] = refrac_ticks[k]
-                fired[k] = True
-                if n_out < out_steps.shape[0]:   # counted past the end, never written there
-                    out_steps[n_out] = t
-                    out_cells[n_out] = k
-                n_out += 1
+                n_out = fire(k, t, 0, refrac_ticks[k], v, timer, fired, n_out, out_steps, out_cells)
         for k in range(n_cells + (src_ptr[t + 1] - src_ptr[t])):   # this tick's spikes, cells then sources
             pre = tick_sender(k, t, n_cells, fired, src_ptr, src_cells)
             if pre < 0:

@@ -28,6 +28,7 @@ EXPORTS = (
     ("scpg.lowering_jit", "spike_events"),
     ("scpg.backends.native.kernels_jit", "fill_masks"),
     ("scpg.backends.native.kernels_jit", "advance_one"),
+    ("scpg.analysis.bursts_jit", "burst_intervals"),
 )
 
 
@@ -52,6 +53,7 @@ def _collect_signatures() -> dict[str, list]:
     import importlib
 
     from scpg import jit
+    from scpg.analysis.summary import population_bursts
     from scpg.backends.native.engine import NativeBackend
     from scpg.lowering import spike_events
     from scpg.model.presets import preset
@@ -61,7 +63,8 @@ def _collect_signatures() -> dict[str, list]:
     os.environ["SCPG_AOT"] = "0"     # the JIT compiles what the run path calls; put back after
     jit.reset()
     try:
-        NativeBackend().run(preset("paper"), constant(2.5), 50.0, seeds=[1])     # a run: spike lists
+        (result,) = NativeBackend().run(preset("paper"), constant(2.5), 50.0, seeds=[1])   # a run: spike lists
+        population_bursts(result.spikes)                                             # and its measures
         session = NativeBackend().open(preset("paper"), [1])                       # a closed loop: dense chunks
         for _ in range(3):
             spike_events(session.advance(100, 120.0)[0])

@@ -119,16 +119,29 @@ def check_scheduler(scheduler: str) -> str:
     return scheduler
 
 
+#: Dask settings of an embedded cluster's workers. Their sampling profiler walks the task's stack every
+#: 10 ms under the GIL: 6 % of a study's Python-heavy chunks (setup and measuring), and no one reads it.
+#: A larger glibc mmap threshold keeps the chunks' 0.1-1 MB arrays on the heap (the nanny's
+#: MALLOC_TRIM_THRESHOLD_ turns glibc's adaptive threshold off, so each was mapped and faulted in anew).
+EMBEDDED_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 32 * 2**20,
+}
+
+
 def connect(scheduler: str, n_workers: int | None = None):
     """A Dask client: ``local`` starts an embedded LocalCluster, anything else is a scheduler address."""
     from dask.distributed import Client, LocalCluster
 
     check_scheduler(scheduler)
     if scheduler == LOCAL:
+        import dask
+
         n = n_workers or min(2, os.cpu_count() or 1)
         # One numba thread per worker: the workers are the parallelism.
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               env={"NUMBA_NUM_THREADS": "1"}, silence_logs=logging.ERROR)
+        with dask.config.set(EMBEDDED_WORKER_CONFIG):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   env={"NUMBA_NUM_THREADS": "1"}, silence_logs=logging.ERROR)
         return Client(cluster)
     try:
         client = Client(scheduler, timeout="5s")

@@ -225,3 +225,36 @@ def test_burst_detection_equals_the_loop_it_replaced():
         ok = counts >= max(1, p.min_fraction * n)
         assert np.array_equal(got.offsets_ms, off_ref[ok]) and np.array_equal(got.spike_counts, counts[ok])
         assert len(got.onsets_ms) == ok.sum()
+
+
+def _same_bursts(a, b) -> bool:
+    return (np.array_equal(a.onsets_ms, b.onsets_ms) and np.array_equal(a.offsets_ms, b.offsets_ms)
+            and np.array_equal(a.spike_counts, b.spike_counts))
+
+
+def test_compiled_burst_detection_gives_the_numpy_bursts_exactly():
+    """The compiled detector (a study's measuring) must find the very bursts of the numpy one, edge for edge
+    and spike for spike: on engine runs of CPG_AB and of the paper's network (every population, sensor
+    on and off), and on random unsorted trains with random settings (smoothing off included)."""
+    from scpg.analysis.bursts import BurstParameters, detect_bursts_numpy
+    from scpg.backends.native import NativeBackend
+    from scpg.model.presets import cpg_ab_network, preset
+    from scpg.sensors.schedule import constant
+
+    checked = 0
+    for net, volts in ((cpg_ab_network(n=20), 0.0), (preset("paper"), 0.0), (preset("paper"), 5.0)):
+        for r in NativeBackend().run(net, constant(volts), 1500.0, list(range(6))):
+            for name in r.spikes.slices:
+                t = r.spikes.population(name)[0]
+                for p in (BurstParameters(), BurstParameters(sigma_ms=0.0, merge_ms=4.0, min_fraction=0.4)):
+                    a = detect_bursts(t, r.spikes.size(name), 1500.0, p)
+                    assert _same_bursts(a, detect_bursts_numpy(t, r.spikes.size(name), 1500.0, p))
+                    checked += len(a)
+    assert checked > 500       # bursts, not empty results, were compared
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        t = np.round(rng.uniform(0.0, 800.0, int(rng.integers(0, 300))), 1)   # unsorted, on the 0.1 ms grid
+        on = float(rng.uniform(1.0, 60.0))
+        p = BurstParameters(sigma_ms=float(rng.uniform(0.0, 6.0)), on_hz=on, off_hz=float(rng.uniform(0.0, on)))
+        n = int(rng.integers(1, 30))
+        assert _same_bursts(detect_bursts(t, n, 800.0, p), detect_bursts_numpy(t, n, 800.0, p))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scpg.analysis.rates import population_rate
+from scpg.analysis.rates import gaussian_weights, population_rate
 from scpg.model.network import HALF_CENTRE
 
 
@@ -43,7 +43,41 @@ class Bursts:
 
 def detect_bursts(times_ms: np.ndarray, n_cells: int, duration_ms: float,
                   params: BurstParameters = BurstParameters()) -> Bursts:
-    """Bursts of one population from its spike times (ms)."""
+    """Bursts of one population from its spike times (ms).
+
+    Compiled (:func:`scpg.analysis.bursts_jit.burst_intervals`) where numba is installed: a study measures
+    thousands of runs, and this was half of its measuring; :func:`detect_bursts_numpy` gives the same bursts.
+    """
+    from scpg.jit import HAVE_NUMBA, compiled
+
+    if not HAVE_NUMBA:   # pragma: no cover - exercised only where numba is absent
+        return detect_bursts_numpy(times_ms, n_cells, duration_ms, params)
+    times_ms = np.asarray(times_ms, np.float64)
+    if len(times_ms) == 0:
+        return Bursts(np.zeros(0), np.zeros(0), np.zeros(0, int))
+    n_bins = max(1, int(np.ceil(duration_ms / 1.0)))
+    weights = _smoothing_weights(params.sigma_ms)
+    onsets, offsets, counts = compiled("scpg.analysis.bursts_jit", "burst_intervals")(
+        np.ascontiguousarray(times_ms), int(n_cells), n_bins, 1.0, weights, float(params.on_hz),
+        float(params.off_hz), float(params.merge_ms), float(max(1, params.min_fraction * n_cells)))
+    return Bursts(onsets, offsets, counts)
+
+
+_WEIGHTS: dict[float, np.ndarray] = {}
+
+
+def _smoothing_weights(sigma_ms: float) -> np.ndarray:
+    """:func:`~scpg.analysis.rates.gaussian_weights` at 1 ms bins, kept per ``sigma_ms`` (no smoothing: one weight 1)."""
+    w = _WEIGHTS.get(sigma_ms)
+    if w is None:
+        w = gaussian_weights(sigma_ms / 1.0) if sigma_ms > 0 else np.ones(1)
+        w = _WEIGHTS[sigma_ms] = np.ascontiguousarray(w)
+    return w
+
+
+def detect_bursts_numpy(times_ms: np.ndarray, n_cells: int, duration_ms: float,
+                        params: BurstParameters = BurstParameters()) -> Bursts:
+    """:func:`detect_bursts` in numpy (where numba is absent; the reference its compiled path is tested against)."""
     times_ms = np.sort(np.asarray(times_ms, float))
     empty = Bursts(np.zeros(0), np.zeros(0), np.zeros(0, int))
     if len(times_ms) == 0:

@@ -55,10 +55,8 @@ def gaussian_smooth(x: np.ndarray, sigma: float, truncate: float = 4.0) -> np.nd
     ``(x[i-k] + x[i+k]) wk`` from the outermost ``k`` in); tested equal on random signals. SciPy's
     import (0.4-0.9 s) was most of a short run's wall time.
     """
-    radius = int(truncate * float(sigma) + 0.5)
-    k = np.arange(-radius, radius + 1)
-    phi = np.exp(-0.5 / (sigma * sigma) * k ** 2)
-    w = (phi / phi.sum())[radius:]
+    w = gaussian_weights(sigma, truncate)
+    radius = len(w) - 1
     x = np.asarray(x, float)
     n = len(x)
     padded = np.zeros(n + 2 * radius)
@@ -67,6 +65,14 @@ def gaussian_smooth(x: np.ndarray, sigma: float, truncate: float = 4.0) -> np.nd
     for j in range(radius, 0, -1):
         out += (padded[radius - j:radius - j + n] + padded[radius + j:radius + j + n]) * w[j]
     return out
+
+
+def gaussian_weights(sigma: float, truncate: float = 4.0) -> np.ndarray:
+    """Half of ndimage's normalised Gaussian kernel (``sigma`` in samples), centre first: ``radius + 1`` weights."""
+    radius = int(truncate * float(sigma) + 0.5)
+    k = np.arange(-radius, radius + 1)
+    phi = np.exp(-0.5 / (sigma * sigma) * k ** 2)
+    return (phi / phi.sum())[radius:]
 
 
 def welch_psd(x: np.ndarray, fs_hz: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:

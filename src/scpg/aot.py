@@ -24,7 +24,7 @@ from scpg.jit import MODULE, PACKAGE_DIR, source_digest
 #: ``(module, function)`` of every compiled function an ahead-of-time build holds.
 EXPORTS = (
     ("scpg.pairs", "split_pairs_compiled"),
-    ("scpg.lowering_jit", "sort_member"),
+    ("scpg.lowering_jit", "sort_batch"),
     ("scpg.lowering_jit", "spike_events"),
     ("scpg.backends.native.kernels_jit", "fill_masks"),
     ("scpg.backends.native.kernels_jit", "advance_one"),

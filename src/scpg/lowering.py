@@ -145,12 +145,47 @@ def lower(network: Network, connections: Sequence[Connections]) -> LoweredNetwor
             raise ConfigError(f"connections[{b}] were drawn for a different network")
     max_delay = max([1] + [int(np.rint(c.delay.max() / h)) for conns in connections for c in conns if len(c)])
     n_slots = max_delay + 1                 # delay values 0..max_delay index the key: (pre * 2 + receptor) * n_slots + d
+    if HAVE_NUMBA:
+        flat = _sort_batch(network, connections, slices, h, n_pre, n_slots)
+    else:
+        flat = _sort_members(connections, slices, h, n_pre, n_slots)
+    indptr, seg_ptr = flat.pop("indptr"), flat.pop("seg_ptr")
+    return LoweredNetwork(
+        network=network, n_networks=len(connections), n_cells=n_cells, n_sources=n_sources,
+        slices=slices, source_slice=(n_cells, n_pre) if n_sources else None, cell_parameters=cell_parameters,
+        refrac_steps=refrac, indptr=indptr, seg_ptr=seg_ptr, magnitudes=np.abs(flat["weights"]),
+        ring_size=max_delay + 1, **flat,
+    )
+
+
+def _list_columns(network: Network, slices) -> tuple[np.ndarray, ...]:
+    """Per projection (list): the first cells of its populations, its sign (+1 excitatory) and its index."""
+    projections = network.projections
+    return (np.array([slices[p.pre][0] for p in projections], np.int64),
+            np.array([slices[p.post][0] for p in projections], np.int64),
+            np.array([1.0 if p.receptor is Receptor.EXCITATORY else -1.0 for p in projections]),
+            np.arange(len(projections), dtype=np.int16))
+
+
+def _sort_batch(network, connections, slices, h, n_pre, n_slots) -> dict[str, np.ndarray]:
+    """Every member sorted in one compiled call (:func:`scpg.lowering_jit.sort_batch`): the batch's flat arrays."""
+    every = [c for conns in connections for c in conns]
+    lengths = np.array([len(c) for c in every], np.int64).reshape(len(connections), len(network.projections))
+    out = compiled("scpg.lowering_jit", "sort_batch")(
+        _cat([c.pre for c in every], np.int32), _cat([c.post for c in every], np.int32),
+        _cat([c.weight for c in every], np.float64), _cat([c.delay for c in every], np.float64),
+        lengths, *_list_columns(network, slices), h, n_pre, n_slots)
+    return dict(zip(("targets", "weights", "delays", "projection", "indptr", "seg_ptr", "seg_start", "seg_stop",
+                     "seg_receptor", "seg_delay"), out))
+
+
+def _sort_members(connections, slices, h, n_pre, n_slots) -> dict[str, np.ndarray]:
+    """The batch's flat arrays, member by member in numpy (:func:`_sort_member_numpy`; without numba)."""
     indptr = np.zeros((len(connections), n_pre + 1), dtype=np.int64)
     seg_ptr = np.zeros((len(connections), n_pre + 1), dtype=np.int64)
     parts = {name: [] for name in ("targets", "weights", "delays", "seg_start", "seg_stop", "seg_receptor",
                                    "seg_delay", "projection")}
     base = seg_base = 0
-    sort_member = compiled("scpg.lowering_jit", "sort_member") if HAVE_NUMBA else _sort_member_numpy
     for b, conns in enumerate(connections):
         lists = [(k, c) for k, c in enumerate(conns) if len(c)]
         lengths = np.array([len(c) for _, c in lists], np.int64)
@@ -161,7 +196,7 @@ def lower(network: Network, connections: Sequence[Connections]) -> LoweredNetwor
             np.array([slices[c.projection.post][0] for _, c in lists], np.int64),
             np.array([1.0 if c.projection.receptor is Receptor.EXCITATORY else -1.0 for _, c in lists]),
             np.array([k for k, _ in lists], np.int16))
-        member = sort_member(*columns, h, n_pre, n_slots)
+        member = _sort_member_numpy(*columns, h, n_pre, n_slots)
         for name, values in zip(("targets", "weights", "delays", "projection"), member[:4]):
             parts[name].append(values)
         bounds, used = member[4], member[5]
@@ -175,13 +210,7 @@ def lower(network: Network, connections: Sequence[Connections]) -> LoweredNetwor
         seg_base += len(used)
     dtypes = {"targets": np.int32, "weights": np.float64, "delays": np.int32, "seg_start": np.int64,
               "seg_stop": np.int64, "seg_receptor": np.int8, "seg_delay": np.int32, "projection": np.int16}
-    flat = {name: _cat(v, dtypes[name]) for name, v in parts.items()}
-    return LoweredNetwork(
-        network=network, n_networks=len(connections), n_cells=n_cells, n_sources=n_sources,
-        slices=slices, source_slice=(n_cells, n_pre) if n_sources else None, cell_parameters=cell_parameters,
-        refrac_steps=refrac, indptr=indptr, seg_ptr=seg_ptr, magnitudes=np.abs(flat["weights"]),
-        ring_size=max_delay + 1, **flat,
-    )
+    return {"indptr": indptr, "seg_ptr": seg_ptr, **{name: _cat(v, dtypes[name]) for name, v in parts.items()}}
 
 
 def _cat(arrays: list, dtype) -> np.ndarray:
@@ -192,7 +221,7 @@ def _cat(arrays: list, dtype) -> np.ndarray:
 
 def _sort_member_numpy(pre_local, post_local, weight, delay_ms, lengths, pre_offset, post_offset, sign,
                        projection, h, n_pre, n_slots):
-    """One batch member's synapses in the lowered order (numpy; :func:`scpg.lowering_jit.sort_member` is the same).
+    """One batch member's synapses in the lowered order (numpy; :func:`scpg.lowering_jit.sort_batch` does the same per member).
 
     In: the member's connection lists concatenated (local indices, weights nA >= 0, delays ms), and per
     list its length, the offsets of its populations, its sign (+1 excitatory) and its projection index.

@@ -121,11 +121,13 @@ def check_scheduler(scheduler: str) -> str:
 
 #: Dask settings of an embedded cluster's workers. Their sampling profiler walks the task's stack every
 #: 10 ms under the GIL: 6 % of a study's Python-heavy chunks (setup and measuring), and no one reads it.
-#: A larger glibc mmap threshold keeps the chunks' 0.1-1 MB arrays on the heap (the nanny's
-#: MALLOC_TRIM_THRESHOLD_ turns glibc's adaptive threshold off, so each was mapped and faulted in anew).
+#: glibc keeps freed memory for the next chunk: the nanny's MALLOC_TRIM_THRESHOLD_ of 64 KiB (which also
+#: turns glibc's adaptive mmap threshold off) handed every chunk's 10-100 MB of synapse arrays back to the
+#: OS, and each was faulted in anew: 40 % of lowering a chunk of 100 networks of 400 cells.
 EMBEDDED_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
-    "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 32 * 2**20,
+    "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 2**30,
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 2**32,
 }
 
 

@@ -113,3 +113,29 @@ def test_seed_base_runs_an_experiment_on_other_seeds(tmp_path, capsys):
     expected = sum(r["rhythm_healthy"] == "True" for r in first) / len(first)
     assert report[0]["healthy_fraction"] == pytest.approx(expected)
     assert all(r["healthy_fraction"] is not None for r in report)
+
+
+def _worker_settings() -> dict:
+    import os
+
+    import dask
+
+    return {"profile": dask.config.get("distributed.worker.profile.enabled"),
+            **{k: os.environ.get(k) for k in ("NUMBA_NUM_THREADS", "MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")}}
+
+
+def test_the_embedded_cluster_workers_run_without_the_costs_a_study_does_not_need():
+    """Measured: the workers' sampling profiler (6 % of a chunk's Python) and the nanny's 64 KiB trim threshold
+    (synapse arrays faulted in anew each chunk) slowed every study; each worker is one numba thread."""
+    from scpg.studies import EMBEDDED_WORKER_CONFIG, close, connect
+
+    client = connect("local", 1)
+    try:
+        got = client.submit(_worker_settings, pure=False).result()
+    finally:
+        close(client, "local")
+    assert got == {"profile": False, "NUMBA_NUM_THREADS": "1",
+                   "MALLOC_MMAP_THRESHOLD_": str(EMBEDDED_WORKER_CONFIG[
+                       "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_"]),
+                   "MALLOC_TRIM_THRESHOLD_": str(EMBEDDED_WORKER_CONFIG[
+                       "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"])}

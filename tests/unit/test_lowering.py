@@ -22,11 +22,18 @@ def _with_zero_and_odd_values(conns: Connections) -> Connections:
     return Connections(conns.network, conns.seed, tuple(lists))
 
 
+def _with_an_empty_list(conns: Connections) -> Connections:
+    """Projection 1 drew no synapse (a member of a batch may have an empty list where the others do not)."""
+    empty = np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros(0), np.zeros(0)
+    lists = [ConnectionList(c.projection, *empty) if k == 1 else c for k, c in enumerate(conns)]
+    return Connections(conns.network, conns.seed, tuple(lists))
+
+
 @pytest.mark.skipif(not lowering.HAVE_NUMBA, reason="numba not installed")
 def test_the_compiled_lowering_gives_the_numpy_lowering_array_for_array(monkeypatch):
     net = paper_network(n=40)
     conns = [build_connections(net, 3), _with_zero_and_odd_values(build_connections(net, 4)),
-             build_connections(net, 5)]
+             _with_an_empty_list(build_connections(net, 6)), build_connections(net, 5)]
     compiled = lowering.lower(net, conns)
     monkeypatch.setattr(lowering, "HAVE_NUMBA", False)
     reference = lowering.lower(net, conns)

@@ -2,12 +2,14 @@
 
 For every robot (no video), ``--repeats`` walks of ``--seconds`` of robot time under
 the closed-loop sCPG on the built-in engine, timed around the control loop only
-(environment and network built beforehand), two ways: through the Gymnasium API
-(``env.step``: observation, reward and the wrapper chain) and through the runner's
-``env.advance`` (what ``scpg robot`` steps with: the same physics and controller).
+(environment and network built beforehand), three ways: ``walk`` (what ``scpg robot
+--no-video`` runs: the runner's loop with its per-step traces), through the runner's
+``env.advance`` alone (the same physics and controller, no traces) and through the
+Gymnasium API (``env.step``: observation, reward and the wrapper chain).
 Reported: the real-time factor (robot seconds per wall second, median) and, for the
-runner's path, the share of the loop spent in the network (the session's ``advance``
-calls) and in the physics (MuJoCo's ``do_simulation``).
+``advance`` path, the share of the loop spent in the network (the session's ``advance``
+calls) and in the physics (MuJoCo's ``do_simulation``), and the floor those two set: the
+real-time factor of a loop that did nothing else (robot seconds / their time).
 
 The peer is Brian 2 (runtime, numpy target) in the same loop: ``scpg.backends.brian``'s
 streaming session runs one ``Network.run`` per control step, with exactly the same
@@ -69,7 +71,12 @@ def timed_parts(model: str, seconds: float, backend: str = "native", path: str =
         step(None)
     wall = time.perf_counter() - t0
     return {"rtf": seconds / wall, "network": spent["network"] / wall, "physics": spent["physics"] / wall,
-            "x": float(env.body_position()[0])}
+            "floor": seconds / (spent["network"] + spent["physics"]), "x": float(env.body_position()[0])}
+
+
+def walk_rtf(model: str, seconds: float) -> float:
+    """Real-time factor of one ``walk`` (``scpg robot --no-video``'s loop, traces included)."""
+    return seconds / walk(WalkConfig(model, seconds, seed=1)).loop_wall_s
 
 
 def main() -> None:
@@ -83,25 +90,33 @@ def main() -> None:
     lines = ["# Closed-loop speed", "", f"Machine: {machine()}.", "",
              f"`python benchmarks/bench_robot.py --repeats {args.repeats} --seconds {args.seconds:g} "
              f"--peer-seconds {args.peer_seconds:g}`; medians of {args.repeats} walks, interleaved by robot.", "",
-             "| robot | control period (ms) | real-time factor, runner (`advance`), median (min–max) "
-             "| network share | physics share | real-time factor, Gymnasium `step`, median |",
-             "|---|---|---|---|---|---|"]
+             "| robot | control period (ms) | real-time factor, `walk` (traces), median (min–max) "
+             "| runner (`advance`), median | network share | physics share | floor: network + physics alone "
+             "| Gymnasium `step`, median |",
+             "|---|---|---|---|---|---|---|---|"]
     parts = {m: [] for m in ROBOTS}
     gym_parts = {m: [] for m in ROBOTS}
+    walks = {m: [] for m in ROBOTS}
+    for model in ROBOTS:                   # the first walk of a process loads what it compiles: not timed
+        walk_rtf(model, 0.5)
     for _ in range(args.repeats):
         for model in ROBOTS:
+            walks[model].append(walk_rtf(model, args.seconds))
             parts[model].append(timed_parts(model, args.seconds))
             gym_parts[model].append(timed_parts(model, args.seconds, path="step"))
     for model, runs in parts.items():
-        rtf = [r["rtf"] for r in runs]
+        rtf = walks[model]
         row = (f"| {model} | {ROBOTS[model].control_dt_s * 1000:g} | {statistics.median(rtf):.1f}× "
-               f"({min(rtf):.1f}–{max(rtf):.1f}) | {100 * statistics.median(r['network'] for r in runs):.0f} % | "
+               f"({min(rtf):.1f}–{max(rtf):.1f}) | {statistics.median(r['rtf'] for r in runs):.1f}× | "
+               f"{100 * statistics.median(r['network'] for r in runs):.0f} % | "
                f"{100 * statistics.median(r['physics'] for r in runs):.0f} % | "
+               f"{statistics.median(r['floor'] for r in runs):.0f}× | "
                f"{statistics.median(r['rtf'] for r in gym_parts[model]):.1f}× |")
         print(row, flush=True)
         lines.append(row)
     lines += ["", "Targets: at least 20× real time headless for every robot (issue 12); at least 60× for the "
-              "Ant (issue 16, when it was `--model quadruped`)."]
+              "Ant (issue 16, when it was `--model quadruped`); 100× through `scpg robot --no-video` (issue 29: "
+              "the floor column is what MuJoCo's own steps and the network leave for it)."]
 
     native, brian, same = [], [], []
     for _ in range(max(1, min(args.repeats, 3))):

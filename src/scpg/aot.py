@@ -29,6 +29,7 @@ EXPORTS = (
     ("scpg.backends.native.kernels_jit", "fill_masks"),
     ("scpg.backends.native.kernels_jit", "advance_one"),
     ("scpg.analysis.bursts_jit", "burst_intervals"),
+    ("scpg.robot.control.servo_jit", "pd_commands"),
 )
 
 
@@ -68,6 +69,7 @@ def _collect_signatures() -> dict[str, list]:
         session = NativeBackend().open(preset("paper"), [1])                       # a closed loop: dense chunks
         for _ in range(3):
             spike_events(session.advance(100, 120.0)[0])
+        servo_signature()                                                     # a robot's servo
     finally:
         if before is None:
             os.environ.pop("SCPG_AOT", None)
@@ -79,6 +81,17 @@ def _collect_signatures() -> dict[str, list]:
         dispatcher = getattr(importlib.import_module(module), name)
         out[f"{module}:{name}"] = list(dispatcher.signatures)
     return out
+
+
+def servo_signature() -> None:
+    """Call the robot servo's kernel once with the argument types :class:`~scpg.robot.simulation.env.SCPGWrapper`
+    passes (C-contiguous float64 joint arrays, int64 actuator indices, Python floats)."""
+    from scpg.jit import compiled
+
+    x = np.zeros(2)
+    compiled("scpg.robot.control.servo_jit", "pd_commands")(
+        x, x, x, x, x, x, np.zeros(1), 0.5, 0.5, 0.5, x, x, 0.01, 0.3, 0.1, 1.0, 10.0, np.arange(2), np.ones(2),
+        -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2))
 
 
 def _describe(numba_type) -> list:

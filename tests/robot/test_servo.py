@@ -63,6 +63,11 @@ def test_the_torque_speed_line():
     low, high = a.torque_range_nm(np.array([0.0, 5.0, -5.0, 12.0, -12.0]))
     assert np.allclose(high, [2.0, 1.0, 2.0, 0.0, 2.0])     # driving forward loses torque with speed; braking keeps it
     assert np.allclose(low, [-2.0, -2.0, -1.0, -2.0, 0.0])
+    # exactly the numbers of a branch per sign (the walks' torques are bit for bit those of that form)
+    w = np.concatenate([np.linspace(-15.0, 15.0, 3001), [0.0, -0.0, 1e-300, -1e-300, 10.0, -10.0, 1e9, -1e9]])
+    low, high = a.torque_range_nm(w)
+    assert np.array_equal(high, np.where(w > 0.0, 2.0 * np.maximum(0.0, 1.0 - w / 10.0), 2.0))
+    assert np.array_equal(low, np.where(w < 0.0, -2.0 * np.maximum(0.0, 1.0 + w / 10.0), -2.0))
     assert AX_12A.stall_torque_nm == 1.5 and AX_12A.no_load_speed_rad_s == pytest.approx(6.178, abs=1e-3)
     with pytest.raises(ConfigError, match="actuators.stall_torque_nm"):
         ActuatorLimits(0.0, 1.0, "none")
@@ -83,3 +88,60 @@ def test_walks_stay_within_their_actuators_limits(model):
         saturated += int(np.any(np.isclose(tau, high) | np.isclose(tau, low)))
     assert worst <= 1e-9
     assert saturated > 0                             # the limits are met, not idle (the gaits reach them)
+
+
+def _servo_inputs(rng, n_legs, n_joints, nu, accept, feedforward, limits):
+    """Random arguments of the servo (joint values around a walk's, every branch by the flags)."""
+    f_v, f_i = (0.45, 0.75) if feedforward else (0.0, 0.0)
+    return [rng.normal(0, 0.5, n_joints), rng.normal(0, 0.5, n_joints), rng.normal(0, 8.0, n_joints),
+            rng.uniform(1e-4, 1e-2, n_joints), rng.uniform(1, 20, n_joints), rng.uniform(0.01, 0.5, n_joints),
+            rng.uniform(0, 1, n_legs), 0.6, *((0.2, 0.4) if accept else (1.0, 0.0)),
+            rng.normal(0, 0.5, n_joints), rng.normal(0, 5.0, n_joints), 0.01, f_v, f_i,
+            *((1.5, 6.18) if limits else (0.0, 1.0)), rng.permutation(nu)[:n_joints].astype(np.int64),
+            rng.uniform(0.5, 2, n_joints), rng.uniform(-3, -0.5, n_joints), rng.uniform(0.5, 3, n_joints),
+            np.empty(n_joints), np.empty(nu)]
+
+
+@pytest.mark.parametrize("accept", [True, False])
+@pytest.mark.parametrize("feedforward", [True, False])
+@pytest.mark.parametrize("limits", [True, False])
+def test_the_compiled_servo_gives_the_numpy_servos_numbers_exactly(accept, feedforward, limits):
+    from scpg.jit import compiled
+    from scpg.robot.simulation.env import pd_commands_numpy
+
+    pd = compiled("scpg.robot.control.servo_jit", "pd_commands")
+    rng = np.random.default_rng(7)
+    held = 0
+    for n_legs, n_joints, nu in ((4, 8, 8), (6, 12, 14), (4, 12, 12), (0, 6, 6)):
+        for _ in range(20):
+            args = _servo_inputs(rng, n_legs, n_joints, nu, accept, feedforward, limits)
+            numpy_args = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
+            pd(*args)
+            pd_commands_numpy(*numpy_args)
+            assert np.array_equal(args[-1], numpy_args[-1])            # the commands, bit for bit
+            assert np.array_equal(args[-2], numpy_args[-2])            # the targets' velocity
+            unlimited = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
+            unlimited[15] = 0.0
+            pd_commands_numpy(*unlimited)
+            held += not np.array_equal(unlimited[-1], args[-1])
+    assert (held > 0) == limits                                        # the torque line is met, not idle
+
+
+@pytest.mark.parametrize("model", ["quadruped", "hexapod", "biped"])
+def test_a_walk_on_the_compiled_servo_is_the_numpy_servos_walk(model):
+    from scpg.robot.simulation.env import pd_commands_numpy
+
+    def walked(numpy_servo):
+        env = SCPGWrapper(make_base_env(model), robot_spec(model), ControllerConfig(seed=2))
+        if numpy_servo:
+            env._pd = pd_commands_numpy
+        env.reset(seed=2)
+        q = []
+        for _ in range(200):
+            env.advance()
+            q.append(env.joint_angles())
+        return np.array(q)
+
+    compiled_walk = walked(False)
+    assert np.ptp(compiled_walk[100:], axis=0).max() > 0.2       # it walks: the joints swing
+    assert np.array_equal(compiled_walk, walked(True))

@@ -150,8 +150,11 @@ class FootSensors:
                 raise ConfigError(f"sensor_feet entry {f!r} is not a leg; allowed: {', '.join(leg_names)}")
         self.fsr, self.feet = fsr, feet
         self._index = np.array([leg_names.index(f) for f in feet])
+        self.voltages_v = np.zeros(len(leg_names))   # every foot's FSR voltage at the last reading, V
 
     def reading_v(self, foot_forces_n: np.ndarray) -> float:
-        """The FSR reading (V) for foot forces (N): the mean FSR voltage of ``feet``."""
-        v = self.fsr.voltage_v(np.asarray(foot_forces_n)[self._index])
+        """The FSR reading (V) for foot forces (N): the mean FSR voltage of ``feet``; every foot's voltage
+        (the legs' order) stays in :attr:`voltages_v`."""
+        self.voltages_v = all_v = self.fsr.voltage_v(np.asarray(foot_forces_n))
+        v = all_v[self._index]
         return float(np.add.reduce(v) / v.size)      # np.mean's arithmetic, without its per-call overhead

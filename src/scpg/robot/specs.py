@@ -45,8 +45,10 @@ class ActuatorLimits:
 
         tau, w0 = self.stall_torque_nm, self.no_load_speed_rad_s
         w = np.asarray(speed_rad_s, dtype=float)
-        high = np.where(w > 0.0, tau * np.maximum(0.0, 1.0 - w / w0), tau)
-        low = np.where(w < 0.0, -tau * np.maximum(0.0, 1.0 + w / w0), -tau)
+        # the line where the joint moves the torque's way, the stall torque where it does not (w / w0 -> 0: 1 - 0
+        # is exactly 1): the same numbers as a branch per sign
+        high = tau * np.maximum(0.0, 1.0 - np.maximum(w, 0.0) / w0)
+        low = -tau * np.maximum(0.0, 1.0 + np.minimum(w, 0.0) / w0)
         return low, high
 
 

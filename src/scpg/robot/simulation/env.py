@@ -27,14 +27,15 @@ import numpy as np
 from gymnasium.spaces import Box
 
 from scpg.errors import check_choice
+from scpg.jit import HAVE_NUMBA, compiled
 from scpg.model.network import HALF_CENTRE
 from scpg.robot.compose import Body, Camera, ControllerConfig, FootSensors, World
 from scpg.robot.control.controller import LoopTiming, SCPGController
 from scpg.robot.control.pattern import DRIVE_MAX, Steering
 from scpg.robot.simulation.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
 from scpg.robot.simulation.models import (
+    FootContacts,
     RobotSpec,
-    foot_forces_n,
     foot_ids,
     is_fallen,
     make_base_env,
@@ -49,6 +50,33 @@ RESIDUAL_RAD = 0.5
 ACTION_MODES = ("residual", "command")
 #: Geom types whose foot point is the lower end of their axis.
 CAPSULES = (int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_CYLINDER))
+
+
+def pd_commands_numpy(targets, q, qd, inertia, kp, kd, leg_phase, duty, accept_gain, accept_fraction, last_targets,
+                      last_velocity, dt, f_velocity, f_inertia, stall_nm, no_load_rad_s, act, gear, ctrl_lo, ctrl_hi,
+                      velocity, ctrl):
+    """:func:`scpg.robot.control.servo_jit.pd_commands` in numpy: the reference it is tested against, and the servo where numba is not."""
+    if accept_fraction > 0.0:
+        into_stance = (leg_phase - (1.0 - duty)) / (duty * accept_fraction)
+        g = np.where(into_stance >= 0.0, accept_gain + (1.0 - accept_gain) * np.minimum(into_stance, 1.0), 1.0)
+        kp, kd = kp.copy(), kd.copy()
+        m = 2 * len(g)
+        kp[1:m:2] *= g
+        kd[1:m:2] *= np.sqrt(g)
+    torque = kp * (targets - q)
+    if f_velocity or f_inertia:
+        velocity[:] = (targets - last_targets) / dt
+        accel = (velocity - last_velocity) / dt
+        torque += kd * (f_velocity * velocity - qd) + f_inertia * inertia * accel
+    else:
+        velocity[:] = 0.0
+        torque -= kd * qd
+    if stall_nm > 0.0:
+        high = stall_nm * np.maximum(0.0, 1.0 - np.maximum(qd, 0.0) / no_load_rad_s)
+        low = -stall_nm * np.maximum(0.0, 1.0 + np.minimum(qd, 0.0) / no_load_rad_s)
+        torque = np.minimum(np.maximum(torque, low), high)
+    ctrl[:] = 0.0
+    ctrl[act] = np.minimum(np.maximum(torque / gear, ctrl_lo), ctrl_hi)
 
 
 class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -87,8 +115,9 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         actuator_of = {int(m.actuator_trnid[a, 0]): a for a in range(m.nu)}
         self._act = np.array([actuator_of[j] for j in joints])
         self._gear = m.actuator_gear[self._act, 0]
-        self._ctrl_lo, self._ctrl_hi = m.actuator_ctrlrange[self._act].T
+        self._ctrl_lo, self._ctrl_hi = np.ascontiguousarray(m.actuator_ctrlrange[self._act].T)
         self._feet = foot_ids(base, spec)
+        self._contacts = FootContacts(m, self._feet)
         self._capsule_half = np.where(np.isin(m.geom_type[self._feet], CAPSULES), m.geom_size[self._feet, 1], 0.0)
         self._body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, spec.body)
         n = len(spec.joint_names)
@@ -106,12 +135,16 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self._kp[2 * len(spec.legs):], self._kd[2 * len(spec.legs):] = spec.abduction_gains
         self._m_diag = (m.M_rowadr + m.M_rownnz - 1)[self._vadr]    # the joints' diagonal entries of data.M (CSR)
         self._phase_mapping = self.controller.params.mapping == "phase"
+        self._dt = float(base.dt)                  # model.opt.timestep x frame_skip, fixed
+        self._no_legs, self._zero_velocity = np.zeros(0), np.zeros(n)
+        self._pd = (compiled("scpg.robot.control.servo_jit", "pd_commands") if HAVE_NUMBA  # a call per control step
+                    else pd_commands_numpy)
         self._last_targets = self._last_velocity = None     # for the feedforward's derivatives
 
     @property
     def dt(self) -> float:
         """Control period, s of robot time."""
-        return float(self._base.dt)
+        return self._dt
 
     def _observe(self, obs) -> np.ndarray:
         c = self.controller
@@ -125,36 +158,28 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         spec's ``feedforward``, ``M_jj`` each joint's diagonal of the mass matrix (its inertia, armature
         included) and the target's derivatives taken over the control period; with
         ``load_acceptance`` the lift joints' gains ramp up over early stance; the torque is then held within
-        the spec's ``actuators`` torque-speed line.
+        the spec's ``actuators`` torque-speed line. Compiled (:mod:`scpg.robot.control.servo_jit`) where numba
+        is, else :func:`pd_commands_numpy`: the same numbers.
         """
         data = self._base.data
-        robot, kp, kd = self.robot, self._kp, self._kd
+        robot, c = self.robot, self.controller
         if robot.load_acceptance is not None and self._phase_mapping:
-            c = self.controller
-            gain, fraction = robot.load_acceptance
-            duty = c.duty_factor
-            into_stance = (c.leg_phase - (1.0 - duty)) / (duty * fraction)
-            g = np.where(into_stance >= 0.0, gain + (1.0 - gain) * np.minimum(into_stance, 1.0), 1.0)
-            kp, kd = kp.copy(), kd.copy()
-            n = 2 * len(g)                     # the lift joints (abduction joints follow the legs' pairs)
-            kp[1:n:2] *= g
-            kd[1:n:2] *= np.sqrt(g)
-        torque = kp * (targets - data.qpos[self._qadr])
-        f_velocity, f_inertia = robot.feedforward
-        if f_velocity or f_inertia:
-            dt, last = self.dt, self._last_targets
-            velocity = (targets - last) / dt if last is not None else np.zeros_like(targets)
-            accel = (velocity - self._last_velocity) / dt if last is not None else np.zeros_like(targets)
-            self._last_targets, self._last_velocity = targets.copy(), velocity
-            torque += kd * (f_velocity * velocity - data.qvel[self._vadr]) + f_inertia * data.M[self._m_diag] * accel
+            (gain, fraction), leg_phase, duty = robot.load_acceptance, c.leg_phase, c.duty_factor
         else:
-            torque -= kd * data.qvel[self._vadr]
+            gain, fraction, leg_phase, duty = 1.0, 0.0, self._no_legs, 1.0
+        targets = np.ascontiguousarray(targets, dtype=float)
+        first = self._last_targets is None            # no derivatives yet: those of targets held still
+        last_targets = targets if first else self._last_targets
+        last_velocity = self._zero_velocity if first else self._last_velocity
+        velocity, ctrl = np.empty(targets.size), np.empty(self._base.model.nu)
         limits = robot.actuators
-        if limits is not None:                 # the actuator's torque-speed line (N m at the joint)
-            low, high = limits.torque_range_nm(data.qvel[self._vadr])
-            torque = np.minimum(np.maximum(torque, low), high)
-        ctrl = np.zeros(self._base.model.nu)
-        ctrl[self._act] = np.minimum(np.maximum(torque / self._gear, self._ctrl_lo), self._ctrl_hi)   # a clip
+        stall, no_load = (limits.stall_torque_nm, limits.no_load_speed_rad_s) if limits is not None else (0.0, 1.0)
+        self._pd(targets, data.qpos[self._qadr], data.qvel[self._vadr],
+                 data.M[self._m_diag], self._kp, self._kd, leg_phase, float(duty), float(gain), float(fraction),
+                 last_targets, last_velocity, self.dt, *map(float, robot.feedforward), float(stall), float(no_load),
+                 self._act, self._gear, self._ctrl_lo, self._ctrl_hi, velocity, ctrl)
+        if any(robot.feedforward):
+            self._last_targets, self._last_velocity = targets.copy(), velocity
         return ctrl
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -213,7 +238,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def _control(self, action) -> np.ndarray:
         """Read the feet, apply the action, step the controller: the joint targets (rad) of this step."""
         base = self._base
-        self.foot_forces = foot_forces_n(base.model, base.data, self._feet)
+        self.foot_forces = self._contacts.forces_n(base.data)
         if self.action_mode == "command" and action is not None:
             left, right = np.clip(np.asarray(action, dtype=float), -DRIVE_MAX, DRIVE_MAX)
             self.controller.set_drives(float(left), float(right))

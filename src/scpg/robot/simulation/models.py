@@ -166,26 +166,36 @@ def foot_ids(base_env, spec: RobotSpec) -> np.ndarray:
     return np.asarray(ids)
 
 
-def foot_forces_n(model, data, feet: np.ndarray) -> np.ndarray:
-    """Normal contact force (N) on each foot geom from the world (floor, terrain), one value per foot."""
-    out = np.zeros(len(feet))
-    wrench = np.zeros(6)   # mj_contactForce writes the contact-frame wrench here, normal force first
-    world = model.geom_bodyid
-    index = {int(g): k for k, g in enumerate(feet)}
-    for i in range(data.ncon):
-        c = data.contact[i]
-        g1, g2 = c.geom1, c.geom2
-        if world[g1] == 0:
-            other = g2
-        elif world[g2] == 0:
-            other = g1
-        else:
-            continue
-        k = index.get(int(other))
-        if k is not None:
-            mujoco.mj_contactForce(model, data, i, wrench)
-            out[k] += abs(wrench[0])
-    return out
+class FootContacts:
+    """Reads the normal contact force (N) on each foot geom from the world (floor, terrain), one value per
+    foot: each geom's body and foot are looked up once (a controller reads the feet every control step)."""
+
+    def __init__(self, model, feet: np.ndarray):
+        self.model, self.n_feet = model, len(feet)
+        self._on_world = (model.geom_bodyid == 0).tolist()
+        foot_of = [-1] * model.ngeom
+        for k, g in enumerate(np.asarray(feet).tolist()):
+            foot_of[g] = k
+        self._foot_of = foot_of
+        self._wrench = np.zeros(6)     # mj_contactForce writes the contact-frame wrench here, normal force first
+
+    def forces_n(self, data) -> np.ndarray:
+        """Each foot's normal force now (N), summed over its contacts in MuJoCo's contact order."""
+        out = np.zeros(self.n_feet)
+        if data.ncon == 0:
+            return out
+        on_world, foot_of, wrench, model = self._on_world, self._foot_of, self._wrench, self.model
+        for i, (g1, g2) in enumerate(data.contact.geom.tolist()):
+            if on_world[g1]:
+                k = foot_of[g2]
+            elif on_world[g2]:
+                k = foot_of[g1]
+            else:
+                continue
+            if k >= 0:
+                mujoco.mj_contactForce(model, data, i, wrench)
+                out[k] += abs(wrench[0])
+        return out
 
 
 def is_fallen(spec: RobotSpec, data, body_id: int) -> bool:

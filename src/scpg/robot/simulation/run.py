@@ -98,7 +98,7 @@ class TraceRecorder:
         tr["power_w"][k] = env.actuator_power()
         tr["drive_left"][k], tr["drive_right"][k] = ctrl.drive.left, ctrl.drive.right
         tr["target_q_rad"][k] = env.targets
-        tr["foot_fsr_v"][k] = env.sensors.fsr.voltage_v(env.foot_forces)   # each foot's FSR, before the mean
+        tr["foot_fsr_v"][k] = env.sensors.voltages_v         # each foot's FSR at this step's reading, before the mean
         tr["phase_b_rad"][k] = ctrl.motor.phase_rad(HALF_CENTRE[1])
         tr["cpg_frequency_hz"][k] = ctrl.motor.frequency_hz()     # online, network time; NaN before two bursts
 

@@ -1,0 +1,56 @@
+"""The compiled PD servo of :meth:`scpg.robot.simulation.env.SCPGWrapper.pd_control` (imported on first use;
+:func:`scpg.jit.compiled` gives its ahead-of-time build where there is one).
+
+Arithmetic only (no transcendental functions, no fused multiply-adds): the numbers of the numpy form,
+operation for operation, that :func:`scpg.robot.simulation.env.pd_commands_numpy` keeps (tested equal).
+"""
+
+from __future__ import annotations
+
+import math
+
+from scpg.jit import numba
+
+
+@numba.njit(cache=True, nogil=True)
+def pd_commands(targets, q, qd, inertia, kp, kd, leg_phase, duty, accept_gain, accept_fraction, last_targets,
+                last_velocity, dt, f_velocity, f_inertia, stall_nm, no_load_rad_s, act, gear, ctrl_lo, ctrl_hi,
+                velocity, ctrl):
+    """Motor commands into ``ctrl`` (actuator units, every actuator; ``act[j]`` drives joint ``j``) that pull
+    the joints to ``targets`` (rad) from ``q`` (rad) and ``qd`` (rad/s), and the targets' velocity (rad/s)
+    into ``velocity``.
+
+    torque = kp (q* - q) + kd (f_v dq*/dt - qd) + f_i M_jj d2q*/dt2 (``inertia``: the joints' M_jj), the
+    derivatives over ``dt`` (s) from ``last_targets`` and ``last_velocity`` (the targets themselves and zeros
+    at a start); with ``accept_fraction > 0`` the lift joints (odd joints of the legs' pairs, one per
+    ``leg_phase``) have kp times g and kd times sqrt(g), g ramping from ``accept_gain`` to 1 over the first
+    ``accept_fraction`` of stance (``duty``: the duty factor); with ``stall_nm > 0`` the torque stays within
+    the torque-speed line from ``stall_nm`` (N m) at rest to 0 at ``no_load_rad_s`` (rad/s); then
+    torque / gear, clipped to ``[ctrl_lo, ctrl_hi]``.
+    """
+    n = targets.shape[0]
+    n_legs = leg_phase.shape[0]
+    feedforward = f_velocity != 0.0 or f_inertia != 0.0
+    ctrl[:] = 0.0
+    for j in range(n):
+        kp_j, kd_j = kp[j], kd[j]
+        if accept_fraction > 0.0 and j % 2 == 1 and j < 2 * n_legs:
+            into_stance = (leg_phase[j // 2] - (1.0 - duty)) / (duty * accept_fraction)
+            g = accept_gain + (1.0 - accept_gain) * min(into_stance, 1.0) if into_stance >= 0.0 else 1.0
+            kp_j, kd_j = kp_j * g, kd_j * math.sqrt(g)
+        torque = kp_j * (targets[j] - q[j])
+        if feedforward:
+            v = (targets[j] - last_targets[j]) / dt
+            accel = (v - last_velocity[j]) / dt
+            velocity[j] = v
+            torque += kd_j * (f_velocity * v - qd[j]) + f_inertia * inertia[j] * accel
+        else:
+            velocity[j] = 0.0
+            torque -= kd_j * qd[j]
+        if stall_nm > 0.0:
+            w = qd[j]
+            high = stall_nm * max(0.0, 1.0 - max(w, 0.0) / no_load_rad_s)
+            low = -stall_nm * max(0.0, 1.0 + min(w, 0.0) / no_load_rad_s)
+            torque = min(max(torque, low), high)
+        ctrl[act[j]] = min(max(torque / gear[j], ctrl_lo[j]), ctrl_hi[j])
+

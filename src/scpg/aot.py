@@ -88,10 +88,10 @@ def servo_signature() -> None:
     passes (C-contiguous float64 joint arrays, int64 actuator indices, Python floats)."""
     from scpg.jit import compiled
 
-    x = np.zeros(2)
+    x, i = np.zeros(2), np.arange(2, dtype=np.int64)
     compiled("scpg.robot.control.servo_jit", "pd_commands")(
-        x, x, x, x, x, x, np.zeros(1), 0.5, 0.5, 0.5, x, x, 0.01, 0.3, 0.1, 1.0, 10.0, np.arange(2), np.ones(2),
-        -np.ones(2), np.ones(2), np.zeros(2), np.zeros(2))
+        x, x, x, x, i, i, i, x, x, np.zeros(1), 0.5, 0.5, 0.5, np.zeros(2), np.zeros(2), 1, 0.01, 0.3, 0.1, 1.0,
+        10.0, i, np.ones(2), -np.ones(2), np.ones(2), np.zeros(2))
 
 
 def _describe(numba_type) -> list:

@@ -125,8 +125,8 @@ class _Check:
 
     def __init__(self, signature: tuple):
         self.n = len(signature)
-        self.specs = tuple((spec[0], spec[1], spec[2], spec[3] == "C") if spec[0] == "array" else (spec[0],)
-                           for spec in signature)
+        self.specs = tuple((spec[0], np.dtype(spec[1]), spec[2], spec[3] == "C") if spec[0] == "array" else (spec[0],)
+                           for spec in signature)     # a dtype compares with a dtype at half the cost of a name
         self.everything = range(self.n)
         self.last: tuple | None = None
 

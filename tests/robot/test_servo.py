@@ -90,16 +90,17 @@ def test_walks_stay_within_their_actuators_limits(model):
     assert saturated > 0                             # the limits are met, not idle (the gaits reach them)
 
 
-def _servo_inputs(rng, n_legs, n_joints, nu, accept, feedforward, limits):
+def _servo_inputs(rng, n_legs, n_joints, nu, accept, feedforward, limits, first):
     """Random arguments of the servo (joint values around a walk's, every branch by the flags)."""
     f_v, f_i = (0.45, 0.75) if feedforward else (0.0, 0.0)
-    return [rng.normal(0, 0.5, n_joints), rng.normal(0, 0.5, n_joints), rng.normal(0, 8.0, n_joints),
-            rng.uniform(1e-4, 1e-2, n_joints), rng.uniform(1, 20, n_joints), rng.uniform(0.01, 0.5, n_joints),
-            rng.uniform(0, 1, n_legs), 0.6, *((0.2, 0.4) if accept else (1.0, 0.0)),
-            rng.normal(0, 0.5, n_joints), rng.normal(0, 5.0, n_joints), 0.01, f_v, f_i,
+    n_q = n_joints + 7                                               # a free body's 7 coordinates first
+    index = lambda: 7 + rng.permutation(n_joints).astype(np.int64)   # noqa: E731 - scattered joint addresses
+    return [rng.normal(0, 0.5, n_joints), rng.normal(0, 0.5, n_q), rng.normal(0, 8.0, n_q), rng.uniform(1e-4, 1e-2, 40),
+            index(), index(), rng.permutation(40)[:n_joints].astype(np.int64), rng.uniform(1, 20, n_joints),
+            rng.uniform(0.01, 0.5, n_joints), rng.uniform(0, 1, n_legs), 0.6, *((0.2, 0.4) if accept else (1.0, 0.0)),
+            rng.normal(0, 0.5, n_joints), rng.normal(0, 5.0, n_joints), int(first), 0.01, f_v, f_i,
             *((1.5, 6.18) if limits else (0.0, 1.0)), rng.permutation(nu)[:n_joints].astype(np.int64),
-            rng.uniform(0.5, 2, n_joints), rng.uniform(-3, -0.5, n_joints), rng.uniform(0.5, 3, n_joints),
-            np.empty(n_joints), np.empty(nu)]
+            rng.uniform(0.5, 2, n_joints), rng.uniform(-3, -0.5, n_joints), rng.uniform(0.5, 3, n_joints), np.empty(nu)]
 
 
 @pytest.mark.parametrize("accept", [True, False])
@@ -113,15 +114,15 @@ def test_the_compiled_servo_gives_the_numpy_servos_numbers_exactly(accept, feedf
     rng = np.random.default_rng(7)
     held = 0
     for n_legs, n_joints, nu in ((4, 8, 8), (6, 12, 14), (4, 12, 12), (0, 6, 6)):
-        for _ in range(20):
-            args = _servo_inputs(rng, n_legs, n_joints, nu, accept, feedforward, limits)
-            numpy_args = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
+        for k in range(20):
+            args = _servo_inputs(rng, n_legs, n_joints, nu, accept, feedforward, limits, first=k % 4 == 0)
+            copied = lambda: [a.copy() if isinstance(a, np.ndarray) else a for a in args]   # noqa: E731
+            numpy_args, unlimited = copied(), copied()
             pd(*args)
             pd_commands_numpy(*numpy_args)
             assert np.array_equal(args[-1], numpy_args[-1])            # the commands, bit for bit
-            assert np.array_equal(args[-2], numpy_args[-2])            # the targets' velocity
-            unlimited = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
-            unlimited[15] = 0.0
+            assert np.array_equal(args[13], numpy_args[13]) and np.array_equal(args[14], numpy_args[14])  # the state
+            unlimited[19] = 0.0
             pd_commands_numpy(*unlimited)
             held += not np.array_equal(unlimited[-1], args[-1])
     assert (held > 0) == limits                                        # the torque line is met, not idle

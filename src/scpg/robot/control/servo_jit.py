@@ -13,16 +13,16 @@ from scpg.jit import numba
 
 
 @numba.njit(cache=True, nogil=True)
-def pd_commands(targets, q, qd, inertia, kp, kd, leg_phase, duty, accept_gain, accept_fraction, last_targets,
-                last_velocity, dt, f_velocity, f_inertia, stall_nm, no_load_rad_s, act, gear, ctrl_lo, ctrl_hi,
-                velocity, ctrl):
+def pd_commands(targets, qpos, qvel, mass_matrix, qadr, vadr, m_diag, kp, kd, leg_phase, duty, accept_gain,
+                accept_fraction, last_targets, last_velocity, first, dt, f_velocity, f_inertia, stall_nm,
+                no_load_rad_s, act, gear, ctrl_lo, ctrl_hi, ctrl):
     """Motor commands into ``ctrl`` (actuator units, every actuator; ``act[j]`` drives joint ``j``) that pull
-    the joints to ``targets`` (rad) from ``q`` (rad) and ``qd`` (rad/s), and the targets' velocity (rad/s)
-    into ``velocity``.
+    the joints to ``targets`` (rad), from MuJoCo's ``qpos`` (rad), ``qvel`` (rad/s) and ``mass_matrix``
+    (``data.M``) at the joints' ``qadr``, ``vadr`` and diagonal entries ``m_diag``.
 
-    torque = kp (q* - q) + kd (f_v dq*/dt - qd) + f_i M_jj d2q*/dt2 (``inertia``: the joints' M_jj), the
-    derivatives over ``dt`` (s) from ``last_targets`` and ``last_velocity`` (the targets themselves and zeros
-    at a start); with ``accept_fraction > 0`` the lift joints (odd joints of the legs' pairs, one per
+    torque = kp (q* - q) + kd (f_v dq*/dt - dq/dt) + f_i M_jj d2q*/dt2, the derivatives over ``dt`` (s) from
+    ``last_targets`` and ``last_velocity``, which are then updated in place (``first`` = 1: they start as the
+    targets held still); with ``accept_fraction > 0`` the lift joints (odd joints of the legs' pairs, one per
     ``leg_phase``) have kp times g and kd times sqrt(g), g ramping from ``accept_gain`` to 1 over the first
     ``accept_fraction`` of stance (``duty``: the duty factor); with ``stall_nm > 0`` the torque stays within
     the torque-speed line from ``stall_nm`` (N m) at rest to 0 at ``no_load_rad_s`` (rad/s); then
@@ -38,19 +38,19 @@ def pd_commands(targets, q, qd, inertia, kp, kd, leg_phase, duty, accept_gain, a
             into_stance = (leg_phase[j // 2] - (1.0 - duty)) / (duty * accept_fraction)
             g = accept_gain + (1.0 - accept_gain) * min(into_stance, 1.0) if into_stance >= 0.0 else 1.0
             kp_j, kd_j = kp_j * g, kd_j * math.sqrt(g)
-        torque = kp_j * (targets[j] - q[j])
+        w = qvel[vadr[j]]
+        torque = kp_j * (targets[j] - qpos[qadr[j]])
         if feedforward:
+            if first:
+                last_targets[j], last_velocity[j] = targets[j], 0.0
             v = (targets[j] - last_targets[j]) / dt
             accel = (v - last_velocity[j]) / dt
-            velocity[j] = v
-            torque += kd_j * (f_velocity * v - qd[j]) + f_inertia * inertia[j] * accel
+            last_targets[j], last_velocity[j] = targets[j], v
+            torque += kd_j * (f_velocity * v - w) + f_inertia * mass_matrix[m_diag[j]] * accel
         else:
-            velocity[j] = 0.0
-            torque -= kd_j * qd[j]
+            torque -= kd_j * w
         if stall_nm > 0.0:
-            w = qd[j]
             high = stall_nm * max(0.0, 1.0 - max(w, 0.0) / no_load_rad_s)
             low = -stall_nm * max(0.0, 1.0 + min(w, 0.0) / no_load_rad_s)
             torque = min(max(torque, low), high)
         ctrl[act[j]] = min(max(torque / gear[j], ctrl_lo[j]), ctrl_hi[j])
-

@@ -52,10 +52,11 @@ ACTION_MODES = ("residual", "command")
 CAPSULES = (int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_CYLINDER))
 
 
-def pd_commands_numpy(targets, q, qd, inertia, kp, kd, leg_phase, duty, accept_gain, accept_fraction, last_targets,
-                      last_velocity, dt, f_velocity, f_inertia, stall_nm, no_load_rad_s, act, gear, ctrl_lo, ctrl_hi,
-                      velocity, ctrl):
-    """:func:`scpg.robot.control.servo_jit.pd_commands` in numpy: the reference it is tested against, and the servo where numba is not."""
+def pd_commands_numpy(targets, qpos, qvel, mass_matrix, qadr, vadr, m_diag, kp, kd, leg_phase, duty, accept_gain,
+                      accept_fraction, last_targets, last_velocity, first, dt, f_velocity, f_inertia, stall_nm,
+                      no_load_rad_s, act, gear, ctrl_lo, ctrl_hi, ctrl):
+    """:func:`scpg.robot.control.servo_jit.pd_commands` in numpy: the reference it is tested against, and the
+    servo where numba is not."""
     if accept_fraction > 0.0:
         into_stance = (leg_phase - (1.0 - duty)) / (duty * accept_fraction)
         g = np.where(into_stance >= 0.0, accept_gain + (1.0 - accept_gain) * np.minimum(into_stance, 1.0), 1.0)
@@ -63,17 +64,20 @@ def pd_commands_numpy(targets, q, qd, inertia, kp, kd, leg_phase, duty, accept_g
         m = 2 * len(g)
         kp[1:m:2] *= g
         kd[1:m:2] *= np.sqrt(g)
-    torque = kp * (targets - q)
+    w = qvel[vadr]
+    torque = kp * (targets - qpos[qadr])
     if f_velocity or f_inertia:
-        velocity[:] = (targets - last_targets) / dt
+        if first:
+            last_targets[:], last_velocity[:] = targets, 0.0
+        velocity = (targets - last_targets) / dt
         accel = (velocity - last_velocity) / dt
-        torque += kd * (f_velocity * velocity - qd) + f_inertia * inertia * accel
+        last_targets[:], last_velocity[:] = targets, velocity
+        torque += kd * (f_velocity * velocity - w) + f_inertia * mass_matrix[m_diag] * accel
     else:
-        velocity[:] = 0.0
-        torque -= kd * qd
+        torque -= kd * w
     if stall_nm > 0.0:
-        high = stall_nm * np.maximum(0.0, 1.0 - np.maximum(qd, 0.0) / no_load_rad_s)
-        low = -stall_nm * np.maximum(0.0, 1.0 + np.minimum(qd, 0.0) / no_load_rad_s)
+        high = stall_nm * np.maximum(0.0, 1.0 - np.maximum(w, 0.0) / no_load_rad_s)
+        low = -stall_nm * np.maximum(0.0, 1.0 + np.minimum(w, 0.0) / no_load_rad_s)
         torque = np.minimum(np.maximum(torque, low), high)
     ctrl[:] = 0.0
     ctrl[act] = np.minimum(np.maximum(torque / gear, ctrl_lo), ctrl_hi)
@@ -110,10 +114,10 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                                          timing, nominal_foot_force_n(base, spec))
         self.steering = Steering()
         joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in spec.joint_names]
-        self._qadr = m.jnt_qposadr[joints]
-        self._vadr = m.jnt_dofadr[joints]
+        self._qadr = m.jnt_qposadr[joints].astype(np.int64)      # int64 indices: the compiled servo's
+        self._vadr = m.jnt_dofadr[joints].astype(np.int64)
         actuator_of = {int(m.actuator_trnid[a, 0]): a for a in range(m.nu)}
-        self._act = np.array([actuator_of[j] for j in joints])
+        self._act = np.array([actuator_of[j] for j in joints], dtype=np.int64)
         self._gear = m.actuator_gear[self._act, 0]
         self._ctrl_lo, self._ctrl_hi = np.ascontiguousarray(m.actuator_ctrlrange[self._act].T)
         self._feet = foot_ids(base, spec)
@@ -133,13 +137,17 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._kp, self._kd = np.full(n, float(spec.kp)), np.full(n, float(spec.kd))
         if spec.abduction_gains is not None:          # the joints after the legs' pairs
             self._kp[2 * len(spec.legs):], self._kd[2 * len(spec.legs):] = spec.abduction_gains
-        self._m_diag = (m.M_rowadr + m.M_rownnz - 1)[self._vadr]    # the joints' diagonal entries of data.M (CSR)
+        self._m_diag = (m.M_rowadr + m.M_rownnz - 1)[self._vadr].astype(np.int64)   # joints' diagonal in data.M (CSR)
         self._phase_mapping = self.controller.params.mapping == "phase"
         self._dt = float(base.dt)                  # model.opt.timestep x frame_skip, fixed
-        self._no_legs, self._zero_velocity = np.zeros(0), np.zeros(n)
+        self._no_legs, self._ctrl = np.zeros(0), np.zeros(m.nu)
+        limits = spec.actuators           # the servo's constants: feedforward, then the torque-speed line (0: none)
+        self._servo = (*map(float, spec.feedforward), *((float(limits.stall_torque_nm), float(limits.no_load_speed_rad_s))
+                                                        if limits is not None else (0.0, 1.0)))
         self._pd = (compiled("scpg.robot.control.servo_jit", "pd_commands") if HAVE_NUMBA  # a call per control step
                     else pd_commands_numpy)
-        self._last_targets = self._last_velocity = None     # for the feedforward's derivatives
+        self._last_targets, self._last_velocity = np.zeros(n), np.zeros(n)   # the feedforward's derivatives
+        self._first = True                                                 # (none yet: set at the first step)
 
     @property
     def dt(self) -> float:
@@ -167,20 +175,12 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             (gain, fraction), leg_phase, duty = robot.load_acceptance, c.leg_phase, c.duty_factor
         else:
             gain, fraction, leg_phase, duty = 1.0, 0.0, self._no_legs, 1.0
-        targets = np.ascontiguousarray(targets, dtype=float)
-        first = self._last_targets is None            # no derivatives yet: those of targets held still
-        last_targets = targets if first else self._last_targets
-        last_velocity = self._zero_velocity if first else self._last_velocity
-        velocity, ctrl = np.empty(targets.size), np.empty(self._base.model.nu)
-        limits = robot.actuators
-        stall, no_load = (limits.stall_torque_nm, limits.no_load_speed_rad_s) if limits is not None else (0.0, 1.0)
-        self._pd(targets, data.qpos[self._qadr], data.qvel[self._vadr],
-                 data.M[self._m_diag], self._kp, self._kd, leg_phase, float(duty), float(gain), float(fraction),
-                 last_targets, last_velocity, self.dt, *map(float, robot.feedforward), float(stall), float(no_load),
-                 self._act, self._gear, self._ctrl_lo, self._ctrl_hi, velocity, ctrl)
-        if any(robot.feedforward):
-            self._last_targets, self._last_velocity = targets.copy(), velocity
-        return ctrl
+        self._pd(np.ascontiguousarray(targets, dtype=float), data.qpos, data.qvel, data.M, self._qadr, self._vadr,
+                 self._m_diag, self._kp, self._kd, leg_phase, float(duty), float(gain), float(fraction),
+                 self._last_targets, self._last_velocity, int(self._first), self._dt, *self._servo, self._act,
+                 self._gear, self._ctrl_lo, self._ctrl_hi, self._ctrl)
+        self._first = False
+        return self._ctrl.copy()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Reset the robot; the network too, unless ``options={"keep_network": True}`` (e.g. after a fall)."""
@@ -191,7 +191,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         elif self.controller.reflexes is not None:
             self.controller.reflexes.reset(keep_weight=True)   # put back: its legs and attitude start again
         self.foot_forces = np.zeros(len(self.robot.legs))
-        self._last_targets = self._last_velocity = None
+        self._first = True
         return self._observe(obs), info
 
     def set_command(self, speed: float | None = None, turn: float | None = None,

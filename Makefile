@@ -7,7 +7,8 @@ AOT    := $(VENV)/.aot
 # The compiled functions a single run calls, built ahead of time (scpg.aot): a run then loads no numba.
 KERNEL_SOURCES := src/scpg/pairs.py src/scpg/lowering_jit.py src/scpg/backends/native/kernels_jit.py \
                   src/scpg/backends/native/kernels.py src/scpg/backends/native/compiled.py \
-                  src/scpg/analysis/bursts_jit.py src/scpg/robot/control/servo_jit.py
+                  src/scpg/analysis/bursts_jit.py src/scpg/robot/control/servo_jit.py \
+                  src/scpg/robot/control/motor_jit.py
 
 .PHONY: run test bench reproduce calibrate robot-results clean
 

@@ -30,6 +30,7 @@ EXPORTS = (
     ("scpg.backends.native.kernels_jit", "advance_one"),
     ("scpg.analysis.bursts_jit", "burst_intervals"),
     ("scpg.robot.control.servo_jit", "pd_commands"),
+    ("scpg.robot.control.motor_jit", "motor_update"),
 )
 
 
@@ -69,7 +70,7 @@ def _collect_signatures() -> dict[str, list]:
         session = NativeBackend().open(preset("paper"), [1])                       # a closed loop: dense chunks
         for _ in range(3):
             spike_events(session.advance(100, 120.0)[0])
-        servo_signature()                                                     # a robot's servo
+        robot_signatures()                                                    # a robot's servo and motor filter
     finally:
         if before is None:
             os.environ.pop("SCPG_AOT", None)
@@ -83,10 +84,13 @@ def _collect_signatures() -> dict[str, list]:
     return out
 
 
-def servo_signature() -> None:
+def robot_signatures() -> None:
     """Call the robot servo's kernel once with the argument types :class:`~scpg.robot.simulation.env.SCPGWrapper`
-    passes (C-contiguous float64 joint arrays, int64 actuator indices, Python floats)."""
+    passes (C-contiguous float64 joint arrays, int64 indices, Python floats), and the motor filter's."""
     from scpg.jit import compiled
+    from scpg.robot.control.gait import GaitParameters, MotorFilter
+
+    MotorFilter(GaitParameters(), 100, 100, 0.1).update(np.zeros(3, np.int64), np.ones(3, np.int64))
 
     x, i = np.zeros(2), np.arange(2, dtype=np.int64)
     compiled("scpg.robot.control.servo_jit", "pd_commands")(

@@ -112,3 +112,29 @@ def test_abduction_sweeps_the_feet_across_the_body_to_turn():
     assert offsets.size == 4
     with pytest.raises(ConfigError, match="abduction_joint need gait_parameters.leg_ik"):
         LegGeometry(spec.legs, GaitParameters())
+
+
+@pytest.mark.parametrize("sync", ["cycle", "half-centre"])
+def test_the_compiled_motor_filter_gives_the_python_loops_numbers_exactly(sync):
+    """Bursting, noisy, silent and irregular A/B counts, in chunks of every length a control step gives."""
+    rng = np.random.default_rng(11)
+    params = GaitParameters(phase_sync=sync)
+    fast, reference = MotorFilter(params, 50, 50, 0.1), MotorFilter(params, 50, 50, 0.1)
+    t = np.arange(60_000)
+    period = 1800 + 600 * np.sin(t / 9000.0)               # a drifting rhythm, uneven halves
+    a_on = (t % period) < 0.6 * period
+    ca = rng.poisson(np.where(a_on, 3.0, 0.2))
+    cb = rng.poisson(np.where(a_on, 0.2, 2.0))
+    ca[20_000:24_000] = cb[20_000:24_000] = 0                # silence
+    cb[40_000:45_000] = 0                                     # A tonic
+    k = 0
+    while k < t.size:
+        n = int(rng.integers(0, 130))
+        fast.update(ca[k:k + n], cb[k:k + n])
+        reference.update_reference(ca[k:k + n], cb[k:k + n])
+        k += n
+        for name in ("t_ms", "m_a", "m_b", "u", "v", "phase", "_side", "_ref", "_ref_t", "_burst_ms",
+                     "_cycle_ref", "_cycle_ref_t"):
+            assert getattr(fast, name) == getattr(reference, name), name
+        assert list(fast.onsets_ms) == list(reference.onsets_ms)
+    assert len(reference.onsets_ms) == 64 and reference._burst_ms[1] is not None   # it followed bursts

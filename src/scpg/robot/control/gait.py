@@ -32,6 +32,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from scpg.errors import ConfigError, check_choice, check_number
+from scpg.jit import HAVE_NUMBA, compiled
 from scpg.model.network import HALF_CENTRE
 from scpg.robot.control.pattern import DRIVE_MAX, GAIT_PATTERNS, LIFT_PROFILES, leg_ends, leg_trajectory
 
@@ -209,9 +210,33 @@ class MotorFilter:
         self._cycle_ref, self._cycle_ref_t = 0.0, 0.0      # cycle mode: the reference at the last A onset, and when
         # Detection latency: after a clean switch u crosses +-switch tau_motor ln(2 / (1 - switch)) late.
         self.onset_delay_ms = params.tau_motor_ms * math.log(2.0 / (1.0 - switch))
+        # the compiled loop's constants, in motor_jit's order
+        self._constants = np.array([params.rate_floor_hz, self.k_motor, self.k_hip, switch, n_a * dt_ms * 1e-3,
+                                    n_b * dt_ms * 1e-3, dt_ms, self._k_phase, PHASE_RUN_ON * math.pi,
+                                    float(self._cycle), self.onset_delay_ms])
 
     def update(self, count_a: np.ndarray, count_b: np.ndarray) -> None:
-        """Advance by one network step per entry of the spike counts of A and of B."""
+        """Advance by one network step per entry of the spike counts of A and of B (compiled where numba is:
+        :mod:`scpg.robot.control.motor_jit`, the numbers of :meth:`update_reference`)."""
+        if not HAVE_NUMBA:   # pragma: no cover - exercised only where numba is absent
+            return self.update_reference(count_a, count_b)
+        count_a = np.ascontiguousarray(count_a, dtype=float)
+        count_b = np.ascontiguousarray(count_b, dtype=float)
+        b = self._burst_ms
+        state = np.array([self.t_ms, self.m_a, self.m_b, self.u, self.v, float(self._side), self.phase, self._ref,
+                          self._ref_t, math.nan if b[1] is None else b[1], math.nan if b[-1] is None else b[-1],
+                          self._cycle_ref, self._cycle_ref_t])
+        onsets = np.empty(count_a.shape[0])
+        n = compiled("scpg.robot.control.motor_jit", "motor_update")(count_a, count_b, state, self._constants, onsets)
+        (self.t_ms, self.m_a, self.m_b, self.u, self.v, side, self.phase, self._ref, self._ref_t, burst_a, burst_b,
+         self._cycle_ref, self._cycle_ref_t) = state.tolist()
+        self._side = int(side)
+        self._burst_ms = {1: None if math.isnan(burst_a) else burst_a, -1: None if math.isnan(burst_b) else burst_b}
+        if n:
+            self.onsets_ms.extend(onsets[:n].tolist())
+
+    def update_reference(self, count_a: np.ndarray, count_b: np.ndarray) -> None:
+        """:meth:`update` in Python, a network step at a time (the reference the compiled loop is tested against)."""
         # the same arithmetic as one attribute update per line, on locals (a control step runs it per network step)
         floor, k_motor, k_hip, switch = self.params.rate_floor_hz, self.k_motor, self.k_hip, self.switch
         den_a, den_b = self.n_a * self.dt_ms * 1e-3, self.n_b * self.dt_ms * 1e-3

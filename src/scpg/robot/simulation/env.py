@@ -123,6 +123,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._feet = foot_ids(base, spec)
         self._contacts = FootContacts(m, self._feet)
         self._capsule_half = np.where(np.isin(m.geom_type[self._feet], CAPSULES), m.geom_size[self._feet, 1], 0.0)
+        self._capsule_feet = bool(np.any(self._capsule_half))
         self._body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, spec.body)
         n = len(spec.joint_names)
         if action == "residual":
@@ -263,7 +264,9 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def foot_positions(self) -> np.ndarray:
         """World position of every foot, (legs, 3) m: a sphere's centre, a capsule's lower end (the Ant's toes)."""
         d = self._base.data
-        pos = d.geom_xpos[self._feet].copy()
+        pos = d.geom_xpos[self._feet]                 # a copy (an index array)
+        if not self._capsule_feet:                    # spheres: the centres
+            return pos
         axis = d.geom_xmat[self._feet].reshape(-1, 3, 3)[:, :, 2] * self._capsule_half[:, None]
         return np.where((axis[:, 2] > 0)[:, None], pos - axis, pos + axis)
 

@@ -25,6 +25,20 @@ from scpg.model import paper_network
 from scpg.sensors import paper_protocol
 
 
+def python_speed_ms(repeats: int = 5) -> float:
+    """A yardstick of the machine's speed now: ``sum(range(10**7))`` in this interpreter, ms (median): machines
+    that all call themselves "AMD EPYC" differ by 2-3x between sessions, and this tells them apart."""
+    import statistics
+    import time
+
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        sum(range(10**7))
+        times.append(time.perf_counter() - t)
+    return 1000.0 * statistics.median(times)
+
+
 def machine() -> str:
     cpu = "unknown CPU"
     try:

@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -31,8 +33,8 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_engine import machine  # noqa: E402
-from scpg.experiments.reproduce import Context, Size, population_size_jobs, reproduce  # noqa: E402
+from bench_engine import machine, python_speed_ms  # noqa: E402
+from scpg.experiments.reproduce import Context, Size, population_size_jobs  # noqa: E402
 from scpg.studies import StudyContext  # noqa: E402
 
 
@@ -60,15 +62,19 @@ def sample_compute(sample: int) -> tuple[float, float, int, int]:
     return t_sim, t_measure, len(picked), len(jobs)
 
 
-def shell_study(src: str, out: Path, workers: int | None) -> float:
-    """Wall time (s) of the full study from the shell with ``src`` first on the path, into a fresh ``out``."""
+def shell_study(src: str, out: Path, workers: int | None) -> tuple[float, float]:
+    """``(wall s, CPU s)`` of the full study from the shell with ``src`` first on the path, into a fresh ``out``;
+    the CPU time is user + system of the command and every process under it (the cluster's workers)."""
     shutil.rmtree(out, ignore_errors=True)
     cmd = [sys.executable, "-m", "scpg", "reproduce", "population-size", "--out", str(out), "--no-progress"]
     if workers:
         cmd += ["--workers", str(workers)]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, env={**os.environ, "PYTHONPATH": src}, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def main() -> None:
@@ -81,26 +87,31 @@ def main() -> None:
     ap.add_argument("--before", help="another checkout's src folder, timed in the same run")
     args = ap.parse_args()
     ap_before = args.before
-    walls, before = [], []
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    walls, cpus, before = [], [], []
     for _ in range(args.repeats):
-        shutil.rmtree(args.out, ignore_errors=True)
-        t0 = time.perf_counter()
-        done = reproduce("population-size", args.out, quick=False, workers=args.workers, progress=False)
-        walls.append(time.perf_counter() - t0)
-        print(f"study wall {walls[-1]:.1f} s", flush=True)
+        wall, cpu = shell_study(src, args.out, args.workers)
+        walls.append(wall)
+        cpus.append(cpu)
+        print(f"study wall {wall:.1f} s, CPU {cpu:.1f} s", flush=True)
         if ap_before:
-            before.append(shell_study(ap_before, args.out.with_name(args.out.name + "-before"), args.workers))
+            before.append(shell_study(ap_before, args.out.with_name(args.out.name + "-before"), args.workers)[0])
             print(f"before: study wall {before[-1]:.1f} s", flush=True)
-    wall = statistics.median(walls)
+    wall, cpu = statistics.median(walls), statistics.median(cpus)
     workers = args.workers or min(2, os.cpu_count() or 1)
     t_sim, t_measure, n_timed, n_chunks = sample_compute(args.sample)
     scale = n_chunks / n_timed
     compute = (t_sim + t_measure) * scale
     outside = 1.0 - compute / (wall * workers)
+    outside_cpu = 1.0 - compute / cpu
     summary = list(csv.DictReader(open(args.out / "summary.csv")))
+    report = json.loads((args.out / "report.json").read_text())
     n = sum(int(s["n"]) for s in summary)
     lines = ["# Population-size study at full scale", "",
-             f"Machine: {machine()}", "",
+             f"Machine: {machine()}; `sum(range(10**7))` takes {python_speed_ms():.0f} ms here (the machine's speed "
+             "in this run).", "",
+             "Every study is run from the shell (`python -m scpg reproduce population-size`, interpreter start and "
+             "imports included), this version's and `--before`'s interleaved.", "",
              f"`scpg reproduce population-size` (full): {len(summary)} sizes, {n} simulations of 5 s "
              f"= {n * 5:,} network-seconds of CPG_AB alone, on an embedded Dask LocalCluster.", "",
              f"**Wall time: {wall:.1f} s** (median of {len(walls)}: {', '.join(f'{w:.1f}' for w in walls)} s; "
@@ -112,13 +123,15 @@ def main() -> None:
              f"{t_sim * scale:.1f} CPU-s, measuring {t_measure * scale:.1f} CPU-s, {compute:.1f} CPU-s in all, against "
              f"{wall * workers:.1f} CPU-s of wall time on {workers} workers: **{100 * outside:.0f} % of the study's "
              "CPU time is spent outside simulating and measuring** (cluster start-up, worker imports, scheduling, "
-             "pickling, writing chunks).", "",
+             "pickling, writing chunks) counted against both cores for the whole wall time; against the CPU time "
+             f"the processes used (user + system, the command and its workers: median {cpu:.1f} CPU-s), "
+             f"**{100 * outside_cpu:.0f} %**.", "",
              "| size | simulations | mean (Hz) | min (Hz) | max (Hz) | sd (Hz) |", "|---:|---:|---:|---:|---:|---:|"]
     for s in summary:
         lines.append(f"| {s['size']} | {s['n']} | {float(s['mean_hz']):.2f} | {float(s['min_hz']):.2f} | "
                      f"{float(s['max_hz']):.2f} | {float(s['sd_hz']):.2f} |")
     lines += ["", "Report rows:", ""]
-    for r in done["population-size"]["report"]:
+    for r in report:
         lines.append(f"- {r['quantity']}: paper {r['paper']}, ours {r['ours_mean']:.3g} "
                      f"({'within' if r['within'] else 'not within'})")
     lines += ["", "Command: `python benchmarks/bench_study.py" + (" --before OLD/src" if before else "") + "`"]

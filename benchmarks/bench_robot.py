@@ -18,13 +18,19 @@ trajectory). One walk of ``--peer-seconds`` per repeat, on the biped, whose cont
 period (10 ms) gives the fewest runs per robot second. Also timed: one walk with
 video at 25 fps, 480 x 360.
 
-    python benchmarks/bench_robot.py [--repeats 5] [--seconds 10] [--peer-seconds 1]
+``--before SRC`` also times ``walk`` from another checkout's ``src`` folder (a worktree of an
+older commit, its ahead-of-time build made), in a fresh process per walk, interleaved with
+this version's.
+
+    python benchmarks/bench_robot.py [--repeats 5] [--seconds 10] [--peer-seconds 1] [--before OLD/src]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -32,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_engine import machine  # noqa: E402
+from bench_engine import machine, python_speed_ms  # noqa: E402
 from scpg.robot.simulation.run import WalkConfig, walk  # noqa: E402
 from scpg.robot.specs import ROBOTS  # noqa: E402
 
@@ -79,17 +85,39 @@ def walk_rtf(model: str, seconds: float) -> float:
     return seconds / walk(WalkConfig(model, seconds, seed=1)).loop_wall_s
 
 
+#: One ``walk`` timed in a fresh process (after a short untimed one): its real-time factor on stdout.
+WALK_IN_PROCESS = """
+import sys
+from scpg.robot.simulation.run import WalkConfig, walk
+model, seconds = sys.argv[1], float(sys.argv[2])
+walk(WalkConfig(model, 0.5, seed=1))
+print(seconds / walk(WalkConfig(model, seconds, seed=1)).loop_wall_s)
+"""
+
+
+def walk_rtf_of(src: str | None, model: str, seconds: float) -> float:
+    """:func:`walk_rtf` in a fresh process on the package in ``src`` (None: this checkout's)."""
+    env = dict(os.environ)
+    if src:
+        env["PYTHONPATH"] = str(Path(src).resolve())
+    out = subprocess.run([sys.executable, "-c", WALK_IN_PROCESS, model, str(seconds)], env=env, check=True,
+                         capture_output=True, text=True, cwd=Path(__file__).parent)
+    return float(out.stdout.split()[-1])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--peer-seconds", type=float, default=1.0)
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "robot.md")
+    ap.add_argument("--before", help="another checkout's src folder: its walk timed in the same run")
     args = ap.parse_args()
 
-    lines = ["# Closed-loop speed", "", f"Machine: {machine()}.", "",
+    lines = ["# Closed-loop speed", "", f"Machine: {machine()}; `sum(range(10**7))` takes {python_speed_ms():.0f} ms "
+             "here (the machine's speed in this run).", "",
              f"`python benchmarks/bench_robot.py --repeats {args.repeats} --seconds {args.seconds:g} "
-             f"--peer-seconds {args.peer_seconds:g}`; medians of {args.repeats} walks, interleaved by robot.", "",
+             f"--peer-seconds {args.peer_seconds:g}{' --before OLD/src' if args.before else ''}`; medians of {args.repeats} walks, interleaved by robot.", "",
              "| robot | control period (ms) | real-time factor, `walk` (traces), median (min–max) "
              "| runner (`advance`), median | network share | physics share | floor: network + physics alone "
              "| Gymnasium `step`, median |",
@@ -117,6 +145,18 @@ def main() -> None:
     lines += ["", "Targets: at least 20× real time headless for every robot (issue 12); at least 60× for the "
               "Ant (issue 16, when it was `--model quadruped`); 100× through `scpg robot --no-video` (issue 29: "
               "the floor column is what MuJoCo's own steps and the network leave for it)."]
+    if args.before:
+        lines += ["", f"## Before and after: `walk`, {args.seconds:g} s, a fresh process per walk, interleaved", "",
+                  "| robot | before (`--before`), median | this version, median | speed-up |", "|---|---|---|---|"]
+        for model in ROBOTS:
+            old, new = [], []
+            for _ in range(args.repeats):
+                old.append(walk_rtf_of(args.before, model, args.seconds))
+                new.append(walk_rtf_of(None, model, args.seconds))
+            row = (f"| {model} | {statistics.median(old):.1f}× | {statistics.median(new):.1f}× | "
+                   f"{statistics.median(new) / statistics.median(old):.2f}× |")
+            print(row, flush=True)
+            lines.append(row)
 
     native, brian, same = [], [], []
     for _ in range(max(1, min(args.repeats, 3))):

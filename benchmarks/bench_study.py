@@ -5,12 +5,14 @@ Runs ``scpg reproduce population-size`` (embedded Dask LocalCluster, chunks of
 writes the median wall time, the per-size statistics and the machine to
 benchmarks/results/study.md.
 
-The share of the wall time spent outside simulating and measuring (cluster
+The share of the CPU time spent outside simulating and measuring (cluster
 start-up, worker imports, scheduling, pickling, writing chunks) is estimated from
-a sample: every ``--sample``-th chunk is simulated and measured again in this
-process, one thread, timing the simulation and the measurement separately; scaled
-to all chunks, that is the study's compute in CPU-seconds, against the wall time
-times the workers.
+a sample: every ``--sample``-th chunk is simulated and measured again, in as many
+processes at once as the study has workers (each one thread, as a worker runs:
+the same contention for the cores and caches), timing the simulation and the
+measurement separately in CPU time; scaled to all chunks, that is the study's
+compute in CPU-seconds, against the CPU time the study's processes used (user +
+system) and against the wall time times the workers.
 
 ``--before SRC`` also times another checkout's ``src`` folder (e.g. a worktree of an older
 commit) in the same run, interleaved, each study from the shell (``python -m scpg reproduce``).
@@ -38,28 +40,46 @@ from scpg.experiments.reproduce import Context, Size, population_size_jobs  # no
 from scpg.studies import StudyContext  # noqa: E402
 
 
-def sample_compute(sample: int) -> tuple[float, float, int, int]:
-    """Simulate and measure every ``sample``-th chunk here: ``(simulate s, measure s, chunks timed, chunks)``."""
+def _study_jobs() -> list:
+    return population_size_jobs(Context(StudyContext(Path("."), "inline", progress=False), Size(False),
+                                        ("native",)))[2]
+
+
+def _compute_share(picked: list[int]) -> tuple[float, float]:
+    """Simulate and measure the chunks ``picked`` (indices) in this process, one thread: CPU s of each."""
     import numba
 
     from scpg.backends.native import NativeBackend
     from scpg.experiments.jobs import MEASURES
 
     numba.set_num_threads(1)     # as on a worker (NUMBA_NUM_THREADS=1)
-    _, _, jobs = population_size_jobs(Context(StudyContext(Path("."), "inline", progress=False), Size(False), ("native",)))
+    jobs = _study_jobs()
     backend = NativeBackend()
     backend.run(jobs[0].network, jobs[0].stimulus, 200.0, list(jobs[0].seeds[:2]))   # warm-up
     t_sim = t_measure = 0.0
-    picked = jobs[::sample]
-    for job in picked:
-        t0 = time.perf_counter()
+    for i in picked:
+        job = jobs[i]
+        t0 = time.thread_time()
         results = backend.run(job.network, job.stimulus, job.duration_ms, list(job.seeds))
-        t1 = time.perf_counter()
+        t1 = time.thread_time()
         for r in results:
             MEASURES[job.measure](r, job)
         t_sim += t1 - t0
-        t_measure += time.perf_counter() - t1
-    return t_sim, t_measure, len(picked), len(jobs)
+        t_measure += time.thread_time() - t1
+    return t_sim, t_measure
+
+
+def sample_compute(sample: int, workers: int) -> tuple[float, float, int, int]:
+    """Simulate and measure every ``sample``-th chunk, split over ``workers`` processes running at once:
+    ``(simulate CPU s, measure CPU s, chunks timed, chunks)``."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = len(_study_jobs())
+    picked = list(range(0, n, sample))
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        parts = list(pool.map(_compute_share, [picked[k::workers] for k in range(workers)]))
+    return sum(p[0] for p in parts), sum(p[1] for p in parts), len(picked), n
 
 
 def shell_study(src: str, out: Path, workers: int | None) -> tuple[float, float]:
@@ -99,7 +119,7 @@ def main() -> None:
             print(f"before: study wall {before[-1]:.1f} s", flush=True)
     wall, cpu = statistics.median(walls), statistics.median(cpus)
     workers = args.workers or min(2, os.cpu_count() or 1)
-    t_sim, t_measure, n_timed, n_chunks = sample_compute(args.sample)
+    t_sim, t_measure, n_timed, n_chunks = sample_compute(args.sample, workers)
     scale = n_chunks / n_timed
     compute = (t_sim + t_measure) * scale
     outside = 1.0 - compute / (wall * workers)
@@ -119,7 +139,8 @@ def main() -> None:
              *([f"Before (another checkout, `--before`, interleaved with the runs above): median "
                 f"{statistics.median(before):.1f} s ({', '.join(f'{w:.1f}' for w in before)} s): this version takes "
                 f"{wall / statistics.median(before):.2f} of its time.", ""] if before else []),
-             f"Compute, from {n_timed} of the {n_chunks} chunks timed again in one thread and scaled: simulating "
+             f"Compute, from {n_timed} of the {n_chunks} chunks timed again (CPU time, {workers} processes at once "
+             f"of one thread each, as the workers run) and scaled: simulating "
              f"{t_sim * scale:.1f} CPU-s, measuring {t_measure * scale:.1f} CPU-s, {compute:.1f} CPU-s in all, against "
              f"{wall * workers:.1f} CPU-s of wall time on {workers} workers: **{100 * outside:.0f} % of the study's "
              "CPU time is spent outside simulating and measuring** (cluster start-up, worker imports, scheduling, "

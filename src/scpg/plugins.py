@@ -8,14 +8,16 @@ loaded (its module imported) on first use and kept. An entry that cannot be load
 out with a warning, so that a broken plug-in never takes the command line down.
 
 A built-in name is loaded from its own ``module:attribute`` without reading the installed
-packages' entry points (a tenth of a second with a few hundred packages), and a plug-in cannot
-take a built-in name: it is listed under it but the built-in is what loads.
+packages' entry points (a tenth of a second with a few hundred packages) or importing
+``importlib.metadata`` at all, and a plug-in cannot take a built-in name: it is listed under it
+but the built-in is what loads.
 """
 
 from __future__ import annotations
 
 from dataclasses import fields, is_dataclass, replace
-from functools import lru_cache
+from functools import lru_cache, partial, reduce
+from importlib import import_module
 
 from scpg.errors import ConfigError
 
@@ -37,21 +39,21 @@ class EntryPoints:
         return points
 
     def _load_one(self, name: str):
-        if name in self.builtin:
-            from importlib.metadata import EntryPoint
-
-            ep = EntryPoint(name, self.builtin[name], self.group)
+        if name in self.builtin:       # ``module:attribute``, imported without reading the installed distributions
+            value = self.builtin[name]
+            load = partial(_load_value, value)
         else:
             ep = self._points()[name]
+            value, load = ep.value, ep.load
         try:
-            obj = ep.load()
+            obj = load()
         except Exception as err:  # a broken plug-in must not take the command line down
             import warnings
 
-            warnings.warn(f"{self.what} entry point {name!r} ({ep.value}) cannot be loaded: {err}", stacklevel=4)
+            warnings.warn(f"{self.what} entry point {name!r} ({value}) cannot be loaded: {err}", stacklevel=4)
             return None
         if not isinstance(obj, self.kind):
-            raise ConfigError(f"{self.what} entry point {name!r} = {ep.value!r} is a {type(obj).__name__}; "
+            raise ConfigError(f"{self.what} entry point {name!r} = {value!r} is a {type(obj).__name__}; "
                               f"allowed: a {self.kind.__module__}.{self.kind.__qualname__}")
         if is_dataclass(obj) and "name" in {f.name for f in fields(obj)}:
             obj = replace(obj, name=name)      # the entry point's name is the object's
@@ -83,3 +85,9 @@ class EntryPoints:
         """Read the entry points again (after installing a plug-in in a running process; tests)."""
         self._points.cache_clear()
         self._load.cache_clear()
+
+
+def _load_value(value: str):
+    """The object an entry point's ``module:attribute.path`` names (what ``EntryPoint.load`` does)."""
+    module, _, attributes = value.partition(":")
+    return reduce(getattr, filter(None, attributes.strip().split(".")), import_module(module.strip()))

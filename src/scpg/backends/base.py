@@ -141,7 +141,12 @@ class BackendBase:
 
 
 def package_version(package: str) -> str | None:
-    """Installed version of distribution ``package`` (None if it is not installed)."""
+    """Installed version of distribution ``package`` (None if it is not installed); this package's own
+    version without reading the installed distributions (the built-in engines' runs ask for it)."""
+    if package == "scpg":
+        from scpg import __version__
+
+        return __version__
     from importlib.metadata import PackageNotFoundError, version
 
     try:

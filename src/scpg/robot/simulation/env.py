@@ -283,7 +283,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def actuator_power(self) -> float:
         """Mechanical power of the leg actuators now, W: sum of |joint torque x joint velocity|."""
         d = self._base.data
-        return float(np.sum(np.abs(d.qfrc_actuator[self._vadr] * d.qvel[self._vadr])))
+        return float(np.add.reduce(np.abs(d.qfrc_actuator[self._vadr] * d.qvel[self._vadr])))   # np.sum's sum, less overhead
 
     @property
     def mass_kg(self) -> float:

@@ -137,12 +137,28 @@ def memory_limit_bytes() -> int:
         total_gib = _physical_bytes() / 2**30
         gib = check_number("SCPG_MEMORY_LIMIT_GB", env, low=0.0, low_open=True, high=round(total_gib, 2), unit="GiB")
         return int(gib * 2**30)
+    available = _mem_available_bytes()
+    if available:
+        return int(0.8 * available)
     try:
         import psutil
 
         return int(0.8 * psutil.virtual_memory().available)
     except ImportError:  # pragma: no cover - psutil comes with the [distributed] extra
         return int(0.8 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES"))
+
+
+def _mem_available_bytes() -> int | None:
+    """Linux's ``MemAvailable`` (bytes), what psutil reports as available there, read without importing
+    psutil (a tenth of a 5 s run's wall time); None where it is missing or 0 (psutil then estimates it)."""
+    try:
+        with open("/proc/meminfo", "rb") as f:
+            for line in f:
+                if line.startswith(b"MemAvailable:"):
+                    return int(line.split()[1]) * 1024 or None
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
 
 
 def _physical_bytes() -> int:

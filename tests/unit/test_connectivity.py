@@ -1,5 +1,7 @@
 """Connection draws: independent Bernoulli trials per pair, sparse, and refused before memory runs out."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -75,3 +77,17 @@ def test_the_memory_limit_can_be_set(monkeypatch):
     monkeypatch.setenv("SCPG_MEMORY_LIMIT_GB", "lots")
     with pytest.raises(ConfigError, match="'lots' is not a number"):
         build_connections(paper_network(n=20), 1)
+
+
+@pytest.mark.skipif(not Path("/proc/meminfo").exists(), reason="Linux's /proc/meminfo")
+def test_the_default_memory_limit_is_four_fifths_of_what_psutil_calls_available(monkeypatch):
+    import psutil
+
+    from scpg.model.connectivity import memory_limit_bytes
+
+    monkeypatch.delenv("SCPG_MEMORY_LIMIT_GB", raising=False)
+    before = psutil.virtual_memory().available
+    limit = memory_limit_bytes()
+    after = psutil.virtual_memory().available
+    # other processes allocate between the reads: 64 MiB of slack around psutil's two answers
+    assert 0.8 * min(before, after) - 2**26 <= limit <= 0.8 * max(before, after) + 2**26

@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_engine import machine  # noqa: E402
+from bench_engine import machine, python_speed_ms  # noqa: E402
 
 RUN = ["run", "--duration-ms", "5000", "--seed", "1"]
 
@@ -117,7 +117,9 @@ def main() -> None:
         print(f"repeat {rep + 1}/{args.repeats}", flush=True)
     med = {k: statistics.median(v) for k, v in samples.items()}
     numpy_s = med["python -c 'import numpy'"]
-    lines = ["# The user's time: a 5 s `scpg run` from the shell", "", f"Machine: {machine()}", "",
+    lines = ["# The user's time: a 5 s `scpg run` from the shell", "",
+             f"Machine: {machine()}; `sum(range(10**7))` takes {python_speed_ms():.0f} ms here (the machine's speed "
+             "in this run)", "",
              f"Median of {args.repeats} interleaved repeats, fresh processes, after one warm-up of each.", "",
              "| command | wall s (median) | minus `import numpy` s | repeats (s) |", "|---|---:|---:|---|"]
     for label, v in samples.items():

@@ -149,7 +149,10 @@ def test_the_goal_positions_are_the_simulations_joint_targets(model, protocol):
         bus.close()
     assert bus.bad == 0
     torque = [(s, a, d) for s, a, d in bus.writes if a == table.model.torque_address]
-    assert [s for s, _, d in torque if d == b"\x01"] == [j.servo_id for j in table.joints]   # torque on, each
+    enabled = [s for s, _, d in torque if d == b"\x01"]
+    # Torque on, each servo in table order; a reply late on a loaded machine is tried again, at most ATTEMPTS times.
+    assert [s for k, s in enumerate(enabled) if k == 0 or enabled[k - 1] != s] == [j.servo_id for j in table.joints]
+    assert max(enabled.count(s) for s in set(enabled)) <= ServoBus.ATTEMPTS
     assert len(bus.goals) == 151 and servos.packets_sent == 151               # one packet a period, and the stand
     ids = [j.servo_id for j in table.joints]
     expected = simulation_ticks(model, 600 / 1023 * 5.0, 150, table)

@@ -46,11 +46,15 @@ def test_poisson_mode_fires_at_the_stimulus_rate():
 
 
 @pytest.mark.slow
-def test_cpp_standalone_identical_and_times_its_phases(tmp_path):
+def test_cpp_standalone_identical_times_its_phases_and_removes_its_build(tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))   # where the run's own build folder goes
     stim = paper_protocol("paper-steps")
     native = get_backend("native").run(NET, stim, 1500, [2])[0]
-    sa = get_backend("brian2-standalone", build_dir=str(tmp_path / "build")).run(NET, stim, 1500, [2])[0]
+    sa = get_backend("brian2-standalone").run(NET, stim, 1500, [2])[0]
     assert spike_agreement(native.spikes, sa.spikes)["identical"]
+    assert not list(tmp_path.glob("scpg_brian_*"))            # read, then removed (Brian's own logs stay)
     t = sa.timings
     assert t.compile_s > 0 and 0 < t.run_s < t.total_s
     # The runtime device is restored: a later runtime run still works and agrees.

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import tempfile
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import replace
 from typing import Sequence
 
@@ -125,7 +125,7 @@ class Brian2Backend(ReplayBackend):
     ----------
     target : ``numpy`` | ``cython`` | ``cpp_standalone``.
     input_mode : ``replay`` (the shared pre-drawn spikes) | ``poisson`` (Brian's PoissonGroup).
-    build_dir : folder for ``cpp_standalone`` builds (default: a fresh temporary folder per run).
+    build_dir : folder for ``cpp_standalone`` builds, kept (default: a temporary folder per run, removed after it).
     """
 
     name = "brian2"
@@ -147,8 +147,10 @@ class Brian2Backend(ReplayBackend):
         """Simulate one run with the given draws."""
         t0 = time.perf_counter()
         standalone = self.target == "cpp_standalone"
-        directory = (self.build_dir or tempfile.mkdtemp(prefix="scpg_brian_")) if standalone else None
-        with brian_settings(None if standalone else self.target, directory):
+        # A build folder of our own is removed once the spikes are read (7 MB of C++ objects a run).
+        folder = (nullcontext(self.build_dir) if self.build_dir or not standalone
+                  else tempfile.TemporaryDirectory(prefix="scpg_brian_"))
+        with folder as directory, brian_settings(None if standalone else self.target, directory):
             net, lif_mon, src_monitor, low = self._build(network, stimulus, inputs)
             t_setup = time.perf_counter() - t0
             t1 = time.perf_counter()

@@ -37,6 +37,8 @@ def test_a_short_run_loads_no_scipy_or_matplotlib_and_with_the_build_no_numba(tm
     mods = imported_by(["run", "--no-plot", "--duration-ms", "5000", "--out", str(tmp_path / "r")])
     assert (tmp_path / "r" / "summary.json").exists()
     assert not {"scipy", "matplotlib", "brian2", "mujoco", "dask"} & mods
+    # Nor what only a study or a threaded batch needs (logging and a thread pool), nor numpy's masked arrays.
+    assert not {"scpg.studies", "logging", "concurrent.futures", "numpy.ma"} & mods
     if jit.record() is not None:
         assert "numba" not in mods and "llvmlite" not in mods
 

@@ -164,7 +164,8 @@ def switch_frequency_hz(a: Bursts, b: Bursts, start_ms: float, stop_ms: float) -
 
 def instantaneous_frequency(onsets_ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(t_ms, f_hz)``: 1 / interval between consecutive onsets, placed at each interval's midpoint."""
-    onsets_ms = np.unique(np.asarray(onsets_ms, float))  # coincident onsets count once
+    onsets_ms = np.sort(np.asarray(onsets_ms, float))
+    onsets_ms = np.concatenate([onsets_ms[:1], onsets_ms[1:][onsets_ms[1:] != onsets_ms[:-1]]])   # coincident: once
     if len(onsets_ms) < 2:
         return np.zeros(0), np.zeros(0)
     d = np.diff(onsets_ms)

@@ -145,9 +145,10 @@ def _command(argv: list[str]) -> str | None:
 def _check_outputs(cmd: Command, args) -> None:
     """The scheduler and every output location are checked (folders created) before any work."""
     from scpg.errors import check_output_file, check_output_folder
-    from scpg.studies import check_scheduler
 
     if getattr(args, "scheduler", None) is not None:
+        from scpg.studies import check_scheduler  # the studies' module (and logging) only for a study
+
         check_scheduler(args.scheduler)
     for flag, path, kind in cmd.outputs(args):
         (check_output_file if kind == "file" else check_output_folder)(flag, path)

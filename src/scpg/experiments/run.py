@@ -163,8 +163,9 @@ def write_outputs(cfg: RunConfig, result: SimulationResult, out: str | Path, plo
         f = None
         if result.network.has_half_centre:
             f = time_resolved_frequency(s, bursts=bursts)
-            np.savetxt(tmp / "frequency.csv", np.column_stack([f["window_t_ms"], f["window_hz"]]), delimiter=",",
-                       header="time_ms,frequency_hz", comments="", fmt="%.6g")
+            with open(tmp / "frequency.csv", "w") as csv:   # a file, not a name: no compressed-format lookup
+                np.savetxt(csv, np.column_stack([f["window_t_ms"], f["window_hz"]]), delimiter=",",
+                           header="time_ms,frequency_hz", comments="", fmt="%.6g")
         if plot:
             plot_run(result, tmp / "raster.png", frequency=f)
         if formats:

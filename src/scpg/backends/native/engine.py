@@ -11,7 +11,6 @@ A network's spikes depend only on its seed, never on the batch it runs in.
 from __future__ import annotations
 
 import time
-from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from typing import Sequence
 
@@ -250,6 +249,8 @@ class NativeBackend(BackendBase):
         if threads == 1:
             parts = [run_group(groups[0])]
         else:
+            from concurrent.futures import ThreadPoolExecutor  # (and logging) only for a threaded batch
+
             with ThreadPoolExecutor(threads) as pool:
                 parts = list(pool.map(run_group, groups))
         wall = time.perf_counter() - start

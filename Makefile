@@ -29,9 +29,14 @@ $(AOT): $(STAMP) $(KERNEL_SOURCES)
 run: $(AOT)
 	$(PY) -m scpg run --stimulus paper-steps --duration-ms 5000 --seed 1 --out out
 
+# Two test processes (pytest-xdist; a file's tests stay in one): the suite's wall time nearly halves on
+# 2 cores, and every test must hold on a loaded machine anyway. TEST_WORKERS=0 runs them in this process.
+# PyNN's NEURON mechanisms are compiled first, once, so that no two processes compile them at once.
+TEST_WORKERS ?= 2
 test: $(AOT)
 	$(VENV)/bin/ruff check .
-	MPLBACKEND=Agg $(PY) -m pytest -q
+	$(PY) -c "from scpg.backends.pynn import import_simulator; import_simulator('neuron')" >/dev/null 2>&1 || true
+	MPLBACKEND=Agg $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 bench: $(AOT)
 	$(PY) benchmarks/bench_cli.py --peers

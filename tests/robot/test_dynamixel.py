@@ -54,6 +54,7 @@ class SimulatedBus:
     def close(self):
         self._stop.set()
         self._thread.join(timeout=5)
+        self._drain()          # what arrived after the reader's last look (a loaded machine: the stand pose)
         os.close(self.master)
         os.close(self.slave)
 
@@ -68,6 +69,19 @@ class SimulatedBus:
                 except OSError:
                     return
                 self._parse()
+
+    def _drain(self) -> None:
+        import select
+
+        while select.select([self.master], [], [], 0)[0]:
+            try:
+                data = os.read(self.master, 4096)
+            except OSError:
+                break
+            if not data:
+                break
+            self.buffer += data
+        self._parse()
 
     def _reply(self, servo: int) -> None:
         if self.protocol == 1:

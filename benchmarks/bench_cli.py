@@ -98,52 +98,52 @@ def main() -> None:
     args = ap.parse_args()
     py = sys.executable
     versions = {"after": None} | ({"before": args.before} if args.before else {})
-    tmp = tempfile.mkdtemp(prefix="scpg_bench_cli_")
-    cases = {"python -c pass": ([py, "-c", "pass"], None), "python -c 'import numpy'": ([py, "-c", "import numpy"], None)}
-    for tag, src in versions.items():
-        cases[f"scpg run --no-plot ({tag})"] = ([py, "-m", "scpg", *RUN, "--out", f"{tmp}/{tag}", "--no-plot"], src)
-        cases[f"scpg run, with the figure ({tag})"] = ([py, "-m", "scpg", *RUN, "--out", f"{tmp}/{tag}"], src)
-    for cmd, src in cases.values():   # warm: numba's cache, the file cache, .pyc files
-        subprocess.run(cmd, env=env_for(src), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    samples = {k: [] for k in cases}
-    phases = {tag: [] for tag in versions}
-    for rep in range(args.repeats):
-        for label, (cmd, src) in cases.items():
-            samples[label].append(wall(cmd, env_for(src)))
+    with tempfile.TemporaryDirectory(prefix="scpg_bench_cli_") as tmp:   # the runs' folders, removed after
+        cases = {"python -c pass": ([py, "-c", "pass"], None), "python -c 'import numpy'": ([py, "-c", "import numpy"], None)}
         for tag, src in versions.items():
-            r = subprocess.run([py, "-c", PHASES, f"{tmp}/p-{tag}", "1"], env=env_for(src), check=True,
-                               capture_output=True, text=True)
-            phases[tag].append(json.loads(r.stdout.strip().splitlines()[-1]))
-        print(f"repeat {rep + 1}/{args.repeats}", flush=True)
-    med = {k: statistics.median(v) for k, v in samples.items()}
-    numpy_s = med["python -c 'import numpy'"]
-    lines = ["# The user's time: a 5 s `scpg run` from the shell", "",
-             f"Machine: {machine()}; `sum(range(10**7))` takes {python_speed_ms():.0f} ms here (the machine's speed "
-             "in this run)", "",
-             f"Median of {args.repeats} interleaved repeats, fresh processes, after one warm-up of each.", "",
-             "| command | wall s (median) | minus `import numpy` s | repeats (s) |", "|---|---:|---:|---|"]
-    for label, v in samples.items():
-        lines.append(f"| `{label}` | {med[label]:.3f} | {med[label] - numpy_s:+.3f} | "
-                     f"{', '.join(f'{x:.2f}' for x in v)} |")
-    keys = [k for k in phases["after"][0] if isinstance(phases["after"][0][k], float)]
-    lines += ["", "Phases of one run (ms, median; each repeat one fresh process with the figure; the "
-              "interpreter's own start and teardown is `python -c pass` above):", "",
-              "| phase | " + " | ".join(versions) + " |", "|---|" + "---:|" * len(versions)]
-    for k in keys:
-        lines.append(f"| {k} | " + " | ".join(f"{statistics.median(p[k] for p in phases[t]) * 1e3:.1f}"
-                                             for t in versions) + " |")
-    lines.append("| kernel | " + " | ".join(
-        f"{phases[t][0]['kernel']}{' (ahead of time)' if phases[t][0].get('ahead_of_time') else ''}"
-        for t in versions) + " |")
-    target = med["scpg run --no-plot (after)"]
-    lines += ["", f"Target (issue 29): `--no-plot` within 0.5 s end to end (here {target:.3f} s, "
-              f"{target - numpy_s:.3f} s beyond `import numpy`), with the figure within 1.0 s "
-              f"(here {med['scpg run, with the figure (after)']:.3f} s)."]
-    if args.peers:
-        lines += peer_lines(py, tmp, args.peer_repeats)
-    lines += ["", "Command: `python benchmarks/bench_cli.py --repeats " + str(args.repeats)
-              + (" --peers" if args.peers else "") + (" --before OLD/src" if args.before else "") + "`"]
-    text = "\n".join(lines) + "\n"
+            cases[f"scpg run --no-plot ({tag})"] = ([py, "-m", "scpg", *RUN, "--out", f"{tmp}/{tag}", "--no-plot"], src)
+            cases[f"scpg run, with the figure ({tag})"] = ([py, "-m", "scpg", *RUN, "--out", f"{tmp}/{tag}"], src)
+        for cmd, src in cases.values():   # warm: numba's cache, the file cache, .pyc files
+            subprocess.run(cmd, env=env_for(src), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        samples = {k: [] for k in cases}
+        phases = {tag: [] for tag in versions}
+        for rep in range(args.repeats):
+            for label, (cmd, src) in cases.items():
+                samples[label].append(wall(cmd, env_for(src)))
+            for tag, src in versions.items():
+                r = subprocess.run([py, "-c", PHASES, f"{tmp}/p-{tag}", "1"], env=env_for(src), check=True,
+                                   capture_output=True, text=True)
+                phases[tag].append(json.loads(r.stdout.strip().splitlines()[-1]))
+            print(f"repeat {rep + 1}/{args.repeats}", flush=True)
+        med = {k: statistics.median(v) for k, v in samples.items()}
+        numpy_s = med["python -c 'import numpy'"]
+        lines = ["# The user's time: a 5 s `scpg run` from the shell", "",
+                 f"Machine: {machine()}; `sum(range(10**7))` takes {python_speed_ms():.0f} ms here (the machine's speed "
+                 "in this run)", "",
+                 f"Median of {args.repeats} interleaved repeats, fresh processes, after one warm-up of each.", "",
+                 "| command | wall s (median) | minus `import numpy` s | repeats (s) |", "|---|---:|---:|---|"]
+        for label, v in samples.items():
+            lines.append(f"| `{label}` | {med[label]:.3f} | {med[label] - numpy_s:+.3f} | "
+                         f"{', '.join(f'{x:.2f}' for x in v)} |")
+        keys = [k for k in phases["after"][0] if isinstance(phases["after"][0][k], float)]
+        lines += ["", "Phases of one run (ms, median; each repeat one fresh process with the figure; the "
+                  "interpreter's own start and teardown is `python -c pass` above):", "",
+                  "| phase | " + " | ".join(versions) + " |", "|---|" + "---:|" * len(versions)]
+        for k in keys:
+            lines.append(f"| {k} | " + " | ".join(f"{statistics.median(p[k] for p in phases[t]) * 1e3:.1f}"
+                                                 for t in versions) + " |")
+        lines.append("| kernel | " + " | ".join(
+            f"{phases[t][0]['kernel']}{' (ahead of time)' if phases[t][0].get('ahead_of_time') else ''}"
+            for t in versions) + " |")
+        target = med["scpg run --no-plot (after)"]
+        lines += ["", f"Target (issue 29): `--no-plot` within 0.5 s end to end (here {target:.3f} s, "
+                  f"{target - numpy_s:.3f} s beyond `import numpy`), with the figure within 1.0 s "
+                  f"(here {med['scpg run, with the figure (after)']:.3f} s)."]
+        if args.peers:
+            lines += peer_lines(py, tmp, args.peer_repeats)
+        lines += ["", "Command: `python benchmarks/bench_cli.py --repeats " + str(args.repeats)
+                  + (" --peers" if args.peers else "") + (" --before OLD/src" if args.before else "") + "`"]
+        text = "\n".join(lines) + "\n"
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)

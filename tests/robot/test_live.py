@@ -70,6 +70,7 @@ def test_live_over_a_pty_with_garbage_timeout_and_disconnect():
     # Each step waits for what the live loop streams (its records), never for a time.
     live = Live(os.ttyname(slave), "--duration-s", "10", "--timeout-s", "1.0", "--hold-s", "1.0",
                        "--output-rate-hz", "50")
+    live.wait_for(lambda r: r["state"] == "waiting", "the loop streaming before its first sample")
     _send(master, [b"x12\n"])                                     # first fragment after connect: partial
     _send(master, [b"800\n"] * 10)
     _send(master, [b"hello\n", b"\xff\xfe\n", b"1.5.2\n",          # garbage

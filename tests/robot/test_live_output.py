@@ -3,6 +3,7 @@ commands, a safe state that stands still, and flat memory over a long run (``Liv
 
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -208,3 +209,48 @@ def test_a_wrong_channel_count_is_said_once_after_a_few_lines():
     for k in range(12):
         good.feed(k * DT, [b"512,400"])
     assert len([m for m in logs if "--channels" in m]) == 1 and good.counts["valid"] == 12
+
+
+def test_a_live_robot_takes_every_controller_knob_a_walk_takes():
+    """``scpg live`` builds its controller from the same flags, by the same function, as ``scpg robot``:
+    the preset, the backend, the conditioning and the mapping reach the running controller."""
+    from dataclasses import replace
+
+    from scpg.model.presets import preset
+    from scpg.robot.config import WalkConfig
+    from scpg.sensors.mapping import SensorMapping
+
+    knobs = dict(preset="paper-v2", mapping="drive", sensor_gain=-1.0, sensor_offset_v=4.5, lock_guard="clamp",
+                 seed=3)
+    cfg = LiveConfig(port="x", model="ant", sample_format=SampleFormat(kind="volts"), **knobs)
+    walk = WalkConfig(model="ant", **knobs).controller().resolved(robot_spec("ant"))
+    live = cfg.controller()
+    # The same record apart from what a live session is: no spikes kept, the FSR read every control period.
+    assert live == replace(walk, keep_spikes=False, sensors=replace(walk.sensors, rate_hz=1000.0 / cfg.period_ms))
+    loop, records, _ = run_loop(cfg, 1.0, volts_line=b"1.0")
+    ctrl = loop.ctrl
+    assert ctrl.network == preset("paper-v2") and ctrl.params.mapping == "drive" and ctrl.guard.action == "clamp"
+    # 1 V read, conditioned to 4.5 - 1 = 3.5 V: Ref runs at the paper mapping's rate of 3.5 V, not of 1 V.
+    assert records[-1]["voltage_v"] == 1.0
+    assert records[-1]["ref_rate_hz"] == pytest.approx(float(SensorMapping().rate_hz(3.5)))
+    assert records[-1]["ref_rate_hz"] > float(SensorMapping().rate_hz(1.0)) + 50.0
+
+
+@pytest.mark.parametrize("field, value, needle", [
+    ("backend", "nest", "backend = 'nest' is not allowed; allowed: "),
+    ("preset", "paper-v9", "preset = 'paper-v9' is not allowed; allowed: 'paper', 'paper-v2', 'paper-v1'"),
+    ("mapping", "wave", "mapping = 'wave' is not allowed; allowed: 'phase', 'drive'"),
+    ("sensor_gain", float("nan"), "sensor_gain = nan is not a number; allowed: [-20, 20]"),
+])
+def test_live_controller_knobs_are_checked_like_a_walks(field, value, needle):
+    from scpg.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        LiveConfig(port="x", model="quadruped", **{field: value})
+
+
+def test_live_help_offers_the_controller_flags():
+    out = subprocess.run([sys.executable, "-m", "scpg", "live", "--help"], capture_output=True, text=True,
+                         check=True).stdout
+    for flag in ("--preset", "--backend", "--sensor-gain", "--sensor-offset-v", "--mapping", "--lock-guard"):
+        assert flag in out, flag

@@ -2,8 +2,9 @@
 
 Every ``import`` of an ``scpg`` module anywhere in a source file (at the top or inside a
 function) is an edge from the importing file's part to the imported module's part. The
-drawing must be complete (each edge between two parts is a declared arrow) and no edge may
-be a declared *never*. docs/architecture.md draws the same file.
+drawing must be complete (each edge between two parts is a declared arrow, or an edge to a part every
+part may import, the ``implicit`` ones: Ground) and no edge may be a declared *never*. It is a design,
+not a transcription: at most :data:`MAX_ARROWS` arrows. docs/architecture.md draws the same file.
 """
 
 from __future__ import annotations
@@ -17,11 +18,20 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "src"
+#: The drawing stays readable: at most this many arrows (the implicit ones to Ground not drawn).
+MAX_ARROWS = 55
 
 
 @lru_cache(maxsize=1)
 def load() -> dict:
     return json.loads((ROOT / "docs" / "architecture.json").read_text())
+
+
+def allowed_arrows() -> set[tuple[str, str]]:
+    """The drawn arrows, and every part's arrow to each implicit part."""
+    d = load()
+    implicit = {(p, g) for p in d["parts"] for g in d.get("implicit", ()) if p != g}
+    return {tuple(a) for a in d["arrows"]} | implicit
 
 
 def part_of(path: str) -> str | None:
@@ -100,13 +110,13 @@ def test_no_never_is_broken(never):
 
 def test_the_drawing_is_complete():
     """Each import between parts is a declared arrow, so docs/architecture.md shows what the code does."""
-    arrows = {tuple(a) for a in load()["arrows"]}
+    arrows = allowed_arrows()
     undeclared = {f"{a} -> {b}": where[:3] for (a, b), where in part_edges().items() if (a, b) not in arrows}
     assert undeclared == {}, f"imports between parts that docs/architecture.json does not draw: {undeclared}"
 
 
 def test_no_declared_never_is_also_an_arrow():
-    arrows = {tuple(a) for a in load()["arrows"]}
+    arrows = allowed_arrows()
     both = [n[:2] for n in load()["never"] if tuple(n[:2]) in arrows]
     assert both == []
 
@@ -130,3 +140,19 @@ def test_every_arrow_is_an_import():
     """The drawing shows nothing the code does not do: each declared arrow is used by some import."""
     unused = [a for a in load()["arrows"] if tuple(a) not in part_edges()]
     assert unused == [], f"arrows of docs/architecture.json that no import uses: {unused}"
+
+
+def test_the_drawing_is_a_design():
+    """Readable: at most MAX_ARROWS arrows, none drawn to an implicit part, and the controller a part of its own
+    that never imports the rest of the robot (no circle between the controller and the walk's records)."""
+    d = load()
+    assert len(d["arrows"]) <= MAX_ARROWS
+    assert not [a for a in d["arrows"] if a[1] in d["implicit"]]
+    assert "src/scpg/robot/control/" in d["parts"]["Control"]["is"]
+    assert ["Control", "Robot"] in [n[:2] for n in d["never"]]
+
+
+def test_the_house_has_no_circle():
+    """No two parts import each other (an arrow both ways is a circle, whatever the drawing says)."""
+    edges = set(part_edges())
+    assert sorted((a, b) for a, b in edges if (b, a) in edges and a < b) == []

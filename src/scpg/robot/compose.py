@@ -1,6 +1,8 @@
 """A walk composed of parts: the body, the world, the controller (with its sensor chain), the camera, the pacing.
 
-Each part is a frozen, keyword-only record with units in its field names (FlyGym's ``compose``);
+Each part is a frozen, keyword-only record with units in its field names (FlyGym's ``compose``); the
+controller's own records (:class:`ControllerConfig`, :class:`SensorChain`) live with the controller, in
+:mod:`scpg.robot.control.config`, and are re-exported here;
 :func:`scpg.robot.simulation.env.make_robot_env` takes them whole. :class:`~scpg.robot.config.WalkConfig`
 is the flat form the command line and the studies speak, and composes these records
 (:meth:`~scpg.robot.config.WalkConfig.parts`). Nothing here imports MuJoCo.
@@ -13,14 +15,15 @@ given, and :class:`~scpg.sensors.mapping.SensorMapping` into Ref's rate (Hz).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from scpg.errors import ConfigError, check_number
-from scpg.model.network import Network
-from scpg.sensors.fsr import FSRModel, SensorConditioning
-from scpg.sensors.mapping import SensorMapping, check_voltage
+from scpg.robot.control.config import ControllerConfig, SensorChain
+from scpg.sensors.fsr import FSRModel
+
+__all__ = ["Body", "Camera", "ControllerConfig", "FootSensors", "Pacing", "SensorChain", "World"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -52,71 +55,6 @@ class World:
             check_number("friction", self.friction, low=0.01, high=5.0)
         check_number("slope_deg", self.slope_deg, low=-30.0, high=30.0)
         check_number("roughness_m", self.roughness_m, low=0.0, high=0.5)
-
-
-@dataclass(frozen=True, kw_only=True)
-class SensorChain:
-    """FSR -> conditioning -> rate map (see the module docstring).
-
-    ``fsr``: None sizes the FSRs for the robot's nominal stance load. ``feet``: the legs averaged into
-    the one reading (None: all). ``rate_hz``: samples per s of robot time. ``open_loop_voltage_v``:
-    ignore the feet and give Ref this voltage (V).
-    """
-
-    fsr: FSRModel | None = None
-    conditioning: SensorConditioning = SensorConditioning()
-    mapping: SensorMapping = SensorMapping()
-    feet: tuple[str, ...] | None = None
-    rate_hz: float = 100.0
-    open_loop_voltage_v: float | None = None
-
-    def __post_init__(self) -> None:
-        check_number("sensor_rate_hz", self.rate_hz, low=0.1, high=100_000.0, unit="Hz")
-        if self.open_loop_voltage_v is not None:
-            check_voltage(self.open_loop_voltage_v, "open_loop_voltage_v")
-
-
-@dataclass(frozen=True, kw_only=True)
-class ControllerConfig:
-    """The sCPG controller of one robot.
-
-    Attributes
-    ----------
-    network : the description (None: the calibrated ``paper`` preset).
-    backend : a backend that streams. seed : run seed of the network.
-    gait : one of the robot's gaits (None: its first). mapping : ``phase`` or ``drive`` (None: the robot's).
-    guard : the lock-up guard (:class:`~scpg.robot.control.controller.LockGuard`; None: off).
-    time_scale : robot s per network s (None: the robot's).
-    sensors : the sensor chain.
-    keep_spikes : keep every spike for the walk's record (False for runs of hours).
-    drive_tau_s : low-pass of the descending drive, s of robot time.
-    reflexes : per-leg feedback on the rhythm (:class:`~scpg.robot.control.reflexes.ReflexParameters`;
-        None: the sCPG rhythm alone). It needs each foot's force, and the ``phase`` mapping.
-    """
-
-    network: Network | None = None
-    backend: str = "native"
-    seed: int = 1
-    gait: str | None = None
-    mapping: str | None = None
-    guard: object | None = field(default_factory=lambda: _default_guard())
-    time_scale: float | None = None
-    sensors: SensorChain = SensorChain()
-    keep_spikes: bool = True
-    drive_tau_s: float = 0.3
-    reflexes: object | None = None
-
-    def __post_init__(self) -> None:
-        if self.mapping is not None and self.mapping not in ("phase", "drive"):
-            raise ConfigError(f"mapping = {self.mapping!r} is not allowed; allowed: 'phase', 'drive'")
-        if self.time_scale is not None:
-            check_number("time_scale", self.time_scale, low=0.01, high=100.0)
-
-
-def _default_guard():
-    from scpg.robot.control.controller import LockGuard
-
-    return LockGuard()
 
 
 @dataclass(frozen=True, kw_only=True)

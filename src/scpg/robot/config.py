@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from scpg.backends.registry import backends_with
-from scpg.errors import ConfigError, check_choice, check_number
+from scpg.errors import check_choice, check_number
 from scpg.flags import option
 
 
@@ -32,7 +32,7 @@ def legs_list(text: str | None) -> tuple[str, ...] | None:
 #: The built-in robots (:func:`scpg.robot.specs.robot_names` lists every registered one).
 ROBOT_NAMES = ("quadruped", "hexapod", "biped", "ant")
 
-#: ``lock_guard`` values: the guard's recovery action, or ``off`` (:class:`scpg.robot.control.controller.LockGuard`).
+#: ``lock_guard`` values: the guard's recovery action, or ``off`` (:class:`scpg.robot.control.config.LockGuard`).
 LOCK_GUARDS = ("reset", "clamp", "off")
 
 #: ``fall_guard`` values: ``stand`` (after :data:`FALL_GUARD_FALLS` falls within :data:`FALL_GUARD_WINDOW_S` of
@@ -50,6 +50,56 @@ CONDITIONS = {"payload": ("payload_kg", "kg"), "slope": ("slope_deg", "deg"), "f
 #: The values of each condition when none are given.
 DEFAULT_VALUES = {"payload": (0.0, 1.0, 2.0, 4.0), "slope": (0.0, -10.0, 10.0), "friction": (1.0, 0.5, 0.25),
                   "roughness": (0.0, 0.02, 0.05)}
+
+
+#: The controller's flags that a simulated walk (:class:`WalkConfig`) and a live session
+#: (:class:`~scpg.robot.hardware.live.LiveConfig`) share: each is declared here once (default and help),
+#: and :func:`controller_config` turns them into the one :class:`~scpg.robot.control.config.ControllerConfig`.
+CONTROLLER_FLAGS = {
+    "backend": ("native", option(
+        lambda: f"network simulator, one that streams: {', '.join(backends_with(streams=True))}")),
+    "lock_guard": ("reset", option(
+        f"when the rhythm is lost (no A/B switch for 500 ms): {', '.join(LOCK_GUARDS)} (docs/robots.md)")),
+    "mapping": (None, option(
+        "gait mapping: phase (any gait, switchable) or drive (two anti-phase groups); default per robot: ant "
+        "drive, the others phase (docs/robots.md)")),
+    "sensor_gain": (1.0, option(
+        "conditioning of the FSR reading before Ref: V = offset + gain x FSR, clipped to 0-5 V (1: the paper's "
+        "direct reading; < 0: load lowers the frequency; docs/robots.md)")),
+    "sensor_offset_v": (0.0, option("the conditioning's offset in V", metavar="V")),
+    "preset": ("paper", option(f"network preset: {', '.join(NETWORK_PRESETS)} (docs/model.md)")),
+    "reflexes": ("none", option(
+        "per-leg feedback on the rhythm: none (the sCPG alone), load (load and touch-down rules) or full "
+        "(load plus the stumble rule); docs/robots.md, 'Reflexes'")),
+}
+
+
+def controller_field(name: str):
+    """The dataclass field of shared controller flag ``name`` (:data:`CONTROLLER_FLAGS`)."""
+    default, metadata = CONTROLLER_FLAGS[name]
+    return field(default=default, metadata=metadata)
+
+
+def controller_config(*, preset: str = "paper", backend: str = "native", seed: int = 1, gait: str | None = None,
+                      mapping: str | None = None, lock_guard: str = "reset", time_scale: float | None = None,
+                      sensor_gain: float = 1.0, sensor_offset_v: float = 0.0, reflexes: str = "none",
+                      sensor_feet: tuple[str, ...] | None = None, sensor_rate_hz: float = 100.0,
+                      open_loop_voltage_v: float | None = None, keep_spikes: bool = True,
+                      build_network: bool = True):
+    """The :class:`~scpg.robot.control.config.ControllerConfig` of the controller flags (option values, checked
+    here once; ``build_network`` False leaves the preset's network unbuilt, for a check alone)."""
+    from scpg.model.presets import preset as make_preset
+    from scpg.robot.control.config import ControllerConfig, SensorChain, reflex_parameters
+    from scpg.robot.control.config import lock_guard as make_guard
+    from scpg.sensors.fsr import SensorConditioning
+
+    check_choice("preset", preset, list(NETWORK_PRESETS))
+    sensors = SensorChain(conditioning=SensorConditioning(sensor_gain, sensor_offset_v), feet=sensor_feet,
+                          rate_hz=sensor_rate_hz, open_loop_voltage_v=open_loop_voltage_v)
+    return ControllerConfig(network=None if preset == "paper" or not build_network else make_preset(preset),
+                            backend=backend, seed=seed, gait=gait, mapping=mapping, guard=make_guard(lock_guard),
+                            time_scale=time_scale, sensors=sensors, keep_spikes=keep_spikes,
+                            reflexes=reflex_parameters(reflexes))
 
 
 class WalkParts(NamedTuple):
@@ -96,12 +146,10 @@ class WalkConfig:
     width: int = field(default=480, metadata=option("video width in pixels"))
     height: int = field(default=360, metadata=option("video height in pixels"))
     realtime: bool = field(default=False, metadata=option("pace against the wall clock; report missed deadlines"))
-    backend: str = field(default="native", metadata=option(
-        lambda: f"network simulator, one that streams: {', '.join(backends_with(streams=True))}"))
+    backend: str = controller_field("backend")
     sensor_feet: tuple[str, ...] | None = field(default=None, metadata=option(
         "comma-separated legs whose FSR voltages are averaged into Ref (default: all legs)", parse=legs_list))
-    lock_guard: str = field(default="reset", metadata=option(
-        f"when the rhythm is lost (no A/B switch for 500 ms): {', '.join(LOCK_GUARDS)} (docs/robots.md)"))
+    lock_guard: str = controller_field("lock_guard")
     gait: str | None = field(default=None, metadata=option(
         lambda: "gait: " + "; ".join(f"{n} {', '.join(_spec(n).gait_names)}" for n in _robot_names())
         + " (default: the first of the robot's)"))
@@ -114,84 +162,56 @@ class WalkConfig:
     commands: str = field(default="", metadata=option(
         "commands during the walk, 'T:key=value,...;...' at robot times T (s); keys speed, turn, heading (deg or "
         "none), gait, stop; e.g. '4:turn=0.5;8:turn=-0.5;12:stop;14:speed=1,gait=walk'", metavar="SCHEDULE"))
-    mapping: str | None = field(default=None, metadata=option(
-        "gait mapping: phase (any gait, switchable) or drive (two anti-phase groups); default per robot: ant "
-        "drive, the others phase (docs/robots.md)"))
-    sensor_gain: float = field(default=1.0, metadata=option(
-        "conditioning of the FSR reading before Ref: V = offset + gain x FSR, clipped to 0-5 V (1: the paper's "
-        "direct reading; < 0: load lowers the frequency; docs/robots.md)"))
-    sensor_offset_v: float = field(default=0.0, metadata=option("the conditioning's offset in V", metavar="V"))
-    preset: str = field(default="paper", metadata=option(
-        f"network preset: {', '.join(NETWORK_PRESETS)} (docs/model.md)"))
+    mapping: str | None = controller_field("mapping")
+    sensor_gain: float = controller_field("sensor_gain")
+    sensor_offset_v: float = controller_field("sensor_offset_v")
+    preset: str = controller_field("preset")
     fall_guard: str = field(default="off", metadata=option(
         f"after {FALL_GUARD_FALLS} falls within {FALL_GUARD_WINDOW_S:g} s: stand (drive 0, every foot down) for the "
         "rest of the walk, or off (keep walking); docs/robots.md"))
-    reflexes: str = field(default="none", metadata=option(
-        "per-leg feedback on the rhythm: none (the sCPG alone), load (load and touch-down rules) or full "
-        "(load plus the stumble rule); docs/robots.md, 'Reflexes'"))
+    reflexes: str = controller_field("reflexes")
 
     def parts(self) -> "WalkParts":
         """This walk as composed records: body, world, controller (with its sensor chain), camera, pacing."""
-        from scpg.model.presets import preset
-        from scpg.robot.compose import Body, Camera, ControllerConfig, Pacing, SensorChain, World
-        from scpg.robot.control.controller import lock_guard
-        from scpg.robot.control.reflexes import reflex_parameters
+        from scpg.robot.compose import Body, Camera, Pacing, World
 
-        sensors = SensorChain(conditioning=self.conditioning(), feet=self.sensor_feet, rate_hz=self.sensor_rate_hz,
-                              open_loop_voltage_v=self.open_loop_voltage_v)
-        controller = ControllerConfig(network=None if self.preset == "paper" else preset(self.preset),
-                                      backend=self.backend, seed=self.seed, gait=self.gait, mapping=self.mapping,
-                                      guard=lock_guard(self.lock_guard), time_scale=self.time_scale, sensors=sensors,
-                                      reflexes=reflex_parameters(self.reflexes))
         return WalkParts(Body(model=self.model, payload_kg=self.payload_kg),
                          World(friction=self.friction, slope_deg=self.slope_deg, roughness_m=self.roughness_m,
                                seed=self.seed),
-                         controller,
+                         self.controller(),
                          Camera(fps=self.video_fps, width=self.width, height=self.height) if self.video else None,
                          Pacing(realtime=self.realtime))
 
-    def conditioning(self):
-        """The :class:`~scpg.sensors.fsr.SensorConditioning` of ``sensor_gain`` and ``sensor_offset_v``."""
-        from scpg.sensors.fsr import SensorConditioning
-
-        return SensorConditioning(self.sensor_gain, self.sensor_offset_v)
+    def controller(self, build_network: bool = True):
+        """The walk's :class:`~scpg.robot.control.config.ControllerConfig` (:func:`controller_config`)."""
+        return controller_config(preset=self.preset, backend=self.backend, seed=self.seed, gait=self.gait,
+                                 mapping=self.mapping, lock_guard=self.lock_guard, time_scale=self.time_scale,
+                                 sensor_gain=self.sensor_gain, sensor_offset_v=self.sensor_offset_v,
+                                 reflexes=self.reflexes, sensor_feet=self.sensor_feet,
+                                 sensor_rate_hz=self.sensor_rate_hz, open_loop_voltage_v=self.open_loop_voltage_v,
+                                 build_network=build_network)
 
     def __post_init__(self) -> None:
+        from scpg.robot.control.config import check_phase_rule
         from scpg.robot.control.pattern import Command, parse_commands
         from scpg.robot.specs import robot_spec
 
-        gaits = robot_spec(self.model).gait_names
-        self.conditioning()
-        if self.mapping is not None:
-            check_choice("mapping", self.mapping, ["phase", "drive"])
-        if self.gait is not None:
-            check_choice(f"gait (of the {self.model})", self.gait, list(gaits))
+        spec = robot_spec(self.model)
+        gaits = spec.gait_names
         Command(self.speed, self.turn)
-        top = robot_spec(self.model).max_speed
+        top = spec.max_speed
         check_number(f"speed (of the {self.model})", self.speed, low=-top, high=top)
         if self.heading_deg is not None:
             check_number("heading_deg", self.heading_deg, low=-3600.0, high=3600.0, unit="deg")
-        mapping = self.mapping or robot_spec(self.model).gait_parameters.mapping
+        controller = self.controller(build_network=False).resolved(spec)    # gait, mapping, the phase rule
         for _, fields_ in parse_commands(self.commands):
             if "speed" in fields_:
                 check_number(f"commands speed (of the {self.model})", fields_["speed"], low=-top, high=top)
             if "gait" in fields_:
                 check_choice(f"commands gait (of the {self.model})", fields_["gait"], list(gaits))
-                if mapping == "drive":
-                    raise ConfigError(f"commands gait = {fields_['gait']!r}: a gait switch needs mapping = 'phase' "
-                                      "(--mapping phase)")
-        check_choice("backend", self.backend, backends_with(streams=True))
-        check_choice("lock_guard", self.lock_guard, list(LOCK_GUARDS))
-        check_choice("preset", self.preset, list(NETWORK_PRESETS))
-        from scpg.robot.control.reflexes import REFLEX_MODES
-
-        check_choice("reflexes", self.reflexes, list(REFLEX_MODES))
+                check_phase_rule(controller.mapping, gait_switch=fields_["gait"])
         check_choice("fall_guard", self.fall_guard, list(FALL_GUARDS))
-        if self.reflexes != "none" and mapping == "drive":
-            raise ConfigError(f"reflexes = {self.reflexes!r} needs mapping = 'phase' (--mapping phase); allowed "
-                              "with the drive mapping: 'none'")
         check_number("duration_s", self.duration_s, low=0.05, high=86_400.0)
-        check_number("seed", self.seed, low=0, high=2**32 - 1, integer=True)
         check_number("video_fps", self.video_fps, low=1.0, high=120.0)
         check_number("width", self.width, low=16, high=4096, integer=True)
         check_number("height", self.height, low=16, high=4096, integer=True)

@@ -15,91 +15,36 @@ descending drive of each side (:mod:`scpg.robot.control.pattern`; 0 = stand), lo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from scpg.backends.registry import backends_with, get_backend
 from scpg.backends.registry import capabilities as get_capabilities
-from scpg.errors import ConfigError, check_choice, check_number
+from scpg.backends.registry import get_backend
+from scpg.errors import ConfigError
 from scpg.lowering import spike_events
 from scpg.model.network import HALF_CENTRE
 from scpg.model.presets import paper_network
 from scpg.results import SimulationResult, SpikeData
-from scpg.robot.compose import ControllerConfig
+from scpg.robot.control.config import (
+    ControllerConfig,
+    LockGuard,
+    LoopTiming,
+    check_phase_rule,
+    lock_guard,
+    streaming_backends,
+)
 from scpg.robot.control.gait import GAITS, GaitParameters, Leg, LegGeometry, MotorFilter, joint_targets
 from scpg.robot.control.pattern import Command, DriveFilter, GaitBlend, gait_pattern, leg_side
 from scpg.robot.control.reflexes import Reflexes
 from scpg.sensors.mapping import check_voltage
 from scpg.sensors.schedule import constant
 
+__all__ = ["ControllerState", "LockGuard", "LoopTiming", "SCPGController", "gait_legs", "lock_guard",
+           "streaming_backends"]
+
 #: Default time (network ms) over which :meth:`SCPGController.set_gait` moves the leg offsets.
 GAIT_TRANSITION_MS = 1000.0
-
-
-def streaming_backends() -> list[str]:
-    """Backends that declare a streaming session (``capabilities.streams``): those a controller can drive."""
-    return backends_with(streams=True)
-
-
-@dataclass(frozen=True)
-class LockGuard:
-    """What the controller does when the rhythm is lost: no A/B switch for ``lost_after_ms`` of network time.
-
-    A lost rhythm freezes the legs (one group held in swing, or none), and a robot whose loaded
-    feet keep the sensor high can stay locked. ``action``:
-
-    ``reset``  the network's state goes back to its initial state (voltages, currents, spikes in
-               flight; the clock, synapses and Poisson streams go on); sessions that cannot reset clamp;
-    ``clamp``  Ref is held at 0 Hz (the 0 V safe sensor value) for ``clamp_ms``.
-
-    A recovery that does not take (the rhythm is lost again within ``relock_ms`` of it: a reset can
-    put the network straight back into the lock that the sensor holds it in, after a switch or two)
-    escalates: the next event resets *and* clamps, for ``clamp_ms`` doubled at every further
-    failure, up to ``max_clamp_ms``. A loss later than ``relock_ms`` after the last recovery starts
-    again at the guard's own action.
-
-    Each event is reported (:attr:`SCPGController.lockups`) with its time, what was locked, the
-    action and its escalation ``level`` (0: the guard's own action).
-    """
-
-    lost_after_ms: float = 500.0
-    action: str = "reset"
-    clamp_ms: float = 300.0
-    max_clamp_ms: float = 2400.0
-    relock_ms: float = 2000.0
-
-    def __post_init__(self) -> None:
-        check_number("lost_after_ms", self.lost_after_ms, low=50.0, high=1e6, unit="ms")
-        check_choice("lock action", self.action, ["reset", "clamp"])
-        check_number("clamp_ms", self.clamp_ms, low=1.0, high=1e5, unit="ms")
-        check_number("max_clamp_ms", self.max_clamp_ms, low=self.clamp_ms, high=1e6, unit="ms")
-        check_number("relock_ms", self.relock_ms, low=0.0, high=1e6, unit="ms")
-
-    def recovery(self, level: int, can_reset: bool) -> tuple[bool, float]:
-        """``(reset, clamp_ms)`` for escalation ``level`` (0: ``action``; >= 1: reset where the session can,
-        and clamp ``clamp_ms * 2**(level - 1)``, at most ``max_clamp_ms``)."""
-        if level == 0:
-            return (True, 0.0) if self.action == "reset" and can_reset else (False, self.clamp_ms)
-        return can_reset, min(self.max_clamp_ms, self.clamp_ms * 2.0 ** (level - 1))
-
-
-def lock_guard(action: str) -> LockGuard | None:
-    """The guard for a ``lock_guard`` option value: ``reset``, ``clamp`` or ``off`` (no guard)."""
-    check_choice("lock_guard", action, ["reset", "clamp", "off"])
-    return None if action == "off" else LockGuard(action=action)
-
-
-@dataclass(frozen=True)
-class LoopTiming:
-    """The loop's clocks: ``time_scale`` robot s per network s; ``sensor_rate_hz`` FSR samples per robot s."""
-
-    time_scale: float = 1.0
-    sensor_rate_hz: float = 100.0
-
-    def __post_init__(self) -> None:
-        check_number("time_scale", self.time_scale, low=0.01, high=100.0)
-        check_number("sensor_rate_hz", self.sensor_rate_hz, low=0.1, high=100_000.0)
 
 
 @dataclass(frozen=True)
@@ -141,7 +86,7 @@ class SCPGController:
     Parameters
     ----------
     legs : the robot's legs.
-    config : the controller (:class:`~scpg.robot.compose.ControllerConfig`): network, backend, seed, the
+    config : the controller (:class:`~scpg.robot.control.config.ControllerConfig`): network, backend, seed, the
         gait (required here; :class:`~scpg.robot.simulation.env.SCPGWrapper` fills in the robot's), the guard, the
         sensor chain's conditioning and rate map, open loop. With ``mapping = "drive"`` the gait must be
         a two-group one.
@@ -157,8 +102,10 @@ class SCPGController:
                  nominal_foot_force_n: float | None = None):
         if config.gait is None:
             raise ConfigError("gait = None: the controller needs a gait (the robot's, or --gait)")
+        if config.mapping is not None and config.mapping != gait_parameters.mapping:
+            gait_parameters = replace(gait_parameters, mapping=config.mapping)
         self.config = config
-        self.backend = check_choice("backend", config.backend, streaming_backends())
+        self.backend = config.backend                # checked by the record
         self.legs, self.params, self.timing = legs, gait_parameters, timing
         self.keep_spikes = config.keep_spikes
         self._leg_names = tuple(leg.name for leg in legs)
@@ -166,7 +113,7 @@ class SCPGController:
         self.gait = self._pattern.name
         self._sides = np.array([leg_side(n) for n in self._leg_names])
         self._geometry = LegGeometry(legs, gait_parameters)
-        self._drive_tau_s = check_number("drive_tau_s", config.drive_tau_s, low=0.001, high=100.0, unit="s")
+        self._drive_tau_s = config.drive_tau_s
         self._drive_target = Command().drives()
         self._groups_of: dict[bytes, tuple[str, ...]] = {}     # leg groups per offsets (every control step asks)
         self.network = config.network or paper_network()
@@ -176,9 +123,7 @@ class SCPGController:
         self.guard = config.guard
         self.reflexes = None
         if config.reflexes is not None:
-            if gait_parameters.mapping != "phase":
-                raise ConfigError("reflexes need mapping = 'phase' (--mapping phase); allowed with the drive "
-                                  "mapping: reflexes = 'none'")
+            check_phase_rule(gait_parameters.mapping, reflexes=config.reflex_mode)
             if nominal_foot_force_n is None:
                 raise ConfigError("reflexes need each foot's nominal stance load (nominal_foot_force_n, N)")
             self.reflexes = Reflexes(config.reflexes, self._leg_names, nominal_foot_force_n)
@@ -216,9 +161,7 @@ class SCPGController:
     def _checked_gait(self, name: str):
         pattern = gait_pattern(name)
         pattern.offsets_of(self._leg_names)                  # every leg has an offset
-        if self.params.mapping == "drive" and pattern.name not in GAITS:
-            raise ConfigError(f"gait = {name!r} needs mapping = 'phase' (--mapping phase); the drive mapping has "
-                              f"only the two-group gaits: {', '.join(GAITS)}")
+        check_phase_rule(self.params.mapping, gait=pattern.name, two_group_gaits=tuple(GAITS))
         return pattern
 
     @property
@@ -237,8 +180,8 @@ class SCPGController:
     def set_gait(self, name: str, transition_ms: float = GAIT_TRANSITION_MS) -> None:
         """Switch to gait ``name``, moving the leg offsets over ``transition_ms`` (network ms; phase mapping)."""
         pattern = self._checked_gait(name)
-        if self.params.mapping == "drive" and pattern.name != self.gait:
-            raise ConfigError(f"gait switch to {name!r} needs mapping = 'phase' (--mapping phase)")
+        if pattern.name != self.gait:
+            check_phase_rule(self.params.mapping, gait_switch=pattern.name)
         self.blend.switch(pattern, self.network_t_ms, transition_ms)
         self._pattern, self.gait = pattern, pattern.name
 

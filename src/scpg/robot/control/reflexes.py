@@ -47,63 +47,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from scpg.errors import ConfigError, check_choice, check_number
+from scpg.errors import ConfigError, check_number
+from scpg.robot.control.config import REFLEX_MODES, ReflexParameters, reflex_parameters
 from scpg.robot.control.pattern import leg_ends, leg_side
 
-#: ``reflexes`` values: which rules run (see the module docstring).
-REFLEX_MODES = ("none", "load", "full")
-
-
-@dataclass(frozen=True, kw_only=True)
-class ReflexParameters:
-    """The rules' parameters (units in the names; cycle fractions where none). ``stumble``: the stumble rule on."""
-
-    load_share: float = 1.5
-    hold_window: float = 0.08
-    hold_max: float = 0.1
-    tegotae_per_s: float = 0.6
-    return_tau_s: float = 0.4
-    load_extension: float = 0.1
-    weight_tau_s: float = 1.0
-    attitude_gain: float = 0.5
-    attitude_max: float = 0.12
-    attitude_tau_s: float = 2.0
-    stumble: bool = True
-    stumble_load: float = 0.25
-    stumble_window: tuple[float, float] = (0.15, 0.75)
-    stumble_rise_s: float = 0.02
-    stumble_decay_s: float = 0.25
-    stumble_lift: float = 0.5
-    stumble_retract: float = 0.1
-
-    def __post_init__(self) -> None:
-        check_number("reflexes.load_share", self.load_share, low=0.0, high=10.0)
-        check_number("reflexes.hold_window", self.hold_window, low=0.0, high=0.5)
-        check_number("reflexes.hold_max", self.hold_max, low=0.0, high=0.5)
-        check_number("reflexes.tegotae_per_s", self.tegotae_per_s, low=0.0, high=100.0, unit="1/s")
-        check_number("reflexes.return_tau_s", self.return_tau_s, low=0.01, high=100.0, unit="s")
-        check_number("reflexes.load_extension", self.load_extension, low=0.0, high=0.5)
-        check_number("reflexes.weight_tau_s", self.weight_tau_s, low=0.01, high=100.0, unit="s")
-        check_number("reflexes.attitude_gain", self.attitude_gain, low=0.0, high=10.0, unit="1/rad")
-        check_number("reflexes.attitude_max", self.attitude_max, low=0.0, high=0.5)
-        check_number("reflexes.attitude_tau_s", self.attitude_tau_s, low=0.01, high=1000.0, unit="s")
-        check_number("reflexes.stumble_load", self.stumble_load, low=0.0, high=10.0)
-        lo, hi = self.stumble_window
-        check_number("reflexes.stumble_window start", lo, low=0.0, high=1.0)
-        check_number("reflexes.stumble_window end", hi, low=lo, high=1.0)
-        check_number("reflexes.stumble_rise_s", self.stumble_rise_s, low=1e-4, high=10.0, unit="s")
-        check_number("reflexes.stumble_decay_s", self.stumble_decay_s, low=1e-3, high=10.0, unit="s")
-        check_number("reflexes.stumble_lift", self.stumble_lift, low=0.0, high=5.0)
-        check_number("reflexes.stumble_retract", self.stumble_retract, low=0.0, high=2.0)
-
-
-def reflex_parameters(mode: str) -> ReflexParameters | None:
-    """The parameters of a ``--reflexes`` value: None for ``none``."""
-    check_choice("reflexes", mode, list(REFLEX_MODES))
-    if mode == "none":
-        return None
-    return ReflexParameters(stumble=mode == "full")
-
+__all__ = ["REFLEX_MODES", "ReflexParameters", "Reflexes", "leg_neighbours", "reflex_parameters"]
 
 def leg_neighbours(names: tuple[str, ...]) -> tuple[tuple[int, ...], ...]:
     """Each leg's neighbours: the legs next to it on its side and its opposite (same place, other side).

@@ -46,9 +46,8 @@ from dataclasses import dataclass, field
 
 from scpg.errors import ConfigError, Terminated, check_choice, check_number
 from scpg.flags import option
-from scpg.robot.compose import ControllerConfig
-from scpg.robot.config import _robot_names
-from scpg.robot.control.controller import LoopTiming, SCPGController, gait_legs, lock_guard
+from scpg.robot.config import _robot_names, controller_config, controller_field
+from scpg.robot.control.controller import SCPGController, gait_legs
 from scpg.robot.control.gait import GaitParameters
 from scpg.robot.control.pacing import Pacer
 from scpg.robot.control.pattern import GAIT_PATTERNS, Command, Steering, parse_command_fields
@@ -103,8 +102,7 @@ class LiveConfig:
     duration_s: float | None = field(default=None, metadata=option("stop after this many s (default: until Ctrl-C)"))
     udp: str | None = field(default=None, metadata=option("send the JSON lines as UDP datagrams instead",
                                                           metavar="HOST:PORT"))
-    lock_guard: str = field(default="reset", metadata=option(
-        "when the rhythm is lost: reset, clamp or off (docs/robots.md)"))
+    lock_guard: str = controller_field("lock_guard")
     model: str | None = field(default=None, metadata=option(
         lambda: "emit this robot's joint targets through the simulation's gait mapping: "
         + ", ".join(_robot_names())))
@@ -125,30 +123,46 @@ class LiveConfig:
         metavar="FILE"))
     commands: str | None = field(default=None, metadata=option(
         "read commands from stdin, one per line: speed=0.5,turn=-0.2 | gait=walk | stop", choices=("stdin",)))
+    preset: str = controller_field("preset")
+    backend: str = controller_field("backend")
+    mapping: str | None = controller_field("mapping")
+    sensor_gain: float = controller_field("sensor_gain")
+    sensor_offset_v: float = controller_field("sensor_offset_v")
+
+    def controller(self, build_network: bool = True):
+        """The session's :class:`~scpg.robot.control.config.ControllerConfig`: the same record, from the same
+        flags, as a simulated walk's (:func:`scpg.robot.config.controller_config`), with the model's defaults
+        filled (:meth:`~scpg.robot.control.config.ControllerConfig.resolved`); without a model, the gait is
+        trot and the time scale 1 unless given. The FSR is read every control period; no spikes are kept."""
+        from dataclasses import replace
+
+        config = controller_config(preset=self.preset, backend=self.backend, seed=self.seed, gait=self.gait,
+                                   mapping=self.mapping, lock_guard=self.lock_guard, time_scale=self.time_scale,
+                                   sensor_gain=self.sensor_gain, sensor_offset_v=self.sensor_offset_v,
+                                   sensor_rate_hz=1000.0 / self.period_ms, keep_spikes=False,
+                                   build_network=build_network)
+        if self.model is not None:
+            from scpg.robot.specs import robot_spec
+
+            return config.resolved(robot_spec(self.model))
+        return replace(config, gait=self.gait or "trot", time_scale=self.time_scale or 1.0,
+                       mapping=self.mapping or "phase")
 
     def __post_init__(self) -> None:
-        from scpg.robot.specs import robot_spec
-
         check_number("baud", self.baud, low=50, high=10_000_000, integer=True)
         if self.dynamixel is not None:
             from scpg.robot.hardware.servos import servo_table
 
             servo_table(self.model, self.ids)          # the model has a servo table, the ids fit it
             check_number("dynamixel_baud", self.dynamixel_baud, low=9600, high=10_000_000, integer=True)
-        if self.model is not None:
-            gaits = robot_spec(self.model).gait_names
-            if self.gait is not None:
-                check_choice(f"gait (of the {self.model})", self.gait, list(gaits))
-        elif self.gait is not None:
+        if self.model is None and self.gait is not None:
             check_choice("gait", self.gait, list(GAIT_PATTERNS))
-        if self.time_scale is not None:
-            check_number("time_scale", self.time_scale, low=0.01, high=100.0)
+        check_number("period_ms", self.period_ms, low=1.0, high=1000.0)
+        self.controller(build_network=False)      # every controller flag, checked as a walk's are
         check_choice("safe_state", self.safe_state, list(SAFE_STATES))
         Command(self.speed, self.turn)
         if self.commands is not None:
             check_choice("commands", self.commands, ["stdin"])
-        check_choice("lock_guard", self.lock_guard, ["reset", "clamp", "off"])
-        check_number("period_ms", self.period_ms, low=1.0, high=1000.0)
         check_number("output_rate_hz", self.output_rate_hz, low=0.1, high=1000.0)
         check_number("timeout_s", self.timeout_s, low=0.001, high=3600.0)
         check_number("hold_s", self.hold_s, low=0.0, high=3600.0)
@@ -177,19 +191,15 @@ class LiveLoop:
     def __init__(self, cfg: LiveConfig, log):
         self.cfg, self.log = cfg, log
         self.dt_s = cfg.period_ms / 1000.0
+        controller = cfg.controller()
         if cfg.model is not None:
             from scpg.robot.specs import robot_spec
 
             spec = robot_spec(cfg.model)
-            legs, gait, params = spec.legs, cfg.gait or spec.gait, spec.gait_parameters
-            time_scale = cfg.time_scale if cfg.time_scale is not None else spec.time_scale
-            self.joint_names = spec.joint_names
+            legs, params, self.joint_names = spec.legs, spec.gait_parameters, spec.joint_names
         else:
-            gait = cfg.gait or "trot"
-            legs, params, time_scale, self.joint_names = gait_legs(gait), None, cfg.time_scale or 1.0, ()
-        self.ctrl = SCPGController(legs, ControllerConfig(seed=cfg.seed, gait=gait, guard=lock_guard(cfg.lock_guard),
-                                                          keep_spikes=False),
-                                   params or GaitParameters(), LoopTiming(time_scale, 1.0 / self.dt_s))
+            legs, params, self.joint_names = gait_legs(controller.gait), GaitParameters(), ()
+        self.ctrl = SCPGController(legs, controller, params, controller.timing)
         self.steering = Steering(cfg.speed, cfg.turn)
         self.ctrl.set_drives(*self.steering.drives())
         self.safe = SafeState(cfg.timeout_s, cfg.hold_s, cfg.fallback_v)

@@ -20,8 +20,6 @@ hip_ramp_A]``; ``info["scpg"]`` holds the controller's state and the foot forces
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import gymnasium as gym
 import numpy as np
 from gymnasium.spaces import Box
@@ -30,7 +28,7 @@ from scpg.errors import check_choice
 from scpg.jit import HAVE_NUMBA, compiled
 from scpg.model.network import HALF_CENTRE
 from scpg.robot.compose import Body, Camera, ControllerConfig, FootSensors, World
-from scpg.robot.control.controller import LoopTiming, SCPGController
+from scpg.robot.control.controller import SCPGController
 from scpg.robot.control.pattern import DRIVE_MAX, Steering
 from scpg.robot.simulation.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
 from scpg.robot.simulation.models import (
@@ -104,14 +102,12 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.robot = spec
         base = self._base = env.unwrapped     # fixed for the wrapper's life; the wrapper chain is walked once
         m = base.model
+        controller = controller.resolved(spec)           # the robot's gait, mapping and time scale where unset
         chain = controller.sensors
-        params = spec.gait_parameters if controller.mapping is None else replace(spec.gait_parameters,
-                                                                                 mapping=controller.mapping)
-        timing = LoopTiming(time_scale=controller.time_scale or spec.time_scale, sensor_rate_hz=chain.rate_hz)
         self.sensors = FootSensors(chain.fsr or FSRModel().sized_for(nominal_foot_force_n(base, spec)),
                                    tuple(leg.name for leg in spec.legs), chain.feet)
-        self.controller = SCPGController(spec.legs, replace(controller, gait=controller.gait or spec.gait), params,
-                                         timing, nominal_foot_force_n(base, spec))
+        self.controller = SCPGController(spec.legs, controller, spec.gait_parameters, controller.timing,
+                                         nominal_foot_force_n(base, spec))
         self.steering = Steering()
         joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in spec.joint_names]
         self._qadr = m.jnt_qposadr[joints].astype(np.int64)      # int64 indices: the compiled servo's

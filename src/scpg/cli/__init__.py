@@ -95,6 +95,12 @@ COMMANDS: tuple[Command, ...] = (
             'it, the closed loop and the closed loop with reflexes on unseen seeds; a condition with more falls '
             'is a loss. Writes feedback.csv, table.md, feedback.png, report.json; resumes after a kill.',
             c._add_robot_feedback, c._cmd_robot_feedback, _out_folder),
+    Command("robot-check", "check a robot's MJCF and spec: contract, joint signs, stand, time scale",
+            "Check a registered robot (a plug-in too) against what the closed loop needs of its MJCF (docs/robots.md, "
+            "'Adding a robot'): each broken promise is one line naming the joint or geom. Then move each driven "
+            "joint and print where each foot goes (forward, up), stand the robot on its neutral stance and report "
+            "the sag, and suggest the spec's hip_direction, lift_direction and a starting time_scale.",
+            c._add_robot_check, c._cmd_robot_check, _no_outputs),
     Command("convert", "write a run's spikes as NWB or Neo",
             "Read a run folder written by scpg run (spikes.npz, config.toml, connections.npz) and write its "
             "spikes, stimulus, connections and provenance as NWB (spikes.nwb) or Neo (spikes.neo.pkl) into it.",

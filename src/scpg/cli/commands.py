@@ -213,6 +213,17 @@ def _add_live(v) -> None:
     add_options(v, SampleFormat)
 
 
+def _add_robot_check(k) -> None:
+    from scpg.flags import LazyHelp
+    from scpg.robot.config import _robot_names
+
+    k.add_argument("--model", required=True, help=LazyHelp(lambda: "the registered robot to check: "
+                                                            + ", ".join(_robot_names())))
+    k.add_argument("--no-stand", dest="stand", action="store_false",
+                   help="skip the stand test (the contract and the joints' directions only; no network run)")
+    k.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+
+
 def _add_export(x) -> None:
     from scpg.model.presets import PRESETS
     from scpg.neuromorphic.exporters import available_formats, exporter
@@ -450,6 +461,17 @@ def _cmd_robot_feedback(args) -> int:
                             progress=not args.no_progress, scheduler=args.scheduler, workers=args.workers)
     print((args.out / "table.md").read_text(), end="")
     print(f"wrote {args.out}/ (best fixed voltage {report['best_fixed_voltage_v']:g} V)")
+    return 0
+
+
+def _cmd_robot_check(args) -> int:
+    from scpg.robot.specs import robot_spec
+
+    spec = robot_spec(args.model)                  # an unknown name lists the registered ones
+    from scpg.robot.simulation.contract import format_report, robot_check
+
+    report = robot_check(spec, stand=args.stand)
+    print(json.dumps(report) if args.json else format_report(report))
     return 0
 
 

@@ -20,6 +20,13 @@ _EXPORTS = {
     "robot_names": "scpg.robot.specs", "register_robot": "scpg.robot.specs",
     "make_robot_env": "scpg.robot.simulation.env", "SCPGWrapper": "scpg.robot.simulation.env",
     "walk": "scpg.robot.simulation.run", "summarize_walk": "scpg.robot.simulation.run",
+    # what a spec of one's own robot needs (docs/robots.md, "Adding a robot")
+    "Leg": "scpg.robot.control.gait", "GaitParameters": "scpg.robot.control.gait", "LegIK": "scpg.robot.control.gait",
+    "ActuatorLimits": "scpg.robot.specs", "unregister_robot": "scpg.robot.specs",
+    "robot_check": "scpg.robot.simulation.contract",
+    # the controller's records
+    "LockGuard": "scpg.robot.control.config", "LoopTiming": "scpg.robot.control.config",
+    "ReflexParameters": "scpg.robot.control.config",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -30,6 +30,7 @@ from scpg.model.network import HALF_CENTRE
 from scpg.robot.compose import Body, Camera, ControllerConfig, FootSensors, World
 from scpg.robot.control.controller import SCPGController
 from scpg.robot.control.pattern import DRIVE_MAX, Steering
+from scpg.robot.simulation.contract import check_contract
 from scpg.robot.simulation.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
 from scpg.robot.simulation.models import (
     FootContacts,
@@ -102,6 +103,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.robot = spec
         base = self._base = env.unwrapped     # fixed for the wrapper's life; the wrapper chain is walked once
         m = base.model
+        check_contract(spec, m)               # every joint, actuator, foot and body the loop reads: one line if not
         controller = controller.resolved(spec)           # the robot's gait, mapping and time scale where unset
         chain = controller.sensors
         self.sensors = FootSensors(chain.fsr or FSRModel().sized_for(nominal_foot_force_n(base, spec)),

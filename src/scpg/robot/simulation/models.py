@@ -30,16 +30,18 @@ class WalkerEnv(MujocoEnv):
     """A MuJoCo walker from an MJCF file (a :class:`~scpg.robot.specs.RobotSpec`'s ``model_file``).
 
     Observation: ``qpos[n_excluded:]`` (the body's x and y excluded; x only for a planar model) and ``qvel``. Reward: the
-    body's forward (+x) velocity, m/s. Never terminates by itself; the sCPG wrapper
+    forward (+x) velocity of the body named ``body`` (the spec's), m/s. Never terminates by itself; the sCPG wrapper
     applies the robot's fall rule.
     """
 
     metadata = {"render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"]}
 
     def __init__(self, xml_file: str, frame_skip: int = 2, reset_noise_scale: float = 0.01,
-                 render_mode: str | None = None, width: int = 480, height: int = 360, n_excluded: int = 2, **kwargs):
+                 render_mode: str | None = None, width: int = 480, height: int = 360, n_excluded: int = 2,
+                 body: str = "torso", **kwargs):
         self._reset_noise_scale = reset_noise_scale
         self._n_excluded = n_excluded
+        self._body = body
         MujocoEnv.__init__(self, xml_file, frame_skip, observation_space=None,
                            render_mode=render_mode, width=width, height=height, camera_name="track", **kwargs)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
@@ -50,9 +52,9 @@ class WalkerEnv(MujocoEnv):
         return np.concatenate((self.data.qpos.flat[self._n_excluded:], self.data.qvel.flat))
 
     def step(self, action):
-        x_before = float(self.data.body("torso").xpos[0])
+        x_before = float(self.data.body(self._body).xpos[0])
         self.do_simulation(action, self.frame_skip)
-        x_after = float(self.data.body("torso").xpos[0])
+        x_after = float(self.data.body(self._body).xpos[0])
         velocity = (x_after - x_before) / self.dt
         obs = self._get_obs()
         if self.render_mode == "human":
@@ -121,7 +123,9 @@ def make_base_env(model: str, payload_kg: float = 0.0, friction: float | None = 
     kwargs = dict(render_mode=render_mode, width=width, height=height, frame_skip=spec.frame_skip,
                   **dict(spec.gym_options))
     if spec.gym_id is None:
-        kwargs.update(xml_file=spec.model_path(), n_excluded=1 if spec.planar else 2)
+        from scpg.robot.simulation.contract import check_model_file
+
+        kwargs.update(xml_file=check_model_file(spec), n_excluded=1 if spec.planar else 2, body=spec.body)
     tmp = None
     if roughness_m > 0:
         import tempfile
@@ -161,8 +165,10 @@ def nominal_foot_force_n(base_env, spec: RobotSpec) -> float:
 def foot_ids(base_env, spec: RobotSpec) -> np.ndarray:
     m = base_env.model
     ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, leg.foot_geom) for leg in spec.legs]
-    if min(ids) < 0:
-        raise ConfigError(f"robot {spec.name!r}: a foot geom is missing from the model")
+    for leg, i in zip(spec.legs, ids):
+        if i < 0:
+            raise ConfigError(f"robot {spec.name!r}: foot_geom = {leg.foot_geom!r} (leg {leg.name}) is not a geom of "
+                              "the model; allowed: the geom at the end of the leg that touches the floor")
     return np.asarray(ids)
 
 

@@ -17,6 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from scpg.errors import check_choice
+from scpg.robot.specs import robot_spec
 
 MODELS = ("quadruped", "hexapod", "biped")
 FRACTIONS = (0.0, 0.5, 1.0)
@@ -57,7 +58,7 @@ def load_response(models=MODELS, presets=PRESETS, fractions=FRACTIONS, seeds=(1,
                   workers: int = 2) -> dict:
     """Every (robot, preset, load, seed) walk, and per robot and preset the means and the slope."""
     for m in models:
-        check_choice("model", m, list(MODELS))
+        robot_spec(m)                           # any registered robot; an unknown one lists them
     from scpg.robot.config import NETWORK_PRESETS
 
     for p in presets:

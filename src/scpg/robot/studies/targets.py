@@ -15,7 +15,7 @@ import argparse
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from scpg.errors import ConfigError, check_choice
+from scpg.errors import ConfigError
 from scpg.robot.control.pattern import GAIT_PATTERNS
 
 #: The targets per robot: duty factor range, clearance (m), slip (fraction of the distance walked).
@@ -25,6 +25,18 @@ TARGETS = {
     "biped": {"duty_min": 0.5, "duty_max": None, "clearance_m": 0.02, "slip_fraction": 0.10},
     "ant": {"duty_min": 0.5, "duty_max": 0.75, "clearance_m": 0.02, "slip_fraction": 0.10},
 }
+
+
+def targets_for(model: str) -> dict:
+    """The targets of any registered robot: :data:`TARGETS`' own, or, for a robot of one's own, the project's
+    defaults from its spec (a two-legged robot's stance may last more than 0.75 of its cycle, as the biped's)."""
+    from scpg.robot.specs import robot_spec
+
+    spec = robot_spec(model)                     # an unknown name lists the registered ones
+    if model in TARGETS:
+        return TARGETS[model]
+    return {"duty_min": 0.5, "duty_max": None if len(spec.legs) <= 2 else 0.75, "clearance_m": 0.02,
+            "slip_fraction": 0.10}
 
 
 #: What an offered gait must do (issue: "every offered gait walks"): every foot lifts this much (m), each leg
@@ -54,7 +66,7 @@ def walk_quality(model: str, seed: int, duration_s: float = 10.0, gait: str | No
         if any_pattern:
             REGISTRY.remove(model)
     s = summarize_walk(w)
-    q, t = s["gait_quality"], TARGETS[model]
+    q, t = s["gait_quality"], targets_for(model)
     legs = q["legs"].values()
     duty = [leg["duty_factor"] for leg in legs]
     clearance = [leg["clearance_m"] or 0.0 for leg in legs]
@@ -81,12 +93,11 @@ def walk_quality(model: str, seed: int, duration_s: float = 10.0, gait: str | No
 def check_targets(models, seeds, duration_s: float = 10.0, workers: int = 2) -> dict:
     """Every model on every seed (in ``workers`` processes): per-seed rows and, per model, the fraction
     of seeds that meet the targets and the worst seed of each measure."""
-    for m in models:
-        check_choice("model", m, list(TARGETS))
+    targets = {m: targets_for(m) for m in models}
     jobs = [(m, s, duration_s) for m in models for s in seeds]
     with ProcessPoolExecutor(max_workers=workers) as pool:
         rows = list(pool.map(walk_quality, *zip(*jobs)))
-    out = {"seeds": list(seeds), "duration_s": duration_s, "targets": {m: TARGETS[m] for m in models}, "models": {}}
+    out = {"seeds": list(seeds), "duration_s": duration_s, "targets": targets, "models": {}}
     for m in models:
         mine = [r for r in rows if r["model"] == m]
         worst = lambda key, pick: pick(mine, key=lambda r: r[key])  # noqa: E731
@@ -107,7 +118,7 @@ def check_offer(models, seeds, speeds=(1.0,), duration_s: float = 10.0, workers:
 
     jobs = []
     for m in models:
-        check_choice("model", m, list(TARGETS))
+        targets_for(m)
         names = [n for n, p in GAIT_PATTERNS.items() if set(p.offsets) == {leg.name for leg in robot_spec(m).legs}]
         jobs += [(m, s, duration_s, g, 1.0, True) for g in names for s in seeds]
         jobs += [(m, s, duration_s, None, v, True) for v in speeds if v != 1.0 for s in seeds]

@@ -173,3 +173,38 @@ def test_a_robot_that_keeps_falling_stands_safely_with_the_fall_guard():
     assert moved < 0.3 and (w.traces["foot_force_n"][-1] > 0.5).all()
     _, off = heavy("off")
     assert off["falls"] > 3 and off["fall_response"]["stood_at_s"] is None     # without the guard it falls on
+
+
+def test_the_controller_takes_one_input_and_hands_the_legs_numbers():
+    """``step(dt_s, reading_v, proprio)``: with reflexes the body's feel is required, as one value; the reflexes
+    answer with a ReflexCorrection (numbers per leg) and the leg geometry makes the targets from those numbers."""
+    from scpg.robot.compose import ControllerConfig
+    from scpg.robot.control.controller import Proprioception, SCPGController
+    from scpg.robot.control.gait import LegGeometry
+    from scpg.robot.control.reflexes import ReflexCorrection
+    from scpg.robot.specs import robot_spec
+
+    spec = robot_spec("quadruped")
+    config = ControllerConfig(gait="trot", reflexes=ReflexParameters(), keep_spikes=False).resolved(spec)
+    ctrl = SCPGController(spec.legs, config, spec.gait_parameters, config.timing, NOMINAL_N)
+    with pytest.raises(ConfigError, match="proprio = None: the reflexes need each foot's force"):
+        ctrl.step(0.01, 1.0)
+    forces = np.array([20.0, 1.0, 1.0, 20.0])
+    for _ in range(100):
+        ctrl.step(0.01, 1.0, Proprioception(forces, (0.05, -0.02)))
+    # The same step taken by hand: the reflexes' numbers, then the geometry, give the controller's targets.
+    twin = Reflexes(config.reflexes, tuple(leg.name for leg in spec.legs), NOMINAL_N)
+    twin.shift, twin.stumble = ctrl.reflexes.shift.copy(), ctrl.reflexes.stumble.copy()
+    twin._weight_n, twin._mean_attitude = ctrl.reflexes._weight_n, ctrl.reflexes._mean_attitude.copy()
+    phase_before = ctrl.motor.phase
+    targets = ctrl.step(0.01, 1.0, Proprioception(forces, (0.05, -0.02)))
+    offsets, _ = ctrl.blend.at(ctrl.network_t_ms)
+    step = (ctrl.motor.phase - phase_before) / (2.0 * math.pi)
+    geometry = LegGeometry(spec.legs, spec.gait_parameters)
+    c = twin.correct(0.01, step, geometry.leg_phases(ctrl.motor.phase, offsets), ctrl.duty_factor, forces,
+                     (0.05, -0.02))
+    assert isinstance(c, ReflexCorrection) and c.shift.shape == (4,)
+    by_hand, _ = geometry.targets(ctrl.motor.phase, offsets, ctrl.duty_factor, ctrl.drive.per_leg(ctrl._sides),
+                                  ctrl.drive.lift_scale, c, ctrl.turn)
+    np.testing.assert_array_equal(by_hand, targets)
+    assert np.any(c.shift != 0.0)                      # the loaded legs were corrected: the test sees reflexes act

@@ -40,11 +40,20 @@ from scpg.robot.control.reflexes import Reflexes
 from scpg.sensors.mapping import check_voltage
 from scpg.sensors.schedule import constant
 
-__all__ = ["ControllerState", "LockGuard", "LoopTiming", "SCPGController", "gait_legs", "lock_guard",
+__all__ = ["ControllerState", "LockGuard", "Proprioception", "LoopTiming", "SCPGController", "gait_legs", "lock_guard",
            "streaming_backends"]
 
 #: Default time (network ms) over which :meth:`SCPGController.set_gait` moves the leg offsets.
 GAIT_TRANSITION_MS = 1000.0
+
+
+@dataclass(frozen=True)
+class Proprioception:
+    """What the body feels at one control step, beside the FSR reading: each foot's normal force (N, the legs'
+    order) and the body's roll (+: left side up) and pitch (+: nose down), rad."""
+
+    forces_n: np.ndarray
+    attitude_rad: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -127,8 +136,6 @@ class SCPGController:
             if nominal_foot_force_n is None:
                 raise ConfigError("reflexes need each foot's nominal stance load (nominal_foot_force_n, N)")
             self.reflexes = Reflexes(config.reflexes, self._leg_names, nominal_foot_force_n)
-        self._foot_forces_n = np.zeros(len(legs))
-        self._attitude = (0.0, 0.0)
         self.reset()
 
     def reset(self) -> None:
@@ -149,10 +156,9 @@ class SCPGController:
         self.drive = DriveFilter(self._drive_tau_s, target=self._drive_target)
         self.leg_phase = np.zeros(len(self.legs))
         self._rhythm_at = 0.0                        # the network phase (rad) the last targets were made at
-        self._step_s = 0.0
         if self.reflexes is not None:
             self.reflexes.reset()
-        self._targets = self._joint_targets()
+        self._targets = self._joint_targets(0.0, Proprioception(np.zeros(len(self.legs))))   # at rest: no load
         self.lockups: list[dict] = []
         self._recovered_ms = 0.0
         self._clamp_until_ms = -1.0
@@ -205,7 +211,8 @@ class SCPGController:
             return self.params.duty_factor
         return float(self.blend.at(self.network_t_ms)[1])
 
-    def _joint_targets(self) -> np.ndarray:
+    def _joint_targets(self, dt_s: float, proprio: "Proprioception") -> np.ndarray:
+        """The joint targets after ``dt_s`` robot s (the reflexes advance by it, on ``proprio``)."""
         drives = self.drive.per_leg(self._sides)
         lift = self.drive.lift_scale
         if self.params.mapping == "drive":
@@ -226,9 +233,10 @@ class SCPGController:
             return targets
         phase = self.motor.phase
         step, self._rhythm_at = (phase - self._rhythm_at) / (2.0 * math.pi), phase
-        targets, self.leg_phase = self._geometry.targets(phase, offsets, self.duty_factor, drives, lift,
-                                                         self.reflexes, self._foot_forces_n, step, self._step_s,
-                                                         self._attitude, turn)
+        duty = self.duty_factor
+        correction = self.reflexes.correct(dt_s, step, self._geometry.leg_phases(phase, offsets), duty,
+                                           proprio.forces_n, proprio.attitude_rad)
+        targets, self.leg_phase = self._geometry.targets(phase, offsets, duty, drives, lift, correction, turn)
         return targets
 
     @property
@@ -249,20 +257,16 @@ class SCPGController:
         """Ref rate (Hz) that the current sensor reading maps to."""
         return self._rate_hz
 
-    def step(self, dt_s: float, reading_v: float | None, foot_forces_n: np.ndarray | None = None,
-             attitude_rad: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    def step(self, dt_s: float, reading_v: float | None, proprio: Proprioception | None = None) -> np.ndarray:
         """Advance by ``dt_s`` robot seconds and return the joint targets (rad), ``[hip_0, lift_0, ...]``.
 
         ``reading_v``: the FSR reading (V, before the conditioning), taken when a sample is due
-        (``timing.sensor_rate_hz``); ignored in open loop (it may then be None). ``foot_forces_n``: each
-        foot's force now (N, the legs' order), which the reflexes read (required with them), and
-        ``attitude_rad`` the body's roll (+: left side up) and pitch (+: nose down), rad.
+        (``timing.sensor_rate_hz``); ignored in open loop (it may then be None). ``proprio``: what the body
+        feels now (:class:`Proprioception`), which the reflexes read (required with them).
         """
-        if self.reflexes is not None:
-            if foot_forces_n is None:
-                raise ConfigError("foot_forces_n = None: the reflexes need each foot's force (N) every step")
-            self._foot_forces_n = np.asarray(foot_forces_n, dtype=float)
-            self._step_s, self._attitude = dt_s, attitude_rad
+        if self.reflexes is not None and proprio is None:
+            raise ConfigError("proprio = None: the reflexes need each foot's force (N) every step "
+                              "(Proprioception(forces_n, attitude_rad))")
         self.t_s += dt_s
         self.drive.update(dt_s)
         if self.open_loop_voltage_v is None and self.t_s >= self._next_sample_s:
@@ -287,7 +291,7 @@ class SCPGController:
                     self._events.append((step + self.steps_done, cell))
             self.steps_done = due
             self._check_rhythm()
-        self._targets = self._joint_targets()
+        self._targets = self._joint_targets(dt_s, proprio)
         return self._targets
 
     def _check_rhythm(self) -> None:

@@ -372,40 +372,40 @@ class LegGeometry:
             raise ConfigError("legs with an abduction_joint need gait_parameters.leg_ik (the sideways stroke is "
                               "made in foot coordinates)")
 
+    @staticmethod
+    def leg_phases(phase_rad: float, offsets: np.ndarray) -> np.ndarray:
+        """Each leg's phase on the rhythm alone (cycle fraction, 0 = swing onset): the network phase (as a
+        cycle fraction) minus the leg's offset."""
+        return np.mod(phase_rad / (2.0 * math.pi) - offsets, 1.0)
+
     def targets(self, phase_rad: float, offsets: np.ndarray, duty_factor: float, drives: np.ndarray,
-                lift_scale: float, reflexes=None, forces_n: np.ndarray | None = None,
-                rhythm_step: float = 0.0, dt_s: float = 0.0,
-                attitude_rad: tuple[float, float] = (0.0, 0.0), turn: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                lift_scale: float, correction=None, turn: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Joint targets ``[hip_0, lift_0, ..., abduction of the legs that have one]`` (rad) and each leg's
         phase (cycle fraction, 0 = swing onset).
 
-        Leg i's phase is the network phase (as a cycle fraction) minus ``offsets[i]``; its hip
-        sweep (scaled by ``drives[i]``) and lift (scaled by ``lift_scale``) follow
-        :func:`~scpg.robot.control.pattern.leg_trajectory` with ``duty_factor``. With a :class:`LegIK`
-        they are the foot's stroke and height, and the joint angles come from its inverse kinematics.
+        Leg i's phase is :meth:`leg_phases`; its hip sweep (scaled by ``drives[i]``) and lift (scaled by
+        ``lift_scale``) follow :func:`~scpg.robot.control.pattern.leg_trajectory` with ``duty_factor``. With a
+        :class:`LegIK` they are the foot's stroke and height, and the joint angles come from its inverse
+        kinematics.
 
-        ``reflexes`` (:class:`~scpg.robot.control.reflexes.Reflexes`) first advance by ``dt_s`` (robot s) on
-        the feet's ``forces_n`` (N), the rhythm's ``rhythm_step`` (cycle fractions) and the body's roll and
-        pitch (``attitude_rad``), then shift each leg's phase, raise and pull back a stumbling swing foot
-        and (IK legs) lengthen or shorten the legs. ``turn`` (-1..1, > 0 left) sweeps the feet of legs with
-        an abduction joint across the body (:class:`LegIK` ``turn_stride_m``).
+        ``correction`` (a :class:`~scpg.robot.control.reflexes.ReflexCorrection`, numbers per leg) shifts each
+        leg's phase, raises and pulls back a stumbling swing foot and (IK legs) lengthens or shortens the legs.
+        ``turn`` (-1..1, > 0 left) sweeps the feet of legs with an abduction joint across the body
+        (:class:`LegIK` ``turn_stride_m``).
         """
-        leg_phase = np.mod(phase_rad / (2.0 * math.pi) - offsets, 1.0)
-        if reflexes is not None:
-            reflexes.update(dt_s, rhythm_step, np.mod(leg_phase + reflexes.shift, 1.0), duty_factor, forces_n,
-                            attitude_rad)
-            leg_phase = np.mod(leg_phase + reflexes.shift, 1.0)
+        leg_phase = self.leg_phases(phase_rad, offsets)
+        if correction is not None:
+            leg_phase = np.mod(leg_phase + correction.shift, 1.0)
         x, z = leg_trajectory(leg_phase, duty_factor, self.profile)
         extension = 0.0
-        if reflexes is not None:
-            extra_lift, retract = reflexes.swing_changes(leg_phase, duty_factor)
-            x, z = x - 2.0 * retract, z + extra_lift
-            extension = reflexes.extension(leg_phase, duty_factor)
+        if correction is not None:
+            x, z = x - 2.0 * correction.retract, z + correction.extra_lift
+            extension = correction.extension
         out = np.empty(self.n_joints)
         if self.ik is not None:
             ik = self.ik
             depth = ik.depth_m - ik.clearance_m * lift_scale * z
-            if reflexes is not None:
+            if correction is not None:
                 depth = depth + ik.depth_m * extension
             n = len(offsets)
             if n < self.n_joints:             # abduction: the foot sideways, the sagittal leg as long as it needs

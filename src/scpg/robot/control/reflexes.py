@@ -51,7 +51,7 @@ from scpg.errors import ConfigError, check_number
 from scpg.robot.control.config import REFLEX_MODES, ReflexParameters, reflex_parameters
 from scpg.robot.control.pattern import leg_ends, leg_side
 
-__all__ = ["REFLEX_MODES", "ReflexParameters", "Reflexes", "leg_neighbours", "reflex_parameters"]
+__all__ = ["REFLEX_MODES", "ReflexCorrection", "ReflexParameters", "Reflexes", "leg_neighbours", "reflex_parameters"]
 
 def leg_neighbours(names: tuple[str, ...]) -> tuple[tuple[int, ...], ...]:
     """Each leg's neighbours: the legs next to it on its side and its opposite (same place, other side).
@@ -85,6 +85,18 @@ class ReflexCounts:
 
     def to_json(self) -> dict:
         return {"hold_steps": self.holds, "stumbles": self.stumbles}
+
+
+@dataclass(frozen=True)
+class ReflexCorrection:
+    """What the rules ask of the legs at one control step, per leg: ``shift`` of its phase (cycle fractions),
+    ``extra_lift`` of a swing foot (clearances), ``retract`` of a swing foot (strides), and ``extension`` of
+    the leg (fraction of its stance depth; legs driven by :class:`~scpg.robot.control.gait.LegIK`)."""
+
+    shift: np.ndarray
+    extra_lift: np.ndarray
+    retract: np.ndarray
+    extension: np.ndarray
 
 
 class Reflexes:
@@ -161,6 +173,15 @@ class Reflexes:
             self._was_stumbling = hit
             rise, decay = 1.0 - math.exp(-dt_s / p.stumble_rise_s), math.exp(-dt_s / p.stumble_decay_s)
             self.stumble = np.where(hit, self.stumble + rise * (1.0 - self.stumble), self.stumble * decay)
+
+    def correct(self, dt_s: float, rhythm_step: float, leg_phase: np.ndarray, duty: float, forces_n: np.ndarray,
+                attitude_rad: tuple[float, float] = (0.0, 0.0)) -> ReflexCorrection:
+        """Advance the rules by ``dt_s`` (robot s; :meth:`update`) from the legs' phases on the rhythm alone
+        (``leg_phase``, cycle fractions, 0 = lift-off) and return what they ask of the legs now."""
+        self.update(dt_s, rhythm_step, np.mod(leg_phase + self.shift, 1.0), duty, forces_n, attitude_rad)
+        shifted = np.mod(leg_phase + self.shift, 1.0)
+        extra_lift, retract = self.swing_changes(shifted, duty)
+        return ReflexCorrection(self.shift.copy(), extra_lift, retract, self.extension(shifted, duty))
 
     def swing_changes(self, phase: np.ndarray, duty: float) -> tuple[np.ndarray, np.ndarray]:
         """``(extra_lift, retract)``: each swing foot's added lift (clearances) and pull-back (strides), from its

@@ -28,7 +28,7 @@ from scpg.errors import check_choice
 from scpg.jit import HAVE_NUMBA, compiled
 from scpg.model.network import HALF_CENTRE
 from scpg.robot.compose import Body, Camera, ControllerConfig, FootSensors, World
-from scpg.robot.control.controller import SCPGController
+from scpg.robot.control.controller import Proprioception, SCPGController
 from scpg.robot.control.pattern import DRIVE_MAX, Steering
 from scpg.robot.simulation.contract import check_contract
 from scpg.robot.simulation.headless import mujoco  # noqa: I001 - before Gymnasium imports MuJoCo
@@ -243,9 +243,9 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self.controller.set_drives(float(left), float(right))
         elif self.steering.heading_deg is not None:
             self._steer()
-        reflexes = self.controller.reflexes is not None
-        targets = self.controller.step(self.dt, self.sensors.reading_v(self.foot_forces), self.foot_forces,
-                                       self.body_attitude() if reflexes else (0.0, 0.0))
+        proprio = Proprioception(self.foot_forces, self.body_attitude()) if self.controller.reflexes is not None \
+            else None
+        targets = self.controller.step(self.dt, self.sensors.reading_v(self.foot_forces), proprio)
         if self.action_mode == "residual" and action is not None:
             targets = targets + np.clip(np.asarray(action, dtype=float), -RESIDUAL_RAD, RESIDUAL_RAD)
         self.targets = targets

@@ -6,7 +6,8 @@ import pytest
 
 from scpg.robot.compose import ControllerConfig
 from scpg.robot.simulation.env import make_robot_env
-from scpg.robot.simulation.run import WalkConfig, gait_correlations, summarize_walk, walk
+from scpg.robot.simulation.measures import gait_correlations, summarize_walk
+from scpg.robot.simulation.run import WalkConfig, walk
 
 pytestmark = pytest.mark.robot
 

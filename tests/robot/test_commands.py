@@ -30,7 +30,7 @@ def test_the_robot_turns_both_ways_on_command(model, mapping, bound):
 
 
 def test_the_quadruped_turns_at_full_command_without_rolling_or_slipping():
-    from scpg.robot.simulation.run import summarize_walk
+    from scpg.robot.simulation.measures import summarize_walk
 
     s = summarize_walk(walk(WalkConfig(model="quadruped", duration_s=10.0, seed=61, turn=1.0)))
     # measured (seed 61): 101 deg/s, roll 1.4 deg (95th percentile), the worst leg slipping 11 % of the path

@@ -72,7 +72,8 @@ def test_cost_of_transport_heading_and_stall():
 @pytest.mark.robot
 def test_a_walk_reports_its_gait_quality_per_leg():
     """The hexapod's tripod, 4 s: every leg steps, lifts its foot and is loaded in stance."""
-    from scpg.robot.simulation.run import WalkConfig, summarize_walk, walk
+    from scpg.robot.simulation.measures import summarize_walk
+    from scpg.robot.simulation.run import WalkConfig, walk
 
     s = summarize_walk(walk(WalkConfig(model="hexapod", duration_s=4.0, seed=1)))
     q = s["gait_quality"]

@@ -126,7 +126,8 @@ def test_a_config_with_reflexes_needs_the_phase_mapping():
 @pytest.mark.parametrize("seed", [11, 12])
 def test_reflexes_carry_the_hexapod_further_on_a_rough_floor(seed):
     from scpg.robot.config import WalkConfig
-    from scpg.robot.simulation.run import summarize_walk, walk
+    from scpg.robot.simulation.measures import summarize_walk
+    from scpg.robot.simulation.run import walk
 
     def walk_on(reflexes):
         return summarize_walk(walk(WalkConfig(model="hexapod", duration_s=10.0, seed=seed, roughness_m=0.02,
@@ -158,7 +159,8 @@ def test_a_robot_put_back_keeps_its_load_but_not_its_tilt():
 @pytest.mark.robot
 def test_a_robot_that_keeps_falling_stands_safely_with_the_fall_guard():
     from scpg.robot.config import WalkConfig
-    from scpg.robot.simulation.run import summarize_walk, walk
+    from scpg.robot.simulation.measures import summarize_walk
+    from scpg.robot.simulation.run import walk
 
     def heavy(guard):        # two body masses on the quadruped's Solo-class knees: it cannot trot with them
         w = walk(WalkConfig(model="quadruped", duration_s=14.0, seed=1, payload_kg=4.88, fall_guard=guard))

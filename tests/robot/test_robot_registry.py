@@ -41,7 +41,8 @@ def test_a_fixture_robot_registered_by_entry_point_walks(monkeypatch, tmp_path):
     """Registered through ``scpg.robots`` alone, it is listed, validated, walked and summarised."""
     from scpg.cli import main
     from scpg.robot.config import WalkConfig
-    from scpg.robot.simulation.run import summarize_walk, walk
+    from scpg.robot.simulation.measures import summarize_walk
+    from scpg.robot.simulation.run import walk
 
     real = md.entry_points
     ep = md.EntryPoint("fixture-walker", f"{__name__}:SPEC", specs.ENTRY_POINT_GROUP)

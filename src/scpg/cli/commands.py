@@ -393,7 +393,8 @@ def _cmd_robot(args) -> int:
     from scpg.robot.config import WalkConfig
 
     cfg = WalkConfig(**options_of(args, WalkConfig))      # checked before MuJoCo and the rest are imported
-    from scpg.robot.simulation.run import walk, write_walk
+    from scpg.robot.simulation.report import write_walk
+    from scpg.robot.simulation.run import walk
 
     summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4",
                          mcap=args.mcap)

@@ -19,7 +19,7 @@ _EXPORTS = {
     "WalkConfig": "scpg.robot.config", "RobotSpec": "scpg.robot.specs", "robot_spec": "scpg.robot.specs",
     "robot_names": "scpg.robot.specs", "register_robot": "scpg.robot.specs",
     "make_robot_env": "scpg.robot.simulation.env", "SCPGWrapper": "scpg.robot.simulation.env",
-    "walk": "scpg.robot.simulation.run", "summarize_walk": "scpg.robot.simulation.run",
+    "walk": "scpg.robot.simulation.run", "summarize_walk": "scpg.robot.simulation.measures",
     # what a spec of one's own robot needs (docs/robots.md, "Adding a robot")
     "Leg": "scpg.robot.control.gait", "GaitParameters": "scpg.robot.control.gait", "LegIK": "scpg.robot.control.gait",
     "ActuatorLimits": "scpg.robot.specs", "unregister_robot": "scpg.robot.specs",

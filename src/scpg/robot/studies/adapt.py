@@ -40,7 +40,8 @@ from scpg import __version__
 from scpg.errors import check_choice
 from scpg.outputs import staged
 from scpg.robot.config import CONDITIONS, DEFAULT_VALUES, WalkConfig
-from scpg.robot.simulation.run import summarize_walk, walk
+from scpg.robot.simulation.measures import summarize_walk
+from scpg.robot.simulation.run import walk
 from scpg.sensors.mapping import check_voltage
 from scpg.studies import INLINE, StudyContext, one_dict, run_chunks
 

@@ -79,7 +79,8 @@ def conditions(model: str) -> dict[str, dict]:
 
 def feedback_row(task: tuple) -> dict:
     """One walk as a row: ``(config, condition, mode)``."""
-    from scpg.robot.simulation.run import summarize_walk, walk
+    from scpg.robot.simulation.measures import summarize_walk
+    from scpg.robot.simulation.run import walk
 
     cfg, condition, mode = task
     s = summarize_walk(walk(cfg))

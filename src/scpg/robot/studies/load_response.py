@@ -33,7 +33,8 @@ def body_mass_kg(model: str) -> float:
 
 def one_walk(model: str, preset: str, fraction: float, mass_kg: float, seed: int, duration_s: float) -> dict:
     from scpg.robot.config import WalkConfig
-    from scpg.robot.simulation.run import summarize_walk, walk
+    from scpg.robot.simulation.measures import summarize_walk
+    from scpg.robot.simulation.run import walk
 
     s = summarize_walk(walk(WalkConfig(model=model, duration_s=duration_s, seed=seed, preset=preset,
                                        payload_kg=round(fraction * mass_kg, 4))))

@@ -55,7 +55,8 @@ def walk_quality(model: str, seed: int, duration_s: float = 10.0, gait: str | No
     from scpg.robot.config import WalkConfig
     from scpg.robot.control.pattern import DRIVE_MAX, gait_pattern
     from scpg.robot.simulation.gait_quality import contact_order
-    from scpg.robot.simulation.run import summarize_walk, walk
+    from scpg.robot.simulation.measures import summarize_walk
+    from scpg.robot.simulation.run import walk
     from scpg.robot.specs import REGISTRY, robot_spec
 
     if any_pattern:

@@ -123,9 +123,9 @@ def test_no_declared_never_is_also_an_arrow():
 
 def test_the_parser_sees_a_function_level_import():
     """The check can fail: calibration imports the registry inside ``run_batch`` only, and that is an edge."""
-    modules = [m for m, _ in imported_modules(SRC / "scpg" / "experiments" / "calibration.py")]
+    modules = [m for m, _ in imported_modules(SRC / "scpg" / "experiments" / "calibration" / "objective.py")]
     assert "scpg.backends.registry" in modules
-    assert "src/scpg/experiments/calibration.py" in " ".join(part_edges()[("Experiments", "Seam")])
+    assert "src/scpg/experiments/calibration/objective.py" in " ".join(part_edges()[("Experiments", "Seam")])
 
 
 def test_the_document_shows_every_part_and_never():

@@ -239,11 +239,17 @@ class RunInputs:
 
 
 def prepare_inputs(network: Network, stimulus: Stimulus | None, duration_ms: float, seed: int,
-                   connections: Connections | None = None) -> RunInputs:
-    """Draw (or take) the connections, initial voltages and source spikes of one seeded run."""
+                   connections: Connections | None = None, checked_steps: int | None = None) -> RunInputs:
+    """Draw (or take) the connections, initial voltages and source spikes of one seeded run.
+
+    ``checked_steps``: the run's steps where its caller has checked it whole (a backend's ``check_run``):
+    the duration and the recording are then not checked again."""
     stimulus = stimulus or constant(0.0)
-    n_steps = check_duration(duration_ms, network.dt)
-    check_recording(network, 1, n_steps * network.dt)
+    if checked_steps is None:
+        n_steps = check_duration(duration_ms, network.dt)
+        check_recording(network, 1, n_steps * network.dt)
+    else:
+        n_steps = checked_steps
     seeds = RunSeeds.from_seed(seed)
     if connections is None:
         connections = build_connections(network, seeds.connectivity)

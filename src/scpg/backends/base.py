@@ -26,7 +26,7 @@ from scpg.model.network import Network
 from scpg.results import BackendInfo, SimulationResult, SpikeData
 from scpg.sensors.schedule import Stimulus
 
-__all__ = ["Agreement", "Backend", "BackendBase", "Capabilities", "RunSeeds", "Session", "SimulationResult",
+__all__ = ["Agreement", "Backend", "BackendBase", "Capabilities", "CheckedRun", "RunSeeds", "Session", "SimulationResult",
            "SpikeData", "check_duration", "check_recording", "check_run"]
 
 
@@ -155,9 +155,23 @@ def package_version(package: str) -> str | None:
         return None
 
 
+@dataclass(frozen=True)
+class CheckedRun:
+    """A run that :func:`check_run` has passed: the stimulus resolved (silence where none was given), its
+    number of steps, the seeds and the connections given (one per seed, or None). The layers below take it
+    and check none of this again."""
+
+    network: Network
+    stimulus: Stimulus
+    duration_ms: float
+    n_steps: int
+    seeds: tuple[int, ...]
+    connections: tuple[Connections, ...] | None
+
+
 def check_run(backend: Backend, network: Network, stimulus: Stimulus | None, duration_ms: float,
-              seeds: Sequence[int], connections: Sequence[Connections] | None) -> tuple[Stimulus, int]:
-    """The checks every ``run`` makes, once: ``(stimulus or silence, n_steps)``.
+              seeds: Sequence[int], connections: Sequence[Connections] | None) -> CheckedRun:
+    """The checks every ``run`` makes, once, and the :class:`CheckedRun` they give.
 
     The time step is one the backend runs, the stimulus is resolved at it, there is a seed,
     given connections come one per seed, and the recorded spikes fit in memory.
@@ -174,6 +188,5 @@ def check_run(backend: Backend, network: Network, stimulus: Stimulus | None, dur
                           "allowed: one per seed")
     n_steps = check_duration(duration_ms, network.dt)
     check_recording(network, len(seeds), n_steps * network.dt)
-    return stimulus, n_steps
-
-
+    return CheckedRun(network, stimulus, duration_ms, n_steps, tuple(seeds),
+                      None if connections is None else tuple(connections))

@@ -25,12 +25,13 @@ class ReplayBackend(BackendBase):
     def run(self, network: Network, stimulus: Stimulus | None, duration_ms: float, seeds: Sequence[int],
             connections: Sequence[Connections] | None = None) -> list[SimulationResult]:
         """One result per seed: the checks of :func:`~scpg.backends.base.check_run`, the draws, the run."""
-        stimulus, _ = check_run(self, network, stimulus, duration_ms, seeds, connections)
+        run = check_run(self, network, stimulus, duration_ms, seeds, connections)
         self.check(network)
-        return [self.run_inputs(network, stimulus,
-                                prepare_inputs(network, stimulus, duration_ms, seed,
-                                               None if connections is None else connections[k]))
-                for k, seed in enumerate(seeds)]
+        return [self.run_inputs(network, run.stimulus,
+                                prepare_inputs(network, run.stimulus, duration_ms, seed,
+                                               None if run.connections is None else run.connections[k],
+                                               checked_steps=run.n_steps))
+                for k, seed in enumerate(run.seeds)]
 
     def check(self, network: Network) -> None:
         """Refuse what this simulator cannot express beyond the declared capabilities (default: nothing)."""

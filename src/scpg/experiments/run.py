@@ -116,8 +116,7 @@ def resolve_run(options: RunOptions, label: Callable[[str], str] = lambda name: 
 
 
 def run_config(cfg: RunConfig) -> SimulationResult:
-    """Simulate ``cfg`` on its backend and return the result."""
-    cfg.stimulus.check_resolution(cfg.network.dt)
+    """Simulate ``cfg`` on its backend and return the result (the backend checks the run, once)."""
     backend = get_backend(cfg.backend)
     return backend.run(cfg.network, cfg.stimulus, cfg.duration_ms, [cfg.seed])[0]
 

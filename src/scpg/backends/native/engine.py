@@ -44,6 +44,12 @@ NATIVE = BackendSpec("native", "scpg.backends.native", "NativeBackend",
 CHUNK_STEPS = 1000
 
 
+def session_bytes(network: Network, n_networks: int) -> float:
+    """What a session of ``n_networks`` holds beside its synapses (bytes): the state (~6 float64 per cell) and
+    one chunk of spikes."""
+    return n_networks * sum(p.size for p in network.populations) * (48.0 + CHUNK_STEPS)
+
+
 class NativeSession:
     """A batch of networks that advances in chunks of steps (a :class:`~scpg.backends.base.Session`).
 
@@ -58,15 +64,14 @@ class NativeSession:
     """
 
     def __init__(self, network: Network, seeds: Sequence[int], connections: Sequence[Connections] | None = None,
-                 kernel: str | None = None, parallel: bool = True):
+                 kernel: str | None = None, parallel: bool = True, checked: bool = False):
         self.network = network
         self.seeds = [RunSeeds.from_seed(s) for s in seeds]
         if not self.seeds:
             raise ConfigError("seeds = [] is not allowed; allowed: at least one seed")
         if connections is None:
-            n_cells = sum(p.size for p in network.populations)
-            # synapses of every network, plus the state (~6 float64 per cell) and one chunk of spikes
-            check_memory(network, len(self.seeds), len(self.seeds) * n_cells * (48.0 + CHUNK_STEPS))
+            if not checked:       # a batch run checked its whole batch's memory once (NativeBackend.run)
+                check_memory(network, len(self.seeds), session_bytes(network, len(self.seeds)))
             connections = [build_connections(network, s.connectivity, checked=True) for s in self.seeds]
         elif len(connections) != len(self.seeds):
             raise ConfigError(f"connections has {len(connections)} entries for {len(self.seeds)} seeds; "
@@ -229,11 +234,11 @@ class NativeBackend(BackendBase):
         which holds the GIL) overlaps another's kernel (which releases it). A network's spikes do not
         depend on its group.
         """
-        stimulus, n_total = check_run(self, network, stimulus, duration_ms, seeds, connections)
+        run = check_run(self, network, stimulus, duration_ms, seeds, connections)
+        stimulus, n_total, seeds = run.stimulus, run.n_steps, list(run.seeds)
         start = time.perf_counter()
         if connections is None:
-            n_cells = sum(p.size for p in network.populations)
-            check_memory(network, len(seeds), len(seeds) * n_cells * (48.0 + CHUNK_STEPS))
+            check_memory(network, len(seeds), session_bytes(network, len(seeds)))   # the batch's, once
         t_check = time.perf_counter() - start     # part of the setup (it asks the OS for free memory)
         rates_row = stimulus.rate_hz_at(np.arange(n_total) * network.dt) if rates_hz is None else None
         threads = run_threads(self.kernel, len(seeds), self.threads)
@@ -271,7 +276,7 @@ class NativeBackend(BackendBase):
     def _run_group(self, network, n_total, seeds, connections, rates_hz, rates_row, parallel):
         """One group of a batch: ``(session, events per network, setup seconds)``."""
         start = time.perf_counter()
-        session = NativeSession(network, seeds, connections, self.kernel, parallel=parallel)
+        session = NativeSession(network, seeds, connections, self.kernel, parallel=parallel, checked=True)
         t_setup = time.perf_counter() - start
         events = [([], []) for _ in range(session.n_networks)]
         for first in range(0, n_total, CHUNK_STEPS):

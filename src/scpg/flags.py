@@ -2,9 +2,12 @@
 
 A field declares its flag in its metadata (:func:`option`): the help line (a string, or a
 function giving one, for choices read from a registry), and where the flag differs from the
-field, its name, a parser, a metavar, or a negated switch (``--no-video`` for ``video``).
-:func:`add_options` adds one flag per field and refuses a record with a field that has none;
-:func:`options_of` reads the parsed values back into the record's keyword arguments.
+field, its name, a parser, a metavar, a negated switch (``--no-video`` for ``video``), or the
+mutually exclusive group it belongs to (``exclusive``). A field that holds a record of its own
+declares it with :func:`nested`: its leaves are flags too, each keeping its own, and the parsed
+values are put back together into that record. :func:`add_options` adds one flag per leaf and
+refuses a record with a field that has none; :func:`options_of` reads the parsed values back into
+the record's keyword arguments.
 """
 
 from __future__ import annotations
@@ -16,10 +19,16 @@ from typing import Any, Callable
 
 def option(help: str | Callable[[], str], *, flag: str | None = None, parse: Callable[[str], Any] | None = None,
            metavar: str | None = None, negate: str | None = None, required: bool = False,
-           choices: tuple | None = None) -> dict:
-    """A field's flag, as dataclass metadata: ``field(default=..., metadata=option("..."))``."""
+           choices: tuple | None = None, exclusive: str | None = None) -> dict:
+    """A field's flag, as dataclass metadata: ``field(default=..., metadata=option("..."))``. The flags of
+    fields with the same ``exclusive`` name are mutually exclusive."""
     return {"cli": {"help": help, "flag": flag, "parse": parse, "metavar": metavar, "negate": negate,
-                    "required": required, "choices": choices}}
+                    "required": required, "choices": choices, "exclusive": exclusive}}
+
+
+def nested(record: type) -> dict:
+    """A field that holds a ``record`` of its own, as dataclass metadata: each of its fields is a flag."""
+    return {"cli_nested": record}
 
 
 class LazyHelp(str):
@@ -40,7 +49,8 @@ def flag_name(f) -> str:
 
 
 def _kind(f) -> Callable | None:
-    text = str(f.type)
+    """The parser of a field's type: bool, int, float or str (the annotation a string, or the type itself)."""
+    text = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", None) or str(f.type)
     if text.startswith("bool"):
         return bool
     for name, kind in (("int", int), ("float", float), ("str", str)):
@@ -49,18 +59,29 @@ def _kind(f) -> Callable | None:
     return None
 
 
-def add_options(parser: argparse.ArgumentParser, cls, skip: tuple[str, ...] = (), defaults: dict | None = None) -> None:
-    """One flag per field of dataclass ``cls`` (except ``skip``); ``defaults`` replace the record's own."""
+def add_options(parser: argparse.ArgumentParser, cls, skip: tuple[str, ...] = (), defaults: dict | None = None,
+                _groups: dict | None = None) -> None:
+    """One flag per field of dataclass ``cls`` (except ``skip``), the leaves of :func:`nested` fields in their
+    place; ``defaults`` replace the record's own."""
+    groups = {} if _groups is None else _groups
     for f in fields(cls):
         if f.name in skip:
+            continue
+        if "cli_nested" in f.metadata:
+            add_options(parser, f.metadata["cli_nested"], skip, defaults, groups)
             continue
         if "cli" not in f.metadata:
             raise TypeError(f"{cls.__name__}.{f.name} has no flag (metadata=option(...))")
         spec = f.metadata["cli"]
+        target = parser
+        if spec.get("exclusive"):
+            if spec["exclusive"] not in groups:
+                groups[spec["exclusive"]] = parser.add_mutually_exclusive_group()
+            target = groups[spec["exclusive"]]
         default = (defaults or {}).get(f.name, f.default if f.default is not MISSING else None)
         if spec["negate"] or _kind(f) is bool:
             text = LazyHelp(spec["help"]) if callable(spec["help"]) else spec["help"]
-            parser.add_argument(spec["negate"] or flag_name(f), dest=f.name,
+            target.add_argument(spec["negate"] or flag_name(f), dest=f.name,
                                 action="store_false" if spec["negate"] else "store_true", help=text)
             continue
         shown = "" if default in (None, "") else f" (default {default:g})" if isinstance(default, float) \
@@ -74,9 +95,16 @@ def add_options(parser: argparse.ArgumentParser, cls, skip: tuple[str, ...] = ()
             kwargs["required"] = True
         else:
             kwargs["default"] = default
-        parser.add_argument(flag_name(f), type=spec["parse"] or _kind(f) or str, **kwargs)
+        target.add_argument(flag_name(f), type=spec["parse"] or _kind(f) or str, **kwargs)
 
 
 def options_of(args: argparse.Namespace, cls, skip: tuple[str, ...] = ()) -> dict:
-    """The keyword arguments of ``cls`` that the parsed ``args`` hold (one per field, except ``skip``)."""
-    return {f.name: getattr(args, f.name) for f in fields(cls) if f.name not in skip}
+    """The keyword arguments of ``cls`` that the parsed ``args`` hold (one per field, except ``skip``); a
+    :func:`nested` field is its record, made of its leaves."""
+    out = {}
+    for f in fields(cls):
+        if f.name in skip:
+            continue
+        record = f.metadata.get("cli_nested")
+        out[f.name] = record(**options_of(args, record, skip)) if record is not None else getattr(args, f.name)
+    return out

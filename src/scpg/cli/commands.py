@@ -32,33 +32,10 @@ def _names(items) -> str:
 
 
 def _add_run(r) -> None:
-    from scpg.backends.registry import available_backends
-    from scpg.experiments.config import RunConfig
-    from scpg.model.presets import PRESETS
-    from scpg.sensors.mapping import MappingKind
+    from scpg.experiments.config import RunOptions
+    from scpg.flags import add_options
 
-    r.add_argument("--config", type=Path, help="TOML run configuration (see docs/model.md)")
-    r.add_argument("--preset", default=None, help=f"network preset: {_names(PRESETS)} (default paper)")
-    r.add_argument("--backend", default=None, help=LazyHelp(   # listing them reads every installed package
-        lambda: f"simulator backend: {_names(available_backends())} (default {_field_default(RunConfig, 'backend')})"))
-    r.add_argument("--duration-ms", type=float, default=None,
-                   help=f"simulated time in ms (default {_field_default(RunConfig, 'duration_ms'):g})")
-    r.add_argument("--seed", type=int, default=None, help="run seed: connectivity, initial V, Poisson input "
-                                                           f"(default {_field_default(RunConfig, 'seed')})")
-    stim = r.add_mutually_exclusive_group()
-    stim.add_argument("--sensor-voltage", type=float, metavar="V", help="constant FSR voltage, 0-5 V")
-    stim.add_argument("--ref-rate", type=float, metavar="HZ", help="constant Ref rate in Hz")
-    stim.add_argument("--stimulus", metavar="SPEC-or-FILE",
-                      help="schedule: paper-steps (default), paper-random, paper-ramp, constant:5V, "
-                           "steps:0V@0,5V@1000, random:..., ramp:..., or a CSV file (time_ms,voltage_v | "
-                           "time_ms,rate_hz)")
-    r.add_argument("--sensor-mapping", default=None,
-                   help=f"voltage-to-rate map: {_names(k.value for k in MappingKind)} "
-                        "(default linear 0 V -> 0 Hz, 5 V -> 171 Hz)")
-    r.add_argument("--isolate-ab", action="store_true",
-                   help="simulate CPG_AB alone (the paper's section 3.1.1): the same as --preset cpg-ab")
-    r.add_argument("--i-st", type=float, metavar="NA", help="bias current of A and B in nA (paper: 2.2)")
-    r.add_argument("--population-size", type=int, metavar="N", help="cells per population A, B, P1, P2")
+    add_options(r, RunOptions)
     r.add_argument("--out", type=Path, default=Path("out"), help="output folder (default ./out)")
     r.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     r.add_argument("--no-plot", action="store_true", help="skip the figure")
@@ -72,23 +49,10 @@ def _add_run(r) -> None:
 
 
 def _add_compare(k) -> None:
-    from scpg.backends.registry import available_backends
-    from scpg.experiments.compare import compare
-    from scpg.model.presets import PRESETS
+    from scpg.experiments.compare import CompareOptions
+    from scpg.flags import add_options
 
-    k.add_argument("--backends", default="native,brian2",
-                   help="comma-separated, the first is the reference (default native,brian2); "
-                        f"known: {_names(available_backends())}")
-    k.add_argument("--rates", default="0:180:20", help="Ref rates in Hz: start:stop:step or a list (default 0:180:20)")
-    k.add_argument("--seeds", type=int, default=4, help="seeds per rate (default 4)")
-    k.add_argument("--seed", type=int, default=1, help="first seed (default 1)")
-    k.add_argument("--duration-ms", type=float, default=3000.0, help="simulated time per run (default 3000)")
-    transient, agreement = _param_default(compare, "transient_ms"), _param_default(compare, "agreement_ms")
-    k.add_argument("--transient-ms", type=float, default=transient,
-                   help=f"excluded from the frequency (default {transient:g})")
-    k.add_argument("--agreement-ms", type=float, default=agreement,
-                   help=f"length of the spike agreement run (default {agreement:g})")
-    k.add_argument("--preset", default="paper", help=f"network preset: {_names(PRESETS)} (default paper)")
+    add_options(k, CompareOptions)
     k.add_argument("--out", type=Path, default=Path("out/compare"), help="output folder")
     k.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
@@ -207,14 +171,12 @@ def _add_robot_feedback(a) -> None:
 
 def _add_live(v) -> None:
     from scpg.flags import add_options
-    from scpg.robot.hardware.live import LiveConfig, SampleFormat
+    from scpg.robot.hardware.live import LiveConfig
 
-    add_options(v, LiveConfig, skip=("sample_format",))
-    add_options(v, SampleFormat)
+    add_options(v, LiveConfig)             # the sample format's flags from its nested record
 
 
 def _add_robot_check(k) -> None:
-    from scpg.flags import LazyHelp
     from scpg.robot.config import _robot_names
 
     k.add_argument("--model", required=True, help=LazyHelp(lambda: "the registered robot to check: "
@@ -261,11 +223,12 @@ def _cmd_run(args) -> int:
     from scpg.errors import check_choice
     from scpg.experiments.formats import SPIKE_FORMATS
     from scpg.experiments.run import RunOptions, resolve_run, run_config, write_outputs
+    from scpg.flags import options_of
 
     formats = tuple(dict.fromkeys(f.strip() for f in args.format.split(",") if f.strip() and f.strip() != "npz"))
     for name in formats:
         check_choice("format", name, ["npz", *SPIKE_FORMATS])
-    options = RunOptions(**{f.name: getattr(args, f.name) for f in fields(RunOptions)})
+    options = RunOptions(**options_of(args, RunOptions))
     cfg = resolve_run(options, label=_flag)
     result = run_config(cfg)
     summary = write_outputs(cfg, result, args.out, plot=not args.no_plot, compress_spikes=args.compress_spikes,
@@ -315,16 +278,14 @@ def _per_sensor_level(cfg, summary: dict) -> str | None:
 
 
 def _cmd_compare(args) -> int:
-    from scpg.errors import check_number
-    from scpg.experiments.compare import compare, parse_rates, sweep_table
+    from scpg.experiments.compare import CompareOptions, compare, parse_rates, sweep_table
+    from scpg.flags import options_of
     from scpg.model.presets import preset
 
-    backends = [b.strip() for b in args.backends.split(",") if b.strip()]
-    n = check_number("seeds", args.seeds, low=1, high=10_000, integer=True)
-    seed0 = check_number("seed", args.seed, low=0, high=2**63, integer=True)
-    record = compare(backends, parse_rates(args.rates), list(range(seed0, seed0 + n)), args.duration_ms, args.out,
-                     args.transient_ms, args.agreement_ms, network=preset(args.preset),
-                     progress=lambda m: print(m, file=sys.stderr, flush=True))
+    o = CompareOptions(**options_of(args, CompareOptions))      # checked here, once
+    backends = o.backend_names
+    record = compare(backends, parse_rates(o.rates), o.seed_list, o.duration_ms, args.out, o.transient_ms,
+                     o.agreement_ms, network=preset(o.preset), progress=lambda m: print(m, file=sys.stderr, flush=True))
     if args.json:
         print(json.dumps(record, default=float))
     else:
@@ -478,10 +439,9 @@ def _cmd_robot_check(args) -> int:
 
 def _cmd_live(args) -> int:
     from scpg.flags import options_of
-    from scpg.robot.hardware.live import LiveConfig, SampleFormat, run_live
+    from scpg.robot.hardware.live import LiveConfig, run_live
 
-    fmt = SampleFormat(**options_of(args, SampleFormat))
-    cfg = LiveConfig(**options_of(args, LiveConfig, skip=("sample_format",)), sample_format=fmt)
+    cfg = LiveConfig(**options_of(args, LiveConfig))
     run_live(cfg)
     return 0
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -25,6 +26,7 @@ from scpg.analysis.summary import cpg_frequency_hz
 from scpg.backends.isolated import backend_for
 from scpg.backends.registry import check_installed
 from scpg.errors import ConfigError, check_number
+from scpg.flags import option
 from scpg.model.network import HALF_CENTRE, Network
 from scpg.model.presets import preset
 from scpg.plotting import figure, save_figure
@@ -32,6 +34,53 @@ from scpg.results import SpikeData
 from scpg.sensors.schedule import Stimulus, constant, steps
 
 #: Ref silent in the first 10 ms (pyNN.nest cannot send first-step source spikes), then 90 Hz.
+#: Network transient excluded from the sweep's frequencies, and the length of the spike agreement run, ms.
+TRANSIENT_MS = 300.0
+AGREEMENT_MS = 1000.0
+
+
+def _known_backends() -> str:
+    from scpg.backends.registry import available_backends
+
+    return ", ".join(available_backends())
+
+
+def _presets() -> str:
+    from scpg.model.presets import PRESETS
+
+    return ", ".join(PRESETS)
+
+
+@dataclass(frozen=True)
+class CompareOptions:
+    """What ``scpg compare`` was asked (its flags, one per field): the backends (comma-separated, the first the
+    reference), the Ref rates (``start:stop:step`` or a list, Hz), ``seeds`` per rate from ``seed``, the
+    simulated time per run, the transient and the agreement run (ms), the network preset."""
+
+    backends: str = field(default="native,brian2", metadata=option(
+        lambda: f"comma-separated, the first is the reference (default native,brian2); known: {_known_backends()}"))
+    rates: str = field(default="0:180:20", metadata=option(
+        "Ref rates in Hz: start:stop:step or a list (default 0:180:20)"))
+    seeds: int = field(default=4, metadata=option("seeds per rate"))
+    seed: int = field(default=1, metadata=option("first seed"))
+    duration_ms: float = field(default=3000.0, metadata=option("simulated time per run"))
+    transient_ms: float = field(default=TRANSIENT_MS, metadata=option("excluded from the frequency"))
+    agreement_ms: float = field(default=AGREEMENT_MS, metadata=option("length of the spike agreement run"))
+    preset: str = field(default="paper", metadata=option(lambda: f"network preset: {_presets()} (default paper)"))
+
+    def __post_init__(self) -> None:
+        check_number("seeds", self.seeds, low=1, high=10_000, integer=True)
+        check_number("seed", self.seed, low=0, high=2**63, integer=True)
+
+    @property
+    def backend_names(self) -> list[str]:
+        return [b.strip() for b in self.backends.split(",") if b.strip()]
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(range(self.seed, self.seed + self.seeds))
+
+
 AGREEMENT_STIMULUS = steps([0.0, 10.0], [0.0, 90.0], "Hz")
 SWEEP_FIELDS = ("backend", "ref_rate_hz", "seed", "frequency_hz", "rate_a_hz", "rate_b_hz", "wall_time_s")
 
@@ -171,7 +220,7 @@ def plot_sweep(stats: dict, path: str | Path, title: str = "CPG_AB frequency ove
 
 
 def compare(backends: Sequence[str], rates_hz: Sequence[float], seeds: Sequence[int], duration_ms: float,
-            out: str | Path, transient_ms: float = 300.0, agreement_ms: float = 1000.0,
+            out: str | Path, transient_ms: float = TRANSIENT_MS, agreement_ms: float = AGREEMENT_MS,
             agreement_stimulus: Stimulus | None = None, network: Network | None = None,
             progress: Callable[[str], None] | None = None) -> dict:
     """Spike agreement on the first seed, then the Ref sweep; writes compare.json, sweep.csv, sweep.png, table.md."""

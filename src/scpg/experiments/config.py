@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from scpg.errors import ConfigError, check_number
+from scpg.flags import option
 from scpg.model.io import network_from_dict, network_to_dict, read_toml, write_toml
 from scpg.model.network import Network
 from scpg.sensors.schedule import Stimulus, paper_protocol
@@ -41,6 +42,64 @@ class RunConfig:
     def __post_init__(self) -> None:
         check_number("run.duration_ms", self.duration_ms, low=0.0, low_open=True, high=1e8)
         check_number("run.seed", self.seed, low=0, high=2**63 - 1, integer=True)
+
+
+def _default(name: str):
+    return next(f.default for f in RunConfig.__dataclass_fields__.values() if f.name == name)
+
+
+def _presets() -> str:
+    from scpg.model.presets import PRESETS
+
+    return ", ".join(PRESETS)
+
+
+def _backends() -> str:
+    from scpg.backends.registry import available_backends  # listing them reads every installed package
+
+    return ", ".join(available_backends())
+
+
+def _mapping_kinds() -> str:
+    from scpg.sensors.mapping import MappingKind
+
+    return ", ".join(k.value for k in MappingKind)
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """What ``scpg run`` was asked (its flags, one per field; ``None``: not given).
+
+    ``config`` (a TOML file) or ``preset`` names the network; ``isolate_ab`` selects the preset's
+    CPG_AB-alone form (``--preset cpg-ab``); ``i_st`` (nA) and ``population_size`` change A/B and
+    the four LIF populations; one of ``sensor_voltage`` (V), ``ref_rate`` (Hz) and ``stimulus`` (a
+    schedule) replaces the stimulus; ``sensor_mapping`` names the voltage-to-rate map.
+    """
+
+    config: Path | None = field(default=None, metadata=option("TOML run configuration (see docs/model.md)",
+                                                              parse=Path))
+    preset: str | None = field(default=None, metadata=option(lambda: f"network preset: {_presets()} (default paper)"))
+    backend: str | None = field(default=None, metadata=option(
+        lambda: f"simulator backend: {_backends()} (default {_default('backend')})"))
+    duration_ms: float | None = field(default=None, metadata=option(
+        f"simulated time in ms (default {_default('duration_ms'):g})"))
+    seed: int | None = field(default=None, metadata=option(
+        f"run seed: connectivity, initial V, Poisson input (default {_default('seed')})"))
+    sensor_voltage: float | None = field(default=None, metadata=option(
+        "constant FSR voltage, 0-5 V", metavar="V", exclusive="stimulus"))
+    ref_rate: float | None = field(default=None, metadata=option(
+        "constant Ref rate in Hz", metavar="HZ", exclusive="stimulus"))
+    stimulus: str | None = field(default=None, metadata=option(
+        "schedule: paper-steps (default), paper-random, paper-ramp, constant:5V, steps:0V@0,5V@1000, random:..., "
+        "ramp:..., or a CSV file (time_ms,voltage_v | time_ms,rate_hz)", metavar="SPEC-or-FILE", exclusive="stimulus"))
+    sensor_mapping: str | None = field(default=None, metadata=option(
+        lambda: f"voltage-to-rate map: {_mapping_kinds()} (default linear 0 V -> 0 Hz, 5 V -> 171 Hz)"))
+    isolate_ab: bool = field(default=False, metadata=option(
+        "simulate CPG_AB alone (the paper's section 3.1.1): the same as --preset cpg-ab"))
+    i_st: float | None = field(default=None, metadata=option("bias current of A and B in nA (paper: 2.2)",
+                                                             metavar="NA"))
+    population_size: int | None = field(default=None, metadata=option("cells per population A, B, P1, P2",
+                                                                      metavar="N"))
 
 
 def config_to_dict(cfg: RunConfig) -> dict:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import platform
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable
 
@@ -24,38 +24,16 @@ import numpy as np
 from scpg import __version__
 from scpg.backends.registry import get_backend
 from scpg.errors import ConfigError, check_output_folder
-from scpg.experiments.config import RunConfig, load_config, save_config
+from scpg.experiments.config import RunConfig, RunOptions, load_config, save_config
 from scpg.model.network import FEEDBACK_PAIR, HALF_CENTRE
 from scpg.outputs import check_room, staged
 from scpg.results import SimulationResult
 
+__all__ = ["ISOLATED_PRESET", "RUN_FILES", "RunOptions", "resolve_run", "run_config", "write_outputs"]
+
 #: ``--isolate-ab`` is ``--preset`` of the CPG_AB-alone counterpart of the chosen preset.
 ISOLATED_PRESET = {"paper": "cpg-ab", "cpg-ab": "cpg-ab", "paper-v2": "cpg-ab-v2", "cpg-ab-v2": "cpg-ab-v2",
                    "paper-v1": "cpg-ab-v1", "cpg-ab-v1": "cpg-ab-v1"}
-
-
-@dataclass(frozen=True)
-class RunOptions:
-    """What ``scpg run`` was asked (the command-line options, by field name; ``None``: not given).
-
-    ``config`` (a TOML file) or ``preset`` names the network; ``isolate_ab`` selects the preset's
-    CPG_AB-alone form (``--preset cpg-ab``); ``i_st`` (nA) and ``population_size`` change A/B and
-    the four LIF populations; one of ``sensor_voltage`` (V), ``ref_rate`` (Hz) and ``stimulus`` (a
-    schedule) replaces the stimulus; ``sensor_mapping`` names the voltage-to-rate map.
-    """
-
-    config: Path | None = None
-    preset: str | None = None
-    isolate_ab: bool = False
-    i_st: float | None = None
-    population_size: int | None = None
-    sensor_mapping: str | None = None
-    sensor_voltage: float | None = None
-    ref_rate: float | None = None
-    stimulus: str | None = None
-    duration_ms: float | None = None
-    seed: int | None = None
-    backend: str | None = None
 
 
 @contextmanager

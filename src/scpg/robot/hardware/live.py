@@ -45,7 +45,7 @@ import threading
 from dataclasses import dataclass, field
 
 from scpg.errors import ConfigError, Terminated, check_choice, check_number
-from scpg.flags import option
+from scpg.flags import nested, option
 from scpg.robot.config import _robot_names, controller_config, controller_field
 from scpg.robot.control.controller import SCPGController, gait_legs
 from scpg.robot.control.gait import GaitParameters
@@ -85,9 +85,7 @@ class LiveConfig:
     port: str = field(metadata=option("serial device, e.g. /dev/ttyACM0", flag="--serial", metavar="PORT",
                                       required=True))
     baud: int = field(default=115200, metadata=option("baud rate"))
-    sample_format: SampleFormat = field(default=SampleFormat(), metadata=option(
-        "how a line encodes a sample: the flags of SampleFormat (--format, --adc-full-scale, --adc-ref-v, "
-        "--channels)"))
+    sample_format: SampleFormat = field(default=SampleFormat(), metadata=nested(SampleFormat))   # --format, ...
     gait: str | None = field(default=None, metadata=option(
         lambda: f"gait: {', '.join(GAIT_PATTERNS)} (default: the model's, or trot)"))
     seed: int = field(default=1, metadata=option("network seed"))

@@ -6,7 +6,7 @@ plotting and the robot read them. Nothing here imports a simulator.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
@@ -14,6 +14,7 @@ import numpy as np
 from scpg.errors import ConfigError
 from scpg.model.connectivity import Connections
 from scpg.model.network import Network
+from scpg.records import to_json
 from scpg.sensors.schedule import Stimulus
 
 
@@ -84,7 +85,8 @@ class Timings:
     run_binary_s: float | None = None
 
     def to_json(self) -> dict:
-        return {k: v for k, v in asdict(self).items() if v is not None}
+        """The timings measured (those not measured left out)."""
+        return to_json(self, omit_none=True)
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ import numpy as np
 
 from scpg.analysis.rates import gaussian_weights, population_rate
 from scpg.model.network import HALF_CENTRE
+from scpg.records import to_json
 
 
 @dataclass(frozen=True)
@@ -228,9 +229,7 @@ class RhythmHealth:
     silent: tuple[str, ...]
 
     def to_json(self) -> dict:
-        return {"healthy": self.healthy, "alternation": self.alternation, "longest_gap_ms": self.longest_gap_ms,
-                "longest_burst_ms": dict(self.longest_burst_ms), "tonic": list(self.tonic),
-                "silent": list(self.silent)}
+        return to_json(self)
 
 
 def rhythm_health(a: Bursts, b: Bursts, start_ms: float, stop_ms: float,

@@ -28,6 +28,7 @@ from scpg.analysis.bursts import (
 )
 from scpg.analysis.rates import mean_rate_hz, population_rate, spectral_peak_hz
 from scpg.model.network import HALF_CENTRE
+from scpg.records import to_json
 from scpg.results import SimulationResult, SpikeData
 
 #: The populations whose bursts make the CPG_AB frequency (the model's half-centre).
@@ -45,7 +46,7 @@ class Segment:
     interval_frequency_hz: float
 
     def to_json(self) -> dict:
-        return _json_safe(self.__dict__)
+        return _json_safe(to_json(self))
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ from scpg.errors import check_choice
 from scpg.instantiation import RunInputs
 from scpg.lowering import cell_numbering
 from scpg.model.network import Network, Receptor
+from scpg.records import to_json
 from scpg.results import SimulationResult, SpikeData, Timings
 from scpg.sensors.schedule import Stimulus
 
@@ -170,7 +171,7 @@ class PyNNBackend(ReplayBackend):
                 if self.input_mode == "poisson":
                     pops[pop.name].record("spikes")
             else:
-                cell = {TRANSLATION[k][0]: v for k, v in pop.parameters.to_dict().items()}
+                cell = {TRANSLATION[k][0]: v for k, v in to_json(pop.parameters).items()}
                 extra = ({"additional_parameters": self.population_parameters()} if self.simulator == "spiNNaker"
                          else {})
                 p = sim.Population(pop.size, sim.IF_curr_exp(**cell), label=pop.name, **extra)

@@ -48,7 +48,7 @@ class Job:
 
 def measure_cpg(result, job: Job) -> dict:
     """CPG_AB frequency, per-population frequency, alternation and rates of one run (after the transient)."""
-    from scpg.analysis.summary import _json_safe, population_bursts, startup_ms, summarize
+    from scpg.analysis.summary import json_safe, population_bursts, startup_ms, summarize
 
     bursts = population_bursts(result.spikes)
     s = summarize(result, job.transient_ms, bursts=bursts, spectra=False)   # the row reports no spectral measure
@@ -70,7 +70,7 @@ def measure_cpg(result, job: Job) -> dict:
             row[key] = info.get(key)
     if s.segments:   # kept whole in the row; tables flatten them into segment{k}_... columns
         row["segments"] = [{"ref_rate_hz": g.ref_rate_hz, "frequency_hz": g.frequency_hz} for g in s.segments]
-    return _json_safe(row)
+    return json_safe(row)
 
 
 MEASURES: dict[str, Callable] = {"cpg": measure_cpg}

@@ -23,7 +23,7 @@ import csv
 import json
 import platform
 from contextlib import ExitStack
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
@@ -35,6 +35,7 @@ from scpg.experiments.jobs import Job, run_jobs
 from scpg.model.presets import cpg_ab_network, paper_network
 from scpg.outputs import staged
 from scpg.plotting import figure, save_figure
+from scpg.records import to_json
 from scpg.sensors.schedule import constant, paper_protocol, random_values
 from scpg.studies import LOCAL, StudyContext
 
@@ -91,9 +92,7 @@ class ReportRow:
     healthy_fraction: float | None = None
 
     def to_json(self) -> dict:
-        out = asdict(self)
-        out["paper_band"] = None if self.paper_band is None else list(self.paper_band)
-        return out
+        return to_json(self)
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from scpg.errors import ConfigError
 from scpg.model.network import CellType, Network, Population, Projection
 from scpg.model.parameters import LIFParameters
 from scpg.model.presets import preset
+from scpg.records import to_json
 
 
 def network_to_dict(net: Network) -> dict:
@@ -22,7 +23,7 @@ def network_to_dict(net: Network) -> dict:
     for p in net.populations:
         d = {"name": p.name, "size": p.size, "cell_type": p.cell_type.value}
         if p.parameters is not None:
-            d["parameters"] = p.parameters.to_dict()
+            d["parameters"] = to_json(p.parameters)
         pops.append(d)
     projs = [{"pre": q.pre, "post": q.post, "probability": q.probability, "weight": q.weight,
               "receptor": q.receptor.value, "delay": q.delay, "allow_self_connections": q.allow_self_connections}
@@ -66,7 +67,7 @@ def _population(d: dict, k: int) -> Population:
     cell = d.get("cell_type", CellType.IF_CURR_EXP.value)
     params = None
     if cell == CellType.IF_CURR_EXP.value:
-        params = LIFParameters.from_dict(d.get("parameters", {}), f"populations.{d['name']}.parameters")
+        params = LIFParameters.from_json(d.get("parameters", {}), f"populations.{d['name']}.parameters")
     elif "parameters" in d:
         raise ConfigError(f"network.populations[{k}].parameters is not allowed for cell_type {cell!r}")
     return Population(d["name"], d["size"], cell, params)

@@ -13,7 +13,7 @@ Units: mV, ms, nF, nA; R is then in MOhm (mV / nA).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 
 from scpg.errors import ConfigError, check_number
 
@@ -53,21 +53,12 @@ class LIFParameters:
         """Membrane resistance tau_m / cm in MOhm."""
         return self.tau_m / self.cm
 
-    def to_dict(self) -> dict[str, float]:
-        return asdict(self)
-
     @classmethod
-    def from_dict(cls, data: dict, where: str = "parameters") -> "LIFParameters":
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(
-                f"{where}.{unknown[0]} is not an IF_curr_exp parameter; allowed: {', '.join(sorted(known))}"
-            )
-        try:
-            return cls(**data)
-        except ConfigError as err:
-            raise ConfigError(f"{where}.{err}") from None
+    def from_json(cls, data: dict, where: str = "parameters") -> "LIFParameters":
+        """Read back (:func:`scpg.records.from_json`); an unknown name is not an IF_curr_exp parameter."""
+        from scpg.records import from_json
+
+        return from_json(cls, data, where, what="an IF_curr_exp parameter")
 
 
 def units() -> dict[str, str]:

@@ -42,6 +42,7 @@ from scpg.model.io import network_from_dict, network_to_dict
 from scpg.model.network import CellType, Network, Population, Projection, Receptor
 from scpg.model.parameters import LIFParameters
 from scpg.neuromorphic.exporters import ExporterSpec
+from scpg.records import to_json
 
 RECEPTOR_FORMS = ("split", "merged")
 #: The format as ``scpg export --format nir`` knows it (registered by the ``scpg.exporters`` entry point).
@@ -101,7 +102,7 @@ def to_nir(network: Network, connections: Connections, receptors: str = "split")
         q, n = pop.parameters, pop.size
         r_m = q.tau_m / q.cm
         meta = {"scpg_population": pop.name, "cell_type": CellType.IF_CURR_EXP.value,
-                "parameters": json.dumps(q.to_dict()), "tau_refrac_ms": q.tau_refrac,
+                "parameters": json.dumps(to_json(q)), "tau_refrac_ms": q.tau_refrac,
                 "v_rest_mv": q.v_rest, "i_offset_na": q.i_offset}
         common = dict(r=_full(n, r_m), v_leak=_full(n, q.v_rest + r_m * q.i_offset),
                       v_threshold=_full(n, q.v_thresh), v_reset=_full(n, q.v_reset))

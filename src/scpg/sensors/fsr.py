@@ -12,7 +12,7 @@ grows. docs/robots.md gives the reasons for the default values; a robot's FSRs a
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -97,9 +97,6 @@ class FSRModel:
         """
         check_number("nominal foot force", force_n, low=self.activation_force_n, low_open=True, high=1e5)
         return replace(self, r_divider_ohm=float(self.resistance_ohm(force_n)))
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 @dataclass(frozen=True)

@@ -58,9 +58,6 @@ class SensorMapping:
             rate = self.rate_at_0v_hz + (v - V_MIN) / (V_MAX - V_MIN) * (self.rate_at_5v_hz - self.rate_at_0v_hz)
         return float(rate) if rate.ndim == 0 else rate
 
-    def to_dict(self) -> dict:
-        return {"kind": self.kind.value, "rate_at_0v_hz": self.rate_at_0v_hz, "rate_at_5v_hz": self.rate_at_5v_hz}
-
 
 def check_voltage(voltage_v, field: str = "sensor voltage") -> None:
     """Raise :class:`ConfigError` unless every value is a finite number in [0, 5] V."""

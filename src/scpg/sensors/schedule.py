@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from scpg.errors import ConfigError, check_number
+from scpg.records import to_json
 from scpg.sensors.mapping import SensorMapping
 
 #: The paper's ten Ref rates, each held 500 ms (section 3.1.2, Fig. "random voltage readings").
@@ -125,7 +126,7 @@ class Stimulus:
 
     def to_dict(self) -> dict:
         return {"times_ms": list(self.times_ms), "values": list(self.values), "unit": self.unit.value,
-                "mapping": self.mapping.to_dict(), "spec": self.spec}
+                "mapping": to_json(self.mapping), "spec": self.spec}
 
     @classmethod
     def from_dict(cls, data: dict) -> "Stimulus":

@@ -21,6 +21,7 @@ from scpg.analysis.bursts import (
 from scpg.experiments.calibration.settings import WEIGHTS, Leg, Settings, Targets
 from scpg.model.network import HALF_CENTRE, Network
 from scpg.model.presets import cpg_ab_network, paper_network
+from scpg.records import from_json, to_json
 from scpg.sensors.schedule import paper_protocol
 
 _AB_BURSTS = BurstParameters()
@@ -298,11 +299,12 @@ class Score:
     eight_hz_error: float
 
     def to_json(self) -> dict:
-        return asdict(self)
+        return to_json(self)
 
     @classmethod
     def from_json(cls, d: dict) -> "Score":
-        return cls(d["errors"], d["graded_error"], d["failure"], d["eight_hz_error"])
+        """A score from a record's entry (which may hold more than the score's fields)."""
+        return from_json(cls, {f: d[f] for f in ("errors", "graded_error", "failure", "eight_hz_error")})
 
 
 @dataclass(frozen=True)

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from scpg.analysis.bursts import (
     RhythmCriteria,
 )
+from scpg.records import from_json, to_json
 
 #: The search space: weight name -> (low, high) in nA, searched in log space.
 SPACE: dict[str, tuple[float, float]] = {
@@ -135,21 +136,12 @@ class Settings:
 
     @classmethod
     def from_dict(cls, d: dict) -> "Settings":
-        d = dict(d)
-        for key in ("criteria", "fit_criteria"):
-            if isinstance(d.get(key), dict):
-                d[key] = RhythmCriteria(**d[key])
-        if "legs" in d:
-            d["legs"] = tuple(Leg(**x) if isinstance(x, dict) else x for x in d["legs"])
-        if "start" in d:
-            d["start"] = tuple(tuple(x) for x in d["start"])
-        for key, value in d.items():
-            if isinstance(value, list):
-                d[key] = tuple(value)
-        return cls(**d)
+        """Settings read back from :meth:`to_dict` (:func:`scpg.records.from_json`)."""
+        return from_json(cls, d, "settings")
 
     def to_dict(self) -> dict:
-        return json.loads(json.dumps(asdict(self)))
+        """The JSON form (:func:`scpg.records.to_json`), as it reads back from a file."""
+        return to_json(self)
 
     def fixed(self) -> dict[str, float]:
         """The free parameters that are not searched."""

@@ -15,7 +15,7 @@ descending drive of each side (:mod:`scpg.robot.control.pattern`; 0 = stand), lo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from scpg.errors import ConfigError
 from scpg.lowering import spike_events
 from scpg.model.network import HALF_CENTRE
 from scpg.model.presets import paper_network
+from scpg.records import to_json
 from scpg.results import SimulationResult, SpikeData
 from scpg.robot.control.config import (
     ControllerConfig,
@@ -86,7 +87,7 @@ class ControllerState:
     step_frequency_hz: float | None
 
     def to_json(self) -> dict:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        return to_json(self)
 
 
 class SCPGController:

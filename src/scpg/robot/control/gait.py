@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -165,9 +165,6 @@ class GaitParameters:
         check_number("gait.rate_floor_hz", self.rate_floor_hz, low=0.0, high=1000.0)
         check_number("gait.hip_amplitude_rad", self.hip_amplitude_rad, low=0.0, high=math.pi)
         check_number("gait.lift_amplitude_rad", self.lift_amplitude_rad, low=0.0, high=math.pi)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 class MotorFilter:

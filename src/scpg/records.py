@@ -1,0 +1,110 @@
+"""One way between records and JSON: :func:`to_json` and :func:`from_json`, over ``dataclasses.fields`` and type hints.
+
+A record (a dataclass) becomes a JSON-ready dict of its fields in their order: nested records become
+dicts, tuples and lists lists, enums their values, paths strings, numpy scalars and arrays Python
+numbers and lists. :func:`from_json` reads such a dict back into the record, by the field types: a
+nested record from its dict, a tuple from a list, an enum from its value, ``X | None`` as either. An
+unknown key or a wrong shape is one line that names it (``where.key``) and what is allowed; what the
+record's own checks refuse is prefixed the same way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+from scpg.errors import ConfigError
+
+R = TypeVar("R")
+
+#: Nesting a record may have (a JSON document nested deeper is refused, not recursed into).
+MAX_DEPTH = 32
+
+
+def to_json(record, *, omit_none: bool = False) -> dict:
+    """The JSON-ready dict of a record's fields (``omit_none``: the fields that are None left out)."""
+    out = {}
+    for f in dataclasses.fields(record):
+        value = getattr(record, f.name)
+        if omit_none and value is None:
+            continue
+        out[f.name] = _plain(value)
+    return out
+
+
+def _plain(x):
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return to_json(x)
+    if isinstance(x, enum.Enum):
+        return x.value
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, Path):
+        return str(x)
+    if hasattr(x, "tolist") and hasattr(x, "dtype"):       # numpy scalars and arrays, without importing numpy
+        return x.tolist()
+    return x
+
+
+def from_json(cls: type[R], data, where: str | None = None, what: str = "a field") -> R:
+    """The record ``cls`` of a dict written by :func:`to_json` (or by hand); errors name ``where.key``."""
+    return _record(cls, data, where or cls.__name__, what, 0)
+
+
+def _record(cls, data, where: str, what: str, depth: int):
+    if depth > MAX_DEPTH:
+        raise ConfigError(f"{where} is nested deeper than {MAX_DEPTH}; allowed: at most {MAX_DEPTH} levels")
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where} = {_short(data)} is not a table; allowed: a table of {cls.__name__}'s fields")
+    hints = typing.get_type_hints(cls)
+    known = [f.name for f in dataclasses.fields(cls) if f.init]
+    unknown = sorted(set(data) - set(known), key=str)
+    if unknown:
+        raise ConfigError(f"{where}.{unknown[0]} is not {what}; allowed: {', '.join(sorted(known))}")
+    kwargs = {k: _value(hints[k], v, f"{where}.{k}", depth + 1) for k, v in data.items()}
+    try:
+        return cls(**kwargs)
+    except ConfigError as err:
+        raise ConfigError(f"{where}.{err}") from None
+    except TypeError as err:                    # a required field missing
+        raise ConfigError(f"{where}: {err}") from None
+
+
+def _value(kind, x, where: str, depth: int) -> Any:
+    origin, args = typing.get_origin(kind), typing.get_args(kind)
+    if origin in (typing.Union, types.UnionType):
+        if x is None and type(None) in args:
+            return None
+        options = [a for a in args if a is not type(None)]
+        return _value(options[0], x, where, depth) if len(options) == 1 else x
+    if dataclasses.is_dataclass(kind):
+        return _record(kind, x, where, "a field", depth)
+    if isinstance(kind, type) and issubclass(kind, enum.Enum):
+        try:
+            return kind(x)
+        except ValueError:
+            raise ConfigError(f"{where} = {_short(x)} is not allowed; allowed: "
+                              f"{', '.join(repr(k.value) for k in kind)}") from None
+    if origin is tuple:
+        if not isinstance(x, (list, tuple)):
+            raise ConfigError(f"{where} = {_short(x)} is not a list; allowed: a list")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_value(args[0], v, f"{where}[{i}]", depth + 1) for i, v in enumerate(x))
+        if args and len(args) != len(x):
+            raise ConfigError(f"{where} has {len(x)} entries; allowed: {len(args)}")
+        return tuple(_value(a, v, f"{where}[{i}]", depth + 1) for i, (a, v) in enumerate(zip(args, x))) if args \
+            else tuple(x)
+    if kind is Path and isinstance(x, str):
+        return Path(x)
+    return x
+
+
+def _short(x) -> str:
+    text = repr(x)
+    return text if len(text) <= 60 else text[:57] + "..."

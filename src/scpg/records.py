@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import types
 import typing
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -25,25 +27,45 @@ R = TypeVar("R")
 MAX_DEPTH = 32
 
 
-def to_json(record, *, omit_none: bool = False) -> dict:
-    """The JSON-ready dict of a record's fields (``omit_none``: the fields that are None left out)."""
+#: Types that JSON takes as they are (checked by exact type first: a control loop converts a record a step).
+_AS_IS = frozenset({float, int, str, bool, type(None)})
+
+
+@functools.lru_cache(maxsize=None)
+def _names(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
+def to_json(record, *, omit_none: bool = False, shallow: bool = False) -> dict:
+    """The JSON-ready dict of a record's fields (``omit_none``: the fields that are None left out; ``shallow``:
+    the values as they are, for a record whose fields are JSON already, converted every control step)."""
+    names = _names(type(record))
+    if shallow and not omit_none:
+        return {name: getattr(record, name) for name in names}
     out = {}
-    for f in dataclasses.fields(record):
-        value = getattr(record, f.name)
-        if omit_none and value is None:
+    for name in names:
+        value = getattr(record, name)
+        if value is None and omit_none:
             continue
-        out[f.name] = _plain(value)
+        out[name] = value if shallow or type(value) in _AS_IS else _plain(value)
     return out
 
 
 def _plain(x):
+    kind = type(x)
+    if kind in _AS_IS:
+        return x
+    if kind is dict:
+        return {k: v if type(v) in _AS_IS else _plain(v) for k, v in x.items()}
+    if kind is list or kind is tuple:
+        return [v if type(v) in _AS_IS else _plain(v) for v in x]
     if dataclasses.is_dataclass(x) and not isinstance(x, type):
         return to_json(x)
     if isinstance(x, enum.Enum):
         return x.value
     if isinstance(x, (list, tuple)):
         return [_plain(v) for v in x]
-    if isinstance(x, dict):
+    if isinstance(x, Mapping):
         return {k: _plain(v) for k, v in x.items()}
     if isinstance(x, Path):
         return str(x)

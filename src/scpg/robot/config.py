@@ -11,6 +11,7 @@ from typing import NamedTuple
 from scpg.backends.registry import backends_with
 from scpg.errors import check_choice, check_number
 from scpg.flags import option
+from scpg.robot.control.config import LOCK_GUARDS
 
 
 def _robot_names() -> tuple[str, ...]:
@@ -32,8 +33,6 @@ def legs_list(text: str | None) -> tuple[str, ...] | None:
 #: The built-in robots (:func:`scpg.robot.specs.robot_names` lists every registered one).
 ROBOT_NAMES = ("quadruped", "hexapod", "biped", "ant")
 
-#: ``lock_guard`` values: the guard's recovery action, or ``off`` (:class:`scpg.robot.control.config.LockGuard`).
-LOCK_GUARDS = ("reset", "clamp", "off")
 
 #: ``fall_guard`` values: ``stand`` (after :data:`FALL_GUARD_FALLS` falls within :data:`FALL_GUARD_WINDOW_S` of
 #: robot time the robot stands, every foot down, for the rest of the walk) or ``off`` (it keeps walking).

@@ -87,7 +87,7 @@ class ControllerState:
     step_frequency_hz: float | None
 
     def to_json(self) -> dict:
-        return to_json(self)
+        return to_json(self, shallow=True)        # every field is JSON already; a Gymnasium step asks for it
 
 
 class SCPGController:

@@ -171,7 +171,7 @@ def test_a_chunk_of_the_wrong_shape_is_computed_again(tmp_path, capsys):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name, module", [("run", "scpg.experiments.run"), ("export", "scpg.outputs"),
-                                          ("robot", "scpg.robot.simulation.run")])
+                                          ("robot", "scpg.robot.simulation.report")])
 def test_a_write_that_fails_half_way_keeps_the_earlier_result(name, module, tmp_path, monkeypatch, capsys):
     """With the room check out of the way, the write itself fails (file-size limit, in this process):
     the staging folder is dropped, the earlier files stay, and the error is one line."""

@@ -17,6 +17,7 @@ _EXPORTS = {
     "Body": "scpg.robot.compose", "World": "scpg.robot.compose", "ControllerConfig": "scpg.robot.compose",
     "SensorChain": "scpg.robot.compose", "Camera": "scpg.robot.compose", "Pacing": "scpg.robot.compose",
     "WalkConfig": "scpg.robot.config", "RobotSpec": "scpg.robot.specs", "robot_spec": "scpg.robot.specs",
+    "WalkPlan": "scpg.robot.compose", "Start": "scpg.robot.compose", "with_path": "scpg.robot.compose",
     "robot_names": "scpg.robot.specs", "register_robot": "scpg.robot.specs",
     "make_robot_env": "scpg.robot.simulation.env", "SCPGWrapper": "scpg.robot.simulation.env",
     "walk": "scpg.robot.simulation.run", "summarize_walk": "scpg.robot.simulation.measures",

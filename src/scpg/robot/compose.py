@@ -15,15 +15,22 @@ given, and :class:`~scpg.sensors.mapping.SensorMapping` into Ref's rate (Hz).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from scpg.errors import ConfigError, check_number
+from scpg.errors import ConfigError, check_choice, check_number
 from scpg.robot.control.config import ControllerConfig, SensorChain
 from scpg.sensors.fsr import FSRModel
 
-__all__ = ["Body", "Camera", "ControllerConfig", "FootSensors", "Pacing", "SensorChain", "World"]
+__all__ = ["Body", "Camera", "ControllerConfig", "FootSensors", "Pacing", "SensorChain", "Start", "WalkPlan", "World",
+           "with_path"]
+
+#: ``fall_guard`` values: ``stand`` (after :data:`FALL_GUARD_FALLS` falls within :data:`FALL_GUARD_WINDOW_S` of
+#: robot time the robot stands, every foot down, for the rest of the walk) or ``off`` (it keeps walking).
+FALL_GUARDS = ("off", "stand")
+FALL_GUARD_FALLS = 3
+FALL_GUARD_WINDOW_S = 10.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,6 +83,83 @@ class Pacing:
     """``realtime``: pace the loop against the wall clock (:class:`~scpg.robot.control.pacing.Pacer`)."""
 
     realtime: bool = False
+
+
+@dataclass(frozen=True, kw_only=True)
+class Start:
+    """The commands a walk starts with: ``speed`` (stride scale: 1 nominal, 0 stand, < 0 backwards), ``turn``
+    (-1..1, > 0 left) and a world heading to hold by steering (deg, 0 = +x; None: none, ``turn`` instead)."""
+
+    speed: float = 1.0
+    turn: float = 0.0
+    heading_deg: float | None = None
+
+    def __post_init__(self) -> None:
+        from scpg.robot.control.pattern import Command
+
+        Command(self.speed, self.turn)
+        if self.heading_deg is not None:
+            check_number("heading_deg", self.heading_deg, low=-3600.0, high=3600.0, unit="deg")
+
+
+@dataclass(frozen=True, kw_only=True)
+class WalkPlan:
+    """One closed-loop walk as a record of records: the body, the world, the controller, the camera (None: no
+    video), the pacing, the robot time (s), the commands at the start and during the walk (``schedule``,
+    :func:`~scpg.robot.control.pattern.parse_commands`), and the fall guard (:data:`FALL_GUARDS`).
+
+    Each part is checked by its own record; the plan checks what needs the robot (its gaits, its top speed,
+    the phase rule of a gait switch) once, here. A study varies a path of it (:func:`with_path`,
+    ``"body.payload_kg"``); :meth:`scpg.robot.config.WalkConfig.plan` builds one from the command line's flags.
+    """
+
+    body: Body = Body()
+    world: World = World()
+    controller: ControllerConfig = ControllerConfig()
+    camera: Camera | None = None
+    pacing: Pacing = Pacing()
+    duration_s: float = 10.0
+    start: Start = Start()
+    schedule: str = ""
+    fall_guard: str = "off"
+
+    def __post_init__(self) -> None:
+        from scpg.robot.control.config import check_phase_rule
+        from scpg.robot.control.pattern import parse_commands
+        from scpg.robot.specs import robot_spec
+
+        spec = robot_spec(self.body.model)
+        top = spec.max_speed
+        check_number(f"speed (of the {spec.name})", self.start.speed, low=-top, high=top)
+        controller = self.controller.resolved(spec)          # the robot's gait, mapping, the phase rule
+        for _, changes in parse_commands(self.schedule):
+            if "speed" in changes:
+                check_number(f"commands speed (of the {spec.name})", changes["speed"], low=-top, high=top)
+            if "gait" in changes:
+                check_choice(f"commands gait (of the {spec.name})", changes["gait"], list(spec.gait_names))
+                check_phase_rule(controller.mapping, gait_switch=changes["gait"])
+        check_choice("fall_guard", self.fall_guard, list(FALL_GUARDS))
+        check_number("duration_s", self.duration_s, low=0.05, high=86_400.0)
+
+    @property
+    def seed(self) -> int:
+        """The run's seed: the network's draws and the reset noise (the controller's)."""
+        return self.controller.seed
+
+
+def with_path(record, path: str, value):
+    """``record`` with the field at a dotted ``path`` (``"body.payload_kg"``, ``"controller.sensors.rate_hz"``)
+    replaced by ``value``, every record on the way rebuilt (and checked); an unknown name lists the allowed."""
+    return _with_path(record, path, value, path)
+
+
+def _with_path(record, rest: str, value, path: str):
+    head, _, rest = rest.partition(".")
+    names = [f.name for f in fields(record)] if record is not None and hasattr(record, "__dataclass_fields__") else []
+    if head not in names:
+        raise ConfigError(f"path = {path!r}: {head!r} is not a field of {type(record).__name__}; allowed: "
+                          f"{', '.join(names) or 'none (not a record)'}")
+    return replace(record, **{head: _with_path(getattr(record, head), rest, value, path) if rest else value})
 
 
 class FootSensors:

@@ -6,11 +6,11 @@ Nothing here imports MuJoCo or a simulator, so that ``scpg robot --help`` starts
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
 from scpg.backends.registry import backends_with
 from scpg.errors import check_choice, check_number
 from scpg.flags import option
+from scpg.robot.compose import FALL_GUARD_FALLS, FALL_GUARD_WINDOW_S, FALL_GUARDS  # noqa: F401 - FALL_GUARDS re-exported
 from scpg.robot.control.config import LOCK_GUARDS
 
 
@@ -34,18 +34,16 @@ def legs_list(text: str | None) -> tuple[str, ...] | None:
 ROBOT_NAMES = ("quadruped", "hexapod", "biped", "ant")
 
 
-#: ``fall_guard`` values: ``stand`` (after :data:`FALL_GUARD_FALLS` falls within :data:`FALL_GUARD_WINDOW_S` of
-#: robot time the robot stands, every foot down, for the rest of the walk) or ``off`` (it keeps walking).
-FALL_GUARDS = ("off", "stand")
-FALL_GUARD_FALLS = 3
-FALL_GUARD_WINDOW_S = 10.0
 
 #: Network presets a walk can run (the full sCPG; docs/model.md): the graded ``paper`` and the earlier ones.
 NETWORK_PRESETS = ("paper", "paper-v2", "paper-v1")
 
-#: Conditions ``scpg robot-adapt`` can vary: the :class:`WalkConfig` field and its unit.
+#: Conditions ``scpg robot-adapt`` can vary: the :class:`WalkConfig` field, its unit and its path in the
+#: :class:`~scpg.robot.compose.WalkPlan` the walk varies.
 CONDITIONS = {"payload": ("payload_kg", "kg"), "slope": ("slope_deg", "deg"), "friction": ("friction", ""),
               "roughness": ("roughness_m", "m")}
+CONDITION_PATHS = {"payload": "body.payload_kg", "slope": "world.slope_deg", "friction": "world.friction",
+                   "roughness": "world.roughness_m"}
 #: The values of each condition when none are given.
 DEFAULT_VALUES = {"payload": (0.0, 1.0, 2.0, 4.0), "slope": (0.0, -10.0, 10.0), "friction": (1.0, 0.5, 0.25),
                   "roughness": (0.0, 0.02, 0.05)}
@@ -99,16 +97,6 @@ def controller_config(*, preset: str = "paper", backend: str = "native", seed: i
                             backend=backend, seed=seed, gait=gait, mapping=mapping, guard=make_guard(lock_guard),
                             time_scale=time_scale, sensors=sensors, keep_spikes=keep_spikes,
                             reflexes=reflex_parameters(reflexes))
-
-
-class WalkParts(NamedTuple):
-    """A walk's parts (:mod:`scpg.robot.compose`); ``camera`` None: no video."""
-
-    body: object
-    world: object
-    controller: object
-    camera: object | None
-    pacing: object
 
 
 @dataclass(frozen=True)
@@ -170,16 +158,21 @@ class WalkConfig:
         "rest of the walk, or off (keep walking); docs/robots.md"))
     reflexes: str = controller_field("reflexes")
 
-    def parts(self) -> "WalkParts":
-        """This walk as composed records: body, world, controller (with its sensor chain), camera, pacing."""
-        from scpg.robot.compose import Body, Camera, Pacing, World
+    def plan(self, build_network: bool = True):
+        """This walk as a record of records (:class:`~scpg.robot.compose.WalkPlan`): the body, the world (its rough
+        floor drawn from ``seed``, like the network), the controller with its sensor chain, the camera (with
+        ``video``), the pacing, the start's commands and the schedule. ``build_network`` False: the preset's
+        network left unbuilt (a check alone)."""
+        from scpg.robot.compose import Body, Camera, Pacing, Start, WalkPlan, World
 
-        return WalkParts(Body(model=self.model, payload_kg=self.payload_kg),
-                         World(friction=self.friction, slope_deg=self.slope_deg, roughness_m=self.roughness_m,
-                               seed=self.seed),
-                         self.controller(),
-                         Camera(fps=self.video_fps, width=self.width, height=self.height) if self.video else None,
-                         Pacing(realtime=self.realtime))
+        return WalkPlan(body=Body(model=self.model, payload_kg=self.payload_kg),
+                        world=World(friction=self.friction, slope_deg=self.slope_deg, roughness_m=self.roughness_m,
+                                    seed=self.seed),
+                        controller=self.controller(build_network),
+                        camera=Camera(fps=self.video_fps, width=self.width, height=self.height) if self.video else None,
+                        pacing=Pacing(realtime=self.realtime), duration_s=self.duration_s,
+                        start=Start(speed=self.speed, turn=self.turn, heading_deg=self.heading_deg),
+                        schedule=self.commands, fall_guard=self.fall_guard)
 
     def controller(self, build_network: bool = True):
         """The walk's :class:`~scpg.robot.control.config.ControllerConfig` (:func:`controller_config`)."""
@@ -191,26 +184,8 @@ class WalkConfig:
                                  build_network=build_network)
 
     def __post_init__(self) -> None:
-        from scpg.robot.control.config import check_phase_rule
-        from scpg.robot.control.pattern import Command, parse_commands
-        from scpg.robot.specs import robot_spec
-
-        spec = robot_spec(self.model)
-        gaits = spec.gait_names
-        Command(self.speed, self.turn)
-        top = spec.max_speed
-        check_number(f"speed (of the {self.model})", self.speed, low=-top, high=top)
-        if self.heading_deg is not None:
-            check_number("heading_deg", self.heading_deg, low=-3600.0, high=3600.0, unit="deg")
-        controller = self.controller(build_network=False).resolved(spec)    # gait, mapping, the phase rule
-        for _, fields_ in parse_commands(self.commands):
-            if "speed" in fields_:
-                check_number(f"commands speed (of the {self.model})", fields_["speed"], low=-top, high=top)
-            if "gait" in fields_:
-                check_choice(f"commands gait (of the {self.model})", fields_["gait"], list(gaits))
-                check_phase_rule(controller.mapping, gait_switch=fields_["gait"])
-        check_choice("fall_guard", self.fall_guard, list(FALL_GUARDS))
-        check_number("duration_s", self.duration_s, low=0.05, high=86_400.0)
-        check_number("video_fps", self.video_fps, low=1.0, high=120.0)
+        check_number("seed", self.seed, low=0, high=2**32 - 1, integer=True)
+        check_number("video_fps", self.video_fps, low=1.0, high=120.0)        # checked with or without the video
         check_number("width", self.width, low=16, high=4096, integer=True)
         check_number("height", self.height, low=16, high=4096, integer=True)
+        self.plan(build_network=False)          # every part checked by its record, the rest by the plan, once

@@ -39,7 +39,7 @@ def fall_response(w: Walk) -> dict:
             continue
         recovered += bool(np.hypot(x[end] - x[k + 1], y[end] - y[k + 1]) >= RECOVERY_M)
     return {"falls": len(w.fall_steps), "recovered": recovered, "action": "put back on its feet",
-            "t_s": [float(t[k]) for k in w.fall_steps], "guard": w.config.fall_guard, "stood_at_s": w.stood_at_s}
+            "t_s": [float(t[k]) for k in w.fall_steps], "guard": w.plan.fall_guard, "stood_at_s": w.stood_at_s}
 
 
 def gait_correlations(w: Walk) -> dict[str, float]:
@@ -64,7 +64,8 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
 
     ``bursts`` (:func:`~scpg.analysis.summary.population_bursts` of the network run) avoids detecting them again.
     """
-    cfg = w.config
+    plan = w.plan
+    model, ctrl, chain = plan.body.model, plan.controller, plan.controller.sensors
     bursts = bursts or population_bursts(w.network_result.spikes)
     net = summarize(w.network_result, TRANSIENT_MS, bursts=bursts)
     # A locked network (a tonic or silent half-centre, no A/B switch for max_gap_ms, or A and B bursting in
@@ -82,14 +83,14 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
                         tuple(k + 1 for k in w.fall_steps))
     quality = gait_quality(w.traces, w.leg_names, w.mass_kg, float(w.traces["t_s"][0]), start)
     out = {
-        "model": cfg.model, "robot": ROBOTS[cfg.model].notes, "seed": cfg.seed, "duration_s": duration,
-        "backend": cfg.backend,
-        "closed_loop": cfg.open_loop_voltage_v is None, "open_loop_voltage_v": cfg.open_loop_voltage_v,
-        "payload_kg": cfg.payload_kg, "friction": cfg.friction, "slope_deg": cfg.slope_deg,
-        "roughness_m": cfg.roughness_m,
+        "model": model, "robot": ROBOTS[model].notes, "seed": plan.seed, "duration_s": duration,
+        "backend": ctrl.backend,
+        "closed_loop": chain.open_loop_voltage_v is None, "open_loop_voltage_v": chain.open_loop_voltage_v,
+        "payload_kg": plan.body.payload_kg, "friction": plan.world.friction, "slope_deg": plan.world.slope_deg,
+        "roughness_m": plan.world.roughness_m,
         "gaits": [{"t_s": t, "gait": g} for t, g in w.gaits],
-        "commands": {"speed": cfg.speed, "turn": cfg.turn, "heading_deg": cfg.heading_deg,
-                     "schedule": [{"t_s": t, **f} for t, f in parse_commands(cfg.commands)]},
+        "commands": {"speed": plan.start.speed, "turn": plan.start.turn, "heading_deg": plan.start.heading_deg,
+                     "schedule": [{"t_s": t, **f} for t, f in parse_commands(plan.schedule)]},
         "distance_m": w.distance_m, "mean_speed_m_s": w.distance_m / duration,
         "lateral_drift_m": float(w.traces["y_m"][-1] - w.traces["y_m"][0]),
         # along the path, for turns and backward walks too (distance_m and mean_speed_m_s count +x only)
@@ -104,29 +105,29 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
         "roll_p95_deg": float(np.degrees(np.percentile(np.abs(w.traces["roll_rad"][start:]), 95))),
         "pitch_p95_deg": float(np.degrees(np.percentile(np.abs(w.traces["pitch_rad"][start:]), 95))),
         "fall_response": fall_response(w),
-        "reflexes": {"mode": cfg.reflexes, **(w.reflex_counts or {})},
-        "actuators": getattr(ROBOTS[cfg.model].actuators, "source", None),
+        "reflexes": {"mode": ctrl.reflex_mode, **(w.reflex_counts or {})},
+        "actuators": getattr(ROBOTS[model].actuators, "source", None),
         "cpg_frequency_hz": f_cpg,
         "burst_frequency_hz": net.frequency_hz,
         "step_frequency_hz": (f_cpg / 2.0 / w.time_scale) if f_cpg else None,
         "alternation": net.alternation,
         "rhythm": net.rhythm.to_json() if net.rhythm else None,
         "lockups": w.lockups,
-        "time_scale": w.time_scale, "sensor_rate_hz": cfg.sensor_rate_hz,
+        "time_scale": w.time_scale, "sensor_rate_hz": chain.rate_hz,
         "mean_foot_force_n": float(np.mean(w.traces["foot_force_n"][start:])),
         "mean_total_foot_force_n": float(np.mean(w.traces["foot_force_n"][start:].sum(axis=1))),
         "peak_total_foot_force_n": float(np.max(w.traces["foot_force_n"][start:].sum(axis=1))),
         "mean_voltage_v": float(np.mean(w.traces["voltage_v"][start:])),
         "mean_fsr_voltage_v": float(np.mean(w.traces["fsr_voltage_v"][start:])),
-        "sensor_conditioning": {"gain": cfg.sensor_gain, "offset_v": cfg.sensor_offset_v},
+        "sensor_conditioning": {"gain": chain.conditioning.gain, "offset_v": chain.conditioning.offset_v},
         "mean_ref_rate_hz": float(np.mean(w.traces["ref_rate_hz"][start:])),
         "gait": gait_correlations(w),
         "gait_quality": quality,
         "loop_wall_s": w.loop_wall_s,
         "real_time_factor": duration / w.loop_wall_s if w.loop_wall_s > 0 else None,
-        "video": cfg.video,
+        "video": plan.camera is not None,
     }
-    if cfg.realtime:
+    if plan.pacing.realtime:
         out["realtime"] = {"missed_deadlines": w.missed_deadlines, "max_lateness_ms": w.max_lateness_ms,
                            "max_step_compute_ms": w.max_step_compute_ms, "missed_at_s": w.missed_at_s}
     return json_safe(out)

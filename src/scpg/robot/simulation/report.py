@@ -12,6 +12,7 @@ import numpy as np
 from scpg.analysis.summary import json_safe, population_bursts, time_resolved_frequency
 from scpg.model.network import HALF_CENTRE
 from scpg.outputs import check_room, staged
+from scpg.records import to_json
 from scpg.robot.control.pattern import parse_commands
 from scpg.robot.simulation.measures import summarize_walk
 from scpg.robot.simulation.run import Walk
@@ -43,10 +44,11 @@ def plot_walk(w: Walk, path: str | Path, bursts: dict | None = None) -> Path:
         ax[0].plot(t, tr["foot_force_n"][:, i], lw=0.6, label=f"{name} ({w.groups[i]})")
     ax[0].set_ylabel("foot force (N)")
     ax[0].legend(ncol=min(6, len(w.leg_names)), fontsize=7, loc="upper right")
-    if w.config.sensor_gain != 1.0 or w.config.sensor_offset_v != 0.0:
+    conditioning = w.plan.controller.sensors.conditioning
+    if conditioning.gain != 1.0 or conditioning.offset_v != 0.0:
         ax[1].plot(t, tr["fsr_voltage_v"], color="tab:gray", lw=0.6, label="FSR")
         ax[1].plot(t, tr["voltage_v"], color="tab:purple", lw=0.8,
-                   label=f"conditioned ({w.config.sensor_offset_v:g} V + {w.config.sensor_gain:g} x FSR)")
+                   label=f"conditioned ({conditioning.offset_v:g} V + {conditioning.gain:g} x FSR)")
         ax[1].legend(fontsize=7, loc="upper right")
         ax[1].set_ylabel("sensor (V)")
     else:
@@ -74,8 +76,9 @@ def plot_walk(w: Walk, path: str | Path, bursts: dict | None = None) -> Path:
     ax[5].axhline(0, color="k", lw=0.5)
     ax[5].set_ylabel("velocity along heading\n(m/s, 0.5 s mean)")
     ax[5].set_xlabel("robot time (s)")
-    mode = "closed loop" if w.config.open_loop_voltage_v is None else f"open loop at {w.config.open_loop_voltage_v:g} V"
-    ax[0].set_title(f"{w.config.model}, {mode}, payload {w.config.payload_kg:g} kg, seed {w.config.seed}")
+    fixed_v = w.plan.controller.sensors.open_loop_voltage_v
+    mode = "closed loop" if fixed_v is None else f"open loop at {fixed_v:g} V"
+    ax[0].set_title(f"{w.plan.body.model}, {mode}, payload {w.plan.body.payload_kg:g} kg, seed {w.plan.seed}")
     return save_figure(fig, path)
 
 
@@ -125,13 +128,14 @@ def write_walk(w: Walk, out: str | Path, video_name: str = "walk.mp4", mcap: boo
         files = {"summary": "summary.json", "traces": write_traces(w, tmp / "traces.csv").name,
                  "plot": plot_walk(w, tmp / "walk.png", bursts).name}
         if w.frames:
-            files["video"] = write_video(w.frames, tmp / video_name, w.config.video_fps).name
+            files["video"] = write_video(w.frames, tmp / video_name, w.plan.camera.fps).name
         if mcap:
             from scpg.robot.mcap_log import write_walk_mcap
 
-            files["mcap"] = write_walk_mcap(w, tmp / "walk.mcap", ROBOTS[w.config.model].joint_names,
-                                            list(parse_commands(w.config.commands))).name
+            files["mcap"] = write_walk_mcap(w, tmp / "walk.mcap", ROBOTS[w.plan.body.model].joint_names,
+                                            list(parse_commands(w.plan.schedule))).name
         summary["files"] = files
-        summary["config"] = json_safe({k: v for k, v in asdict(w.config).items()})
+        # the flags that asked for it where the command line did, else the plan whole
+        summary["config"] = json_safe(asdict(w.config) if w.config is not None else to_json(w.plan))
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -19,7 +19,8 @@ import numpy as np
 
 from scpg.errors import ConfigError
 from scpg.model.network import HALF_CENTRE
-from scpg.robot.config import FALL_GUARD_FALLS, FALL_GUARD_WINDOW_S, WalkConfig
+from scpg.robot.compose import FALL_GUARD_FALLS, FALL_GUARD_WINDOW_S, WalkPlan
+from scpg.robot.config import WalkConfig
 from scpg.robot.control.pacing import Pacer
 from scpg.robot.control.pattern import parse_commands
 from scpg.robot.simulation.env import make_robot_env
@@ -27,9 +28,11 @@ from scpg.robot.simulation.env import make_robot_env
 
 @dataclass(kw_only=True)
 class Walk:
-    """What a walk recorded: traces (one row per control step), the network run, frames and timing."""
+    """What a walk recorded: traces (one row per control step), the network run, frames and timing, and what it
+    was asked: its ``plan``, and the command line's flat ``config`` where it was given one (else None)."""
 
-    config: WalkConfig
+    config: WalkConfig | None
+    plan: WalkPlan
     traces: dict[str, np.ndarray]
     network_result: object
     leg_names: tuple[str, ...]
@@ -113,58 +116,66 @@ class FallHandler:
         self.x_offset -= float(self.env.body_position()[0])
 
 
-def walk_memory_bytes(config: WalkConfig, n_steps: int, n_legs: int, n_cells: int, time_scale: float) -> float:
+def walk_memory_bytes(plan: WalkPlan, n_steps: int, n_legs: int, n_cells: int, time_scale: float) -> float:
     """What a walk holds until it ends (bytes): its traces, the network's spikes (at the recording bound
     of :data:`scpg.instantiation.RECORDING_RATE_BOUND_HZ`, 16 bytes each while kept) and the video frames."""
     from scpg.instantiation import RECORDING_RATE_BOUND_HZ
 
     traces = n_steps * 8 * (17 + 13 * n_legs)      # scalars, and per leg up to three joints measured and targeted
-    spikes = n_cells * RECORDING_RATE_BOUND_HZ * config.duration_s / time_scale * 16
-    frames = config.video * config.duration_s * config.video_fps * config.width * config.height * 3
+    spikes = n_cells * RECORDING_RATE_BOUND_HZ * plan.duration_s / time_scale * 16
+    cam = plan.camera
+    frames = 0.0 if cam is None else plan.duration_s * cam.fps * cam.width * cam.height * 3
     return traces + spikes + frames
 
 
-def check_walk_memory(config: WalkConfig, env) -> None:
+def check_walk_memory(plan: WalkPlan, env) -> None:
     """Refuse, before it starts, a walk whose recording would not fit in memory (the limit in the message)."""
     from scpg.model.connectivity import memory_limit_bytes
 
     ctrl = env.controller
-    n = max(1, int(round(config.duration_s / env.dt)))
-    need = walk_memory_bytes(config, n, len(env.robot.legs), sum(p.size for p in ctrl.network.populations),
+    n = max(1, int(round(plan.duration_s / env.dt)))
+    need = walk_memory_bytes(plan, n, len(env.robot.legs), sum(p.size for p in ctrl.network.populations),
                              ctrl.timing.time_scale)
     limit = memory_limit_bytes()
     if need > limit:
-        raise ConfigError(f"duration_s = {config.duration_s:g} would hold about {need / 2**30:.3g} GiB of traces, "
-                          f"{'spikes and video frames' if config.video else 'and spikes'}; allowed: at most {limit / 2**30:.3g} "
+        video = plan.camera is not None
+        raise ConfigError(f"duration_s = {plan.duration_s:g} would hold about {need / 2**30:.3g} GiB of traces, "
+                          f"{'spikes and video frames' if video else 'and spikes'}; allowed: at most {limit / 2**30:.3g} "
                           "GiB (80 % of the available memory, or SCPG_MEMORY_LIMIT_GB): a shorter walk"
-                          + (", or no video" if config.video else ""))
+                          + (", or no video" if video else ""))
 
 
-def walk(config: WalkConfig, progress: bool = False) -> Walk:
-    """Run one closed-loop walk and return its recording (refused first if it would not fit in memory)."""
-    parts = config.parts()
-    env = make_robot_env(parts.body, parts.world, parts.controller, parts.camera)
-    check_walk_memory(config, env)
-    ctrl, camera = env.controller, parts.camera
-    env.set_command(config.speed, config.turn, config.heading_deg)
-    schedule = list(parse_commands(config.commands))
+def walk(plan: WalkPlan | WalkConfig, progress: bool = False) -> Walk:
+    """Run one closed-loop walk and return its recording (refused first if it would not fit in memory).
+
+    ``plan``: the walk as a :class:`~scpg.robot.compose.WalkPlan`, or as the command line's flat
+    :class:`~scpg.robot.config.WalkConfig` (whose :meth:`~scpg.robot.config.WalkConfig.plan` it walks, and which
+    the summary then writes as its ``config``)."""
+    config = plan if isinstance(plan, WalkConfig) else None
+    if config is not None:
+        plan = config.plan()
+    env = make_robot_env(plan.body, plan.world, plan.controller, plan.camera)
+    check_walk_memory(plan, env)
+    ctrl, camera = env.controller, plan.camera
+    env.set_command(plan.start.speed, plan.start.turn, plan.start.heading_deg)
+    schedule = list(parse_commands(plan.schedule))
     dt = env.dt
-    n = max(1, int(round(config.duration_s / dt)))
+    n = max(1, int(round(plan.duration_s / dt)))
     recorder = TraceRecorder(n, len(env.robot.legs), len(env.robot.joint_names))
     tr = recorder.traces
-    env.reset(seed=config.seed)
-    falls = FallHandler(env, config.seed)
+    env.reset(seed=plan.seed)
+    falls = FallHandler(env, plan.seed)
     frames, next_frame = [], 0.0
     if camera is not None:                # frame 0; also opens the GL context before the clock starts
         frames.append(env.render())
         next_frame = 1.0 / camera.fps
     ctrl.warm_up()
-    pacer = Pacer(dt) if parts.pacing.realtime else None
+    pacer = Pacer(dt) if plan.pacing.realtime else None
     compute = 0.0
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=n, unit="step", desc=f"{config.model} walk", leave=False)
+        bar = tqdm(total=n, unit="step", desc=f"{plan.body.model} walk", leave=False)
     t_wall = time.perf_counter()
     if pacer is not None:
         pacer.t0 = t_wall
@@ -190,7 +201,7 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
             falls.fell()
             fall_steps.append(k)
             recent = [j for j in fall_steps if (k - j) * dt < FALL_GUARD_WINDOW_S]
-            if config.fall_guard == "stand" and stood_at is None and len(recent) >= FALL_GUARD_FALLS:
+            if plan.fall_guard == "stand" and stood_at is None and len(recent) >= FALL_GUARD_FALLS:
                 stood_at = (k + 1) * dt          # it keeps falling: stand, every foot down, and stay standing
                 schedule.clear()
                 env.steering.heading_deg = None
@@ -205,7 +216,7 @@ def walk(config: WalkConfig, progress: bool = False) -> Walk:
         bar.close()
     env.close()
     missed = (pacer.missed, pacer.max_lateness_s, pacer.missed_at_s) if pacer is not None else (0, 0.0, [])
-    return Walk(config=config, traces=tr, network_result=ctrl.result(),
+    return Walk(config=config, plan=plan, traces=tr, network_result=ctrl.result(),
                 leg_names=tuple(l.name for l in env.robot.legs), groups=ctrl.groups,
                 time_scale=ctrl.timing.time_scale, falls=falls.falls, distance_m=float(tr["x_m"][-1]),
                 loop_wall_s=loop_wall, frames=frames, missed_deadlines=missed[0], max_lateness_ms=missed[1] * 1000.0,

@@ -39,7 +39,8 @@ import numpy as np
 from scpg import __version__
 from scpg.errors import check_choice
 from scpg.outputs import staged
-from scpg.robot.config import CONDITIONS, DEFAULT_VALUES, WalkConfig
+from scpg.robot.compose import with_path
+from scpg.robot.config import CONDITION_PATHS, CONDITIONS, DEFAULT_VALUES, WalkConfig
 from scpg.robot.simulation.measures import summarize_walk
 from scpg.robot.simulation.run import walk
 from scpg.sensors.mapping import check_voltage
@@ -61,17 +62,18 @@ BEATS_MIN_RELATIVE = 0.05
 
 
 def walk_row(task: tuple) -> dict:
-    """One walk of the study as a table row: ``(config, condition, value, mode[, mcap path])``; with a path,
+    """One walk of the study as a table row: ``(plan, condition, value, mode[, mcap path])``; with a path,
     the walk is also written there as MCAP (by the process that walks it)."""
-    cfg, condition, value, mode = task[:4]
-    w = walk(cfg)
+    plan, condition, value, mode = task[:4]
+    w = walk(plan)
     if len(task) > 4 and task[4]:
         from scpg.robot.control.pattern import parse_commands
         from scpg.robot.mcap_log import write_walk_mcap
         from scpg.robot.specs import robot_spec
 
         Path(task[4]).parent.mkdir(parents=True, exist_ok=True)
-        write_walk_mcap(w, task[4], robot_spec(cfg.model).joint_names, list(parse_commands(cfg.commands)))
+        write_walk_mcap(w, task[4], robot_spec(w.plan.body.model).joint_names,
+                        list(parse_commands(w.plan.schedule)))
     s = summarize_walk(w)
     row = {"condition": condition, "value": value, "mode": mode}
     row.update({k: s.get(k) for k in ROW_KEYS if k not in row})
@@ -135,8 +137,10 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
     plan = [(v, s) for v in values for s in seeds]
 
     def tasks(mode: str, **extra) -> list:
+        """Each walk of one mode: the base's plan for the seed, with the condition's path set to the value."""
         keys = [f"{mode}_{field}={v:g}_seed={s}" for v, s in plan]
-        return [(key, walk_row, (replace(base, seed=s, **{field: v}, **extra), condition, v, mode)
+        return [(key, walk_row, (with_path(replace(base, seed=s, **extra).plan(), CONDITION_PATHS[condition], v),
+                                 condition, v, mode)
                  + ((str(out / "walks" / f"{key}.mcap"),) if mcap else ()))
                 for key, (v, s) in zip(keys, plan)]
 

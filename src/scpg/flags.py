@@ -19,11 +19,12 @@ from typing import Any, Callable
 
 def option(help: str | Callable[[], str], *, flag: str | None = None, parse: Callable[[str], Any] | None = None,
            metavar: str | None = None, negate: str | None = None, required: bool = False,
-           choices: tuple | None = None, exclusive: str | None = None) -> dict:
+           choices: tuple | None = None, exclusive: str | None = None, positional: bool = False) -> dict:
     """A field's flag, as dataclass metadata: ``field(default=..., metadata=option("..."))``. The flags of
-    fields with the same ``exclusive`` name are mutually exclusive."""
+    fields with the same ``exclusive`` name are mutually exclusive; a ``positional`` field is an argument, not
+    a flag."""
     return {"cli": {"help": help, "flag": flag, "parse": parse, "metavar": metavar, "negate": negate,
-                    "required": required, "choices": choices, "exclusive": exclusive}}
+                    "required": required, "choices": choices, "exclusive": exclusive, "positional": positional}}
 
 
 def nested(record: type) -> dict:
@@ -60,15 +61,15 @@ def _kind(f) -> Callable | None:
 
 
 def add_options(parser: argparse.ArgumentParser, cls, skip: tuple[str, ...] = (), defaults: dict | None = None,
-                _groups: dict | None = None) -> None:
-    """One flag per field of dataclass ``cls`` (except ``skip``), the leaves of :func:`nested` fields in their
-    place; ``defaults`` replace the record's own."""
+                only: tuple[str, ...] | None = None, _groups: dict | None = None) -> None:
+    """One flag per field of dataclass ``cls`` (except ``skip``; or ``only`` those), the leaves of :func:`nested`
+    fields in their place; ``defaults`` replace the record's own."""
     groups = {} if _groups is None else _groups
     for f in fields(cls):
-        if f.name in skip:
+        if f.name in skip or (only is not None and f.name not in only):
             continue
         if "cli_nested" in f.metadata:
-            add_options(parser, f.metadata["cli_nested"], skip, defaults, groups)
+            add_options(parser, f.metadata["cli_nested"], skip, defaults, None, groups)
             continue
         if "cli" not in f.metadata:
             raise TypeError(f"{cls.__name__}.{f.name} has no flag (metadata=option(...))")
@@ -79,6 +80,10 @@ def add_options(parser: argparse.ArgumentParser, cls, skip: tuple[str, ...] = ()
                 groups[spec["exclusive"]] = parser.add_mutually_exclusive_group()
             target = groups[spec["exclusive"]]
         default = (defaults or {}).get(f.name, f.default if f.default is not MISSING else None)
+        if spec.get("positional"):
+            text = LazyHelp(spec["help"]) if callable(spec["help"]) else spec["help"]
+            target.add_argument(f.name, type=spec["parse"] or _kind(f) or str, help=text, metavar=spec["metavar"])
+            continue
         if spec["negate"] or _kind(f) is bool:
             text = LazyHelp(spec["help"]) if callable(spec["help"]) else spec["help"]
             target.add_argument(spec["negate"] or flag_name(f), dest=f.name,

@@ -21,12 +21,13 @@ import os
 import re
 import sys
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
 from scpg import __version__
-from scpg.errors import ConfigError
+from scpg.errors import ConfigError, check_number
+from scpg.flags import option
 from scpg.outputs import FolderLock, write_atomic
 
 #: ``--scheduler`` values that are not addresses: an embedded LocalCluster, or no Dask at all (in-process).
@@ -117,6 +118,22 @@ def check_scheduler(scheduler: str) -> str:
         raise ConfigError(f"scheduler = {scheduler!r} is not allowed; allowed: 'local' (embedded cluster), "
                           "'inline' (no Dask), or a scheduler address such as tcp://10.0.0.5:8786")
     return scheduler
+
+
+@dataclass(frozen=True)
+class Scheduling:
+    """How a study's chunks run (the flags every study command takes): ``scheduler`` (``local``, ``inline`` or a
+    Dask scheduler address), the embedded cluster's ``workers`` (None: up to 2) and a progress bar."""
+
+    scheduler: str = field(default=LOCAL, metadata=option(
+        "'local' (embedded Dask LocalCluster), 'inline' (this process, no Dask) or a scheduler address"))
+    workers: int | None = field(default=None, metadata=option("LocalCluster workers (default: min(2, CPUs))"))
+    progress: bool = field(default=True, metadata=option("no progress bar", negate="--no-progress"))
+
+    def __post_init__(self) -> None:
+        check_scheduler(self.scheduler)
+        if self.workers is not None:
+            check_number("workers", self.workers, low=1, high=1024, integer=True)
 
 
 #: Dask settings of an embedded cluster's workers. Their sampling profiler walks the task's stack every

@@ -49,3 +49,14 @@ def test_a_field_without_a_flag_is_refused():
 
     with pytest.raises(TypeError, match="Bare.x has no flag"):
         add_options(argparse.ArgumentParser(), Bare)
+
+
+def test_a_positional_field_is_an_argument():
+    @dataclass(frozen=True)
+    class Job:
+        name: str = field(default="", metadata=option("the job", positional=True))
+        quick: bool = field(default=False, metadata=option("small"))
+
+    p = argparse.ArgumentParser(exit_on_error=False)
+    add_options(p, Job)
+    assert Job(**options_of(p.parse_args(["sweep", "--quick"]), Job)) == Job(name="sweep", quick=True)

@@ -6,7 +6,6 @@ function of the package and prints what it returns.
 
 from __future__ import annotations
 
-import inspect
 import json
 import math
 import sys
@@ -20,11 +19,6 @@ from scpg.flags import LazyHelp
 def _field_default(cls, name: str):
     """The default of dataclass ``cls``'s field ``name`` (the one place a default is written)."""
     return next(f.default for f in fields(cls) if f.name == name)
-
-
-def _param_default(func, name: str):
-    """The default of ``func``'s parameter ``name``."""
-    return inspect.signature(func).parameters[name].default
 
 
 def _names(items) -> str:
@@ -58,27 +52,27 @@ def _add_compare(k) -> None:
 
 
 def _add_scheduling(p, default: str) -> None:
-    p.add_argument("--scheduler", default=default,
-                   help=f"'local' (embedded Dask LocalCluster), 'inline' (this process, no Dask) or a scheduler "
-                        f"address (default {default})")
-    p.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: min(2, CPUs))")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from scpg.flags import add_options
+    from scpg.studies import Scheduling
+
+    add_options(p, Scheduling, defaults={"scheduler": default})
+
+
+def _scheduling(args):
+    """The :class:`~scpg.studies.Scheduling` the study flags ask for (checked there, once)."""
+    from scpg.flags import options_of
+    from scpg.studies import Scheduling
+
+    return Scheduling(**options_of(args, Scheduling))
 
 
 def _add_reproduce(e) -> None:
-    from scpg.experiments.reproduce import EXPERIMENTS, reproduce
+    from scpg.experiments.reproduce import ReproduceOptions
+    from scpg.flags import add_options
     from scpg.studies import LOCAL
 
-    e.add_argument("name", help=f"experiment: {_names(EXPERIMENTS)}, or all")
-    e.add_argument("--quick", action="store_true", help="test-size run (seconds instead of minutes)")
+    add_options(e, ReproduceOptions, defaults={"scheduler": LOCAL})
     e.add_argument("--out", type=Path, default=None, help="output folder (default out/reproduce/NAME)")
-    _add_scheduling(e, LOCAL)
-    e.add_argument("--backends", default=None, help="sweep/compare: comma-separated backends (first = reference)")
-    e.add_argument("--format", default=None, help="also each job's first run as nwb and/or neo (comma-separated; "
-                                                  "run_<job>_seed<k>.nwb beside the tables; docs/formats.md)")
-    seed = _param_default(reproduce, "seed_base")
-    e.add_argument("--seed", type=int, default=seed,
-                   help=f"first run seed: every experiment uses consecutive seeds from it (default {seed})")
 
 
 def _add_calibrate(c) -> None:
@@ -116,11 +110,11 @@ def _add_robot(w) -> None:
 
 
 def _add_sensor_conditioning(p) -> None:
-    p.add_argument("--sensor-gain", type=float, default=1.0,
-                   help="conditioning of the FSR reading before Ref: V = offset + gain x FSR, clipped to 0-5 V "
-                        "(default 1: the paper's direct reading; < 0: load lowers the frequency; docs/robots.md)")
-    p.add_argument("--sensor-offset-v", type=float, default=0.0, metavar="V",
-                   help="the conditioning's offset in V (default 0)")
+    """``--sensor-gain`` and ``--sensor-offset-v``, as ``scpg robot`` and ``scpg live`` declare them."""
+    from scpg.flags import add_options
+    from scpg.robot.config import WalkConfig
+
+    add_options(p, WalkConfig, only=("sensor_gain", "sensor_offset_v"))
 
 
 def _add_robot_adapt(a) -> None:
@@ -297,17 +291,14 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    from scpg.errors import check_number
-    from scpg.experiments.reproduce import reproduce
+    from scpg.experiments.reproduce import ReproduceOptions, reproduce
+    from scpg.flags import options_of
 
-    if args.workers is not None:
-        check_number("workers", args.workers, low=1, high=1024, integer=True)
-    backends = tuple(b.strip() for b in args.backends.split(",") if b.strip()) if args.backends else None
-    out = args.out or Path("out/reproduce") / args.name
-    check_number("seed", args.seed, low=0, high=2**31 - 1_000_000, integer=True)
-    formats = tuple(f.strip() for f in (args.format or "").split(",") if f.strip())
-    done = reproduce(args.name, out, quick=args.quick, scheduler=args.scheduler, workers=args.workers,
-                     backends=backends, progress=not args.no_progress, seed_base=args.seed, formats=formats)
+    o = ReproduceOptions(**options_of(args, ReproduceOptions))       # checked here, once
+    out = args.out or Path("out/reproduce") / o.name
+    run = o.scheduling
+    done = reproduce(o.name, out, quick=o.quick, scheduler=run.scheduler, workers=run.workers,
+                     backends=o.backend_names, progress=run.progress, seed_base=o.seed, formats=o.formats)
     for name, d in done.items():
         for r in d["report"]:
             mark = {True: "ok  ", False: "MISS", None: "    "}[r["within"]]
@@ -327,13 +318,12 @@ def _cmd_calibrate(args) -> int:
         check_number("trials", args.trials, low=1, high=100_000, integer=True)
         first = replace(settings.legs[0], generations=math.ceil(args.trials / settings.popsize))
         settings = replace(settings, legs=(first,) + settings.legs[1:])
-    if args.workers is not None:
-        check_number("workers", args.workers, low=1, high=1024, integer=True)
+    run = _scheduling(args)
     if args.start is not None:
         settings = replace(settings, start=start_point(args.start))
     report = args.report or args.out.parent
     work = args.work or args.out.with_suffix(".work")
-    record = calibrate(settings, work, args.scheduler, args.workers, progress=not args.no_progress,
+    record = calibrate(settings, work, run.scheduler, run.workers, progress=run.progress,
                        say=lambda m: print(m, file=sys.stderr, flush=True))
     save(record, args.out)
     from scpg.outputs import staged
@@ -396,11 +386,10 @@ def _cmd_robot_adapt(args) -> int:
     check_choice("condition", args.condition, list(CONDITIONS))
     n = check_number("seeds", args.seeds, low=1, high=1000, integer=True)
     values = _numbers("values", args.values or ",".join(f"{v:g}" for v in DEFAULT_VALUES[args.condition]))
-    if args.workers is not None:
-        check_number("workers", args.workers, low=1, high=1024, integer=True)
+    run = _scheduling(args)
     report = robot_adapt(args.out, args.model, args.condition, values, tuple(range(args.seed, args.seed + n)),
-                         args.duration_s, progress=not args.no_progress, scheduler=args.scheduler,
-                         workers=args.workers, sensor_feet=_legs(args.sensor_feet), sensor_gain=args.sensor_gain,
+                         args.duration_s, progress=run.progress, scheduler=run.scheduler,
+                         workers=run.workers, sensor_feet=_legs(args.sensor_feet), sensor_gain=args.sensor_gain,
                          sensor_offset_v=args.sensor_offset_v, open_voltages=_numbers("open_voltages",
                                                                                         args.open_voltages),
                          mcap=args.mcap)
@@ -414,13 +403,12 @@ def _cmd_robot_feedback(args) -> int:
     from scpg.robot.studies.feedback import robot_feedback
 
     n = check_number("seeds", args.seeds, low=1, high=1000, integer=True)
-    if args.workers is not None:
-        check_number("workers", args.workers, low=1, high=1024, integer=True)
+    run = _scheduling(args)
     names = tuple(c.strip() for c in args.conditions.split(",") if c.strip()) if args.conditions else None
     tune = tuple(int(x) for x in _numbers("tune_seeds", args.tune_seeds))
     report = robot_feedback(args.out, args.model, tuple(range(args.seed, args.seed + n)), tune,
                             _numbers("voltages", args.voltages), args.duration_s, names,
-                            progress=not args.no_progress, scheduler=args.scheduler, workers=args.workers)
+                            progress=run.progress, scheduler=run.scheduler, workers=run.workers)
     print((args.out / "table.md").read_text(), end="")
     print(f"wrote {args.out}/ (best fixed voltage {report['best_fixed_voltage_v']:g} V)")
     return 0

@@ -30,14 +30,15 @@ from typing import Any, Callable
 import numpy as np
 
 from scpg import __version__
-from scpg.errors import ConfigError, check_choice
+from scpg.errors import ConfigError, check_choice, check_number
 from scpg.experiments.jobs import Job, run_jobs
+from scpg.flags import nested, option
 from scpg.model.presets import cpg_ab_network, paper_network
 from scpg.outputs import staged
 from scpg.plotting import figure, save_figure
 from scpg.records import to_json
 from scpg.sensors.schedule import constant, paper_protocol, random_values
-from scpg.studies import LOCAL, StudyContext
+from scpg.studies import LOCAL, Scheduling, StudyContext
 
 
 @dataclass(frozen=True)
@@ -569,6 +570,36 @@ def _export_runs(jobs, folder: Path, formats: tuple[str, ...]) -> None:
         stem = "run_" + re.sub(r"[^A-Za-z0-9_.=-]+", "_", job.key) + f"_seed{seed}"
         for name in formats:
             write_format(record_of(cfg, result), folder, name, stem)
+
+
+@dataclass(frozen=True)
+class ReproduceOptions:
+    """What ``scpg reproduce`` was asked (its arguments and flags, one per field): the experiment (or ``all``),
+    test size, the backends of the sweep and compare experiments, the spike formats of each job's first run,
+    how the chunks run and the first run seed."""
+
+    name: str = field(default="all", metadata=option(lambda: f"experiment: {', '.join(EXPERIMENTS)}, or all",
+                                                     positional=True))
+    quick: bool = field(default=False, metadata=option("test-size run (seconds instead of minutes)"))
+    scheduling: Scheduling = field(default=Scheduling(), metadata=nested(Scheduling))
+    backends: str | None = field(default=None, metadata=option(
+        "sweep/compare: comma-separated backends (first = reference)"))
+    format: str | None = field(default=None, metadata=option(
+        "also each job's first run as nwb and/or neo (comma-separated; run_<job>_seed<k>.nwb beside the tables; "
+        "docs/formats.md)"))
+    seed: int = field(default=1, metadata=option(
+        "first run seed: every experiment uses consecutive seeds from it (default 1)"))
+
+    def __post_init__(self) -> None:
+        check_number("seed", self.seed, low=0, high=2**31 - 1_000_000, integer=True)
+
+    @property
+    def backend_names(self) -> tuple[str, ...] | None:
+        return tuple(b.strip() for b in self.backends.split(",") if b.strip()) if self.backends else None
+
+    @property
+    def formats(self) -> tuple[str, ...]:
+        return tuple(f.strip() for f in (self.format or "").split(",") if f.strip())
 
 
 def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = LOCAL, workers: int | None = None,

@@ -40,9 +40,9 @@ def make_spec(signs: dict[str, tuple[float, float]] | None = None, **changes):
 SPEC = make_spec({"LF": (1.0, 1.0), "LH": (1.0, 1.0), "RF": (-1.0, -1.0), "RH": (-1.0, -1.0)})
 
 
-@pytest.fixture
-def plugin(monkeypatch):
-    """``mirrored-walker`` registered through the ``scpg.robots`` entry-point group, as an installed package's."""
+def register_as_plugin(monkeypatch) -> None:
+    """``mirrored-walker`` (this module's ``SPEC``, read when loaded) in the ``scpg.robots`` entry-point group, as
+    an installed package's would be."""
     from scpg.robot import specs
 
     real = md.entry_points
@@ -50,6 +50,13 @@ def plugin(monkeypatch):
     monkeypatch.setattr(md, "entry_points", lambda **kw: list(real(**kw)) + [ep]
                         if kw.get("group") == specs.ENTRY_POINT_GROUP else real(**kw))
     specs.clear_cache()
+
+
+@pytest.fixture
+def plugin(monkeypatch):
+    from scpg.robot import specs
+
+    register_as_plugin(monkeypatch)
     yield
     monkeypatch.undo()
     specs.clear_cache()
@@ -163,11 +170,7 @@ def test_a_broken_plugin_spec_is_one_line_at_the_command_line(monkeypatch, capsy
     module = sys.modules[__name__]
     monkeypatch.setattr(module, "SPEC", replace(SPEC, legs=(replace(SPEC.legs[0], lift_joint="lf_kne"),)
                                                 + SPEC.legs[1:]))
-    real = md.entry_points
-    ep = md.EntryPoint("mirrored-walker", f"{__name__}:SPEC", specs.ENTRY_POINT_GROUP)
-    monkeypatch.setattr(md, "entry_points", lambda **kw: list(real(**kw)) + [ep]
-                        if kw.get("group") == specs.ENTRY_POINT_GROUP else real(**kw))
-    specs.clear_cache()
+    register_as_plugin(monkeypatch)
     try:
         assert main(["robot", "--model", "mirrored-walker", "--duration-s", "0.5", "--no-video",
                      "--out", str(tmp_path / "w")]) == 2

@@ -5,8 +5,9 @@
   removed, the earlier result stays, and an ``OSError`` becomes one :class:`ConfigError` naming
   the path and the cause (disk full, file too large, permission).
 * :class:`FolderLock` (``<folder>/.lock``) refuses a second writer with one line naming the
-  first. A lock is stale when its process is gone or is another process than the one that took
-  it (a reused PID: its start time differs).
+  first. It rests on the kernel's ``flock`` of the open file: the kernel releases it when its
+  process ends, however it ends, so there is no staleness to judge and no takeover race; whatever
+  a leftover ``.lock`` file holds (a PID, garbage, nothing) is no writer.
 * :func:`check_room` refuses, before writing, what the disk or the file-size limit
   (``RLIMIT_FSIZE``) cannot take.
 """
@@ -144,59 +145,74 @@ def process_start(pid: int) -> str | None:
 
 
 class FolderLock:
-    """``<folder>/.lock`` naming this process (PID and start time) while it writes into ``folder``.
+    """``<folder>/.lock``, held with the kernel's ``flock`` while this process writes into ``folder``.
 
-    A second writer is refused with one line; a lock whose process is gone, or whose PID now belongs
-    to a process started at another time, is stale and taken over.
+    A second writer (another process holding the lock) is refused with one line naming it (the PID the
+    holder wrote into the file, for the reader). The kernel drops the lock when its holder exits or is
+    killed, so a leftover file is simply taken. The file is removed on release, under the lock; a waiter
+    that opened it before then sees that the path no longer names the file it locked, and tries again.
+    Re-entered by the same process (a nested study), the outer lock holds.
     """
+
+    _held: set[str] = set()        # lock files this process holds (re-entrance)
 
     def __init__(self, folder: str | Path, what: str = "results folder"):
         self.path = Path(folder) / ".lock"
         self.what = what
         self.mine = False
+        self._fd: int | None = None
 
-    def _holder(self) -> dict | None:
+    def _holder(self) -> str:
+        """Who holds it, as the holder wrote it (best effort: a holder may write nothing readable)."""
         try:
-            text = self.path.read_text().strip()
-        except OSError:
-            return None
-        if text.isdigit():
-            return {"pid": int(text), "start": None}    # a lock of an earlier version: the PID alone
-        try:
-            holder = json.loads(text)
-        except ValueError:
-            return None
-        return holder if isinstance(holder, dict) and isinstance(holder.get("pid"), int) else None
+            text = self.path.read_bytes()[:200].decode("utf-8", "replace").strip()
+            holder = json.loads(text) if text.startswith("{") else {"pid": int(text)}
+            return f"process {int(holder['pid'])}"
+        except (OSError, ValueError, KeyError, TypeError):
+            return "another process"
 
     def __enter__(self) -> "FolderLock":
+        import fcntl
+
+        key = str(self.path.resolve())
+        if key in FolderLock._held:
+            return self
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise ConfigError(f"cannot write into {self.path.parent} ({describe(err)})") from None
-        me = {"pid": os.getpid(), "start": process_start(os.getpid())}
-        for _ in range(3):
+        for _ in range(100):
             try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
-                holder = self._holder()
-                if holder is not None and holder["pid"] == os.getpid():
-                    return self  # re-entered by the same process (a nested study): the outer one holds it
-                if holder is not None:
-                    running = process_start(holder["pid"])
-                    recorded = holder.get("start")
-                    if running is not None and (not recorded or not running or recorded == running):
-                        raise ConfigError(f"{self.what} {self.path.parent} is in use by process {holder['pid']} "
-                                          f"(its {self.path.name}); allowed: wait for it, or another --out") from None
-                self.path.unlink(missing_ok=True)  # stale: its process is gone, or the PID is another process's
-                continue
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as err:               # e.g. another user's lock file, or a read-only folder
+                raise ConfigError(f"cannot take {self.path} ({describe(err)}); allowed: a folder this user can "
+                                  "write, or another --out") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise ConfigError(f"{self.what} {self.path.parent} is in use by {self._holder()} (its "
+                                  f"{self.path.name}); allowed: wait for it, or another --out") from None
             except OSError as err:
-                raise ConfigError(f"cannot write into {self.path.parent} ({describe(err)})") from None
-            with os.fdopen(fd, "w") as fh:
-                fh.write(json.dumps(me) + "\n")
-            self.mine = True
+                os.close(fd)
+                raise ConfigError(f"cannot take {self.path} ({describe(err)})") from None
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if not same:                          # released and removed by its holder meanwhile: try again
+                os.close(fd)
+                continue
+            os.ftruncate(fd, 0)
+            os.write(fd, (json.dumps({"pid": os.getpid()}) + "\n").encode())
+            self._fd, self.mine = fd, True
+            FolderLock._held.add(key)
             return self
         raise ConfigError(f"{self.what} {self.path.parent}: could not take {self.path.name}")
 
     def __exit__(self, *exc) -> None:
         if self.mine:
-            self.path.unlink(missing_ok=True)
+            FolderLock._held.discard(str(self.path.resolve()))
+            self.path.unlink(missing_ok=True)      # under the lock: a waiter then finds another file, or none
+            os.close(self._fd)
+            self.mine, self._fd = False, None

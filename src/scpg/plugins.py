@@ -19,8 +19,6 @@ from dataclasses import fields, is_dataclass, replace
 from functools import lru_cache, partial, reduce
 from importlib import import_module
 
-from scpg.errors import ConfigError
-
 
 class EntryPoints:
     """The objects of entry-point ``group``; ``what`` names them in messages (``backend``, ``format``, ``robot``)."""
@@ -28,6 +26,7 @@ class EntryPoints:
     def __init__(self, group: str, builtin: dict[str, str], kind: type, what: str):
         self.group, self.builtin, self.kind, self.what = group, dict(builtin), kind, what
         self.runtime: dict[str, object] = {}
+        self.failed: dict[str, str] = {}       # name -> why its entry did not load
         self._points = lru_cache(maxsize=1)(self._read_points)
         self._load = lru_cache(maxsize=None)(self._load_one)
 
@@ -47,17 +46,32 @@ class EntryPoints:
             value, load = ep.value, ep.load
         try:
             obj = load()
-        except Exception as err:  # a broken plug-in must not take the command line down
-            import warnings
-
-            warnings.warn(f"{self.what} entry point {name!r} ({value}) cannot be loaded: {err}", stacklevel=4)
-            return None
+        except (Exception, SystemExit) as err:  # a broken plug-in (even one that exits) must not take the CLI down
+            return self._broken(name, value, f"cannot be loaded: {type(err).__name__}: {err}")
         if not isinstance(obj, self.kind):
-            raise ConfigError(f"{self.what} entry point {name!r} = {value!r} is a {type(obj).__name__}; "
-                              f"allowed: a {self.kind.__module__}.{self.kind.__qualname__}")
+            return self._broken(name, value, f"is a {type(obj).__name__}; allowed: a "
+                                             f"{self.kind.__module__}.{self.kind.__qualname__}")
         if is_dataclass(obj) and "name" in {f.name for f in fields(obj)}:
             obj = replace(obj, name=name)      # the entry point's name is the object's
         return obj
+
+    def _broken(self, name: str, value: str, why: str) -> None:
+        """Warn once (on stderr) that entry ``name`` does not load, remember it, and load nothing."""
+        import warnings
+
+        self.failed[name] = why
+        warnings.warn(f"{self.what} entry point {name!r} ({value}) {why}", stacklevel=5)
+        return None
+
+    def working(self) -> list[str]:
+        """The names whose entries load (this imports every entry's module); :attr:`failed` holds the others."""
+        return list(self.loaded())
+
+    def allowed(self) -> str:
+        """The working names for a message, and those that failed to load apart."""
+        working = self.working()
+        broken = [n for n in self.names() if n not in working]
+        return ", ".join(map(repr, working)) + (f" (failed to load: {', '.join(broken)})" if broken else "")
 
     def names(self) -> list[str]:
         """Every registered name: the built-in ones in their order, then the others sorted (nothing is loaded)."""
@@ -85,6 +99,7 @@ class EntryPoints:
         """Read the entry points again (after installing a plug-in in a running process; tests)."""
         self._points.cache_clear()
         self._load.cache_clear()
+        self.failed.clear()
 
 
 def _load_value(value: str):

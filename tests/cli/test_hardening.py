@@ -24,17 +24,20 @@ def test_a_claim_without_finished_chunks_is_taken_over(tmp_path, capsys):
 def test_a_folder_in_use_by_a_live_process_is_refused_and_a_stale_lock_taken_over(tmp_path, capsys):
     out = tmp_path / "x"
     out.mkdir()
-    # a live process that waits on its stdin (no clock): it runs until it is killed
-    holder = subprocess.Popen([sys.executable, "-c", "import sys; sys.stdin.read()"], stdin=subprocess.PIPE)
+    # a live process that holds the folder's lock and waits on its stdin (no clock): it runs until it is killed
+    holder = subprocess.Popen([sys.executable, "-c", "import sys; from scpg.outputs import FolderLock\n"
+                               f"with FolderLock({str(out)!r}):\n    print('held', flush=True); sys.stdin.read()"],
+                              stdout=subprocess.PIPE, stdin=subprocess.PIPE, text=True)
     try:
-        (out / ".lock").write_text(f"{holder.pid}\n")
+        assert holder.stdout.readline().strip() == "held"
         assert main(["reproduce", "steps", *QUICK, "--out", str(out)]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and f"in use by process {holder.pid}" in err[0]
     finally:
-        holder.kill()
+        holder.kill()          # killed: no exit handler runs, the kernel drops its lock, its file stays
         holder.wait()
-    assert main(["reproduce", "steps", *QUICK, "--out", str(out)]) == 0  # the holder is dead: stale lock
+    assert (out / ".lock").exists()
+    assert main(["reproduce", "steps", *QUICK, "--out", str(out)]) == 0  # the holder is dead: the file is no writer
     assert not (out / ".lock").exists()
 
 

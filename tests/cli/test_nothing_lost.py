@@ -110,7 +110,9 @@ def test_a_full_disk_keeps_the_earlier_result(name, small_disk):
     assert not list(out.rglob(".partial-*"))
 
 
-def test_a_second_writer_is_refused_and_a_reused_pid_is_not_a_writer(tmp_path, capsys):
+def test_a_second_writer_is_refused_and_a_leftover_lock_file_is_not_a_writer(tmp_path, capsys):
+    """Locks rest on the kernel's flock: a holder is refused in one line; a .lock file that no process holds
+    (a live PID written into it, binary garbage, nothing, an earlier version's PID) is simply taken."""
     from scpg.cli import main
     from scpg.outputs import FolderLock
 
@@ -123,15 +125,50 @@ def test_a_second_writer_is_refused_and_a_reused_pid_is_not_a_writer(tmp_path, c
         assert main(["run", "--duration-ms", "500", "--no-plot", "--out", str(out)]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and f"in use by process {holder.pid}" in err[0], err
-        # The same PID, but a lock written by a process that started at another time: stale, taken over.
-        (out / ".lock").write_text(f'{{"pid": {holder.pid}, "start": "1"}}\n')
-        assert main(["run", "--duration-ms", "500", "--no-plot", "--out", str(out)]) == 0
-        assert not (out / ".lock").exists()
+        for text in (f'{{"pid": {holder.pid}}}\n'.encode(), b"\xff\xfe\x00garbage\x80", b"", f"{holder.pid}".encode()):
+            other = tmp_path / f"p{len(text)}"
+            other.mkdir()
+            (other / ".lock").write_bytes(text)          # a live PID, but no process holds the lock
+            assert main(["run", "--duration-ms", "200", "--no-plot", "--out", str(other)]) == 0, text
+            assert not (other / ".lock").exists()
     finally:
         holder.kill()
         holder.wait()
     with FolderLock(out):      # and a lock is free again once its holder is gone
         pass
+    assert not (out / ".lock").exists()
+
+
+def test_a_lock_file_this_user_cannot_open_is_one_line(tmp_path, capsys):
+    import os
+
+    from scpg.cli import main
+
+    if os.geteuid() == 0:
+        pytest.skip("root opens any file")
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / ".lock").write_text("")
+    (out / ".lock").chmod(0o000)
+    assert main(["run", "--duration-ms", "200", "--no-plot", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot take" in err[0] and ".lock" in err[0]
+
+
+def test_the_lock_is_the_kernels(tmp_path):
+    """Another open file description of the same .lock cannot flock it while a FolderLock holds it."""
+    import fcntl
+    import os
+
+    from scpg.outputs import FolderLock
+
+    with FolderLock(tmp_path):
+        fd = os.open(tmp_path / ".lock", os.O_RDWR)
+        try:
+            with pytest.raises(BlockingIOError):
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        finally:
+            os.close(fd)
 
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])

@@ -71,3 +71,36 @@ def test_a_fixture_robot_registered_by_entry_point_walks(monkeypatch, tmp_path):
         monkeypatch.undo()
         specs.clear_cache()
     assert "fixture-walker" not in specs.robot_names()
+
+
+@pytest.mark.parametrize("value", ["scpg_no_such_plugin_module:SPEC", "builtins:print", "scpg_exiting_plugin:SPEC",
+                                   "scpg_raising_plugin:SPEC"])
+def test_a_broken_robot_plugin_leaves_help_and_walks_working(value, monkeypatch, capsys, tmp_path):
+    """A plug-in that fails at import, is not a RobotSpec, or is something else: warned on stderr, left out of the
+    help's lists, named apart in a refusal, and never a traceback or an exit of scpg itself."""
+    import warnings
+
+    from scpg.cli import main
+
+    (tmp_path / "scpg_exiting_plugin.py").write_text("import sys\nsys.exit(3)\n")      # exits at import
+    (tmp_path / "scpg_raising_plugin.py").write_text("raise RuntimeError('no robot here')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    real = md.entry_points
+    ep = md.EntryPoint("broken-bot", value, specs.ENTRY_POINT_GROUP)
+    monkeypatch.setattr(md, "entry_points", lambda **kw: list(real(**kw)) + [ep]
+                        if kw.get("group") == specs.ENTRY_POINT_GROUP else real(**kw))
+    specs.clear_cache()
+    try:
+        with warnings.catch_warnings(record=True):
+            warnings.simplefilter("always")
+            with pytest.raises(SystemExit) as done:
+                main(["robot", "--help"])
+            assert done.value.code == 0
+            out = capsys.readouterr().out
+            assert "--gait GAIT" in out and "quadruped" in out and "broken-bot" not in " ".join(out.split())
+            with pytest.raises(ConfigError, match=r"model = 'broken-bot' is not allowed; allowed: 'quadruped', "
+                                                  r".*\(failed to load: broken-bot\)"):
+                specs.robot_spec("broken-bot")
+    finally:
+        monkeypatch.undo()
+        specs.clear_cache()

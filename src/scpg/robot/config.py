@@ -15,9 +15,10 @@ from scpg.robot.control.config import LOCK_GUARDS
 
 
 def _robot_names() -> tuple[str, ...]:
-    from scpg.robot.specs import robot_names
+    """The robots a help line lists: those whose specs load (a broken plug-in does not take --help down)."""
+    from scpg.robot.specs import working_robots
 
-    return robot_names()
+    return working_robots()
 
 
 def _spec(name: str):

@@ -227,6 +227,11 @@ BUILTIN = {"quadruped": "scpg.robot.specs:QUADRUPED", "hexapod": "scpg.robot.spe
 REGISTRY = EntryPoints(ENTRY_POINT_GROUP, BUILTIN, RobotSpec, "robot")
 
 
+def working_robots() -> tuple[str, ...]:
+    """The registered robots whose specs load (a broken plug-in is left out, with a warning)."""
+    return tuple(REGISTRY.working())
+
+
 def robot_names() -> tuple[str, ...]:
     """Every registered robot, the built-in ones first (nothing is loaded)."""
     return tuple(REGISTRY.names())
@@ -236,7 +241,7 @@ def robot_spec(name: str) -> RobotSpec:
     """The robot registered as ``name``; an unknown name lists the registered ones."""
     spec = REGISTRY.get(name)
     if spec is None:
-        raise ConfigError(f"model = {name!r} is not allowed; allowed: {', '.join(map(repr, robot_names()))}")
+        raise ConfigError(f"model = {name!r} is not allowed; allowed: {REGISTRY.allowed()}")
     return spec
 
 

@@ -57,3 +57,19 @@ def test_a_delay_shorter_than_the_time_step_is_refused(tmp_path, capsys):
     assert main(["run", "--config", str(cfg), "--duration-ms", "1000", "--out", str(tmp_path / "o")]) == 2
     line = one_line(capsys)
     assert "delay = 1 ms is shorter than dt = 10 ms; allowed: delays >= dt" in line
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["robot-feedback", "--tune-seeds", "1.5"], "tune_seeds = '1.5': 1.5 is not an integer"),
+    (["robot-feedback", "--tune-seeds", "1,1"], "tune_seeds = '1,1' names 1 twice"),
+    (["robot-feedback", "--voltages", "0,0,0"], "voltages = '0,0,0' names 0 twice"),
+    (["robot-feedback", "--conditions", ","], "conditions = ',' has an empty item"),
+    (["robot-adapt", "--values", "0,,1"], "values = '0,,1' has an empty item"),
+    (["run", "--format", ",,,"], "format = ',,,' has an empty item"),
+    (["run", "--format", "nwb,nwb"], "format = 'nwb,nwb' names nwb twice"),
+])
+def test_a_list_flag_refuses_empty_duplicate_and_non_integer_items_before_any_file(argv, says, tmp_path, capsys):
+    out = tmp_path / "new" / "out"
+    assert main([*argv, "--out", str(out)]) == 2
+    assert says in one_line(capsys)
+    assert not out.exists()                 # refused before any work: not even an empty folder is left

@@ -180,6 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser(_command(argv)).parse_args(argv)
     cmd = BY_NAME[args.command]
     folders: list[Path] = []
+    fresh = [f for f in _folders(cmd, args) if not f.exists()]    # made by the checks below: gone if left empty
     previous = signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
     try:
         _check_outputs(cmd, args)
@@ -213,6 +214,11 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        for folder in fresh:           # a refused command leaves no empty folder behind
+            try:
+                folder.rmdir()
+            except OSError:
+                pass
 
 
 def _main_thread() -> bool:

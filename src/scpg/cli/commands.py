@@ -219,7 +219,7 @@ def _cmd_run(args) -> int:
     from scpg.experiments.run import RunOptions, resolve_run, run_config, write_outputs
     from scpg.flags import options_of
 
-    formats = tuple(dict.fromkeys(f.strip() for f in args.format.split(",") if f.strip() and f.strip() != "npz"))
+    formats = tuple(f for f in _items("format", args.format) if f != "npz")
     for name in formats:
         check_choice("format", name, ["npz", *SPIKE_FORMATS])
     options = RunOptions(**options_of(args, RunOptions))
@@ -365,17 +365,37 @@ def _cmd_robot(args) -> int:
     return 0
 
 
-def _numbers(field: str, text: str | None) -> tuple[float, ...] | None:
-    """A comma-separated list of numbers (``None`` stays ``None``), or a one-line error naming ``field``."""
+def _items(field: str, text: str | None, what: str = "names") -> tuple[str, ...] | None:
+    """A comma-separated list (``None`` stays ``None``): no empty item, no item twice; else one line naming
+    ``field``."""
     if text is None:
         return None
+    items = tuple(x.strip() for x in text.split(","))
+    if not text.strip() or any(not x for x in items):
+        raise ConfigError(f"{field} = {text!r} has an empty item; allowed: comma-separated {what}, e.g. "
+                          f"{'1,2' if what != 'names' else 'a,b'}")
+    twice = next((x for i, x in enumerate(items) if x in items[:i]), None)
+    if twice is not None:
+        raise ConfigError(f"{field} = {text!r} names {twice} twice; allowed: each item once")
+    return items
+
+
+def _numbers(field: str, text: str | None, integer: bool = False) -> tuple[float, ...] | None:
+    """A comma-separated list of numbers (``integer``: whole ones; ``None`` stays ``None``), each once; else a
+    one-line error naming ``field``."""
+    items = _items(field, text, "integers" if integer else "numbers")
+    if items is None:
+        return None
     try:
-        values = tuple(float(x) for x in text.split(",") if x.strip())
+        values = tuple(float(x) for x in items)
     except ValueError:
         raise ConfigError(f"{field} = {text!r} is not a comma-separated list of numbers") from None
-    if not values:
-        raise ConfigError(f"{field} = {text!r} is empty; allowed: at least one number")
-    return values
+    bad = next((x for x, v in zip(items, values) if integer and (not math.isfinite(v) or v != int(v))), None)
+    if bad is not None:
+        raise ConfigError(f"{field} = {text!r}: {bad} is not an integer; allowed: comma-separated integers")
+    if len(set(values)) < len(values):
+        raise ConfigError(f"{field} = {text!r} has a value twice; allowed: each value once")
+    return tuple(int(v) for v in values) if integer else values
 
 
 def _cmd_robot_adapt(args) -> int:
@@ -404,8 +424,8 @@ def _cmd_robot_feedback(args) -> int:
 
     n = check_number("seeds", args.seeds, low=1, high=1000, integer=True)
     run = _scheduling(args)
-    names = tuple(c.strip() for c in args.conditions.split(",") if c.strip()) if args.conditions else None
-    tune = tuple(int(x) for x in _numbers("tune_seeds", args.tune_seeds))
+    names = _items("conditions", args.conditions)
+    tune = _numbers("tune_seeds", args.tune_seeds, integer=True)
     report = robot_feedback(args.out, args.model, tuple(range(args.seed, args.seed + n)), tune,
                             _numbers("voltages", args.voltages), args.duration_s, names,
                             progress=run.progress, scheduler=run.scheduler, workers=run.workers)

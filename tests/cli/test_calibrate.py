@@ -70,9 +70,14 @@ def test_start_takes_a_preset_or_a_record_and_refuses_anything_else(tmp_path, ca
     (tmp_path / "rec.json").write_text(json.dumps({"parameters": {**v2, "w_cross": 0.5}}))
     assert dict(start_point(str(tmp_path / "rec.json")))["w_cross"] == 0.5
     (tmp_path / "bad.json").write_text(json.dumps({"parameters": {"w_cross": 0.5}}))
-    for bad, words in (("nowhere.json", "neither a preset"), (str(tmp_path / "bad.json"), "no number for")):
+    (tmp_path / "abc.json").write_text(json.dumps({"parameters": "abc"}))
+    (tmp_path / "deep.json").write_text('{"parameters": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    for bad, words in (("nowhere.json", "neither a preset"), (str(tmp_path / "bad.json"), "no number for"),
+                       (str(tmp_path / "abc.json"), "its parameters = 'abc' is not a table"),
+                       (str(tmp_path / "deep.json"), "(RecursionError)")):
         assert main(["calibrate", "--quick", "--start", bad, "--out", str(tmp_path / "c.json")]) == 2
-        assert words in capsys.readouterr().err
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], err
 
 
 def test_on_a_dask_cluster_the_record_is_the_inline_one(tmp_path, capsys):

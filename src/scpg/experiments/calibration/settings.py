@@ -159,10 +159,13 @@ def start_point(source: str) -> tuple[tuple[str, float], ...]:
     else:
         try:
             params = json.loads(Path(source).read_text())["parameters"]
-        except (OSError, ValueError, KeyError, TypeError) as err:
+        except (OSError, ValueError, KeyError, TypeError, RecursionError) as err:   # nested too deep: RecursionError
             raise ConfigError(f"start = {source!r} is neither a preset nor a calibration record "
                               f"({type(err).__name__}); allowed: {', '.join(CALIBRATIONS)} or a JSON file with "
                               "'parameters'") from None
+        if not isinstance(params, dict):
+            raise ConfigError(f"start = {source!r}: its parameters = {str(params)[:40]!r} is not a table; allowed: "
+                              f"a table with every weight of {', '.join(SPACE)}")
     missing = [k for k in SPACE if not isinstance(params.get(k), (int, float))]
     if missing:
         raise ConfigError(f"start = {source!r} has no number for {missing[0]}; allowed: a record with every weight "

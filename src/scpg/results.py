@@ -62,11 +62,62 @@ class SpikeData:
               slices=np.array([self.slices[n] for n in self.slices]), duration_ms=self.duration_ms)
 
     @classmethod
-    def load(cls, path) -> "SpikeData":
-        """Read a file written by :meth:`save` (compressed or not)."""
-        with np.load(path) as data:
-            slices = {str(n): (int(a), int(b)) for n, (a, b) in zip(data["populations"], data["slices"])}
-            return cls(data["times_ms"], data["senders"], slices, float(data["duration_ms"]))
+    def load(cls, path, network: Network | None = None) -> "SpikeData":
+        """Read a file written by :meth:`save` (compressed or not), distrusting it: every key, shape, dtype and
+        range is checked before anything is allocated from it, and with ``network`` (the run's description)
+        the populations and their sizes must be its own. A damaged file is one line naming it and the field."""
+        import zipfile
+
+        where = str(path)
+
+        def bad(field: str, why: str) -> ConfigError:
+            return ConfigError(f"{where}: {field} {why}")
+
+        try:
+            data = np.load(path, allow_pickle=False)
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+            raise ConfigError(f"{where} is not a spikes file ({type(err).__name__}); allowed: a spikes.npz written "
+                              "by scpg run") from None
+        with data:
+            try:
+                arrays = {k: data[k] for k in ("times_ms", "senders", "populations", "slices", "duration_ms")}
+            except KeyError as err:
+                raise bad(str(err.args[0]).strip("'\""), "is missing; allowed: the keys scpg run writes") from None
+            except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:   # cut short, pickled data
+                raise ConfigError(f"{where} is damaged ({type(err).__name__}); allowed: a spikes.npz written by "
+                                  "scpg run") from None
+        times, senders, names, slices, duration = (arrays[k] for k in ("times_ms", "senders", "populations",
+                                                                       "slices", "duration_ms"))
+        if duration.shape != () or duration.dtype.kind not in "fiu" or not np.isfinite(duration) \
+                or not 0.0 < float(duration) <= 1e8:
+            raise bad("duration_ms", f"= {duration!r} is not allowed; allowed: a number in (0, 1e8] ms")
+        if names.ndim != 1 or names.dtype.kind not in "US" or slices.shape != (names.size, 2) \
+                or slices.dtype.kind not in "iu":
+            raise bad("populations/slices", "are not one name and one (start, stop) pair per population")
+        sl = {str(n): (int(a), int(b)) for n, (a, b) in zip(names, slices)}
+        stop = 0
+        for name, (a, b) in sl.items():
+            if a != stop or b < a:
+                raise bad("slices", f"of {name} = ({a}, {b}) is not allowed; allowed: consecutive ranges from 0")
+            stop = b
+        if network is not None:
+            sizes = {p.name: p.size for p in network.populations}
+            got = {n: b - a for n, (a, b) in sl.items()}
+            if got != sizes:
+                raise bad("slices", f"declare {got} cells; allowed: the run's network, {sizes}")
+        if times.ndim != 1 or senders.ndim != 1 or times.size != senders.size:
+            raise bad("times_ms/senders", f"have shapes {times.shape} and {senders.shape}; allowed: one sender per "
+                                          "spike time")
+        if times.dtype.kind != "f" or senders.dtype.kind not in "iu":
+            raise bad("times_ms/senders", f"are {times.dtype} and {senders.dtype}; allowed: float times, integer "
+                                          "senders")
+        if times.size:
+            if not np.all(np.isfinite(times)) or times.min() < 0.0 or times.max() > float(duration):
+                raise bad("times_ms", f"hold a value outside [0, {float(duration):g}] ms (or NaN); allowed: spike "
+                                      "times within the run")
+            if senders.min() < 0 or senders.max() >= stop:
+                raise bad("senders", f"hold a cell outside [0, {stop}); allowed: the populations' cells")
+        return cls(times, senders, sl, float(duration))
 
 
 @dataclass(frozen=True)

@@ -56,7 +56,7 @@ class RunRecord:
                 raise ConfigError(f"run folder = {str(folder)!r} has no {name}; allowed: a folder written by scpg run")
         cfg = load_config(folder / "config.toml")
         conn = folder / "connections.npz"
-        return cls(SpikeData.load(folder / "spikes.npz"), cfg.stimulus,
+        return cls(SpikeData.load(folder / "spikes.npz", cfg.network), cfg.stimulus,
                    Connections.load(conn, cfg.network) if conn.is_file() else None,
                    (folder / "config.toml").read_text(), cfg.seed, cfg.backend, cfg.network.name, cfg.network.dt)
 

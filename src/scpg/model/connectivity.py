@@ -104,15 +104,25 @@ class Connections:
 
     @classmethod
     def load(cls, path: str | Path, network: Network) -> "Connections":
-        """Read lists written by :meth:`save` for the same ``network`` description."""
-        data = np.load(path)
-        lists = []
-        for k, proj in enumerate(network.projections):
-            label = f"{proj.label}:{proj.receptor.value}"
-            if f"{k}_label" not in data or str(data[f"{k}_label"]) != label:
-                raise ConfigError(f"connections file {path}: projection {k} is not {label!r}")
-            lists.append(ConnectionList(proj, *(data[f"{k}_{n}"] for n in ("pre", "post", "weight", "delay"))))
-        return cls(network, int(data["seed"]), tuple(lists)).checked(f"connections file {path}")
+        """Read lists written by :meth:`save` for the same ``network`` description (checked whole: a damaged or
+        foreign file is one line naming it)."""
+        import zipfile
+
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                lists = []
+                for k, proj in enumerate(network.projections):
+                    label = f"{proj.label}:{proj.receptor.value}"
+                    if f"{k}_label" not in data or str(data[f"{k}_label"]) != label:
+                        raise ConfigError(f"connections file {path}: projection {k} is not {label!r}")
+                    lists.append(ConnectionList(proj, *(data[f"{k}_{n}"] for n in ("pre", "post", "weight", "delay"))))
+                seed = data["seed"]
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
+            raise ConfigError(f"connections file {path} is damaged ({type(err).__name__}: {err}); allowed: a "
+                              "connections.npz written by scpg run") from None
+        if seed.shape != () or seed.dtype.kind not in "iu":
+            raise ConfigError(f"connections file {path}: seed = {seed!r} is not an integer")
+        return cls(network, int(seed), tuple(lists)).checked(f"connections file {path}")
 
 
 #: Bytes held per synapse while it is drawn and compiled: the connection list (pre, post int32;

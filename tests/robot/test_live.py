@@ -233,3 +233,41 @@ def test_the_output_queue_drops_what_a_stalled_consumer_cannot_take():
     out.gate.set()
     output.close()
     assert out.lines[0] == "line 0\n" and len(out.lines) == 20 - output.dropped
+
+
+def test_live_mcap_never_touches_an_earlier_file_when_refused(tmp_path, capsys):
+    """``--mcap`` onto an existing file: refused without ``--force``; with it, a session refused for its port
+    leaves the earlier recording whole, and no staged file behind."""
+    earlier = tmp_path / "session.mcap"
+    earlier.write_bytes(b"an earlier session's recording")
+    assert main(["live", "--serial", "/dev/scpg-no-such-port", "--duration-s", "0.1", "--mcap", str(earlier)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "exists; allowed: a new file, or --force" in err[0], err
+    assert main(["live", "--serial", "/dev/scpg-no-such-port", "--duration-s", "0.1", "--mcap", str(earlier),
+                 "--force"]) == 2
+    assert "serial port" in capsys.readouterr().err
+    assert earlier.read_bytes() == b"an earlier session's recording"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["session.mcap"]
+    summary = tmp_path / "summary.json"
+    summary.write_text("{}")
+    assert main(["live", "--serial", "/dev/scpg-no-such-port", "--mcap", str(summary)]) == 2   # another result
+    assert summary.read_text() == "{}"
+
+
+def test_live_mcap_with_force_replaces_the_file_when_the_session_ends(tmp_path):
+    pytest.importorskip("mcap_ros2")
+    from mcap.reader import make_reader
+
+    master, slave = os.openpty()
+    earlier = tmp_path / "session.mcap"
+    earlier.write_bytes(b"old")
+    live = Live(os.ttyname(slave), "--format", "volts", "--duration-s", "1.0", "--mcap", str(earlier), "--force")
+    os.write(master, b"2.5\n" * 20)
+    rc, _, err = live.wait()
+    os.close(master)
+    os.close(slave)
+    assert rc == 0, err.decode()
+    with open(earlier, "rb") as fh:                  # a whole MCAP (its footer read), the session's channels
+        topics = {c.topic for c in make_reader(fh).get_summary().channels.values()}
+    assert "/sensor/voltage" in topics
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["session.mcap"]

@@ -38,6 +38,7 @@ Each transition is reported on stderr. Output: one JSON object per
 from __future__ import annotations
 
 import json
+import os
 import queue
 import socket
 import sys
@@ -121,6 +122,9 @@ class LiveConfig:
         metavar="FILE"))
     commands: str | None = field(default=None, metadata=option(
         "read commands from stdin, one per line: speed=0.5,turn=-0.2 | gait=walk | stop", choices=("stdin",)))
+    force: bool = field(default=False, metadata=option(
+        "let --mcap replace an existing file (the session is recorded into a staged file beside it, which "
+        "replaces it when the session ends)"))
     preset: str = controller_field("preset")
     backend: str = controller_field("backend")
     mapping: str | None = controller_field("mapping")
@@ -170,6 +174,30 @@ class LiveConfig:
             check_number("duration_s", self.duration_s, low=0.01, high=10**7)
         if self.udp is not None:
             _udp_address(self.udp)
+        if self.mcap is not None:
+            self._check_mcap()
+
+    def _check_mcap(self) -> None:
+        """``--mcap``: a new file in a writable folder, or (``--force``) an existing file to replace; checked
+        before the session starts, so that a refused session never touches an earlier recording."""
+        from pathlib import Path
+
+        from scpg.errors import check_output_file
+
+        path = Path(self.mcap)
+        if path.is_dir():
+            raise ConfigError(f"mcap = {self.mcap!r} is a folder; allowed: a file")
+        if path.exists() and not self.force:
+            raise ConfigError(f"mcap = {self.mcap!r} exists; allowed: a new file, or --force to replace it")
+        check_output_file("mcap", path)
+
+
+def _staged_path(path: str):
+    """Where a session is recorded until it ends: a hidden file beside ``path`` (the same file system)."""
+    from pathlib import Path
+
+    p = Path(path)
+    return p.with_name(f".{p.name}.partial-{os.getpid()}")
 
 
 def _udp_address(text: str) -> tuple[str, int]:
@@ -400,11 +428,6 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
         addr = _udp_address(cfg.udp)
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     recorder = session = None
-    if cfg.mcap:
-        from scpg.robot.mcap_log import McapRecorder
-
-        recorder = McapRecorder(cfg.mcap)
-        session = _McapSession(recorder)
     bus = None
     if cfg.dynamixel:
         from scpg.robot.hardware.servos import ServoBus, servo_table
@@ -418,6 +441,11 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
     pacer = Pacer(dt_s)
     pacer.start()
     port.open_first()
+    if cfg.mcap:                  # opened once every port has: a refused session leaves an earlier file whole
+        from scpg.robot.mcap_log import McapRecorder
+
+        recorder = McapRecorder(_staged_path(cfg.mcap))
+        session = _McapSession(recorder)
     log(MESSAGES["waiting"])
     try:
         while cfg.duration_s is None or loop.steps * dt_s < cfg.duration_s:
@@ -453,7 +481,8 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
         output.close()
         port.close()
         if recorder is not None:
-            recorder.close()
+            recorder.close()                   # the session so far, with its footer
+            os.replace(recorder.path, cfg.mcap)  # replaces the earlier file only now, whole
         if sock is not None:
             sock.close()
     summary = {"counts": loop.counts, "disconnects": port.disconnects, "missed_deadlines": pacer.missed,

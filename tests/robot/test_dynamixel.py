@@ -206,6 +206,7 @@ def test_scpg_live_drives_the_bus_and_holds_the_stand_pose_on_ctrl_c():
             wait_until(lambda: len(bus.goals) > seen or proc.poll() is not None, 120, "a goal packet")
         assert proc.poll() is None and len(bus.goals) >= 100
         moving = len({tuple(g.values()) for g in bus.goals[-50:]}) > 5
+        before = [list(g.values()) for g in bus.goals]          # what was sent before the signal
         proc.send_signal(signal.SIGINT)
         err = proc.communicate(timeout=60)[1].decode()
     finally:
@@ -217,6 +218,8 @@ def test_scpg_live_drives_the_bus_and_holds_the_stand_pose_on_ctrl_c():
     assert moving and bus.bad == 0
     standing = LiveLoop(LiveConfig(port="x", model="hexapod"), lambda m: None)
     standing.stop(0.0)                                                         # drives 0 at once: the stand pose
-    assert list(bus.goals[-1].values()) == table.ticks(standing.targets)       # the last packet: the stand pose
-    assert list(bus.goals[-60].values()) != table.ticks(standing.targets)      # ... which walking was not
+    stand = table.ticks(standing.targets)
+    assert list(bus.goals[-1].values()) == stand                               # the last packet: the stand pose
+    # ... which walking was not (what must hold, whatever number of packets a loaded machine sends in between)
+    assert any(g != stand for g in before[-50:])
     assert not [w for w in bus.writes if w[1] == table.model.torque_address and w[2] == b"\x00"]   # held

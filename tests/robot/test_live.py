@@ -171,6 +171,7 @@ def test_safe_state_holds_then_falls_back():
     ("timeout_s", 0.0, "timeout_s = 0.0"),
     ("fallback_v", 6.0, "fallback_v = 6.0"),
     ("gait", "gallop", "gait = 'gallop' is not allowed"),
+    ("dynamixel", "", "dynamixel = '' is empty"),
 ])
 def test_live_config_errors_name_field_and_value(field, value, needle):
     from scpg.errors import ConfigError

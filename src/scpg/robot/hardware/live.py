@@ -152,6 +152,9 @@ class LiveConfig:
 
     def __post_init__(self) -> None:
         check_number("baud", self.baud, low=50, high=10_000_000, integer=True)
+        if self.dynamixel is not None and not self.dynamixel.strip():
+            raise ConfigError(f"dynamixel = {self.dynamixel!r} is empty; allowed: the servo bus's serial port, e.g. "
+                              "/dev/ttyUSB0")
         if self.dynamixel is not None:
             from scpg.robot.hardware.servos import servo_table
 

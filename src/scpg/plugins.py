@@ -67,11 +67,12 @@ class EntryPoints:
         """The names whose entries load (this imports every entry's module); :attr:`failed` holds the others."""
         return list(self.loaded())
 
-    def allowed(self) -> str:
-        """The working names for a message, and those that failed to load apart."""
+    def allowed(self, sort: bool = False) -> str:
+        """The working names for a message (``sort``: alphabetically), those that failed to load apart."""
         working = self.working()
         broken = [n for n in self.names() if n not in working]
-        return ", ".join(map(repr, working)) + (f" (failed to load: {', '.join(broken)})" if broken else "")
+        return ", ".join(map(repr, sorted(working) if sort else working)) + (
+            f" (failed to load: {', '.join(broken)})" if broken else "")
 
     def names(self) -> list[str]:
         """Every registered name: the built-in ones in their order, then the others sorted (nothing is loaded)."""

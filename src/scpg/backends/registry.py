@@ -85,7 +85,7 @@ def backend_spec(name: str) -> BackendSpec:
     """The spec registered as ``name``; an unknown name lists the known ones."""
     spec = REGISTRY.get(name)
     if spec is None:
-        raise ConfigError(f"backend = {name!r} is unknown; allowed: {', '.join(map(repr, available_backends()))}")
+        raise ConfigError(f"backend = {name!r} is unknown; allowed: {REGISTRY.allowed(sort=True)}")   # broken ones apart
     return spec
 
 

@@ -73,3 +73,14 @@ def test_a_list_flag_refuses_empty_duplicate_and_non_integer_items_before_any_fi
     assert main([*argv, "--out", str(out)]) == 2
     assert says in one_line(capsys)
     assert not out.exists()                 # refused before any work: not even an empty folder is left
+
+
+def test_a_csv_field_past_csvs_limit_and_a_toml_nested_thousands_deep_are_one_line(tmp_path, capsys):
+    big = tmp_path / "big.csv"
+    big.write_text('time_ms,voltage_v\n0,"' + "x" * 200_000 + '"\n')
+    assert main(["run", "--stimulus", str(big), "--out", str(tmp_path / "a")]) == 2
+    assert "big.csv:2: not a CSV row (field larger than field limit" in one_line(capsys)
+    deep = tmp_path / "deep.toml"
+    deep.write_text('[network]\npreset = "paper"\nx = ' + "[" * 5000 + "]" * 5000 + "\n")
+    assert main(["run", "--config", str(deep), "--out", str(tmp_path / "b")]) == 2
+    assert "deep.toml: nested too deep" in one_line(capsys)

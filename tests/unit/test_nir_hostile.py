@@ -141,3 +141,15 @@ def test_any_mutation_is_a_graph_or_one_error(valid, tmp_path, data):
         assert "\n" not in str(err)
     else:
         assert connections.network == network
+
+
+def test_a_zero_membrane_resistance_is_refused_not_divided_by(valid, tmp_path):
+    def zero_r(f):
+        f["node/nodes/A/r"][...] = 0.0
+        if "metadata" in f["node"]:
+            del f["node/metadata"]             # another tool dropped scpg's metadata: the nodes alone are read
+
+    path = mutated(valid, tmp_path, zero_r)
+    with pytest.raises(ConfigError) as err:
+        read_nir(path)
+    assert "\n" not in str(err.value) and "ZeroDivision" not in str(err.value)

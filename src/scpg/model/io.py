@@ -98,6 +98,9 @@ def read_toml(path: str | Path) -> dict:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: not valid TOML ({err})") from None
+    except RecursionError:                 # arrays or tables nested thousands deep
+        raise ConfigError(f"{path}: nested too deep for a configuration; allowed: the tables of a run "
+                          "configuration (docs/model.md)") from None
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not text; allowed: a TOML file (scpg run writes one: config.toml)") from None
     if not data:

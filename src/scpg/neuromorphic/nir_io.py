@@ -31,6 +31,7 @@ so that :func:`from_nir` gives back the same network and connections.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -219,6 +220,9 @@ def _network_from_nodes(graph, nir) -> Network:
         if isinstance(node, (nir.LIF, nir.CubaLIF)):
             tau = node.tau if isinstance(node, nir.LIF) else node.tau_mem
             tau_m, r_m = float(np.mean(tau)) / S_PER_MS, float(np.mean(node.r))
+            if not (math.isfinite(r_m) and r_m > 0.0):
+                raise ConfigError(f"NIR node {name!r}: r = {r_m!r}; allowed: a finite membrane resistance > 0 "
+                                  "(cm = tau / r)")
             syn = float(np.mean(node.tau_syn)) / S_PER_MS if isinstance(node, nir.CubaLIF) else 5.0
             q = LIFParameters(v_rest=float(np.mean(node.v_leak)), v_reset=float(np.mean(node.v_reset)),
                               v_thresh=float(np.mean(node.v_threshold)), tau_m=tau_m, cm=tau_m / r_m,

@@ -306,7 +306,17 @@ def read_stimulus_csv(path: str | Path, mapping: SensorMapping | None = None) ->
         raise ConfigError(f"stimulus file = {str(path)!r} is not text; allowed: a CSV file "
                           "(header time_ms,voltage_v or time_ms,rate_hz)") from None
     unit, rows = None, []
-    for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
+    reader = csv.reader(text.splitlines())
+    lineno = 0
+    while True:
+        lineno += 1
+        try:
+            row = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as err:           # a field past csv's limit (128 KiB), a NUL byte, an open quote
+            raise ConfigError(f"{path}:{lineno}: not a CSV row ({err}); allowed: 'time_ms,value' rows of "
+                              "numbers") from None
         if not row or row[0].lstrip().startswith("#"):
             continue
         if unit is None:

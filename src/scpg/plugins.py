@@ -15,6 +15,8 @@ but the built-in is what loads.
 
 from __future__ import annotations
 
+import sys
+from contextlib import redirect_stdout
 from dataclasses import fields, is_dataclass, replace
 from functools import lru_cache, partial, reduce
 from importlib import import_module
@@ -45,7 +47,8 @@ class EntryPoints:
             ep = self._points()[name]
             value, load = ep.value, ep.load
         try:
-            obj = load()
+            with redirect_stdout(sys.stderr):     # what a plug-in prints at import never reaches --json's stdout
+                obj = load()
         except (Exception, SystemExit) as err:  # a broken plug-in (even one that exits) must not take the CLI down
             return self._broken(name, value, f"cannot be loaded: {type(err).__name__}: {err}")
         if not isinstance(obj, self.kind):

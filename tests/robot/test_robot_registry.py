@@ -83,7 +83,8 @@ def test_a_broken_robot_plugin_leaves_help_and_walks_working(value, monkeypatch,
     from scpg.cli import main
 
     (tmp_path / "scpg_exiting_plugin.py").write_text("import sys\nsys.exit(3)\n")      # exits at import
-    (tmp_path / "scpg_raising_plugin.py").write_text("raise RuntimeError('no robot here')\n")
+    (tmp_path / "scpg_raising_plugin.py").write_text("print('hello from a plug-in')\n"
+                                                     "raise RuntimeError('no robot here')\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     real = md.entry_points
     ep = md.EntryPoint("broken-bot", value, specs.ENTRY_POINT_GROUP)
@@ -98,6 +99,7 @@ def test_a_broken_robot_plugin_leaves_help_and_walks_working(value, monkeypatch,
             assert done.value.code == 0
             out = capsys.readouterr().out
             assert "--gait GAIT" in out and "quadruped" in out and "broken-bot" not in " ".join(out.split())
+            assert "hello from a plug-in" not in out        # what it printed at import went to stderr
             with pytest.raises(ConfigError, match=r"model = 'broken-bot' is not allowed; allowed: 'quadruped', "
                                                   r".*\(failed to load: broken-bot\)"):
                 specs.robot_spec("broken-bot")

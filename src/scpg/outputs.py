@@ -144,6 +144,30 @@ def process_start(pid: int) -> str | None:
     return ""
 
 
+@contextmanager
+def stdout_to_stderr() -> Iterator[None]:
+    """Everything written to standard output inside the block, by Python or by a library's C code (NEURON,
+    sPyNNaker), goes to standard error: stdout stays the contract of ``--json``, one JSON document."""
+    import sys
+
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:                       # no stdout to guard
+        yield
+        return
+    try:
+        os.dup2(2, 1)
+        from contextlib import redirect_stdout
+
+        with redirect_stdout(sys.stderr):
+            yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 class FolderLock:
     """``<folder>/.lock``, held with the kernel's ``flock`` while this process writes into ``folder``.
 

@@ -19,7 +19,9 @@ Spike stamps: NEST and sPyNNaker stamp a spike with the end of its step, as we d
 
 from __future__ import annotations
 
+import glob
 import importlib
+import importlib.util
 import os
 import time
 import warnings
@@ -33,6 +35,7 @@ from scpg.errors import check_choice
 from scpg.instantiation import RunInputs
 from scpg.lowering import cell_numbering
 from scpg.model.network import Network, Receptor
+from scpg.outputs import stdout_to_stderr
 from scpg.records import to_json
 from scpg.results import SimulationResult, SpikeData, Timings
 from scpg.sensors.schedule import Stimulus
@@ -67,16 +70,24 @@ SPINNAKER = BackendSpec("spinnaker", "scpg.backends.pynn", "PyNNBackend",
 
 
 def import_simulator(simulator: str):
-    """Import ``pyNN.<simulator>`` quietly; ImportError names what is missing."""
+    """Import ``pyNN.<simulator>`` quietly (what it prints goes to stderr, not into ``--json``'s stdout);
+    ImportError names what is missing. NEURON's mechanisms, where the set-up did not compile them, are
+    compiled now, and one line on stderr says so."""
+    import sys
+
     os.environ.setdefault("PYNEST_QUIET", "1")
     if simulator == "neuron":
         # PyNN compiles its NMODL files with nrnivmodl, which it looks up on PATH.
-        import sys
-
         bindir = os.path.dirname(sys.executable)
         if bindir not in os.environ.get("PATH", "").split(os.pathsep):
             os.environ["PATH"] = bindir + os.pathsep + os.environ.get("PATH", "")
-    return importlib.import_module(f"pyNN.{simulator}")
+        spec = importlib.util.find_spec("pyNN")
+        nmodl = os.path.join(list(spec.submodule_search_locations)[0], "neuron", "nmodl") if spec else None
+        if nmodl and os.path.isdir(nmodl) and not glob.glob(os.path.join(nmodl, "*", "libnrnmech.so")):
+            print("scpg: compiling PyNN's NEURON mechanisms, once (about 40 s; make run and make test do it at "
+                  "set-up)", file=sys.stderr, flush=True)
+    with stdout_to_stderr():
+        return importlib.import_module(f"pyNN.{simulator}")
 
 
 def spinnaker_mapping() -> dict:
@@ -218,6 +229,10 @@ class PyNNBackend(ReplayBackend):
         max_delay = max(delays + [network.dt])
         delay_options = {} if self.simulator == "spiNNaker" else {   # sPyNNaker ignores max_delay
             "min_delay": network.dt, "max_delay": max(max_delay, 2 * network.dt)}
+        with stdout_to_stderr():         # what the simulator prints goes to stderr: stdout is --json's
+            return self._run(sim, network, stimulus, inputs, t0, delay_options)
+
+    def _run(self, sim, network, stimulus, inputs, t0, delay_options) -> SimulationResult:
         sim.setup(timestep=network.dt, **delay_options, **self.setup_options)
         try:
             pops = self.build(network, stimulus, inputs)

@@ -168,6 +168,15 @@ def stdout_to_stderr() -> Iterator[None]:
         os.close(saved)
 
 
+def file_lock(path: str | Path) -> "FolderLock":
+    """The lock of one result file: ``.<name>.lock`` beside it, so that writing one file never locks (nor is
+    blocked by another user's lock of) its whole folder, e.g. ``/tmp``."""
+    path = Path(path)
+    lock = FolderLock(path.parent, "result file", f".{path.name}.lock")
+    lock.subject = path
+    return lock
+
+
 class FolderLock:
     """``<folder>/.lock``, held with the kernel's ``flock`` while this process writes into ``folder``.
 
@@ -180,9 +189,10 @@ class FolderLock:
 
     _held: set[str] = set()        # lock files this process holds (re-entrance)
 
-    def __init__(self, folder: str | Path, what: str = "results folder"):
-        self.path = Path(folder) / ".lock"
+    def __init__(self, folder: str | Path, what: str = "results folder", name: str = ".lock"):
+        self.path = Path(folder) / name
         self.what = what
+        self.subject = Path(folder)
         self.mine = False
         self._fd: int | None = None
 
@@ -215,7 +225,7 @@ class FolderLock:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
                 os.close(fd)
-                raise ConfigError(f"{self.what} {self.path.parent} is in use by {self._holder()} (its "
+                raise ConfigError(f"{self.what} {self.subject} is in use by {self._holder()} (its "
                                   f"{self.path.name}); allowed: wait for it, or another --out") from None
             except OSError as err:
                 os.close(fd)
@@ -232,7 +242,7 @@ class FolderLock:
             self._fd, self.mine = fd, True
             FolderLock._held.add(key)
             return self
-        raise ConfigError(f"{self.what} {self.path.parent}: could not take {self.path.name}")
+        raise ConfigError(f"{self.what} {self.subject}: could not take {self.path.name}")
 
     def __exit__(self, *exc) -> None:
         if self.mine:

@@ -233,3 +233,40 @@ def test_a_write_that_fails_half_way_keeps_the_earlier_result(name, module, tmp_
     assert "file-size limit" in err[0] and "is kept" in err[0], err[0]
     assert snapshot(out) == before
     assert not list(out.rglob(".partial-*"))
+
+
+def test_a_command_that_writes_one_file_locks_that_file_not_its_folder(tmp_path, capsys):
+    """``export --out DIR/x.nir`` takes ``DIR/.x.nir.lock``: a holder of the folder's lock (another user's
+    study in a shared /tmp, say) blocks nothing, a holder of that file's lock blocks that file only."""
+    pytest.importorskip("nir")
+    from scpg.cli import main
+    from scpg.outputs import FolderLock, file_lock
+
+    target = tmp_path / "x.nir"
+
+    def holding(lock: str) -> subprocess.Popen:
+        proc = subprocess.Popen([sys.executable, "-c", "import sys; from scpg.outputs import FolderLock, file_lock\n"
+                                 f"with {lock}:\n    print('held', flush=True); sys.stdin.read()"],
+                                stdout=subprocess.PIPE, stdin=subprocess.PIPE, text=True)
+        assert proc.stdout.readline().strip() == "held"
+        return proc
+
+    folder = holding(f"FolderLock({str(tmp_path)!r})")        # the whole folder held: a file in it is free
+    try:
+        assert main(["export", "--out", str(target)]) == 0
+    finally:
+        folder.kill()
+        folder.wait()
+    capsys.readouterr()
+    one = holding(f"file_lock({str(target)!r})")
+    try:
+        assert main(["export", "--out", str(target)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"result file {target} is in use by process {one.pid}" in err[0], err
+        assert main(["export", "--out", str(tmp_path / "y.nir")]) == 0      # another file of the folder: free
+    finally:
+        one.kill()
+        one.wait()
+    assert {"x.nir", "y.nir"} <= {p.name for p in tmp_path.iterdir()}
+    with file_lock(target), FolderLock(tmp_path):             # both free again once their holders are gone
+        pass

@@ -186,10 +186,11 @@ def main(argv: list[str] | None = None) -> int:
         _check_outputs(cmd, args)
         folders = _folders(cmd, args)
         with ExitStack() as locks:
-            from scpg.outputs import FolderLock
+            from scpg.outputs import FolderLock, file_lock
 
-            for folder in folders:      # one writer per folder: a second one is refused in one line
-                locks.enter_context(FolderLock(folder))
+            # one writer per result: a folder is locked whole, a file by a lock of its own beside it
+            for path, kind in dict.fromkeys((Path(path), kind) for _, path, kind in cmd.outputs(args)):
+                locks.enter_context(file_lock(path) if kind == "file" else FolderLock(path))
             return cmd.run(args)
     except ConfigError as err:
         print(f"scpg: error: {err}", file=sys.stderr)

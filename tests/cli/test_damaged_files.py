@@ -92,3 +92,22 @@ def test_the_run_folder_itself_still_converts(run_folder, tmp_path):
     folder = tmp_path / "run"
     shutil.copytree(run_folder, folder)
     assert main(["convert", str(folder), "--to", "nwb"]) == 0 and (folder / "spikes.nwb").is_file()
+
+
+def test_convert_checks_room_first_under_a_file_size_limit(run_folder, tmp_path):
+    """Under ``ulimit -f`` HDF5 used to fail half way with pages of errors and a crash: now one line, exit 2,
+    before anything is written."""
+    import os
+    import resource
+    import subprocess
+    import sys
+
+    folder = tmp_path / "run"
+    shutil.copytree(run_folder, folder)
+    before = sorted(p.name for p in folder.iterdir())
+    done = subprocess.run([sys.executable, "-m", "scpg", "convert", str(folder), "--to", "nwb"], capture_output=True,
+                          text=True, env={**os.environ, "MPLBACKEND": "Agg"},
+                          preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024)))
+    err = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(err) == 1 and "file-size limit (ulimit -f)" in err[0], done.stderr
+    assert sorted(p.name for p in folder.iterdir()) == before

@@ -464,10 +464,16 @@ def _add_convert(c) -> None:
 def _cmd_convert(args) -> int:
     from scpg.errors import check_choice
     from scpg.experiments.formats import SPIKE_FORMATS, RunRecord, write_format
-    from scpg.outputs import staged
+    from scpg.outputs import check_room, staged
 
     check_choice("to", args.to, list(SPIKE_FORMATS))
     record = RunRecord.from_folder(args.folder)
+    # Room first, as scpg run does: an NWB or Neo file holds the spikes and the synapse table, about twice their
+    # arrays (HDF5's own layout); HDF5 writing into a full disk or past ulimit -f can crash the process.
+    s, conn = record.spikes, record.connections
+    arrays = s.times_ms.nbytes + s.senders.nbytes + (0 if conn is None else sum(
+        c.pre.nbytes + c.post.nbytes + c.weight.nbytes + c.delay.nbytes for c in conn.lists))
+    check_room(args.folder, 2 * arrays + 2**20)
     with staged(args.folder) as tmp:
         path = write_format(record, tmp, args.to)
     print(f"wrote {args.folder / path.name}: {record.spikes.times_ms.size} spikes of "

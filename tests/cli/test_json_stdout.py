@@ -22,11 +22,13 @@ def test_what_a_library_writes_to_fd_1_goes_to_stderr(capfd):
     assert out == "after\n" and "from C" in err and "from Python" in err
 
 
-@pytest.mark.parametrize("backend, module", [("nest", "nest"), ("neuron", "neuron"), ("native", None)])
+@pytest.mark.parametrize("backend, module", [("nest", "nest"), ("neuron", "neuron"), ("native", None), ("brian2", "brian2"),
+                                             ("spinnaker-emulated", None), ("loihi-emulated", None)])
 def test_run_json_stdout_is_one_document(backend, module, tmp_path):
     if module is not None:
         pytest.importorskip(module)
-        pytest.importorskip("pyNN")
+        if backend in ("nest", "neuron"):
+            pytest.importorskip("pyNN")
     cmd = [sys.executable, "-m", "scpg", "run", "--backend", backend, "--duration-ms", "200", "--no-plot", "--json",
            "--out", str(tmp_path / "o")]
     done = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"})

@@ -90,7 +90,8 @@ class SpikeData:
                                                                        "slices", "duration_ms"))
         if duration.shape != () or duration.dtype.kind not in "fiu" or not np.isfinite(duration) \
                 or not 0.0 < float(duration) <= 1e8:
-            raise bad("duration_ms", f"= {duration!r} is not allowed; allowed: a number in (0, 1e8] ms")
+            shown = repr(duration.item()) if duration.shape == () else f"an array of shape {duration.shape}"
+            raise bad("duration_ms", f"= {shown[:40]} is not allowed; allowed: a number in (0, 1e8] ms")
         if names.ndim != 1 or names.dtype.kind not in "US" or slices.shape != (names.size, 2) \
                 or slices.dtype.kind not in "iu":
             raise bad("populations/slices", "are not one name and one (start, stop) pair per population")

@@ -1,0 +1,61 @@
+"""Readers that distrust files, by property: whatever arrays a spikes.npz holds, or whatever JSON a calibration's
+settings are, the reader gives a valid result or one ConfigError line; never another exception."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from scpg.errors import ConfigError
+from scpg.experiments.calibration import Settings
+from scpg.model import paper_network
+from scpg.results import SpikeData
+
+NET = paper_network(n=8)
+KEYS = ("times_ms", "senders", "populations", "slices", "duration_ms")
+
+arrays = st.one_of(
+    hnp.arrays(st.sampled_from([np.float64, np.float32, np.int32, np.int64, np.uint8, np.bool_]),
+               hnp.array_shapes(min_dims=0, max_dims=2, max_side=6)),
+    st.just(np.array(["A", "B", "1", "2", "Ref"])),
+    st.just(np.array([[0, 8], [8, 16], [16, 24], [24, 32], [32, 82]])),
+    st.just(np.float64(1000.0)),
+    hnp.arrays(np.float64, st.integers(0, 20), elements=st.floats(-10, 2000) | st.just(np.nan) | st.just(np.inf)),
+)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.dictionaries(st.sampled_from(KEYS + ("extra",)), arrays, max_size=6))
+def test_any_spikes_file_is_spikes_or_one_line(tmp_path, content):
+    path = tmp_path / "spikes.npz"
+    np.savez(path, **content)
+    try:
+        s = SpikeData.load(path, NET)
+    except ConfigError as err:
+        assert "\n" not in str(err) and str(path) in str(err)
+        return
+    # What it accepted holds what a run's spikes hold.
+    assert s.times_ms.ndim == 1 and s.times_ms.size == s.senders.size
+    assert np.all(np.isfinite(s.times_ms)) and (s.times_ms.size == 0 or 0 <= s.times_ms.min())
+    assert {n: b - a for n, (a, b) in s.slices.items()} == {p.name: p.size for p in NET.populations}
+
+
+json_values = st.recursive(st.none() | st.booleans() | st.floats(allow_nan=True) | st.integers() | st.text(max_size=5),
+                           lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner,
+                                                                                        max_size=4),
+                           max_leaves=20)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.dictionaries(st.sampled_from(list(Settings.__dataclass_fields__) + ["nonsense"]), json_values, max_size=5))
+def test_any_settings_record_is_settings_or_one_line(data):
+    try:
+        s = Settings.from_dict(json.loads(json.dumps(data)))
+    except ConfigError as err:
+        assert "\n" not in str(err)
+        return
+    assert isinstance(s, Settings)

@@ -254,3 +254,31 @@ def test_live_help_offers_the_controller_flags():
                          check=True).stdout
     for flag in ("--preset", "--backend", "--sensor-gain", "--sensor-offset-v", "--mapping", "--lock-guard"):
         assert flag in out, flag
+
+
+def test_a_recording_that_cannot_be_written_is_said_once_and_the_session_goes_on(tmp_path):
+    """A full disk (or ulimit -f) while recording: one line at once, the control loop keeps its records."""
+    import errno
+
+    from scpg.robot.hardware.live import _finish_recording, _McapSession
+
+    class FullDisk:
+        path = tmp_path / ".s.mcap.partial"
+
+        def __getattr__(self, name):
+            def write(*args):
+                raise OSError(errno.ENOSPC, "No space left on device")
+            return write
+
+    logs = []
+    session = _McapSession(FullDisk(), logs.append)
+    loop, records, _ = run_loop(LiveConfig(port="x", model="quadruped"), 1.0)
+    for r in records:
+        session.write(r)                       # every record of a second: the first fails, the rest are skipped
+    assert len(logs) == 1 and "recording stopped: the disk is full" in logs[0] and "the session goes on" in logs[0]
+    assert loop.steps == 100
+    earlier = tmp_path / "s.mcap"
+    earlier.write_bytes(b"earlier")
+    FullDisk.path.write_bytes(b"partial")
+    _finish_recording(FullDisk(), str(earlier), logs.append)   # its close fails too: the earlier file is kept
+    assert earlier.read_bytes() == b"earlier" and not FullDisk.path.exists() and "dropped" in logs[-1]

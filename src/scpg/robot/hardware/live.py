@@ -44,6 +44,7 @@ import socket
 import sys
 import threading
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from scpg.errors import ConfigError, Terminated, check_choice, check_number
 from scpg.flags import nested, option
@@ -183,8 +184,6 @@ class LiveConfig:
     def _check_mcap(self) -> None:
         """``--mcap``: a new file in a writable folder, or (``--force``) an existing file to replace; checked
         before the session starts, so that a refused session never touches an earlier recording."""
-        from pathlib import Path
-
         from scpg.errors import check_output_file
 
         path = Path(self.mcap)
@@ -195,10 +194,22 @@ class LiveConfig:
         check_output_file("mcap", path)
 
 
+def _finish_recording(recorder, path: str, log) -> None:
+    """Close the recording (the session so far, with its footer) and let it replace ``path`` only now, whole;
+    one that cannot be closed (the disk full) is dropped and an earlier file at ``path`` kept."""
+    from scpg.outputs import describe
+
+    try:
+        recorder.close()
+    except OSError as err:
+        Path(recorder.path).unlink(missing_ok=True)
+        log(f"the recording could not be closed ({describe(err)}) and is dropped; {path} is as it was")
+        return
+    os.replace(recorder.path, path)
+
+
 def _staged_path(path: str):
     """Where a session is recorded until it ends: a hidden file beside ``path`` (the same file system)."""
-    from pathlib import Path
-
     p = Path(path)
     return p.with_name(f".{p.name}.partial-{os.getpid()}")
 
@@ -333,12 +344,27 @@ class LiveLoop:
 
 
 class _McapSession:
-    """Streamed records into the MCAP channels of :mod:`scpg.robot.mcap_log` (session time, s)."""
+    """Streamed records into the MCAP channels of :mod:`scpg.robot.mcap_log` (session time, s).
 
-    def __init__(self, recorder):
-        self.rec, self.state, self.gait = recorder, None, None
+    A write that fails (a full disk, the file-size limit) is said at once in one line and stops the recording;
+    the session and its control loop go on."""
+
+    def __init__(self, recorder, log=lambda m: None):
+        self.rec, self.state, self.gait, self.log = recorder, None, None, log
+        self.failed: OSError | None = None
 
     def write(self, record: dict) -> None:
+        if self.failed is not None:
+            return
+        try:
+            self._write(record)
+        except OSError as err:
+            from scpg.outputs import describe
+
+            self.failed = err
+            self.log(f"recording stopped: {describe(err)} ({self.rec.path}); the session goes on")
+
+    def _write(self, record: dict) -> None:
         rec, t = self.rec, record["t_s"]
         if "joints" in record:
             rec.joints("/joint_targets", t, list(record["joints"]), list(record["joints"].values()))
@@ -448,7 +474,7 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
         from scpg.robot.mcap_log import McapRecorder
 
         recorder = McapRecorder(_staged_path(cfg.mcap))
-        session = _McapSession(recorder)
+        session = _McapSession(recorder, log)
     log(MESSAGES["waiting"])
     try:
         while cfg.duration_s is None or loop.steps * dt_s < cfg.duration_s:
@@ -484,8 +510,7 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
         output.close()
         port.close()
         if recorder is not None:
-            recorder.close()                   # the session so far, with its footer
-            os.replace(recorder.path, cfg.mcap)  # replaces the earlier file only now, whole
+            _finish_recording(recorder, cfg.mcap, log)
         if sock is not None:
             sock.close()
     summary = {"counts": loop.counts, "disconnects": port.disconnects, "missed_deadlines": pacer.missed,

@@ -13,8 +13,11 @@ the record's keyword arguments.
 from __future__ import annotations
 
 import argparse
+import math
 from dataclasses import MISSING, fields
 from typing import Any, Callable
+
+from scpg.errors import ConfigError
 
 
 def option(help: str | Callable[[], str], *, flag: str | None = None, parse: Callable[[str], Any] | None = None,
@@ -113,3 +116,36 @@ def options_of(args: argparse.Namespace, cls, skip: tuple[str, ...] = ()) -> dic
         record = f.metadata.get("cli_nested")
         out[f.name] = record(**options_of(args, record, skip)) if record is not None else getattr(args, f.name)
     return out
+
+
+def comma_items(field: str, text: str | None, what: str = "names") -> tuple[str, ...] | None:
+    """A comma-separated list (``None`` stays ``None``): no empty item, no item twice; else one line naming
+    ``field``."""
+    if text is None:
+        return None
+    items = tuple(x.strip() for x in text.split(","))
+    if not text.strip() or any(not x for x in items):
+        raise ConfigError(f"{field} = {text!r} has an empty item; allowed: comma-separated {what}, e.g. "
+                          f"{'1,2' if what != 'names' else 'a,b'}")
+    twice = next((x for i, x in enumerate(items) if x in items[:i]), None)
+    if twice is not None:
+        raise ConfigError(f"{field} = {text!r} names {twice} twice; allowed: each item once")
+    return items
+
+
+def comma_numbers(field: str, text: str | None, integer: bool = False) -> tuple[float, ...] | None:
+    """A comma-separated list of numbers (``integer``: whole ones; ``None`` stays ``None``), each once; else a
+    one-line error naming ``field``."""
+    items = comma_items(field, text, "integers" if integer else "numbers")
+    if items is None:
+        return None
+    try:
+        values = tuple(float(x) for x in items)
+    except ValueError:
+        raise ConfigError(f"{field} = {text!r} is not a comma-separated list of numbers") from None
+    bad = next((x for x, v in zip(items, values) if integer and (not math.isfinite(v) or v != int(v))), None)
+    if bad is not None:
+        raise ConfigError(f"{field} = {text!r}: {bad} is not an integer; allowed: comma-separated integers")
+    if len(set(values)) < len(values):
+        raise ConfigError(f"{field} = {text!r} has a value twice; allowed: each value once")
+    return tuple(int(v) for v in values) if integer else values

@@ -12,8 +12,7 @@ import sys
 from dataclasses import fields, replace
 from pathlib import Path
 
-from scpg.errors import ConfigError
-from scpg.flags import LazyHelp
+from scpg.flags import LazyHelp, comma_items, comma_numbers
 
 
 def _field_default(cls, name: str):
@@ -219,7 +218,7 @@ def _cmd_run(args) -> int:
     from scpg.experiments.run import RunOptions, resolve_run, run_config, write_outputs
     from scpg.flags import options_of
 
-    formats = tuple(f for f in _items("format", args.format) if f != "npz")
+    formats = tuple(f for f in comma_items("format", args.format) if f != "npz")
     for name in formats:
         check_choice("format", name, ["npz", *SPIKE_FORMATS])
     options = RunOptions(**options_of(args, RunOptions))
@@ -365,39 +364,6 @@ def _cmd_robot(args) -> int:
     return 0
 
 
-def _items(field: str, text: str | None, what: str = "names") -> tuple[str, ...] | None:
-    """A comma-separated list (``None`` stays ``None``): no empty item, no item twice; else one line naming
-    ``field``."""
-    if text is None:
-        return None
-    items = tuple(x.strip() for x in text.split(","))
-    if not text.strip() or any(not x for x in items):
-        raise ConfigError(f"{field} = {text!r} has an empty item; allowed: comma-separated {what}, e.g. "
-                          f"{'1,2' if what != 'names' else 'a,b'}")
-    twice = next((x for i, x in enumerate(items) if x in items[:i]), None)
-    if twice is not None:
-        raise ConfigError(f"{field} = {text!r} names {twice} twice; allowed: each item once")
-    return items
-
-
-def _numbers(field: str, text: str | None, integer: bool = False) -> tuple[float, ...] | None:
-    """A comma-separated list of numbers (``integer``: whole ones; ``None`` stays ``None``), each once; else a
-    one-line error naming ``field``."""
-    items = _items(field, text, "integers" if integer else "numbers")
-    if items is None:
-        return None
-    try:
-        values = tuple(float(x) for x in items)
-    except ValueError:
-        raise ConfigError(f"{field} = {text!r} is not a comma-separated list of numbers") from None
-    bad = next((x for x, v in zip(items, values) if integer and (not math.isfinite(v) or v != int(v))), None)
-    if bad is not None:
-        raise ConfigError(f"{field} = {text!r}: {bad} is not an integer; allowed: comma-separated integers")
-    if len(set(values)) < len(values):
-        raise ConfigError(f"{field} = {text!r} has a value twice; allowed: each value once")
-    return tuple(int(v) for v in values) if integer else values
-
-
 def _cmd_robot_adapt(args) -> int:
     from scpg.errors import check_choice, check_number
     from scpg.robot.config import CONDITIONS, DEFAULT_VALUES
@@ -405,12 +371,12 @@ def _cmd_robot_adapt(args) -> int:
 
     check_choice("condition", args.condition, list(CONDITIONS))
     n = check_number("seeds", args.seeds, low=1, high=1000, integer=True)
-    values = _numbers("values", args.values or ",".join(f"{v:g}" for v in DEFAULT_VALUES[args.condition]))
+    values = comma_numbers("values", args.values or ",".join(f"{v:g}" for v in DEFAULT_VALUES[args.condition]))
     run = _scheduling(args)
     report = robot_adapt(args.out, args.model, args.condition, values, tuple(range(args.seed, args.seed + n)),
                          args.duration_s, progress=run.progress, scheduler=run.scheduler,
                          workers=run.workers, sensor_feet=_legs(args.sensor_feet), sensor_gain=args.sensor_gain,
-                         sensor_offset_v=args.sensor_offset_v, open_voltages=_numbers("open_voltages",
+                         sensor_offset_v=args.sensor_offset_v, open_voltages=comma_numbers("open_voltages",
                                                                                         args.open_voltages),
                          mcap=args.mcap)
     print((args.out / "table.md").read_text(), end="")
@@ -424,10 +390,10 @@ def _cmd_robot_feedback(args) -> int:
 
     n = check_number("seeds", args.seeds, low=1, high=1000, integer=True)
     run = _scheduling(args)
-    names = _items("conditions", args.conditions)
-    tune = _numbers("tune_seeds", args.tune_seeds, integer=True)
+    names = comma_items("conditions", args.conditions)
+    tune = comma_numbers("tune_seeds", args.tune_seeds, integer=True)
     report = robot_feedback(args.out, args.model, tuple(range(args.seed, args.seed + n)), tune,
-                            _numbers("voltages", args.voltages), args.duration_s, names,
+                            comma_numbers("voltages", args.voltages), args.duration_s, names,
                             progress=run.progress, scheduler=run.scheduler, workers=run.workers)
     print((args.out / "table.md").read_text(), end="")
     print(f"wrote {args.out}/ (best fixed voltage {report['best_fixed_voltage_v']:g} V)")

@@ -26,7 +26,7 @@ from scpg.analysis.summary import cpg_frequency_hz
 from scpg.backends.isolated import backend_for
 from scpg.backends.registry import check_installed
 from scpg.errors import ConfigError, check_number
-from scpg.flags import option
+from scpg.flags import comma_items, option
 from scpg.model.network import HALF_CENTRE, Network
 from scpg.model.presets import preset
 from scpg.plotting import figure, save_figure
@@ -71,10 +71,11 @@ class CompareOptions:
     def __post_init__(self) -> None:
         check_number("seeds", self.seeds, low=1, high=10_000, integer=True)
         check_number("seed", self.seed, low=0, high=2**63, integer=True)
+        self.backend_names                    # checked here: no empty item, none twice
 
     @property
     def backend_names(self) -> list[str]:
-        return [b.strip() for b in self.backends.split(",") if b.strip()]
+        return list(comma_items("backends", self.backends))
 
     @property
     def seed_list(self) -> list[int]:

@@ -32,7 +32,7 @@ import numpy as np
 from scpg import __version__
 from scpg.errors import ConfigError, check_choice, check_number
 from scpg.experiments.jobs import Job, run_jobs
-from scpg.flags import nested, option
+from scpg.flags import comma_items, nested, option
 from scpg.model.presets import cpg_ab_network, paper_network
 from scpg.outputs import staged
 from scpg.plotting import figure, save_figure
@@ -592,14 +592,15 @@ class ReproduceOptions:
 
     def __post_init__(self) -> None:
         check_number("seed", self.seed, low=0, high=2**31 - 1_000_000, integer=True)
+        self.backend_names, self.formats      # each list checked here: no empty item, none twice
 
     @property
     def backend_names(self) -> tuple[str, ...] | None:
-        return tuple(b.strip() for b in self.backends.split(",") if b.strip()) if self.backends else None
+        return comma_items("backends", self.backends)
 
     @property
     def formats(self) -> tuple[str, ...]:
-        return tuple(f.strip() for f in (self.format or "").split(",") if f.strip())
+        return comma_items("format", self.format) or ()
 
 
 def reproduce(name: str, out: str | Path, quick: bool = False, scheduler: str = LOCAL, workers: int | None = None,

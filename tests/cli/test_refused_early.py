@@ -84,3 +84,21 @@ def test_a_csv_field_past_csvs_limit_and_a_toml_nested_thousands_deep_are_one_li
     deep.write_text('[network]\npreset = "paper"\nx = ' + "[" * 5000 + "]" * 5000 + "\n")
     assert main(["run", "--config", str(deep), "--out", str(tmp_path / "b")]) == 2
     assert "deep.toml: nested too deep" in one_line(capsys)
+
+
+def test_compare_names_the_time_that_is_not_a_number_before_any_file(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", "--agreement-ms", "nan", "--out", str(out)]) == 2
+    assert "agreement_ms = nan is not a number" in one_line(capsys)
+    assert not out.exists()                       # no empty sweep.csv left behind
+
+
+def test_a_dynamixel_port_that_is_a_regular_file_names_the_port_and_the_cause(tmp_path, capsys):
+    pytest.importorskip("dynamixel_sdk")
+    pytest.importorskip("serial")
+    fake = tmp_path / "not-a-port"
+    fake.write_text("")
+    assert main(["live", "--serial", "/dev/ptmx", "--model", "hexapod", "--dynamixel", str(fake),
+                 "--duration-s", "0.1"]) == 2
+    line = one_line(capsys)
+    assert f"dynamixel port = '{fake}' cannot be opened (SerialException" in line and "allowed: a serial device" in line

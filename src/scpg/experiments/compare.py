@@ -71,6 +71,11 @@ class CompareOptions:
     def __post_init__(self) -> None:
         check_number("seeds", self.seeds, low=1, high=10_000, integer=True)
         check_number("seed", self.seed, low=0, high=2**63, integer=True)
+        for name in ("duration_ms", "transient_ms", "agreement_ms"):     # each named as itself, before any work
+            check_number(name, getattr(self, name), low=0.0, low_open=name != "transient_ms", high=1e8, unit="ms")
+        if self.transient_ms >= self.duration_ms:
+            raise ConfigError(f"transient_ms = {self.transient_ms:g} is not allowed; allowed: less than duration_ms "
+                              f"= {self.duration_ms:g}")
         self.backend_names                    # checked here: no empty item, none twice
 
     @property

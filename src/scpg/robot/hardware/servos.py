@@ -117,7 +117,12 @@ class ServoBus:
 
     def open(self) -> None:
         """Open the port and enable every servo's torque (each must answer)."""
-        if not self.port.openPort() or not self.port.setBaudRate(self.baud):
+        try:
+            opened = self.port.openPort() and self.port.setBaudRate(self.baud)
+        except Exception as err:     # pyserial's SerialException (not an OSError) on a file that is no serial port
+            raise ConfigError(f"dynamixel port = {self.port.port_name!r} cannot be opened ({type(err).__name__}: "
+                              f"{err}); allowed: a serial device of a servo bus, e.g. /dev/ttyUSB0") from None
+        if not opened:
             raise ConfigError(f"dynamixel port = {self.port.port_name!r} cannot be opened at {self.baud} baud")
         self.torque(True)
 

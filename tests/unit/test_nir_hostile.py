@@ -153,3 +153,10 @@ def test_a_zero_membrane_resistance_is_refused_not_divided_by(valid, tmp_path):
     with pytest.raises(ConfigError) as err:
         read_nir(path)
     assert "\n" not in str(err.value) and "ZeroDivision" not in str(err.value)
+
+
+def test_a_graph_whose_metadata_another_tool_dropped_says_so(valid, tmp_path):
+    def drop(f):
+        del f["node/metadata"]
+
+    refused(mutated(valid, tmp_path, drop), "no 'network' metadata", "another tool may have dropped")

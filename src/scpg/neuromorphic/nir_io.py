@@ -168,12 +168,18 @@ def to_nir(network: Network, connections: Connections, receptors: str = "split")
 def from_nir(graph) -> tuple[Network, Connections]:
     """The network and connections of an NIR graph written by :func:`to_nir` (exact), or of another
     graph of LIF/CubaLIF populations and Linear edges (parameters derived where NIR has them)."""
-    nir = _nir()
     meta = dict(graph.metadata or {})
     if "network" in meta:
-        network = network_from_dict(json.loads(_text(meta["network"])))
-    else:
-        network = _network_from_nodes(graph, nir)
+        return _from_nir(graph, meta, network_from_dict(json.loads(_text(meta["network"]))))
+    try:
+        return _from_nir(graph, meta, _network_from_nodes(graph, _nir()))
+    except ConfigError as err:             # read from the nodes alone: say why, not only what did not fit
+        raise ConfigError(f"{err} (the graph has no 'network' metadata, which scpg export writes: read from its "
+                          "nodes alone; another tool may have dropped the metadata)") from None
+
+
+def _from_nir(graph, meta: dict, network: Network) -> tuple[Network, Connections]:
+    nir = _nir()
     seed = int(meta.get("seed", 0))
     lists = {k: ([], [], [], []) for k in range(len(network.projections))}
     for name, node in graph.nodes.items():

@@ -106,3 +106,28 @@ def test_a_broken_robot_plugin_leaves_help_and_walks_working(value, monkeypatch,
     finally:
         monkeypatch.undo()
         specs.clear_cache()
+
+
+def test_a_walk_loads_only_the_backend_it_names(monkeypatch, tmp_path):
+    """A broken backend plug-in nobody named (one that exits at import) never loads on a walk."""
+    import warnings
+
+    from scpg.backends import registry
+    from scpg.robot.config import WalkConfig
+    from scpg.robot.simulation.run import walk
+
+    (tmp_path / "scpg_exiting_backend.py").write_text("import sys\nsys.exit(4)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    real = md.entry_points
+    ep = md.EntryPoint("exiting", "scpg_exiting_backend:SPEC", registry.ENTRY_POINT_GROUP)
+    monkeypatch.setattr(md, "entry_points", lambda **kw: list(real(**kw)) + [ep]
+                        if kw.get("group") == registry.ENTRY_POINT_GROUP else real(**kw))
+    registry.clear_cache()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")                  # a load of the broken entry would warn: an error here
+            w = walk(WalkConfig(model="quadruped", duration_s=0.3, seed=1))
+        assert w.falls == 0 and "exiting" not in registry.REGISTRY.failed
+    finally:
+        monkeypatch.undo()
+        registry.clear_cache()

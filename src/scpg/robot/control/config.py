@@ -36,6 +36,17 @@ def streaming_backends() -> list[str]:
     return backends_with(streams=True)
 
 
+def check_streaming(backend: str) -> str:
+    """``backend`` if it streams; only its own entry is loaded (the list of those that do is made for the
+    refusal alone), so that a broken plug-in that nobody named never loads on a walk."""
+    from scpg.backends.registry import REGISTRY
+
+    spec = REGISTRY.get(backend) if isinstance(backend, str) else None
+    if spec is None or not spec.capabilities.streams:
+        check_choice("backend", backend, streaming_backends())
+    return backend
+
+
 def check_phase_rule(mapping: str, *, reflexes: str | None = None, gait: str | None = None,
                      gait_switch: str | None = None, two_group_gaits: tuple[str, ...] = ()) -> None:
     """The one rule of the two mappings: the reflexes (``reflexes``, their mode other than ``none``) and an
@@ -238,7 +249,7 @@ class ControllerConfig:
             check_choice("mapping", self.mapping, list(MAPPINGS))
         if self.time_scale is not None:
             check_number("time_scale", self.time_scale, low=0.01, high=100.0)
-        check_choice("backend", self.backend, streaming_backends())
+        check_streaming(self.backend)
         check_number("seed", self.seed, low=0, high=2**32 - 1, integer=True)
         check_number("drive_tau_s", self.drive_tau_s, low=0.001, high=100.0, unit="s")
 

@@ -89,7 +89,9 @@ def check_folder(out: Path, name: str, fingerprint: str) -> None:
     if manifest.exists():
         try:
             old = json.loads(manifest.read_text())
-        except (ValueError, UnicodeDecodeError):
+        except (ValueError, UnicodeDecodeError, RecursionError):   # RecursionError: nested past the parser
+            old = None
+        if not isinstance(old, dict):         # JSON, but not a manifest (a list, a number): unreadable as one
             old = None
         if old is None and any((out / "chunks").glob("*.json")):
             raise ConfigError(f"{manifest} is unreadable (truncated or not JSON), so the chunks beside it cannot be "
@@ -108,7 +110,7 @@ def read_chunk(path: Path):
     """A finished chunk's result, or ``None`` when the file is empty or corrupt (it is then recomputed)."""
     try:
         return json.loads(path.read_text())
-    except (ValueError, UnicodeDecodeError):
+    except (ValueError, UnicodeDecodeError, RecursionError):   # RecursionError: nested past the parser
         return None
 
 

@@ -59,3 +59,66 @@ def test_any_settings_record_is_settings_or_one_line(data):
         assert "\n" not in str(err)
         return
     assert isinstance(s, Settings)
+
+
+text = st.text(alphabet=st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=300)
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.one_of(text, st.builds(lambda rows: "time_ms,voltage_v\n" + rows, text),
+                 st.builds(lambda rows: "time_ms,rate_hz\n" + rows, text)))
+def test_any_stimulus_csv_is_a_stimulus_or_one_line(tmp_path, content):
+    from scpg.sensors.schedule import read_stimulus_csv
+
+    path = tmp_path / "s.csv"
+    path.write_text(content)
+    try:
+        stim = read_stimulus_csv(path)
+    except ConfigError as err:
+        assert "\n" not in str(err)
+        return
+    assert all(b > a for a, b in zip(stim.times_ms, stim.times_ms[1:]))
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.one_of(text, st.builds(lambda t: "[network]\n" + t, text), st.builds(lambda t: "[run]\n" + t, text)))
+def test_any_toml_config_is_a_config_or_one_line(tmp_path, content):
+    from scpg.experiments.config import RunConfig, load_config
+
+    path = tmp_path / "c.toml"
+    path.write_text(content)
+    try:
+        cfg = load_config(path)
+    except ConfigError as err:
+        assert "\n" not in str(err)
+        return
+    assert isinstance(cfg, RunConfig)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.dictionaries(st.sampled_from(["seed", "0_label", "0_pre", "0_post", "0_weight", "0_delay", "1_label"]),
+                       arrays, max_size=7))
+def test_any_connections_file_is_connections_or_one_line(tmp_path, content):
+    from scpg.model.connectivity import Connections
+
+    path = tmp_path / "connections.npz"
+    np.savez(path, **content)
+    try:
+        Connections.load(path, NET)
+    except ConfigError as err:
+        assert "\n" not in str(err)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.one_of(text, json_values.map(json.dumps)))
+def test_any_study_manifest_is_taken_or_refused_in_one_line(tmp_path, content):
+    from scpg.studies import check_folder
+
+    out = tmp_path / "study"
+    (out / "chunks").mkdir(parents=True, exist_ok=True)
+    (out / "chunks" / "a.json").write_text("{}")
+    (out / "manifest.json").write_text(content)
+    try:
+        check_folder(out, "steps", "f0")
+    except ConfigError as err:
+        assert "\n" not in str(err)

@@ -237,8 +237,11 @@ class FolderLock:
             if not same:                          # released and removed by its holder meanwhile: try again
                 os.close(fd)
                 continue
-            os.ftruncate(fd, 0)
-            os.write(fd, (json.dumps({"pid": os.getpid()}) + "\n").encode())
+            try:                                  # the PID is for the message only: the kernel's lock is the lock
+                os.ftruncate(fd, 0)
+                os.write(fd, (json.dumps({"pid": os.getpid()}) + "\n").encode())
+            except OSError:                       # a full disk: the command's own room check names the path
+                pass
             self._fd, self.mine = fd, True
             FolderLock._held.add(key)
             return self

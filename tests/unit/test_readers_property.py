@@ -16,6 +16,15 @@ from scpg.model import paper_network
 from scpg.results import SpikeData
 
 NET = paper_network(n=8)
+
+
+def read_or_one_line(read, *args):
+    """``read(*args)``'s result, or None where it refused in one ConfigError line (any other exception fails)."""
+    try:
+        return read(*args)
+    except ConfigError as err:
+        assert "\n" not in str(err), str(err)
+        return None
 KEYS = ("times_ms", "senders", "populations", "slices", "duration_ms")
 
 arrays = st.one_of(
@@ -72,12 +81,8 @@ def test_any_stimulus_csv_is_a_stimulus_or_one_line(tmp_path, content):
 
     path = tmp_path / "s.csv"
     path.write_text(content)
-    try:
-        stim = read_stimulus_csv(path)
-    except ConfigError as err:
-        assert "\n" not in str(err)
-        return
-    assert all(b > a for a, b in zip(stim.times_ms, stim.times_ms[1:]))
+    stim = read_or_one_line(read_stimulus_csv, path)
+    assert stim is None or all(b > a for a, b in zip(stim.times_ms, stim.times_ms[1:]))
 
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -87,12 +92,8 @@ def test_any_toml_config_is_a_config_or_one_line(tmp_path, content):
 
     path = tmp_path / "c.toml"
     path.write_text(content)
-    try:
-        cfg = load_config(path)
-    except ConfigError as err:
-        assert "\n" not in str(err)
-        return
-    assert isinstance(cfg, RunConfig)
+    cfg = read_or_one_line(load_config, path)
+    assert cfg is None or isinstance(cfg, RunConfig)
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -103,10 +104,7 @@ def test_any_connections_file_is_connections_or_one_line(tmp_path, content):
 
     path = tmp_path / "connections.npz"
     np.savez(path, **content)
-    try:
-        Connections.load(path, NET)
-    except ConfigError as err:
-        assert "\n" not in str(err)
+    read_or_one_line(Connections.load, path, NET)
 
 
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -118,7 +116,4 @@ def test_any_study_manifest_is_taken_or_refused_in_one_line(tmp_path, content):
     (out / "chunks").mkdir(parents=True, exist_ok=True)
     (out / "chunks" / "a.json").write_text("{}")
     (out / "manifest.json").write_text(content)
-    try:
-        check_folder(out, "steps", "f0")
-    except ConfigError as err:
-        assert "\n" not in str(err)
+    read_or_one_line(check_folder, out, "steps", "f0")

@@ -285,3 +285,37 @@ def test_live_takes_the_board_link_as_a_walk_does():
     assert (live.timing.board_latency_ms, live.timing.board_jitter_ms) == (20.0, 5.0)
     assert live.timing.board_link and walk.controller.timing.board_latency_ms == live.timing.board_latency_ms
     assert not LiveConfig(port="/dev/null").controller(build_network=False).timing.board_link
+
+
+HANGING_WAY_OUT = """
+import os, sys, time
+from scpg.robot.hardware import live
+from scpg.sensors.serial_fsr import SerialPort
+
+def hang(self):
+    print("closing the port", file=sys.stderr, flush=True)
+    time.sleep(3600)                      # a port that never closes
+
+SerialPort.close = hang
+master, slave = os.openpty()
+live.run_live(live.LiveConfig(port=os.ttyname(slave), model="hexapod", duration_s=0.05), out=open(os.devnull, "w"),
+              shutdown_limit_s=float(sys.argv[1]))
+"""
+
+
+def test_a_way_out_that_hangs_ends_the_process_with_every_stack_on_stderr():
+    """Ctrl-C or the end of a session must not leave ``scpg live`` hanging with the robot unattended: past the
+    shutdown limit the process dumps its threads' stacks (where it hung) and exits with status 1."""
+    proc = subprocess.run([sys.executable, "-c", HANGING_WAY_OUT, "1.0"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, proc.stderr
+    assert "closing the port" in proc.stderr
+    assert "Timeout (0:00:01)!" in proc.stderr and "in hang" in proc.stderr and "run_live" in proc.stderr
+
+
+def test_the_command_line_arms_the_shutdown_limit(monkeypatch):
+    from scpg.robot.hardware import live
+
+    seen = {}
+    monkeypatch.setattr(live, "run_live", lambda cfg, **kw: seen.update(kw))
+    assert main(["live", "--serial", "/dev/null", "--model", "hexapod"]) == 0
+    assert seen == {"shutdown_limit_s": live.SHUTDOWN_LIMIT_S} and 0 < live.SHUTDOWN_LIMIT_S < 60

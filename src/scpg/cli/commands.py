@@ -455,10 +455,10 @@ def _cmd_robot_check(args) -> int:
 
 def _cmd_live(args) -> int:
     from scpg.flags import options_of
-    from scpg.robot.hardware.live import LiveConfig, run_live
+    from scpg.robot.hardware.live import SHUTDOWN_LIMIT_S, LiveConfig, run_live
 
     cfg = LiveConfig(**options_of(args, LiveConfig))
-    run_live(cfg)
+    run_live(cfg, shutdown_limit_s=SHUTDOWN_LIMIT_S)
     return 0
 
 

@@ -40,6 +40,7 @@ its own like the output: the control loop never waits on a viewer.
 
 from __future__ import annotations
 
+import faulthandler
 import json
 import os
 import queue
@@ -426,6 +427,10 @@ class _McapSession:
 
 #: Records the output may hold while its consumer lags (about 5 s at 50 records/s); more are dropped.
 OUTPUT_QUEUE = 256
+#: The longest the way out may take (s) once the loop ends (stand pose, outputs, ports, the MCAP's last write):
+#: past it, every thread's stack goes to stderr and the process exits with status 1, the servos holding the last
+#: pose sent (see :func:`run_live`'s ``shutdown_limit_s``).
+SHUTDOWN_LIMIT_S = 20.0
 
 
 class Output:
@@ -531,8 +536,18 @@ def _stdin_commands(q: queue.Queue) -> None:
             q.put(line)
 
 
-def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
-    """Run until ``duration_s`` (or Ctrl-C); write JSON lines to ``out`` (default stdout) or UDP; return the counts."""
+def _arm_shutdown_limit(limit_s: float | None) -> None:
+    """Start (or restart) the clock of the way out: past ``limit_s`` the stacks go to stderr and the process exits."""
+    if limit_s is not None:
+        faulthandler.dump_traceback_later(limit_s, exit=True)
+
+
+def run_live(cfg: LiveConfig, out=None, log=None, shutdown_limit_s: float | None = None) -> dict:
+    """Run until ``duration_s`` (or Ctrl-C); write JSON lines to ``out`` (default stdout) or UDP; return the counts.
+
+    ``shutdown_limit_s`` (s; the command line passes :data:`SHUTDOWN_LIMIT_S`): a way out that takes longer (a
+    port that never drains, a lock left by the interrupt) dumps every thread's stack to stderr and ends the
+    process with status 1, instead of hanging with the robot unattended. None: no limit (in-process use)."""
     out = out or sys.stdout
     log = log or (lambda m: print(f"scpg live: {m}", file=sys.stderr, flush=True))
     loop = LiveLoop(cfg, log)
@@ -601,6 +616,7 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
                 output.send(json.dumps(record))
             pacer.wait(loop.steps * dt_s)
     except (KeyboardInterrupt, Terminated):
+        _arm_shutdown_limit(shutdown_limit_s)
         final = {**loop.stop(pacer.elapsed_s()), "disconnects": port.disconnects, "missed_deadlines": pacer.missed,
                  "dropped_outputs": output.dropped}
         if session is not None:
@@ -610,6 +626,7 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
         output.send(json.dumps(final))       # the outputs go to the safe state first, then the command stops
         raise       # the command line says "interrupted" in one line
     finally:
+        _arm_shutdown_limit(shutdown_limit_s)
         if bus is not None:                          # the stand pose, held, on every way out
             if not loop.standing:
                 loop.stop(pacer.elapsed_s())
@@ -622,6 +639,8 @@ def run_live(cfg: LiveConfig, out=None, log=None) -> dict:
             _finish_recording(recorder, cfg.mcap, log)
         if sock is not None:
             sock.close()
+        if shutdown_limit_s is not None:
+            faulthandler.cancel_dump_traceback_later()
     summary = {"counts": loop.counts, "disconnects": port.disconnects, "missed_deadlines": pacer.missed,
                "steps": loop.steps, "dropped_outputs": output.dropped,
                "transitions": [(round(t, 3), a, b) for t, a, b in loop.safe.transitions]}

@@ -30,6 +30,8 @@ EXPORTS = (
     ("scpg.backends.native.kernels_jit", "advance_one"),
     ("scpg.analysis.bursts_jit", "burst_intervals"),
     ("scpg.robot.control.servo_jit", "pd_commands"),
+    ("scpg.robot.control.servo_jit", "line_commands"),
+    ("scpg.robot.control.servo_jit", "servo_commands"),
     ("scpg.robot.control.motor_jit", "motor_update"),
 )
 
@@ -85,7 +87,7 @@ def _collect_signatures() -> dict[str, list]:
 
 
 def robot_signatures() -> None:
-    """Call the robot servo's kernel once with the argument types :class:`~scpg.robot.simulation.env.SCPGWrapper`
+    """Call the robot servo's kernels once with the argument types :class:`~scpg.robot.simulation.env.SCPGWrapper`
     passes (C-contiguous float64 joint arrays, int64 indices, Python floats), and the motor filter's."""
     from scpg.jit import compiled
     from scpg.robot.control.gait import GaitParameters, MotorFilter
@@ -96,6 +98,10 @@ def robot_signatures() -> None:
     compiled("scpg.robot.control.servo_jit", "pd_commands")(
         x, x, x, x, i, i, i, x, x, np.zeros(1), 0.5, 0.5, 0.5, np.zeros(2), np.zeros(2), 1, 0.01, 0.3, 0.1, 1.0,
         10.0, i, np.ones(2), -np.ones(2), np.ones(2), np.zeros(2))
+    compiled("scpg.robot.control.servo_jit", "line_commands")(x, x, i, 1.0, 10.0, i, np.ones(2), -np.ones(2),
+                                                               np.ones(2), np.zeros(2))
+    compiled("scpg.robot.control.servo_jit", "servo_commands")(x, x, x, i, i, 0.005, 0.16, 0.03, 1.0, 10.0, i,
+                                                                np.ones(2), -np.ones(2), np.ones(2), np.zeros(2))
 
 
 def _describe(numba_type) -> list:

@@ -58,7 +58,7 @@ def test_segment_voltages_parse_and_check():
         ad.parse_segment_voltages("start")
 
 
-ARGS = dict(model="quadruped", course="mixed", seeds=(11,), tune_seeds=(1,), voltages=(0.0, 5.0), duration_s=2.5,
+ARGS = dict(model="quadruped", course="mixed", seeds=(11,), tune_seeds=(1,), voltages=(0.0, 5.0), duration_s=3.0,
             cma_budget=2)
 
 
@@ -83,7 +83,7 @@ def test_every_contender_has_a_row_and_a_verdict(study):
     assert by["best_fixed"]["verdict"] == "baseline" and by["reflexes"]["verdict_vs_matched"] == "baseline"
     assert by["closed"]["verdict_vs_matched"] == by["closed"]["verdict"]
     assert report["segments"][:2] == ["start", "rough"]
-    for r in rows:                      # a 2.5 s walk meets the first two segments
+    for r in rows:                      # a 3 s walk meets the first two segments
         assert r["start_path_speed_m_s"] and r["rough_path_speed_m_s"], r["contender"]
     assert report["best_fixed_voltage_v"] in (0.0, 5.0) and report["reflexes_voltage_v"] in (0.0, 5.0)
     assert set(report["oracle_voltages_v"].values()) <= {0.0, 5.0}

@@ -145,7 +145,7 @@ def simulation_ticks(model: str, volts: float, steps: int, table):
     return [table.ticks(sim.step(DT, volts)) for _ in range(steps)]
 
 
-@pytest.mark.parametrize("model, protocol", [("hexapod", 1), ("quadruped", 2)])
+@pytest.mark.parametrize("model, protocol", [("hexapod", 1), ("quadruped", 2), ("phantomx", 1)])
 def test_the_goal_positions_are_the_simulations_joint_targets(model, protocol):
     table = servo_table(model)
     bus = SimulatedBus(protocol, [j.servo_id for j in table.joints])

@@ -73,21 +73,92 @@ def test_the_torque_speed_line():
         ActuatorLimits(0.0, 1.0, "none")
 
 
-@pytest.mark.parametrize("model", ["quadruped", "hexapod", "biped"])
-def test_walks_stay_within_their_actuators_limits(model):
+def physics_steps(model: str, steps: int, monkeypatch, seed: int = 1):
+    """Walk ``steps`` control steps and record, before every physics step, each driven joint's speed (rad/s) and
+    the torque its motor gives in that step (N m: gear x command, as MuJoCo applies it)."""
+    import scpg.robot.simulation.env as env_module
+
     spec = robot_spec(model)
-    env = SCPGWrapper(make_base_env(model), spec, ControllerConfig(seed=1))
-    env.reset(seed=1)
-    data, worst = env.unwrapped.data, 0.0
-    saturated = 0
-    for _ in range(300):
-        low, high = spec.actuators.torque_range_nm(data.qvel[env._vadr])   # at the speed the command is made at
+    env = SCPGWrapper(make_base_env(model), spec, ControllerConfig(seed=seed))
+    env.reset(seed=seed)
+    m = env.unwrapped.model
+    speeds, torques, step = [], [], env_module.mujoco.mj_step
+
+    def recorded(model_, data_, *args, **kwargs):
+        n = kwargs.get("nstep", args[0] if args else 1)
+        speeds.extend([data_.qvel[env._vadr].copy()] * n)    # a step of n: one command for all n (the old way)
+        torques.extend([data_.ctrl[env._act] * m.actuator_gear[env._act, 0]] * n)
+        step(model_, data_, *args, **kwargs)
+
+    monkeypatch.setattr(env_module.mujoco, "mj_step", recorded)
+    for _ in range(steps):
         env.step()
-        tau = data.qfrc_actuator[env._vadr]          # a motor's force is gear x its command, all the step long
-        worst = max(worst, float(np.max(np.maximum(tau - high, low - tau))))
-        saturated += int(np.any(np.isclose(tau, high) | np.isclose(tau, low)))
-    assert worst <= 1e-9
-    assert saturated > 0                             # the limits are met, not idle (the gaits reach them)
+    monkeypatch.undo()
+    return spec, env, np.array(speeds), np.array(torques)
+
+
+@pytest.mark.parametrize("model", ["quadruped", "hexapod", "biped", "phantomx"])
+def test_the_torque_speed_line_holds_at_every_physics_step(model, monkeypatch):
+    """The line is a motor's: it binds at the speed the joint has in each physics step, not once per control
+    step (the issue measured the AX-12A line exceeded by up to 1 N m inside a step, 5 % of lift samples)."""
+    steps = 1000 if model == "phantomx" else 300           # its rhythm takes 2 s (500 steps) to start
+    spec, env, w, tau = physics_steps(model, steps, monkeypatch)
+    assert len(w) == steps * spec.frame_skip               # every physics step seen
+    low, high = spec.actuators.torque_range_nm(w)
+    assert float(np.max(np.maximum(tau - high, low - tau))) <= 1e-9
+    if spec.servo is None:    # a torque source's PD meets its clamp (a servo's motor is on its line at full drive)
+        assert (np.isclose(tau, high) | np.isclose(tau, low)).any()      # the limits are met, not idle
+    within = np.ptp(tau.reshape(steps, spec.frame_skip, -1), axis=1)
+    assert within.max() > 1e-3                             # the command follows the joint inside a control step
+
+
+def test_the_phantomx_joints_are_position_servos_on_the_goals_the_bus_sends(monkeypatch):
+    """The AX-12A's own law at every physics step, on the goal positions ``scpg live --dynamixel`` would send
+    for the same targets (tick for tick): the simulation and the robot run the same servo."""
+    from scpg.robot.hardware.servos import servo_table
+    from scpg.robot.specs import AX_12A, AX_12A_SERVO
+
+    spec = robot_spec("phantomx")
+    assert spec.servo == AX_12A_SERVO and spec.actuators == AX_12A
+    table = servo_table("phantomx")
+    assert len(table.joints) == 18 and [j.joint for j in table.joints] == list(spec.joint_names)
+    env = SCPGWrapper(make_base_env("phantomx"), spec, ControllerConfig(seed=3))
+    env.reset(seed=3)
+    moved = set()
+    for _ in range(400):
+        env.advance()
+        assert env.goal_ticks == table.ticks(env.targets)                        # what the bus carries
+        np.testing.assert_allclose(env._goal, table.angles(env.goal_ticks), rtol=0, atol=1e-12)
+        moved.add(tuple(env.goal_ticks))
+    assert len(moved) > 50                                                        # the legs move
+
+
+def test_the_position_servos_law():
+    """No torque within the compliance margin, the punch past it, full drive past the slope; the motor's speed
+    takes its torque down the line (a DC motor), held within the stall torque."""
+    from scpg.robot.simulation.env import servo_commands_numpy
+    from scpg.robot.specs import AX_12A_SERVO, PositionServo
+
+    law, tick = AX_12A_SERVO, AX_12A_SERVO.tick_rad
+    assert (law.margin_ticks, law.slope_ticks, law.punch) == (1.0, 32.0, 32.0 / 1023.0)
+    assert tick == pytest.approx(np.radians(0.29), rel=0.015)                   # the e-Manual's 0.29 deg
+
+    def torque(error_ticks, speed=0.0):
+        ctrl, i = np.zeros(1), np.zeros(1, np.int64)
+        servo_commands_numpy(np.array([error_ticks * tick]), np.zeros(1), np.array([speed]), i, i,
+                             law.margin_ticks * tick, law.slope_ticks * tick, law.punch, 1.5, 6.0, i, np.ones(1),
+                             -np.full(1, 9.0), np.full(1, 9.0), ctrl)
+        return float(ctrl[0])
+
+    assert torque(0.0) == 0.0 and torque(0.99) == 0.0 and torque(-0.99) == 0.0   # within the margin: off
+    assert torque(1.0 + 1e-6) == pytest.approx(1.5 * law.punch, rel=1e-3)         # the punch, at once
+    assert torque(17.0) == pytest.approx(1.5 * (law.punch + (1 - law.punch) / 2))  # half the slope: half-way
+    assert torque(33.0) == pytest.approx(1.5) and torque(200.0) == 1.5 and torque(-200.0) == -1.5
+    assert torque(200.0, 3.0) == pytest.approx(0.75)                              # full drive at half no-load
+    assert torque(200.0, -3.0) == 1.5 and torque(0.0, 3.0) == pytest.approx(-0.75)  # braking: back-EMF, capped
+    assert law.stiffness_nm_per_rad == pytest.approx((1 - law.punch) / (32 * tick))
+    with pytest.raises(ConfigError, match="servo.slope_ticks"):
+        PositionServo(tick, 1.0, 0.0, 0.03, "none")
 
 
 def _servo_inputs(rng, n_legs, n_joints, nu, accept, feedforward, limits, first):
@@ -128,21 +199,48 @@ def test_the_compiled_servo_gives_the_numpy_servos_numbers_exactly(accept, feedf
     assert (held > 0) == limits                                        # the torque line is met, not idle
 
 
-@pytest.mark.parametrize("model", ["quadruped", "hexapod", "biped"])
+def test_the_compiled_physics_step_laws_give_the_numpy_numbers_exactly():
+    from scpg.jit import compiled
+    from scpg.robot.simulation.env import line_commands_numpy, servo_commands_numpy
+
+    line, servo = (compiled("scpg.robot.control.servo_jit", f) for f in ("line_commands", "servo_commands"))
+    rng = np.random.default_rng(11)
+    for n, nu in ((8, 8), (12, 14), (18, 18)):
+        for k in range(30):
+            i = lambda: 7 + rng.permutation(n).astype(np.int64)   # noqa: E731 - scattered joint addresses
+            act = rng.permutation(nu)[:n].astype(np.int64)
+            common = (act, rng.uniform(0.5, 2, n), rng.uniform(-3, -0.5, n), rng.uniform(0.5, 3, n))
+            qpos, qvel = rng.normal(0, 0.5, n + 7), rng.normal(0, 8.0, n + 7)
+            stall = (1.5, 6.18) if k % 3 else (0.0, 1.0)
+            args = (rng.normal(0, 2.0, n), qvel, i(), *stall, *common)
+            got, want = np.zeros(nu), np.zeros(nu)
+            line(*args, got)
+            line_commands_numpy(*args, want)
+            assert np.array_equal(got, want)
+            goal = qpos[7:] + rng.normal(0, 0.05, n) * (k % 2)         # half of them near the goal (the margin)
+            args = (goal, qpos, qvel, i(), i(), 0.005, 0.16, 0.03, 1.5, 6.18, *common)
+            got, want = np.zeros(nu), np.zeros(nu)
+            servo(*args, got)
+            servo_commands_numpy(*args, want)
+            assert np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("model", ["quadruped", "hexapod", "biped", "phantomx"])
 def test_a_walk_on_the_compiled_servo_is_the_numpy_servos_walk(model):
-    from scpg.robot.simulation.env import pd_commands_numpy
+    from scpg.robot.simulation.env import line_commands_numpy, pd_commands_numpy, servo_commands_numpy
 
     def walked(numpy_servo):
         env = SCPGWrapper(make_base_env(model), robot_spec(model), ControllerConfig(seed=2))
         if numpy_servo:
-            env._pd = pd_commands_numpy
+            env._pd, env._line, env._position = pd_commands_numpy, line_commands_numpy, servo_commands_numpy
         env.reset(seed=2)
         q = []
-        for _ in range(200):
+        for _ in range(steps):
             env.advance()
             q.append(env.joint_angles())
         return np.array(q)
 
+    steps = 800 if model == "phantomx" else 200              # its rhythm takes 2 s (500 steps) to start
     compiled_walk = walked(False)
-    assert np.ptp(compiled_walk[100:], axis=0).max() > 0.2       # it walks: the joints swing
+    assert np.ptp(compiled_walk[steps // 2:], axis=0).max() > 0.2       # it walks: the joints swing
     assert np.array_equal(compiled_walk, walked(True))

@@ -76,6 +76,42 @@ AX_12A = ActuatorLimits(1.5, 59.0 * 2.0 * math.pi / 60.0,
 
 
 @dataclass(frozen=True)
+class PositionServo:
+    """A position servo's own control law, run at every physics step on the goal position the bus last sent
+    (Dynamixel protocol 1.0, the AX series: ROBOTIS e-Manual, AX-12A, "Compliance Margin", "Compliance Slope",
+    "Punch"). Within ``margin_ticks`` of the goal the motor is off; beyond, its drive starts at ``punch`` (a
+    fraction of full drive) and rises to full over ``slope_ticks`` more of position error. The motor gives
+    ``stall (drive - w / w0)`` at joint speed ``w``, a DC motor whose full drive is the
+    :class:`ActuatorLimits` torque-speed line, held within the stall torque either way. ``tick_rad``: one tick
+    of goal position (rad), the grid the goal is sent on. The e-Manual's figure of torque against error is lost
+    from its text; the ramp from punch to full over the slope is our reading of it (docs/robots.md)."""
+
+    tick_rad: float
+    margin_ticks: float
+    slope_ticks: float
+    punch: float
+    source: str
+
+    def __post_init__(self) -> None:
+        check_number("servo.tick_rad", self.tick_rad, low=1e-6, high=0.1, unit="rad")
+        check_number("servo.margin_ticks", self.margin_ticks, low=0.0, high=255.0)
+        check_number("servo.slope_ticks", self.slope_ticks, low=1.0, high=254.0)
+        check_number("servo.punch", self.punch, low=0.0, high=1.0)
+
+    @property
+    def stiffness_nm_per_rad(self) -> float:
+        """The slope of its torque against position error in the ramp, per N m of stall torque (1/rad)."""
+        return (1.0 - self.punch) / (self.slope_ticks * self.tick_rad)
+
+
+#: The AX-12A's servo at its factory settings (ROBOTIS e-Manual, AX-12A control table: CW/CCW Compliance Margin
+#: 1, CW/CCW Compliance Slope 32, Punch 32 of 1023; goal position 0-1023 over 300 deg, 0.29 deg a tick).
+AX_12A_SERVO = PositionServo(math.radians(300.0) / 1023, 1.0, 32.0, 32.0 / 1023.0,
+                             "Dynamixel AX-12A factory settings (ROBOTIS e-Manual): compliance margin 1, "
+                             "slope 32, punch 32/1023; 300 deg over 1023 ticks")
+
+
+@dataclass(frozen=True)
 class RobotSpec:
     """How the sCPG drives one robot.
 
@@ -107,6 +143,10 @@ class RobotSpec:
         ``None``: constant gains.
     actuators : the joints' torque-speed limits (:class:`ActuatorLimits`, from the real robot of its class);
         ``None``: ideal torque sources within the model's ``ctrlrange``.
+    servo : the joints are position servos with this law (:class:`PositionServo`, run at every physics step on the
+        goal positions ``scpg live --dynamixel`` sends, one a control period; ``kp``, ``kd``, ``feedforward`` and
+        ``load_acceptance`` are then unused); ``None``: torque sources, the PD torque of each control step held
+        within ``actuators``' line at every physics step.
     max_speed : the largest ``--speed`` it is offered (stride scale, up to
         :data:`~scpg.robot.control.pattern.DRIVE_MAX`): the fastest at which it keeps its gait targets.
     abduction_gains : ``(kp, kd)`` of the abduction joints (N m / rad, N m s / rad); ``None``: ``kp`` and ``kd``.
@@ -136,8 +176,12 @@ class RobotSpec:
     actuators: ActuatorLimits | None = None
     abduction_gains: tuple[float, float] | None = None
     max_speed: float = 1.5
+    servo: PositionServo | None = None
 
     def __post_init__(self) -> None:
+        if self.servo is not None and self.actuators is None:
+            raise ConfigError(f"robot {self.name!r} has a servo law but no actuators; allowed: a servo with its "
+                              "ActuatorLimits (its stall torque and no-load speed)")
         if self.model_file is None and self.gym_id is None:
             raise ConfigError(f"robot {self.name!r} has neither model_file nor gym_id; allowed: an MJCF file, "
                               "or a Gymnasium environment id")
@@ -251,7 +295,7 @@ PHANTOMX = RobotSpec("phantomx", "tripod", _PHANTOMX_LEGS,
                            "Hex_Cfg.h). Body 0.976 kg and 24.4 g per leg link (HumaRobotics/phantomx_description, "
                            "urdf/phantomx.urdf); femur and tibia servos 54.6 g each (ROBOTIS e-Manual, AX-12A); "
                            "2.216 kg in all. AX-12A: 1.5 N m stall, 59 rpm at 12 V (ROBOTIS e-Manual)",
-                     model_file="phantomx.xml", actuators=AX_12A, gaits=("tripod", "tetrapod", "wave"), max_speed=1.0)
+                     model_file="phantomx.xml", actuators=AX_12A, servo=AX_12A_SERVO, gaits=("tripod", "tetrapod", "wave"), max_speed=1.0)
 ANT = RobotSpec("ant", "trot", _ANT_LEGS, GaitParameters(hip_amplitude_rad=0.4, lift_amplitude_rad=0.4, mapping="drive"),
                 kp=200.0, kd=20.0, time_scale=2.0, timestep_s=0.005, frame_skip=2, min_height_m=0.26,
                 notes="Gymnasium MuJoCo Ant-v5 (timestep set to 5 ms, RK4)", model_file="ant.xml", gym_id="Ant-v5",

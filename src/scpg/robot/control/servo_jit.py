@@ -54,3 +54,39 @@ def pd_commands(targets, qpos, qvel, mass_matrix, qadr, vadr, m_diag, kp, kd, le
             low = -stall_nm * max(0.0, 1.0 + min(w, 0.0) / no_load_rad_s)
             torque = min(max(torque, low), high)
         ctrl[act[j]] = min(max(torque / gear[j], ctrl_lo[j]), ctrl_hi[j])
+
+
+@numba.njit(cache=True, nogil=True)
+def line_commands(torque, qvel, vadr, stall_nm, no_load_rad_s, act, gear, ctrl_lo, ctrl_hi, ctrl):
+    """A torque source's commands for one physics step: each joint's ``torque`` (N m, the PD torque of the control
+    step) held within the torque-speed line at this step's joint speed ``qvel[vadr[j]]`` (rad/s; ``stall_nm`` 0:
+    no line), then over ``gear`` and clipped to ``[ctrl_lo, ctrl_hi]`` into ``ctrl[act[j]]``."""
+    for j in range(torque.shape[0]):
+        t = torque[j]
+        if stall_nm > 0.0:
+            w = qvel[vadr[j]]
+            high = stall_nm * max(0.0, 1.0 - max(w, 0.0) / no_load_rad_s)
+            low = -stall_nm * max(0.0, 1.0 + min(w, 0.0) / no_load_rad_s)
+            t = min(max(t, low), high)
+        ctrl[act[j]] = min(max(t / gear[j], ctrl_lo[j]), ctrl_hi[j])
+
+
+@numba.njit(cache=True, nogil=True)
+def servo_commands(goal, qpos, qvel, qadr, vadr, margin_rad, slope_rad, punch, stall_nm, no_load_rad_s, act, gear,
+                   ctrl_lo, ctrl_hi, ctrl):
+    """A position servo's commands for one physics step (:class:`~scpg.robot.specs.PositionServo`): the drive
+    ``u`` is 0 within ``margin_rad`` of the ``goal`` (rad), then ``punch`` rising to 1 over ``slope_rad`` of
+    position error; the motor gives ``stall_nm (u - w / no_load_rad_s)`` at joint speed ``w`` (rad/s), a DC
+    motor whose full drive is the torque-speed line, held within +-``stall_nm``; then over ``gear`` and clipped
+    to ``[ctrl_lo, ctrl_hi]`` into ``ctrl[act[j]]``."""
+    for j in range(goal.shape[0]):
+        e = goal[j] - qpos[qadr[j]]
+        a = abs(e)
+        u = 0.0
+        if a > margin_rad:
+            u = min(1.0, punch + (1.0 - punch) * (a - margin_rad) / slope_rad)
+            if e < 0.0:
+                u = -u
+        t = stall_nm * (u - qvel[vadr[j]] / no_load_rad_s)
+        t = min(max(t, -stall_nm), stall_nm)
+        ctrl[act[j]] = min(max(t / gear[j], ctrl_lo[j]), ctrl_hi[j])

@@ -3,7 +3,7 @@
 A per-robot table (:data:`SERVO_TABLES`) gives each joint its servo id, direction, zero and limits,
 and the servo model its ticks per radian, centre tick, tick range and control-table addresses:
 
-* the hexapod drives **AX-12A** servos (PhantomX class; protocol 1.0): goal position 0-1023 over 300°
+* the hexapod and the PhantomX-class hexapod drive **AX-12A** servos (protocol 1.0): goal position 0-1023 over 300°
   (3.41 ticks per degree, centre 512), goal position at address 30 (2 bytes), torque enable at 24;
 * the quadruped and the biped drive **X-series** servos (e.g. XL430-W250; protocol 2.0): 4096 ticks a
   turn, centre 2048, goal position at address 116 (4 bytes), torque enable at 64.
@@ -81,7 +81,17 @@ def _table(model: ServoModel, robot: str) -> ServoTable:
 
 #: The servo table of each robot that ``scpg live --dynamixel`` drives.
 SERVO_TABLES = {"hexapod": lambda: _table(AX_12A, "hexapod"), "quadruped": lambda: _table(X_SERIES, "quadruped"),
-                "biped": lambda: _table(X_SERIES, "biped")}
+                "biped": lambda: _table(X_SERIES, "biped"), "phantomx": lambda: _table(AX_12A, "phantomx")}
+
+
+def servo_table_of(spec) -> ServoTable:
+    """The servo table of a robot whose joints are position servos (``spec.servo``): its own where
+    :data:`SERVO_TABLES` has one, else ids from 1 and the right legs mirrored on the servo's tick grid (centre
+    tick 512 of 0-1023, as the AX series)."""
+    if spec.name in SERVO_TABLES:
+        return SERVO_TABLES[spec.name]()
+    model = ServoModel(f"{spec.name} servo", 1.0, 1.0 / spec.servo.tick_rad, 512, 0, 1023, 30, 2, 24)
+    return ServoTable(model, tuple(JointServo(n, k + 1, -1 if "_R" in n else 1) for k, n in enumerate(spec.joint_names)))
 
 
 def servo_table(model: str | None, ids: tuple[int, ...] | None = None) -> ServoTable:

@@ -85,6 +85,29 @@ def pd_commands_numpy(targets, qpos, qvel, mass_matrix, qadr, vadr, m_diag, kp, 
     ctrl[act] = np.minimum(np.maximum(torque / gear, ctrl_lo), ctrl_hi)
 
 
+def line_commands_numpy(torque, qvel, vadr, stall_nm, no_load_rad_s, act, gear, ctrl_lo, ctrl_hi, ctrl):
+    """:func:`scpg.robot.control.servo_jit.line_commands` in numpy (the reference, and where numba is not)."""
+    t = torque
+    if stall_nm > 0.0:
+        w = qvel[vadr]
+        high = stall_nm * np.maximum(0.0, 1.0 - np.maximum(w, 0.0) / no_load_rad_s)
+        low = -stall_nm * np.maximum(0.0, 1.0 + np.minimum(w, 0.0) / no_load_rad_s)
+        t = np.minimum(np.maximum(t, low), high)
+    ctrl[act] = np.minimum(np.maximum(t / gear, ctrl_lo), ctrl_hi)
+
+
+def servo_commands_numpy(goal, qpos, qvel, qadr, vadr, margin_rad, slope_rad, punch, stall_nm, no_load_rad_s, act,
+                         gear, ctrl_lo, ctrl_hi, ctrl):
+    """:func:`scpg.robot.control.servo_jit.servo_commands` in numpy (the reference, and where numba is not)."""
+    e = goal - qpos[qadr]
+    a = np.abs(e)
+    u = np.where(a > margin_rad, np.minimum(1.0, punch + (1.0 - punch) * (a - margin_rad) / slope_rad), 0.0)
+    u = np.where(e < 0.0, -u, u)
+    t = stall_nm * (u - qvel[vadr] / no_load_rad_s)
+    t = np.minimum(np.maximum(t, -stall_nm), stall_nm)
+    ctrl[act] = np.minimum(np.maximum(t / gear, ctrl_lo), ctrl_hi)
+
+
 class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Closed-loop sCPG control of a MuJoCo walker (see the module docstring).
 
@@ -149,6 +172,23 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                                                         if limits is not None else (0.0, 1.0)))
         self._pd = (compiled("scpg.robot.control.servo_jit", "pd_commands") if HAVE_NUMBA  # a call per control step
                     else pd_commands_numpy)
+        self._line = (compiled("scpg.robot.control.servo_jit", "line_commands") if HAVE_NUMBA  # a call per physics
+                      else line_commands_numpy)                                               # step
+        self._position = (compiled("scpg.robot.control.servo_jit", "servo_commands") if HAVE_NUMBA
+                          else servo_commands_numpy)
+        self._torque = np.zeros(n)                 # a torque source's PD torque of this control step, N m
+        self._goal = np.zeros(n)                   # a position servo's goal, rad (on its tick grid)
+        self._ticks: list[int] = []                # ... and in ticks, as the bus sends it
+        self._unit = (np.arange(n, dtype=np.int64), np.ones(n), np.full(n, -np.inf), np.full(n, np.inf))
+        if spec.servo is not None:
+            from scpg.robot.hardware.servos import servo_table_of
+
+            self.servo_table = servo_table_of(spec)
+            t, model = self.servo_table, self.servo_table.model
+            self._tick_grid = (np.array([j.direction for j in t.joints], float) * model.ticks_per_rad,
+                               np.array([j.zero_rad for j in t.joints]), model)
+        if limits is not None:         # the servo law, or the line, at every physics step: the physics is ours
+            base.do_simulation = self._physics
         self._last_targets, self._last_velocity = np.zeros(n), np.zeros(n)   # the feedforward's derivatives
         self._first = True                                                 # (none yet: set at the first step)
 
@@ -174,16 +214,66 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         """
         data = self._base.data
         robot, c = self.robot, self.controller
+        if robot.servo is not None:
+            self._send_goal(targets)
+            self._servo_step()
+            return self._ctrl.copy()
         if robot.load_acceptance is not None and self._phase_mapping:
             (gain, fraction), leg_phase, duty = robot.load_acceptance, c.leg_phase, c.duty_factor
         else:
             gain, fraction, leg_phase, duty = 1.0, 0.0, self._no_legs, 1.0
-        self._pd(np.ascontiguousarray(targets, dtype=float), data.qpos, data.qvel, data.M, self._qadr, self._vadr,
-                 self._m_diag, self._kp, self._kd, leg_phase, float(duty), float(gain), float(fraction),
-                 self._last_targets, self._last_velocity, int(self._first), self._dt, *self._servo, self._act,
-                 self._gear, self._ctrl_lo, self._ctrl_hi, self._ctrl)
+        if robot.actuators is None:
+            self._pd(np.ascontiguousarray(targets, dtype=float), data.qpos, data.qvel, data.M, self._qadr,
+                     self._vadr, self._m_diag, self._kp, self._kd, leg_phase, float(duty), float(gain), float(fraction),
+                     self._last_targets, self._last_velocity, int(self._first), self._dt, *self._servo, self._act,
+                     self._gear, self._ctrl_lo, self._ctrl_hi, self._ctrl)
+        else:                          # the PD torque, N m; the line and the actuator's units at each physics step
+            self._pd(np.ascontiguousarray(targets, dtype=float), data.qpos, data.qvel, data.M, self._qadr,
+                     self._vadr, self._m_diag, self._kp, self._kd, leg_phase, float(duty), float(gain), float(fraction),
+                     self._last_targets, self._last_velocity, int(self._first), self._dt, *self._servo[:2], 0.0, 1.0,
+                     *self._unit, self._torque)
+            self._line_step()
         self._first = False
         return self._ctrl.copy()
+
+    def _line_step(self) -> None:
+        """A torque source's commands into ``_ctrl`` for the physics step about to be taken (its speeds now)."""
+        self._line(self._torque, self._base.data.qvel, self._vadr, *self._servo[2:], self._act, self._gear,
+                   self._ctrl_lo, self._ctrl_hi, self._ctrl)
+
+    def _servo_step(self) -> None:
+        """A position servo's commands into ``_ctrl`` for the physics step about to be taken, towards ``_goal``."""
+        law, data = self.robot.servo, self._base.data
+        self._position(self._goal, data.qpos, data.qvel, self._qadr, self._vadr, law.margin_ticks * law.tick_rad,
+                       law.slope_ticks * law.tick_rad, law.punch, *self._servo[2:], self._act, self._gear,
+                       self._ctrl_lo, self._ctrl_hi, self._ctrl)
+
+    def _send_goal(self, targets) -> None:
+        """The goal positions of ``targets`` (rad) as the bus carries them: ticks of the servo table
+        (``scpg live --dynamixel`` sends the same), and the angles (rad) they stand for."""
+        scale, zero, model = self._tick_grid
+        ticks = np.clip(np.rint(model.centre_tick + scale * (np.asarray(targets, float) - zero)), model.min_tick,
+                        model.max_tick)
+        self._ticks = ticks.astype(int).tolist()
+        self._goal[:] = zero + (ticks - model.centre_tick) / scale
+
+    @property
+    def goal_ticks(self) -> list[int]:
+        """The goal positions (ticks) last sent to a position-servo robot's servos ([] for torque sources)."""
+        return list(self._ticks)
+
+    def _physics(self, ctrl, n_frames: int) -> None:
+        """``n_frames`` physics steps, the servo law (or the torque source's line) at each: ``ctrl`` is the first
+        step's commands, as :meth:`pd_control` made them (the base environment's ``do_simulation``)."""
+        base = self._base
+        m, d = base.model, base.data
+        step = self._servo_step if self.robot.servo is not None else self._line_step
+        for k in range(n_frames):
+            if k:
+                step()
+            d.ctrl[:] = self._ctrl
+            mujoco.mj_step(m, d)
+        mujoco.mj_rnePostConstraint(m, d)    # the contact forces Gymnasium's environments read after a step
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Reset the robot; the network too, unless ``options={"keep_network": True}`` (e.g. after a fall)."""

@@ -201,6 +201,32 @@ def chunk_rates_hz(n_networks: int, n_steps: int, rate_hz=None) -> np.ndarray:
     raise ConfigError(f"rate_hz has shape {r.shape}; allowed: scalar, ({n_networks},) or ({n_networks}, {n_steps})")
 
 
+def source_rates_hz(network: Network, rates_hz, default_hz: float = 0.0) -> np.ndarray:
+    """One rate per source cell (Hz, (n_sources,), the lowered order: sources in network order) from ``rates_hz``,
+    population name -> rate (Hz); the sources it leaves out fire at ``default_hz``. For a session's
+    ``advance(..., source_rates_hz=...)``: each Poisson population its own rate (a leg's own sensor)."""
+    names = [p.name for p in network.populations if p.is_source]
+    for name in rates_hz:
+        if name not in names:
+            raise ConfigError(f"source_rates_hz population = {name!r} is not a SpikeSourcePoisson population; "
+                              f"allowed: {', '.join(map(repr, names)) or 'none'}")
+    return np.concatenate([np.full(p.size, float(rates_hz.get(p.name, default_hz)))
+                           for p in network.populations if p.is_source] or [np.zeros(0)])
+
+
+def source_probabilities(n_networks: int, n_sources: int, rates_hz, dt: float) -> np.ndarray:
+    """Per-step spike probability of every source cell, (n_networks, n_sources), from ``rates_hz``: one rate per
+    source cell shared by the networks (n_sources,), or one row per network (n_networks, n_sources). Refuses
+    another shape or a rate above 1/dt."""
+    r = np.asarray(rates_hz, dtype=float)
+    if r.shape == (n_sources,):
+        r = np.broadcast_to(r, (n_networks, n_sources))
+    elif r.shape != (n_networks, n_sources):
+        raise ConfigError(f"source_rates_hz has shape {r.shape}; allowed: ({n_sources},) or ({n_networks}, "
+                          f"{n_sources}): one rate per source cell")
+    return bernoulli_probability(r, dt)
+
+
 def draw_source_block(rng: np.random.Generator, p: np.ndarray, n_sources: int, out: np.ndarray | None = None):
     """Bool (steps, n_sources): one Bernoulli trial per step and source with probability ``p[step]``
     (written into ``out``, e.g. a uint8 chunk, and returned, if given)."""

@@ -166,6 +166,48 @@ def test_a_session_gives_the_spikes_of_a_run(name):
     assert np.array_equal((step + 1) * NET.dt, run.spikes.times_ms) and np.array_equal(cell, run.spikes.senders)
 
 
+def two_sources() -> Network:
+    """The paper's network with a second Poisson population, ``Leg``, driving a LIF readout ``Hold``."""
+    from scpg.model.network import Projection, Receptor
+
+    pops = NET.populations + (Population("Leg", 10, CellType.SPIKE_SOURCE_POISSON), Population("Hold", 5))
+    return Network(pops, NET.projections + (Projection("Leg", "Hold", 0.5, 1.0, Receptor.EXCITATORY),),
+                   dt=NET.dt, sensor_population="Ref", name="two-sources")
+
+
+@pytest.mark.parametrize("name", [n for n in BACKENDS if capabilities(n).streams])
+def test_each_source_population_takes_its_own_rate(name):
+    """``source_rates_hz``: equal rates give the scalar rate's spikes exactly; each population then fires at its
+    own rate, and its projection carries it (a leg's own sensor)."""
+    from scpg.instantiation import source_rates_hz
+
+    be = backend(name, "session")
+    net = two_sources()
+    plain, per_source = be.open(net, [4]), be.open(net, [4])
+    same = source_rates_hz(net, {"Ref": 120.0, "Leg": 120.0})
+    assert same.shape == (60,) and np.all(same == 120.0)
+    for n in (5, 40, 155):
+        assert np.array_equal(plain.advance(n, rate_hz=120.0), per_source.advance(n, source_rates_hz=same))
+    sl = per_source.slices
+    rates = source_rates_hz(net, {"Leg": 400.0}, default_hz=50.0)      # Ref 50 Hz, Leg 400 Hz
+    chunk = np.concatenate([per_source.advance(250, source_rates_hz=rates)[0] for _ in range(4)])
+    seconds = chunk.shape[0] * net.dt / 1000.0
+    for pop, rate in (("Ref", 50.0), ("Leg", 400.0)):
+        a, b = sl[pop]
+        got = chunk[:, a:b].sum() / ((b - a) * seconds)
+        n_spikes = rate * (b - a) * seconds
+        assert abs(got - rate) < 4.0 * math.sqrt(n_spikes) / ((b - a) * seconds), (pop, got)   # 4 sd of a count
+    a, b = sl["Hold"]
+    silent = be.open(net, [4])
+    quiet = np.concatenate([silent.advance(250, source_rates_hz=source_rates_hz(net, {}, default_hz=50.0))[0]
+                            for _ in range(4)])
+    assert chunk[:, a:b].sum() > quiet[:, a:b].sum() + 10          # the leg's rate reaches its readout
+    with pytest.raises(ConfigError, match="source_rates_hz has shape"):
+        per_source.advance(5, source_rates_hz=np.ones(3))
+    with pytest.raises(ConfigError, match="'Nope' is not a SpikeSourcePoisson"):
+        source_rates_hz(net, {"Nope": 1.0})
+
+
 def test_an_outside_backend_registers_through_the_entry_point_group(monkeypatch):
     """A package that declares an ``scpg.backends`` entry point is found, listed and built by name."""
     import importlib.metadata as md

@@ -90,7 +90,9 @@ class Session(Protocol):
     ``advance(n_steps, rate_hz)`` simulates ``n_steps`` steps with the sensor population
     at ``rate_hz`` (Hz: a scalar, one per network (B,), or per network and step (B, n_steps);
     ``None``: silent) and returns uint8 spikes (B, n_steps, cells + sources) in the lowered
-    numbering (``slices``). ``warm_up()`` loads whatever the first ``advance`` would compile,
+    numbering (``slices``). ``advance(n_steps, source_rates_hz=r)`` gives each source cell its own rate for
+    the chunk (:func:`~scpg.instantiation.source_rates_hz`: a leg's own sensor population), with the draws
+    of the scalar rate: equal rates, the same spikes. ``warm_up()`` loads whatever the first ``advance`` would compile,
     without changing the state, so that a real-time loop starts on time.
     """
 
@@ -106,7 +108,7 @@ class Session(Protocol):
     @property
     def n_networks(self) -> int: ...
 
-    def advance(self, n_steps: int, rate_hz=None) -> np.ndarray: ...
+    def advance(self, n_steps: int, rate_hz=None, source_rates_hz=None) -> np.ndarray: ...
 
     def warm_up(self) -> None: ...
 

@@ -39,7 +39,7 @@ import numpy as np
 from scpg.backends.base import Agreement, Capabilities
 from scpg.backends.registry import BackendSpec
 from scpg.backends.replay import ReplayBackend
-from scpg.errors import ConfigError, check_choice
+from scpg.errors import ConfigError, check_choice, check_number
 from scpg.instantiation import (
     RunInputs,
     RunSeeds,
@@ -48,6 +48,7 @@ from scpg.instantiation import (
     chunk_rates_hz,
     draw_source_block,
     prepare_inputs,
+    source_probabilities,
     step_rates_hz,
 )
 from scpg.lowering import LoweredNetwork, lower
@@ -147,7 +148,8 @@ class BrianObjects:
     sources : the sensor population's group: ``SpikeGeneratorGroup`` replaying ``draws``
         (``input_mode="replay"``) or ``PoissonGroup`` (``"poisson"``); ``None`` without sources.
     groups : LIF population name -> its cells (``cells`` itself, or a ``Subgroup`` of it).
-    inputs : source population name -> its cells (``sources`` itself, or a ``Subgroup`` of it).
+    inputs : source population name -> its cells (``sources`` itself, or a ``Subgroup`` of it; of a
+        ``SpikeGeneratorGroup`` holding several populations, ``(sources, start, stop)``: it cannot be sliced).
     synapses : ``"cells_excitatory"``, ``"cells_inhibitory"`` (from LIF cells), ``"sources_excitatory"``,
         ``"sources_inhibitory"`` (from the sources) -> ``Synapses`` (``w`` in amp, ``delay`` in second);
         only those that hold synapses. :meth:`projection` finds one projection's synapses in them.
@@ -304,8 +306,10 @@ def network_objects(network: Network, seed: int, stimulus: Stimulus | None = Non
             projections[f"{side}_{receptor.value}"] = proj[mask]
     monitors = {"cells": b2.SpikeMonitor(cells, name=f"{name}_lif_spikes"), **monitors}
     groups = {p: _view(cells, a, b) for p, (a, b) in batch.slices.items() if not network.population(p).is_source}
-    inputs = {p: _view(sources, a - n_cells, b - n_cells) for p, (a, b) in batch.slices.items()
-              if network.population(p).is_source}
+    # a SpikeGeneratorGroup has no subgroups: with several source populations each is its (start, stop) in it
+    inputs = {p: (_view(sources, a - n_cells, b - n_cells) if hasattr(sources, "__getitem__") or
+                  (a - n_cells, b - n_cells) == (0, n_src) else (sources, a - n_cells, b - n_cells))
+              for p, (a, b) in batch.slices.items() if network.population(p).is_source}
     return BrianObjects(network, draws, batch, cells, sources, groups, inputs, synapses, monitors, input_mode,
                         projections)
 
@@ -426,14 +430,21 @@ class Brian2Session:
     def warm_up(self) -> None:
         """Nothing to load ahead: Brian 2 generates each chunk's code at run time (cached after the first)."""
 
-    def advance(self, n_steps: int, rate_hz=None) -> np.ndarray:
-        r = chunk_rates_hz(1, n_steps, rate_hz)[0]
-        n_steps = r.shape[0]
+    def advance(self, n_steps: int, rate_hz=None, source_rates_hz=None) -> np.ndarray:
+        """As :meth:`scpg.backends.native.engine.NativeSession.advance` (the same draws, so the same sources)."""
         dt = self.network.dt
         n_cells, n_src = self.batch.n_cells, self.batch.n_sources
+        if source_rates_hz is None:
+            r = chunk_rates_hz(1, n_steps, rate_hz)[0]
+            n_steps = r.shape[0]
+        else:
+            n_steps = int(check_number("n_steps", n_steps, low=1, high=10**8, integer=True))
         out = np.zeros((1, n_steps, n_cells + n_src), dtype=np.uint8)
         if n_src:
-            src = draw_source_block(self._rng, bernoulli_probability(r, dt), n_src)
+            if source_rates_hz is None:
+                src = draw_source_block(self._rng, bernoulli_probability(r, dt), n_src)
+            else:
+                src = self._rng.random((n_steps, n_src)) < source_probabilities(1, n_src, source_rates_hz, dt)[0]
             k, cell = np.nonzero(src)
             self._sources.set_spikes(cell, (self.step + k) * dt * b2.ms)
             out[0, :, n_cells:] = src

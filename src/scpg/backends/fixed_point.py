@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from scpg.backends.replay import ReplayBackend
-from scpg.errors import ConfigError
+from scpg.errors import ConfigError, check_number
 from scpg.instantiation import (
     RunInputs,
     RunSeeds,
@@ -37,6 +37,7 @@ from scpg.instantiation import (
     chunk_rates_hz,
     draw_source_block,
     initial_voltages,
+    source_probabilities,
 )
 from scpg.jit import HAVE_NUMBA
 from scpg.model.connectivity import Connections
@@ -208,11 +209,15 @@ class IntegerSession:
         self.engine.advance_state(self._q[0], self._state[0], self.step, 0, np.zeros(1, np.int64),
                                   np.zeros(0, np.int64), self._out_steps[:0], self._out_cells[:0])
 
-    def advance(self, n_steps: int, rate_hz=None) -> np.ndarray:
+    def advance(self, n_steps: int, rate_hz=None, source_rates_hz=None) -> np.ndarray:
         """Simulate ``n_steps`` ticks with the sensor population at ``rate_hz`` (Hz: a scalar, one per network
-        (B,), or per network and tick (B, n_steps); ``None``: silent); uint8 spikes (B, n_steps, cells + sources)."""
+        (B,), or per network and tick (B, n_steps); ``None``: silent); uint8 spikes (B, n_steps, cells + sources).
+        ``source_rates_hz``: one rate per source cell instead (as the native session's)."""
         p_one = _scalar_probability(n_steps, rate_hz, self.dt)
-        if p_one is None:       # the general path checks (and refuses) what it must
+        if source_rates_hz is not None:
+            n = int(check_number("n_steps", n_steps, low=1, high=10**8, integer=True))
+            p_one = source_probabilities(self.n_networks, self.n_sources, source_rates_hz, self.dt)
+        elif p_one is None:       # the general path checks (and refuses) what it must
             p = bernoulli_probability(chunk_rates_hz(self.n_networks, n_steps, rate_hz), self.dt)
             n = p.shape[1]
         else:                   # a closed loop's call: one rate for every tick; the same draws, less work
@@ -221,8 +226,8 @@ class IntegerSession:
         out = np.zeros((self.n_networks, n, n_cells + n_src), dtype=np.uint8)
         for b, (q, state, rng) in enumerate(zip(self._q, self._state, self._rngs)):
             src = out[b, :, n_cells:]
-            if n_src and p_one is not None:
-                np.less(rng.random((n, n_src)), p_one, out=src, casting="unsafe")
+            if n_src and p_one is not None:     # a scalar, or a row per network (one rate per source cell)
+                np.less(rng.random((n, n_src)), p_one if np.ndim(p_one) == 0 else p_one[b], out=src, casting="unsafe")
             elif n_src:
                 draw_source_block(rng, p[b], n_src, out=src)
             for first in range(0, n, SESSION_CHUNK):

@@ -21,7 +21,7 @@ from scpg.backends.base import Agreement, BackendBase, Capabilities, check_run
 from scpg.backends.native.compiled import CompiledBatch, compile_batch
 from scpg.backends.native.kernels import KERNELS, EngineState, default_kernel
 from scpg.backends.registry import BackendSpec
-from scpg.errors import ConfigError, check_choice
+from scpg.errors import ConfigError, check_choice, check_number
 from scpg.instantiation import (
     RunSeeds,
     bernoulli_probability,
@@ -29,6 +29,7 @@ from scpg.instantiation import (
     chunk_rates_hz,
     draw_source_block,
     initial_voltages,
+    source_probabilities,
 )
 from scpg.lowering import spike_events
 from scpg.model.connectivity import Connections, check_memory
@@ -111,13 +112,15 @@ class NativeSession:
     def slices(self) -> dict[str, tuple[int, int]]:
         return self.batch.slices
 
-    def advance(self, n_steps: int, rate_hz=None) -> np.ndarray:
+    def advance(self, n_steps: int, rate_hz=None, source_rates_hz=None) -> np.ndarray:
         """Simulate ``n_steps`` steps and return their spikes, uint8 (B, n_steps, cells + sources).
 
         The sensor population fires at ``rate_hz`` (Hz): a scalar, one value per network (B,),
-        or per network and step (B, n_steps); ``None``: the sources are silent.
+        or per network and step (B, n_steps); ``None``: the sources are silent. ``source_rates_hz``
+        (instead of ``rate_hz``): one rate per source cell for the whole chunk, (n_sources,) or (B, n_sources)
+        (:func:`~scpg.instantiation.source_rates_hz`); equal rates give the spikes of that scalar ``rate_hz``.
         """
-        return self._advance(n_steps, rate_hz)[0]
+        return self._advance(n_steps, rate_hz, source_rates_hz=source_rates_hz)[0]
 
     def advance_events(self, n_steps: int, rate_hz=None) -> list[tuple[np.ndarray, np.ndarray]]:
         """Like :meth:`advance`, but return each network's ``(step, cell)`` spike lists (step then cell order).
@@ -135,10 +138,16 @@ class NativeSession:
             raise RuntimeError("spike list overflow: the refractory bound was exceeded")
         return [(steps[b, :counts[b]].astype(np.int64), cells[b, :counts[b]].copy()) for b in range(self.n_networks)]
 
-    def _advance(self, n_steps: int, rate_hz=None, events: bool = False):
+    def _advance(self, n_steps: int, rate_hz=None, events: bool = False, source_rates_hz=None):
         n_src = self.batch.n_sources
         p_one = self._scalar_probability(n_steps, rate_hz)
-        if p_one is not None:          # a closed loop's call: one rate for every step; the same draws, less work
+        if source_rates_hz is not None:    # one rate per source cell: the scalar path's draws, compared per cell
+            n_steps = int(check_number("n_steps", n_steps, low=1, high=10**8, integer=True))
+            p_cell = source_probabilities(self.n_networks, n_src, source_rates_hz, self.dt)
+            src = np.empty((self.n_networks, n_steps, n_src), dtype=np.uint8)
+            for b, rng in enumerate(self._rngs):
+                np.less(rng.random((n_steps, n_src)), p_cell[b], out=src[b], casting="unsafe")
+        elif p_one is not None:          # a closed loop's call: one rate for every step; the same draws, less work
             src = np.empty((self.n_networks, n_steps, n_src), dtype=np.uint8)
             for b, rng in enumerate(self._rngs):
                 np.less(rng.random((n_steps, n_src)), p_one, out=src[b], casting="unsafe")

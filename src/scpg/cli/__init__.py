@@ -98,8 +98,8 @@ COMMANDS: tuple[Command, ...] = (
     Command("robot-adaptation", 'adaptation on a course: closed loop, tuned, reflexes, oracle against the best fixed voltage',
             'On --course, tune the best fixed Ref voltage (0-5 V, 0.5 V steps), the best per segment (oracle, '
             'switched by position), a conditioning of the closed loop (seeded CMA-ES over --sensor-gain, its sign, '
-            'and --sensor-offset-v) and the best voltage with --reflexes full on --tune-seeds, then walk them, the '
-            'closed loop and the closed loop with reflexes on --seeds. Falls = reset-rule falls + ground-rule falls '
+            'and --sensor-offset-v), the best voltage with --reflexes full and the best with --feedback spiking-legs '
+            'on --tune-seeds, then walk them, the closed loop and the closed loop with reflexes on --seeds. Falls = reset-rule falls + ground-rule falls '
             'the reset rule missed + jams. Verdict against best_fixed (with reflexes also against reflexes): falls '
             'first (a win needs <= 80 % of its falls), then path CoT lower at >= 95 % of its path speed, or path '
             'speed higher at <= 105 % of its CoT; a difference counts only beyond the seeds\' sd. Writes verdict.csv, '

@@ -88,11 +88,12 @@ def controller_config(*, preset: str = "paper", backend: str = "native", seed: i
                       sensor_gain: float = 1.0, sensor_offset_v: float = 0.0, reflexes: str = "none",
                       sensor_feet: tuple[str, ...] | None = None, sensor_rate_hz: float = 100.0,
                       open_loop_voltage_v: float | None = None, keep_spikes: bool = True,
-                      build_network: bool = True, board_latency_ms: float = 0.0, board_jitter_ms: float = 0.0):
+                      build_network: bool = True, board_latency_ms: float = 0.0, board_jitter_ms: float = 0.0,
+                      feedback: str = "none"):
     """The :class:`~scpg.robot.control.config.ControllerConfig` of the controller flags (option values, checked
     here once; ``build_network`` False leaves the preset's network unbuilt, for a check alone)."""
     from scpg.model.presets import preset as make_preset
-    from scpg.robot.control.config import ControllerConfig, SensorChain, reflex_parameters
+    from scpg.robot.control.config import ControllerConfig, SensorChain, feedback_parameters, reflex_parameters
     from scpg.robot.control.config import lock_guard as make_guard
     from scpg.sensors.fsr import SensorConditioning
 
@@ -103,7 +104,7 @@ def controller_config(*, preset: str = "paper", backend: str = "native", seed: i
                             backend=backend, seed=seed, gait=gait, mapping=mapping, guard=make_guard(lock_guard),
                             time_scale=time_scale, sensors=sensors, keep_spikes=keep_spikes,
                             reflexes=reflex_parameters(reflexes), board_latency_ms=board_latency_ms,
-                            board_jitter_ms=board_jitter_ms)
+                            board_jitter_ms=board_jitter_ms, leg_feedback=feedback_parameters(feedback))
 
 
 @dataclass(frozen=True)
@@ -171,6 +172,10 @@ class WalkConfig:
     reflexes: str = controller_field("reflexes")
     board_latency_ms: float = controller_field("board_latency_ms")
     board_jitter_ms: float = controller_field("board_jitter_ms")
+    feedback: str = field(default="none", metadata=option(
+        "per-leg feedback inside the network: none, or spiking-legs (each leg's FSR drives its own Poisson "
+        "population, and a stumble detector of spikes lifts that leg's swing; with --reflexes none; docs/model.md, "
+        "'Per-leg feedback in spikes')"))
 
     def plan(self, build_network: bool = True):
         """This walk as a record of records (:class:`~scpg.robot.compose.WalkPlan`): the body, the world (its rough
@@ -196,7 +201,7 @@ class WalkConfig:
                                  reflexes=self.reflexes, sensor_feet=self.sensor_feet,
                                  sensor_rate_hz=self.sensor_rate_hz, open_loop_voltage_v=self.open_loop_voltage_v,
                                  build_network=build_network, board_latency_ms=self.board_latency_ms,
-                                 board_jitter_ms=self.board_jitter_ms)
+                                 board_jitter_ms=self.board_jitter_ms, feedback=self.feedback)
 
     def __post_init__(self) -> None:
         check_number("seed", self.seed, low=0, high=2**32 - 1, integer=True)

@@ -18,6 +18,7 @@ from typing import Protocol
 
 from scpg.backends.registry import backends_with
 from scpg.errors import ConfigError, check_choice, check_number
+from scpg.model.leg_feedback import LegFeedback
 from scpg.model.network import Network
 from scpg.sensors.fsr import FSRModel, SensorConditioning
 from scpg.sensors.mapping import SensorMapping, check_voltage
@@ -29,6 +30,9 @@ MAPPINGS = ("phase", "drive")
 LOCK_GUARDS = ("reset", "clamp", "off")
 #: ``reflexes`` values: which per-leg rules run (:mod:`scpg.robot.control.reflexes`).
 REFLEX_MODES = ("none", "load", "full")
+#: ``--feedback`` values: ``none``, or ``spiking-legs`` (each leg's sensor and stumble detector in the network,
+#: :mod:`scpg.model.leg_feedback`).
+FEEDBACK_MODES = ("none", "spiking-legs")
 
 
 def streaming_backends() -> list[str]:
@@ -193,6 +197,18 @@ class ReflexParameters:
         check_number("reflexes.stumble_retract", self.stumble_retract, low=0.0, high=2.0)
 
 
+#: The stumble response the spiking legs drive (the stumble rule's rise, decay, lift and retract; every other rule
+#: off: no load rule, no touch-down rule, no posture): the detectors' spikes decide when it rises.
+SPIKING_LEGS_RESPONSE = ReflexParameters(hold_window=0.0, tegotae_per_s=0.0, load_extension=0.0, attitude_gain=0.0,
+                                         stumble=True)
+
+
+def feedback_parameters(mode: str) -> LegFeedback | None:
+    """The per-leg circuit of a ``--feedback`` value (:data:`FEEDBACK_MODES`): None for ``none``."""
+    check_choice("feedback", mode, list(FEEDBACK_MODES))
+    return None if mode == "none" else LegFeedback()
+
+
 def reflex_parameters(mode: str) -> ReflexParameters | None:
     """The parameters of a ``--reflexes`` value: None for ``none``."""
     check_choice("reflexes", mode, list(REFLEX_MODES))
@@ -256,6 +272,10 @@ class ControllerConfig:
     reflexes : per-leg feedback on the rhythm (None: the sCPG rhythm alone). It needs each foot's force,
         and the ``phase`` mapping.
     board_latency_ms, board_jitter_ms : a board in the loop, as timing (:class:`LoopTiming`; 0: none).
+    leg_feedback : per-leg feedback inside the network (``--feedback spiking-legs``): each leg's sensor, efference
+        copy and stumble detector join it (:mod:`scpg.model.leg_feedback`), and the detectors' spikes raise the
+        stumble response (:data:`SPIKING_LEGS_RESPONSE`). It needs each foot's FSR voltage, the ``phase``
+        mapping, no ``reflexes`` (it brings its own response) and no board link. None: off.
     """
 
     network: Network | None = None
@@ -271,8 +291,19 @@ class ControllerConfig:
     reflexes: ReflexParameters | None = None
     board_latency_ms: float = 0.0
     board_jitter_ms: float = 0.0
+    leg_feedback: LegFeedback | None = None
 
     def __post_init__(self) -> None:
+        if self.leg_feedback is not None:
+            if self.reflexes is not None:
+                raise ConfigError("feedback = 'spiking-legs' with reflexes is not allowed; allowed: --reflexes none "
+                                  "(the spiking legs bring their own stumble response)")
+            if self.board_latency_ms or self.board_jitter_ms:
+                raise ConfigError("feedback = 'spiking-legs' with a board link is not allowed; allowed: "
+                                  "--board-latency-ms 0 --board-jitter-ms 0")
+            if self.mapping == "drive":
+                raise ConfigError("feedback = 'spiking-legs' with mapping = 'drive' is not allowed; allowed: "
+                                  "mapping 'phase' (each leg its own phase)")
         if self.mapping is not None:
             check_choice("mapping", self.mapping, list(MAPPINGS))
         if self.time_scale is not None:

@@ -28,11 +28,13 @@ from scpg.backends.registry import capabilities as get_capabilities
 from scpg.backends.registry import get_backend
 from scpg.errors import ConfigError
 from scpg.lowering import spike_events
+from scpg.model.leg_feedback import leg_population, with_leg_feedback
 from scpg.model.network import HALF_CENTRE
 from scpg.model.presets import paper_network
 from scpg.records import to_json
 from scpg.results import SimulationResult, SpikeData
 from scpg.robot.control.config import (
+    SPIKING_LEGS_RESPONSE,
     ControllerConfig,
     LockGuard,
     LoopTiming,
@@ -152,6 +154,7 @@ class Proprioception:
 
     forces_n: np.ndarray
     attitude_rad: tuple[float, float] = (0.0, 0.0)
+    fsr_voltages_v: np.ndarray | None = None    # each foot's FSR voltage (V): the spiking legs' own sensors
 
 
 @dataclass(frozen=True)
@@ -185,6 +188,51 @@ class ControllerState:
 
     def to_json(self) -> dict:
         return to_json(self, shallow=True)        # every field is JSON already; a Gymnasium step asks for it
+
+
+class LegChannels:
+    """The spiking legs' traffic with the network (``--feedback spiking-legs``, :mod:`scpg.model.leg_feedback`):
+    the rate of every source cell each control step (Ref's, each leg's sensor from its FSR voltage, each leg's
+    efference copy from its phase), and each leg's stumble detector read from the chunk's spikes."""
+
+    def __init__(self, network, slices: dict, legs: tuple[str, ...], feedback):
+        self.feedback = feedback
+        offsets, at = {}, 0
+        for p in network.populations:          # the sources' order in a session (network order)
+            if p.is_source:
+                offsets[p.name] = (at, at + p.size)
+                at += p.size
+        self.legs = legs
+        self._ref = offsets.get(network.sensor_population)      # Ref's cells (None: no sensor population)
+        self._sensor_cols = [offsets[leg_population("sensor", n)] for n in legs]
+        self._copy_cols = [offsets[leg_population("copy", n)] for n in legs]
+        self._detectors = [slices[leg_population("detector", n)] for n in legs]
+        self._rates = np.zeros(at)
+
+    def rates_hz(self, ref_rate_hz: float, mapping, proprio: "Proprioception | None", leg_phase: np.ndarray,
+                 duty: float) -> np.ndarray:
+        """Every source cell's rate (Hz) for the next chunk: Ref at ``ref_rate_hz``, each leg's sensor at its FSR
+        voltage's rate (``mapping``, the Ref map), its copy silent in the swing window of ``leg_phase``."""
+        if proprio is None or proprio.fsr_voltages_v is None:
+            raise ConfigError("proprio.fsr_voltages_v = None: the spiking legs need each foot's FSR voltage (V) "
+                              "every step")
+        r, fb = self._rates, self.feedback
+        r[:] = 0.0
+        if self._ref is not None:
+            r[slice(*self._ref)] = ref_rate_hz
+        swing = 1.0 - duty
+        lo, hi = fb.window
+        for k, v in enumerate(proprio.fsr_voltages_v):
+            r[slice(*self._sensor_cols[k])] = float(mapping.rate_hz(min(max(float(v), 0.0), 5.0)))
+            s = leg_phase[k] / swing if swing > 0 else 1.0
+            in_window = leg_phase[k] < swing and lo <= s <= hi
+            r[slice(*self._copy_cols[k])] = 0.0 if in_window else fb.copy_rate_hz
+        return r
+
+    def hits(self, chunk: np.ndarray) -> np.ndarray:
+        """Each leg's stumble: its detector fired ``hit_spikes`` or more in ``chunk`` (steps, cells + sources)."""
+        need = self.feedback.hit_spikes
+        return np.array([int(chunk[:, a:b].sum()) >= need for a, b in self._detectors])
 
 
 class SCPGController:
@@ -224,6 +272,9 @@ class SCPGController:
         self._drive_target = Command().drives()
         self._groups_of: dict[bytes, tuple[str, ...]] = {}     # leg groups per offsets (every control step asks)
         self.network = config.network or paper_network()
+        self.leg_feedback = config.leg_feedback
+        if self.leg_feedback is not None:
+            self.network = with_leg_feedback(self.network, self._leg_names, self.leg_feedback)
         chain = config.sensors
         self.seed, self.mapping, self.conditioning = config.seed, chain.mapping, chain.conditioning
         self.open_loop_voltage_v = chain.open_loop_voltage_v
@@ -234,6 +285,10 @@ class SCPGController:
             if nominal_foot_force_n is None:
                 raise ConfigError("reflexes need each foot's nominal stance load (nominal_foot_force_n, N)")
             self.reflexes = Reflexes(config.reflexes, self._leg_names, nominal_foot_force_n)
+        if self.leg_feedback is not None:           # the stumble response; the detectors' spikes say when
+            if nominal_foot_force_n is None:
+                raise ConfigError("spiking legs need each foot's nominal stance load (nominal_foot_force_n, N)")
+            self.reflexes = Reflexes(SPIKING_LEGS_RESPONSE, self._leg_names, nominal_foot_force_n)
         self.reset()
 
     def reset(self) -> None:
@@ -242,6 +297,9 @@ class SCPGController:
         self.session = get_backend(self.backend).open(net, [self.seed])
         sl = self.session.slices
         self._a, self._b = (sl[p] for p in HALF_CENTRE)
+        if self.leg_feedback is not None:
+            self._legs_io = LegChannels(net, sl, self._leg_names, self.leg_feedback)
+        self.stumble_hits = np.zeros(len(self.legs), dtype=bool)    # the detectors' verdict, last control step
         self.motor = MotorFilter(self.params, self._a[1] - self._a[0], self._b[1] - self._b[0], net.dt)
         self.t_s = 0.0
         self.steps_done = 0
@@ -336,7 +394,8 @@ class SCPGController:
         step, self._rhythm_at = (phase - self._rhythm_at) / (2.0 * math.pi), phase
         duty = self.duty_factor
         correction = self.reflexes.correct(dt_s, step, self._geometry.leg_phases(phase, offsets), duty,
-                                           proprio.forces_n, proprio.attitude_rad)
+                                           proprio.forces_n, proprio.attitude_rad,
+                                           self.stumble_hits if self.leg_feedback is not None else None)
         targets, self.leg_phase = self._geometry.targets(phase, offsets, duty, drives, lift, correction, turn)
         return targets
 
@@ -381,7 +440,15 @@ class SCPGController:
         n = due - self.steps_done
         if n > 0:
             rate = 0.0 if self.network_t_ms < self._clamp_until_ms else self._rate_hz
-            if self.link is None:
+            if self.leg_feedback is not None:
+                chunk = self.session.advance(n, source_rates_hz=self._legs_io.rates_hz(
+                    rate, self.mapping, proprio, self.leg_phase, self.duty_factor))[0]
+                self.stumble_hits = self._legs_io.hits(chunk)
+                a0, a1 = self._a
+                b0, b1 = self._b
+                self.motor.update(np.add.reduce(chunk[:, a0:a1], axis=1, dtype=np.int64),
+                                  np.add.reduce(chunk[:, b0:b1], axis=1, dtype=np.int64))
+            elif self.link is None:
                 chunk = self.session.advance(n, rate_hz=rate)[0]
                 a0, a1 = self._a
                 b0, b1 = self._b

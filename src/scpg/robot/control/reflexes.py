@@ -134,11 +134,13 @@ class Reflexes:
         self._was_stumbling[:] = False
 
     def update(self, dt_s: float, rhythm_step: float, phase: np.ndarray, duty: float,
-               forces_n: np.ndarray, attitude_rad: tuple[float, float] = (0.0, 0.0)) -> None:
+               forces_n: np.ndarray, attitude_rad: tuple[float, float] = (0.0, 0.0),
+               stumble_hits: np.ndarray | None = None) -> None:
         """Advance the corrections by ``dt_s`` (robot s). ``rhythm_step``: how far the rhythm moved this step
         (cycle fractions); ``phase``: each leg's phase with the corrections so far (cycle fractions, 0 = lift-off);
         ``duty``: the gait's duty factor; ``forces_n``: each foot's force now (N); ``attitude_rad``: the
-        body's roll (+: left side up) and pitch (+: nose down), rad."""
+        body's roll (+: left side up) and pitch (+: nose down), rad; ``stumble_hits``: each leg's stumble as the
+        spiking legs' detectors saw it (bool per leg), instead of the stumble rule's load test."""
         p, f = self.params, np.asarray(forces_n, dtype=float)
         self._weight_n += (1.0 - math.exp(-dt_s / p.weight_tau_s)) * (float(np.add.reduce(f)) - self._weight_n)
         roll, pitch = attitude_rad
@@ -168,17 +170,22 @@ class Reflexes:
         if p.stumble:
             lo, hi = p.stumble_window
             s = phase / swing_len
-            hit = (phase < swing_len) & (s >= lo) & (s <= hi) & (load > p.stumble_load)
+            if stumble_hits is None:
+                hit = (phase < swing_len) & (s >= lo) & (s <= hi) & (load > p.stumble_load)
+            else:
+                hit = np.asarray(stumble_hits, dtype=bool) & (phase < swing_len)
             self.counts.stumbles += int(np.count_nonzero(hit & ~self._was_stumbling))
             self._was_stumbling = hit
             rise, decay = 1.0 - math.exp(-dt_s / p.stumble_rise_s), math.exp(-dt_s / p.stumble_decay_s)
             self.stumble = np.where(hit, self.stumble + rise * (1.0 - self.stumble), self.stumble * decay)
 
     def correct(self, dt_s: float, rhythm_step: float, leg_phase: np.ndarray, duty: float, forces_n: np.ndarray,
-                attitude_rad: tuple[float, float] = (0.0, 0.0)) -> ReflexCorrection:
+                attitude_rad: tuple[float, float] = (0.0, 0.0),
+                stumble_hits: np.ndarray | None = None) -> ReflexCorrection:
         """Advance the rules by ``dt_s`` (robot s; :meth:`update`) from the legs' phases on the rhythm alone
         (``leg_phase``, cycle fractions, 0 = lift-off) and return what they ask of the legs now."""
-        self.update(dt_s, rhythm_step, np.mod(leg_phase + self.shift, 1.0), duty, forces_n, attitude_rad)
+        self.update(dt_s, rhythm_step, np.mod(leg_phase + self.shift, 1.0), duty, forces_n, attitude_rad,
+                    stumble_hits)
         shifted = np.mod(leg_phase + self.shift, 1.0)
         extra_lift, retract = self.swing_changes(shifted, duty)
         return ReflexCorrection(self.shift.copy(), extra_lift, retract, self.extension(shifted, duty))

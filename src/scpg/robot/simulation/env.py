@@ -359,9 +359,10 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self.controller.set_drives(float(left), float(right))
         elif self.steering.heading_deg is not None:
             self._steer()
-        proprio = Proprioception(self.foot_forces, self.body_attitude()) if self.controller.reflexes is not None \
-            else None
-        targets = self.controller.step(self.dt, self.sensors.reading_v(self.foot_forces), proprio)
+        reading_v = self.sensors.reading_v(self.foot_forces)
+        proprio = Proprioception(self.foot_forces, self.body_attitude(), self.sensors.voltages_v) \
+            if self.controller.reflexes is not None else None
+        targets = self.controller.step(self.dt, reading_v, proprio)
         if self.action_mode == "residual" and action is not None:
             targets = targets + np.clip(np.asarray(action, dtype=float), -RESIDUAL_RAD, RESIDUAL_RAD)
         self.targets = targets

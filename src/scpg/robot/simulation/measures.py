@@ -373,6 +373,8 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
         "pitch_p95_deg": float(np.degrees(np.percentile(np.abs(w.traces["pitch_rad"][start:]), 95))),
         "fall_response": fall_response(w),
         "reflexes": {"mode": ctrl.reflex_mode, **(w.reflex_counts or {})},
+        # the spiking legs (--feedback): their stumbles are counted under "reflexes" (the response they drive)
+        "feedback": "none" if ctrl.leg_feedback is None else "spiking-legs",
         "actuators": getattr(ROBOTS[model].actuators, "source", None),
         "cpg_frequency_hz": f_cpg,
         "burst_frequency_hz": net.frequency_hz,

@@ -1,7 +1,7 @@
 """``scpg robot-adaptation``: does adaptation pay on a course, measured against the best open loop?
 
 One robot walks one course (``--course``, :data:`~scpg.robot.compose.COURSES`: a floor that changes along the
-path under a load that changes in time) with six contenders (:data:`CONTENDERS`):
+path under a load that changes in time) with seven contenders (:data:`CONTENDERS`):
 
 * ``best_fixed``: Ref fixed at the one voltage of ``voltages`` (default 0-5 V in 0.5 V steps) best on the course
   over the tuning seeds, by the verdict's own rule (:func:`best_of`: the voltage that wins most pairwise verdicts
@@ -18,7 +18,10 @@ path under a load that changes in time) with six contenders (:data:`CONTENDERS`)
   :func:`tuning_score` (the falls per seed, then CoT and speed against ``best_fixed``'s on the same seeds);
 * ``reflexes``: Ref fixed, with ``--reflexes full``, at the voltage best on the course with them (tuned as hard as
   ``best_fixed``: every voltage on every tuning seed);
-* ``closed_reflexes``: the closed loop with ``--reflexes full``.
+* ``closed_reflexes``: the closed loop with ``--reflexes full``;
+* ``spiking_legs``: Ref fixed, with ``--feedback spiking-legs`` (each leg's FSR and a stumble detector of spikes
+  inside the network, :mod:`scpg.model.leg_feedback`), at the voltage best on the course with it (tuned as hard as
+  ``best_fixed``); judged against ``best_fixed``, the fixed rhythm without it.
 
 **Falls** (:func:`incidents`) are what the walk counts as a fall by any rule, each once: the reset rule's ``falls``
 (which, on a planar robot, are its ``sags``: counted there, not again), the ground rule's falls that the reset rule
@@ -58,7 +61,7 @@ from scpg.sensors.mapping import check_voltage
 from scpg.studies import INLINE, StudyContext, one_dict, run_chunks
 
 #: The contenders, in the table's order.
-CONTENDERS = ("best_fixed", "oracle", "closed", "closed_tuned", "reflexes", "closed_reflexes")
+CONTENDERS = ("best_fixed", "oracle", "closed", "closed_tuned", "reflexes", "closed_reflexes", "spiking_legs")
 #: The contenders with reflexes, judged also against ``reflexes``.
 WITH_REFLEXES = ("reflexes", "closed_reflexes")
 #: A win on falls needs at most this fraction of the baseline's falls.
@@ -180,7 +183,7 @@ def walk_row(task: tuple) -> dict:
         segments.append(row)
     return {"contender": contender, "seed": cfg.seed, "open_loop_voltage_v": cfg.open_loop_voltage_v,
             "segment_voltages": volts, "sensor_gain": cfg.sensor_gain, "sensor_offset_v": cfg.sensor_offset_v,
-            "reflexes": cfg.reflexes, **incidents(s), "path_speed_m_s": s["path_speed_m_s"],
+            "reflexes": cfg.reflexes, "feedback": cfg.feedback, **incidents(s), "path_speed_m_s": s["path_speed_m_s"],
             "path_cost_of_transport": s["path_cost_of_transport"], "cpg_frequency_hz": s["cpg_frequency_hz"],
             "completed": s["course"]["completed"], "segments": segments}
 
@@ -197,6 +200,8 @@ def command(cfg: WalkConfig, volts: dict[str, float] | None = None) -> str:
         flags += ["--sensor-offset-v", repr(cfg.sensor_offset_v)]
     if cfg.reflexes != base.reflexes:
         flags += ["--reflexes", cfg.reflexes]
+    if cfg.feedback != base.feedback:
+        flags += ["--feedback", cfg.feedback]
     if volts:
         return f"{SEGMENT_WALK} --segment-voltages {format_segment_voltages(volts)} " + shlex.join(flags)
     return "scpg robot " + shlex.join(flags)
@@ -290,11 +295,12 @@ def tuning_score(s: dict, reference: dict) -> float:
 # --- the study -----------------------------------------------------------------------------------------------
 
 def study_fingerprint(base: WalkConfig, voltages, tune_seeds, seeds, cma_budget) -> str:
+    from scpg.model.leg_feedback import LegFeedback
     from scpg.model.presets import paper_network
     from scpg.robot.simulation.gait_quality import QUALITY_VERSION
 
     study = (__version__, asdict(base), tuple(voltages), tuple(tune_seeds), tuple(seeds), cma_budget,
-             CMA_POPSIZE, GAIN_BOUNDS, OFFSET_BOUNDS_V, repr(paper_network()), QUALITY_VERSION)
+             CMA_POPSIZE, GAIN_BOUNDS, OFFSET_BOUNDS_V, repr(paper_network()), QUALITY_VERSION, repr(LegFeedback()))
     return hashlib.sha256(repr(study).encode()).hexdigest()[:16]
 
 
@@ -335,13 +341,19 @@ def robot_adaptation(out: str | Path, model: str = "quadruped", course: str = "m
         for v in voltages:
             tasks += walks(f"tune_{v:g}V", tune_seeds, open_loop_voltage_v=v)
             tasks += walks(f"tune_reflexes_{v:g}V", tune_seeds, open_loop_voltage_v=v, reflexes="full")
+            tasks += walks(f"tune_spiking_legs_{v:g}V", tune_seeds, open_loop_voltage_v=v, feedback="spiking-legs")
         tuned = chunks(tasks)
-        plain = {v: summary([r for r in tuned if r["open_loop_voltage_v"] == v and r["reflexes"] == "none"])
-                 for v in voltages}
-        withr = {v: summary([r for r in tuned if r["open_loop_voltage_v"] == v and r["reflexes"] == "full"])
-                 for v in voltages}
+
+        def tuned_at(v, reflexes="none", feedback="none"):
+            return summary([r for r in tuned if r["open_loop_voltage_v"] == v and r["reflexes"] == reflexes
+                            and r.get("feedback", "none") == feedback])
+
+        plain = {v: tuned_at(v) for v in voltages}
+        withr = {v: tuned_at(v, reflexes="full") for v in voltages}
+        spiking = {v: tuned_at(v, feedback="spiking-legs") for v in voltages}
         best = best_of(plain)
         best_reflexes = best_of(withr)
+        best_spiking = best_of(spiking)
         oracle = {}
         for name, seg in plain[best]["segments"].items():
             options = {v: plain[v]["segments"][name] for v in voltages if "falls" in plain[v]["segments"][name]}
@@ -352,7 +364,8 @@ def robot_adaptation(out: str | Path, model: str = "quadruped", course: str = "m
                 "closed": ({}, None),
                 "closed_tuned": (dict(sensor_gain=conditioning[0], sensor_offset_v=conditioning[1]), None),
                 "reflexes": (dict(open_loop_voltage_v=best_reflexes, reflexes="full"), None),
-                "closed_reflexes": (dict(reflexes="full"), None)}
+                "closed_reflexes": (dict(reflexes="full"), None),
+                "spiking_legs": (dict(open_loop_voltage_v=best_spiking, feedback="spiking-legs"), None)}
         tasks = []
         for name, (fields, volts) in cfgs.items():
             tasks += walks(name, seeds, volts, **fields)
@@ -366,9 +379,11 @@ def robot_adaptation(out: str | Path, model: str = "quadruped", course: str = "m
                                         "baseline" if m == "reflexes" else verdict(per[m], per["reflexes"]))
     report = {"model": model, "course": course, "duration_s": base.duration_s, "seeds": list(seeds),
               "tuning_seeds": list(tune_seeds), "voltages": list(voltages), "best_fixed_voltage_v": best,
-              "reflexes_voltage_v": best_reflexes, "oracle_voltages_v": oracle,
+              "reflexes_voltage_v": best_reflexes, "spiking_legs_voltage_v": best_spiking,
+              "oracle_voltages_v": oracle,
               "closed_tuned": {"sensor_gain": conditioning[0], "sensor_offset_v": conditioning[1], "search": search},
-              "tuning": {f"{v:g}": {"plain": plain[v], "reflexes": withr[v]} for v in voltages},
+              "tuning": {f"{v:g}": {"plain": plain[v], "reflexes": withr[v], "spiking_legs": spiking[v]}
+                         for v in voltages},
               "contenders": per,
               "segments": list(per["best_fixed"]["segments"])}
     with staged(out) as tmp:
@@ -444,7 +459,8 @@ def _table(report: dict) -> str:
     lines = [f"# {report['model']} on the {report['course']} course: adaptation against the best open loop", "",
              f"Evaluation seeds {report['seeds']}, tuning seeds {report['tuning_seeds']}, {report['duration_s']:g} s "
              f"per walk. best_fixed {report['best_fixed_voltage_v']:g} V; reflexes {report['reflexes_voltage_v']:g} V "
-             "with --reflexes full; oracle per segment: " + format_segment_voltages(report["oracle_voltages_v"])
+             f"with --reflexes full; spiking_legs {report['spiking_legs_voltage_v']:g} V with --feedback spiking-legs; "
+             "oracle per segment: " + format_segment_voltages(report["oracle_voltages_v"])
              + f" (switched by position); closed_tuned gain {ct['sensor_gain']:g}, offset {ct['sensor_offset_v']:g} V "
              f"(seeded CMA-ES, {len(ct['search']['tried'])} candidates).", "",
              "Falls: reset-rule falls + ground-rule falls the reset rule missed + jams. Verdict: falls first (a win "

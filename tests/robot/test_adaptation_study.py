@@ -82,6 +82,13 @@ def test_every_contender_has_a_row_and_a_verdict(study):
     by = {r["contender"]: r for r in rows}
     assert by["best_fixed"]["verdict"] == "baseline" and by["reflexes"]["verdict_vs_matched"] == "baseline"
     assert by["closed"]["verdict_vs_matched"] == by["closed"]["verdict"]
+    assert by["best_fixed"]["verdict_vs_same_voltage"] == "baseline" and by["closed"]["verdict_vs_same_voltage"] == "n/a"
+    controls = report["same_voltage_controls"]    # the fixed rhythm alone where a leg feedback chose another voltage
+    for m, key in (("reflexes", "reflexes_voltage_v"), ("spiking_legs", "spiking_legs_voltage_v")):
+        v = report[key]
+        assert (f"{v:g}" in controls) == (v != report["best_fixed_voltage_v"])
+        assert by[m]["verdict_vs_same_voltage"] in {f"{w}: {k}" for w in ("win", "loss")
+                                                    for k in ("falls", "speed", "cost_of_transport")} | {"tie"}
     assert report["segments"][:2] == ["start", "rough"]
     for r in rows:                      # a 3 s walk meets the first two segments
         assert r["start_path_speed_m_s"] and r["rough_path_speed_m_s"], r["contender"]

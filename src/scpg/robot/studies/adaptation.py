@@ -23,6 +23,11 @@ path under a load that changes in time) with seven contenders (:data:`CONTENDERS
   inside the network, :mod:`scpg.model.leg_feedback`), at the voltage best on the course with it (tuned as hard as
   ``best_fixed``); judged against ``best_fixed``, the fixed rhythm without it.
 
+**The same-voltage control.** ``reflexes`` and ``spiking_legs`` run Ref at a fixed voltage of their own, tuned with
+their leg feedback; ``verdict_vs_same_voltage`` judges each against the fixed rhythm alone *at that voltage* on the
+evaluation seeds (walked for it when it is not ``best_fixed``'s), so that what the voltage's choice brings is not
+counted as the feedback's ("n/a" for the contenders without one fixed voltage).
+
 **Falls** (:func:`incidents`) are what the walk counts as a fall by any rule, each once: the reset rule's ``falls``
 (which, on a planar robot, are its ``sags``: counted there, not again), the ground rule's falls that the reset rule
 missed (``falls_detail.ground_rule.events`` with ``reset`` false) and the ``jams``.
@@ -369,6 +374,9 @@ def robot_adaptation(out: str | Path, model: str = "quadruped", course: str = "m
         tasks = []
         for name, (fields, volts) in cfgs.items():
             tasks += walks(name, seeds, volts, **fields)
+        controls = sorted({best_reflexes, best_spiking} - {best})
+        for v in controls:                      # the fixed rhythm alone at the leg feedbacks' own voltages
+            tasks += walks(f"fixed_{v:g}V", seeds, open_loop_voltage_v=v)
         rows = chunks(tasks)
     per = {m: summary([r for r in rows if r["contender"] == m]) for m in CONTENDERS}
     for m in CONTENDERS:
@@ -377,9 +385,16 @@ def robot_adaptation(out: str | Path, model: str = "quadruped", course: str = "m
         per[m]["verdict"] = "baseline" if m == "best_fixed" else verdict(per[m], per["best_fixed"])
         per[m]["verdict_vs_matched"] = (per[m]["verdict"] if m not in WITH_REFLEXES else
                                         "baseline" if m == "reflexes" else verdict(per[m], per["reflexes"]))
+    same = {v: summary([r for r in rows if r["contender"] == f"fixed_{v:g}V"]) for v in controls}
+    same[best] = per["best_fixed"]
+    for m in CONTENDERS:
+        v = {"reflexes": best_reflexes, "spiking_legs": best_spiking}.get(m)
+        per[m]["verdict_vs_same_voltage"] = ("baseline" if m == "best_fixed" else "n/a" if v is None else
+                                             verdict(per[m], same[v]))
     report = {"model": model, "course": course, "duration_s": base.duration_s, "seeds": list(seeds),
               "tuning_seeds": list(tune_seeds), "voltages": list(voltages), "best_fixed_voltage_v": best,
               "reflexes_voltage_v": best_reflexes, "spiking_legs_voltage_v": best_spiking,
+              "same_voltage_controls": {f"{v:g}": same[v] for v in controls},
               "oracle_voltages_v": oracle,
               "closed_tuned": {"sensor_gain": conditioning[0], "sensor_offset_v": conditioning[1], "search": search},
               "tuning": {f"{v:g}": {"plain": plain[v], "reflexes": withr[v], "spiking_legs": spiking[v]}
@@ -432,7 +447,7 @@ def csv_columns(segments: Sequence[str]) -> list[str]:
             "path_speed_sd", "path_cost_of_transport", "path_cost_of_transport_sd", "cpg_frequency_hz"]
     for s in segments:
         cols += [f"{s}_path_speed_m_s", f"{s}_path_cost_of_transport", f"{s}_cpg_frequency_hz"]
-    return cols + ["verdict", "verdict_vs_matched"]
+    return cols + ["verdict", "verdict_vs_matched", "verdict_vs_same_voltage"]
 
 
 def _write_csv(report: dict, path: Path) -> None:
@@ -465,16 +480,19 @@ def _table(report: dict) -> str:
              f"(seeded CMA-ES, {len(ct['search']['tried'])} candidates).", "",
              "Falls: reset-rule falls + ground-rule falls the reset rule missed + jams. Verdict: falls first (a win "
              f"needs <= {FALLS_WIN:g} x the baseline's), then path CoT at >= {SPEED_KEEP:g} x its path speed or path "
-             f"speed at <= {COT_KEEP:g} x its CoT; a difference counts only beyond the seeds' sd.", "",
+             f"speed at <= {COT_KEEP:g} x its CoT; a difference counts only beyond the seeds' sd. 'vs same voltage': "
+             "a leg feedback at its own fixed voltage against the fixed rhythm alone at that voltage, on the same "
+             "seeds (" + (", ".join(f"{v} V" for v in report["same_voltage_controls"]) or "none") + " walked for it).",
+             "",
              "| contender | falls (reset, ground missed, jams) | path speed (m/s, sd) | path CoT (sd) | CPG (Hz) "
-             "| verdict | vs matched | command |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| verdict | vs matched | vs same voltage | command |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for m, p in c.items():
         lines.append(f"| {m} | {p['falls']} ({p['falls_reset']}, {p['ground_falls_missed']}, {p['jams']}) | "
                      f"{_fmt(p['path_speed_m_s'])} ({_fmt(p['path_speed_sd'])}) | "
                      f"{_fmt(p['path_cost_of_transport'], 2)} ({_fmt(p['path_cost_of_transport_sd'], 2)}) | "
                      f"{_fmt(p['cpg_frequency_hz'], 2)} | {p['verdict']} | {p['verdict_vs_matched']} | "
-                     f"`{p['command']}` |")
+                     f"{p['verdict_vs_same_voltage']} | `{p['command']}` |")
     lines += ["", "Per segment, path speed (m/s) / path CoT:", "",
               "| contender | " + " | ".join(report["segments"]) + " |",
               "|---|" + "---|" * len(report["segments"])]

@@ -195,3 +195,14 @@ def test_the_fall_rule_on_a_course_measures_the_height_over_its_floor():
     z = float(d.xpos[body][2])
     assert not is_fallen(spec, d, body) and not is_fallen(spec, d, body, ground_m=z - spec.min_height_m - 0.01)
     assert is_fallen(spec, d, body, ground_m=z - spec.min_height_m + 0.01)
+
+
+def test_a_course_walk_lasts_the_course_unless_told():
+    """``--course`` without ``--duration-s`` walks the course's own time (every segment), not the 10 s default."""
+    from scpg.robot.compose import COURSES
+    from scpg.robot.config import DEFAULT_DURATION_S, WalkConfig
+
+    assert WalkConfig().plan(build_network=False).duration_s == DEFAULT_DURATION_S == 10.0
+    mixed = WalkConfig(course="mixed").plan(build_network=False)
+    assert mixed.duration_s == COURSES["mixed"].duration_s > DEFAULT_DURATION_S
+    assert WalkConfig(course="mixed", duration_s=4.0).plan(build_network=False).duration_s == 4.0

@@ -107,6 +107,10 @@ def controller_config(*, preset: str = "paper", backend: str = "native", seed: i
                             board_jitter_ms=board_jitter_ms, leg_feedback=feedback_parameters(feedback))
 
 
+#: A walk's robot time when neither ``--duration-s`` nor a course sets it, s.
+DEFAULT_DURATION_S = 10.0
+
+
 @dataclass(frozen=True)
 class WalkConfig:
     """One closed-loop walk (units in the names). ``open_loop_voltage_v`` fixes the sensor (open loop).
@@ -123,7 +127,8 @@ class WalkConfig:
 
     model: str = field(default="quadruped", metadata=option(
         lambda: f"robot: {', '.join(_robot_names())} (ant is Gymnasium's Ant-v5)"))
-    duration_s: float = field(default=10.0, metadata=option("robot time in s"))
+    duration_s: float | None = field(default=None, metadata=option(
+        "robot time in s (default 10; with --course, the course's own, so that every segment is walked)"))
     seed: int = field(default=1, metadata=option("network and reset-noise seed"))
     payload_kg: float = field(default=0.0, metadata=option("mass added to the body, kg"))
     friction: float | None = field(default=None, metadata=option(
@@ -189,9 +194,16 @@ class WalkConfig:
                                     seed=self.seed, course=self.course),
                         controller=self.controller(build_network),
                         camera=Camera(fps=self.video_fps, width=self.width, height=self.height) if self.video else None,
-                        pacing=Pacing(realtime=self.realtime), duration_s=self.duration_s,
+                        pacing=Pacing(realtime=self.realtime), duration_s=self.walk_duration_s,
                         start=Start(speed=self.speed, turn=self.turn, heading_deg=self.heading_deg),
                         schedule=self.commands, fall_guard=self.fall_guard)
+
+    @property
+    def walk_duration_s(self) -> float:
+        """The robot time this walk lasts, s: ``duration_s``, else the course's own, else 10 s."""
+        if self.duration_s is not None:
+            return self.duration_s
+        return COURSES[self.course].duration_s if self.course in COURSES else DEFAULT_DURATION_S
 
     def controller(self, build_network: bool = True):
         """The walk's :class:`~scpg.robot.control.config.ControllerConfig` (:func:`controller_config`)."""

@@ -196,7 +196,7 @@ def walk_row(task: tuple) -> dict:
 def command(cfg: WalkConfig, volts: dict[str, float] | None = None) -> str:
     """The flags that walk ``cfg`` again, apart from ``--model``, ``--course`` and ``--seed`` (the program first)."""
     base = WalkConfig()
-    flags = ["--no-video", "--duration-s", f"{cfg.duration_s:g}"]
+    flags = ["--no-video", "--duration-s", f"{cfg.walk_duration_s:g}"]
     if cfg.open_loop_voltage_v is not None:
         flags += ["--open-loop-voltage", f"{cfg.open_loop_voltage_v:g}"]
     if cfg.sensor_gain != base.sensor_gain:

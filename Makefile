@@ -85,7 +85,7 @@ robot-results: $(STAMP)
 	  --out $(ROBOT_OUT)/gaits-offered
 	for m in quadruped hexapod biped; do \
 	  $(PY) -m scpg robot-feedback --model $$m --scheduler local --no-progress --out $(ROBOT_OUT)/feedback-$$m; done
-	for m in quadruped hexapod; do \
+	for m in quadruped hexapod biped; do \
 	  $(PY) -m scpg robot-adaptation --model $$m --course mixed --tune-seeds 1,2 --seeds 11,12 --scheduler local \
 	    --workers 2 --no-progress --out $(ROBOT_OUT)/adaptation-$$m; done
 	for m in quadruped hexapod biped ant; do \

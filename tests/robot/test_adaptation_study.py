@@ -84,7 +84,8 @@ def test_every_contender_has_a_row_and_a_verdict(study):
     assert by["closed"]["verdict_vs_matched"] == by["closed"]["verdict"]
     assert by["best_fixed"]["verdict_vs_same_voltage"] == "baseline" and by["closed"]["verdict_vs_same_voltage"] == "n/a"
     controls = report["same_voltage_controls"]    # the fixed rhythm alone where a leg feedback chose another voltage
-    for m, key in (("reflexes", "reflexes_voltage_v"), ("spiking_legs", "spiking_legs_voltage_v")):
+    for m, key in (("reflexes", "reflexes_voltage_v"), ("spiking_legs", "spiking_legs_voltage_v"),
+                   ("spiking_load", "spiking_load_voltage_v")):
         v = report[key]
         assert (f"{v:g}" in controls) == (v != report["best_fixed_voltage_v"])
         assert by[m]["verdict_vs_same_voltage"] in {f"{w}: {k}" for w in ("win", "loss")

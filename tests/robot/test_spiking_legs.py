@@ -138,3 +138,54 @@ def test_a_walk_with_spiking_legs_records_its_feedback_and_its_stumbles(tmp_path
             assert s["reflexes"] == {"mode": "none"}
     assert main(["robot", "--feedback", "spiking-arms"]) == 2
     assert "feedback = 'spiking-arms' is not allowed; allowed: 'none', 'spiking-legs'" in capsys.readouterr().err
+
+
+def test_the_load_population_joins_every_leg_s_sensor_and_fires_faster_under_load():
+    """``spiking-load``: one ``Load`` population fed by every leg's sensor (``load_inputs`` of them a cell on
+    average); its rate rises with the feet's load, graded (measured on 500 ms of network time, seed 2)."""
+    from scpg.backends.registry import get_backend
+    from scpg.model.leg_feedback import LOAD
+
+    legs = ("L1", "R1", "L2", "R2")
+    fb = LegFeedback(load=True)
+    net = with_leg_feedback(paper_network(), legs, fb)
+    assert LOAD in net.population_names and LOAD not in with_leg_feedback(paper_network(), legs).population_names
+    into = [p for p in net.projections if p.post == LOAD]
+    assert sorted(p.pre for p in into) == sorted(f"S_{n}" for n in legs)
+    assert all(p.probability == pytest.approx(fb.load_inputs / (fb.sensor_size * len(legs))) for p in into)
+
+    def load_rate(volts):
+        session = get_backend("native").open(net, [2])
+        a, b = session.slices[LOAD]
+        rate = 171.0 * volts / 5.0                         # the Ref map: 0-5 V -> 0-171 Hz
+        chunk = session.advance(500, source_rates_hz=source_rates_hz(net, {f"S_{n}": rate for n in legs}))[0]
+        return chunk[:, a:b].sum() / ((b - a) * 0.5)
+
+    unloaded, nominal, heavy = load_rate(0.0), load_rate(2.5), load_rate(3.33)   # 0, 1 and 2 stance loads
+    assert unloaded == 0.0 and nominal > 20.0              # measured 0, 118 and 155 Hz (177 at 4 V)
+    assert heavy > 1.15 * nominal                          # graded: twice the load is seen, not saturated
+
+
+def test_the_load_population_straightens_the_legs_once_a_payload_comes():
+    """The controller learns the load population's rate over the first ``reference_s`` and lengthens the legs
+    as it rises (every foot from 2.5 to 3.33 V: twice its load); with the load unchanged the legs stay as
+    they are."""
+    from scpg.robot.compose import ControllerConfig
+    from scpg.robot.control.controller import Proprioception, SCPGController
+    from scpg.robot.specs import robot_spec
+
+    spec = robot_spec("biped")
+
+    def extension_after(volts_later):
+        config = ControllerConfig(seed=4, leg_feedback=LegFeedback(load=True), keep_spikes=False).resolved(spec)
+        ctrl = SCPGController(spec.legs, config, spec.gait_parameters, config.timing, nominal_foot_force_n=30.0)
+        for k in range(600):                               # 6 s: 2 s of reference, then the load
+            v = 2.5 if k < 250 else volts_later
+            ctrl.step(0.01, v, Proprioception(np.full(2, 30.0), (0.0, 0.0), np.full(2, v)))
+        return ctrl.load_extension, ctrl._legs_io.reference_hz
+
+    same, reference = extension_after(2.5)
+    heavier, _ = extension_after(3.33)
+    assert reference is not None and reference > 0.0
+    # measured: reference 125 Hz; 0.002 with the load unchanged, 0.056 of the stance depth at twice it (160 Hz)
+    assert same < 0.02 and heavier > 0.04 and heavier <= 2 * LegFeedback().load_extension

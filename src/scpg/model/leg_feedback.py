@@ -12,6 +12,16 @@ For every leg ``L`` three populations join the sCPG, in PyNN's names and units:
   excited by ``S_L`` and inhibited by ``W_L``. It fires only when the foot is loaded while the copy says it should be in the air: the foot has met
   something in mid-swing (a stumble).
 
+With ``load`` (``--feedback spiking-load``) one more population joins, for the whole body:
+
+* ``Load`` (``IF_curr_exp``, ``load_size`` cells, the paper's cell without bias current): excited by every
+  ``S_L`` (each cell by ``load_inputs`` of them on average), it fires faster the more the feet carry together.
+  The controller compares its rate (low-passed over ``load_tau_s`` of robot time) with the rate of the walk's
+  first ``reference_s``, the unloaded body's, and lengthens every leg by ``load_extension`` of its stance depth
+  per ``1 / load_gain`` of relative rise (at most two): a payload is carried on straighter knees (the load
+  compensation of :class:`~scpg.robot.control.reflexes.Reflexes`, made of spikes; a payload already on at the
+  start is taken as the body's own weight).
+
 The controller reads ``E_L``'s spikes: ``hit_spikes`` or more in a control step raise that leg's stumble
 response, which lifts its swing higher and pulls it back (the stumble rule's response,
 :class:`~scpg.robot.control.reflexes.Reflexes`; FlyGym's rule written as equations there, made of spikes here).
@@ -29,6 +39,8 @@ from scpg.model.parameters import LIFParameters
 
 #: The populations of one leg, by role: sensor, efference copy, stumble detector (name = prefix + leg).
 PREFIXES = {"sensor": "S_", "copy": "W_", "detector": "E_"}
+#: The body's load population (``LegFeedback.load``).
+LOAD = "Load"
 
 
 @dataclass(frozen=True)
@@ -56,6 +68,15 @@ class LegFeedback:
     window: tuple[float, float] = (0.15, 0.75)
     hit_spikes: int = 2
     detector_cell: LIFParameters = LIFParameters(tau_syn_E=2.0, tau_syn_I=2.0, tau_refrac=2.0, i_offset=0.0)
+    load: bool = False
+    load_size: int = 20
+    load_inputs: float = 5.0
+    load_weight_nA: float = 2.0
+    load_cell: LIFParameters = LIFParameters(tau_refrac=2.0, i_offset=0.0)
+    load_tau_s: float = 1.0
+    reference_s: float = 2.0
+    load_extension: float = 0.1
+    load_gain: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("sensor_size", "copy_size", "detector_size"):
@@ -70,6 +91,13 @@ class LegFeedback:
         check_number("leg_feedback.window start", lo, low=0.0, high=1.0)
         check_number("leg_feedback.window end", hi, low=lo, high=1.0)
         check_number("leg_feedback.hit_spikes", self.hit_spikes, low=1, high=10_000, integer=True)
+        check_number("leg_feedback.load_size", self.load_size, low=1, high=10_000, integer=True)
+        check_number("leg_feedback.load_inputs", self.load_inputs, low=0.1, high=1000.0)
+        check_number("leg_feedback.load_weight_nA", self.load_weight_nA, low=0.0, high=1e3, unit="nA")
+        check_number("leg_feedback.load_tau_s", self.load_tau_s, low=0.01, high=100.0, unit="s")
+        check_number("leg_feedback.reference_s", self.reference_s, low=0.01, high=100.0, unit="s")
+        check_number("leg_feedback.load_extension", self.load_extension, low=0.0, high=0.5)
+        check_number("leg_feedback.load_gain", self.load_gain, low=0.0, high=100.0)
 
 
 def leg_population(role: str, leg: str) -> str:
@@ -95,5 +123,13 @@ def with_leg_feedback(network: Network, legs: tuple[str, ...], feedback: LegFeed
                              feedback.sensor_weight_nA, Receptor.EXCITATORY, feedback.delay_ms),
                   Projection(names["copy"], names["detector"], feedback.copy_probability, feedback.copy_weight_nA,
                              Receptor.INHIBITORY, feedback.delay_ms)]
+    if feedback.load:
+        if LOAD in taken:
+            raise ConfigError(f"population name = {LOAD!r} is in the network already; allowed: a network without "
+                              "the body's load population")
+        pops.append(Population(LOAD, feedback.load_size, CellType.IF_CURR_EXP, feedback.load_cell))
+        p = min(1.0, feedback.load_inputs / (feedback.sensor_size * len(legs)))
+        projs += [Projection(leg_population("sensor", leg), LOAD, p, feedback.load_weight_nA, Receptor.EXCITATORY,
+                             feedback.delay_ms) for leg in legs]
     return replace(network, populations=tuple(pops), projections=tuple(projs),
-                   name=f"{network.name}+spiking-legs")
+                   name=f"{network.name}+spiking-{'load' if feedback.load else 'legs'}")

@@ -178,9 +178,10 @@ class WalkConfig:
     board_latency_ms: float = controller_field("board_latency_ms")
     board_jitter_ms: float = controller_field("board_jitter_ms")
     feedback: str = field(default="none", metadata=option(
-        "per-leg feedback inside the network: none, or spiking-legs (each leg's FSR drives its own Poisson "
-        "population, and a stumble detector of spikes lifts that leg's swing; with --reflexes none; docs/model.md, "
-        "'Per-leg feedback in spikes')"))
+        "per-leg feedback inside the network: none, spiking-legs (each leg's FSR drives its own Poisson "
+        "population, and a stumble detector of spikes lifts that leg's swing) or spiking-load (those, and a load "
+        "population of spikes that straightens the legs under a payload); with --reflexes none; docs/model.md, "
+        "'Per-leg feedback in spikes'"))
 
     def plan(self, build_network: bool = True):
         """This walk as a record of records (:class:`~scpg.robot.compose.WalkPlan`): the body, the world (its rough

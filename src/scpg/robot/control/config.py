@@ -30,9 +30,9 @@ MAPPINGS = ("phase", "drive")
 LOCK_GUARDS = ("reset", "clamp", "off")
 #: ``reflexes`` values: which per-leg rules run (:mod:`scpg.robot.control.reflexes`).
 REFLEX_MODES = ("none", "load", "full")
-#: ``--feedback`` values: ``none``, or ``spiking-legs`` (each leg's sensor and stumble detector in the network,
-#: :mod:`scpg.model.leg_feedback`).
-FEEDBACK_MODES = ("none", "spiking-legs")
+#: ``--feedback`` values: ``none``, ``spiking-legs`` (each leg's sensor and stumble detector in the network,
+#: :mod:`scpg.model.leg_feedback`) or ``spiking-load`` (those and the body's load population).
+FEEDBACK_MODES = ("none", "spiking-legs", "spiking-load")
 
 
 def streaming_backends() -> list[str]:
@@ -206,7 +206,7 @@ SPIKING_LEGS_RESPONSE = ReflexParameters(hold_window=0.0, tegotae_per_s=0.0, loa
 def feedback_parameters(mode: str) -> LegFeedback | None:
     """The per-leg circuit of a ``--feedback`` value (:data:`FEEDBACK_MODES`): None for ``none``."""
     check_choice("feedback", mode, list(FEEDBACK_MODES))
-    return None if mode == "none" else LegFeedback()
+    return None if mode == "none" else LegFeedback(load=mode == "spiking-load")
 
 
 def reflex_parameters(mode: str) -> ReflexParameters | None:

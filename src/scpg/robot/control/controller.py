@@ -28,7 +28,7 @@ from scpg.backends.registry import capabilities as get_capabilities
 from scpg.backends.registry import get_backend
 from scpg.errors import ConfigError
 from scpg.lowering import spike_events
-from scpg.model.leg_feedback import leg_population, with_leg_feedback
+from scpg.model.leg_feedback import LOAD, leg_population, with_leg_feedback
 from scpg.model.network import HALF_CENTRE
 from scpg.model.presets import paper_network
 from scpg.records import to_json
@@ -208,6 +208,10 @@ class LegChannels:
         self._copy_cols = [offsets[leg_population("copy", n)] for n in legs]
         self._detectors = [slices[leg_population("detector", n)] for n in legs]
         self._rates = np.zeros(at)
+        self._load = slices.get(LOAD) if feedback.load else None
+        self.load_rate_hz = 0.0          # the load population's rate, low-passed (Hz of network time)
+        self.reference_hz = None         # ... over the walk's first reference_s (None: not yet known)
+        self._ref_sum, self._ref_s = 0.0, 0.0
 
     def rates_hz(self, ref_rate_hz: float, mapping, proprio: "Proprioception | None", leg_phase: np.ndarray,
                  duty: float) -> np.ndarray:
@@ -228,6 +232,26 @@ class LegChannels:
             in_window = leg_phase[k] < swing and lo <= s <= hi
             r[slice(*self._copy_cols[k])] = 0.0 if in_window else fb.copy_rate_hz
         return r
+
+    def load_extension(self, chunk: np.ndarray, dt_s: float, t_s: float, network_dt_ms: float) -> float:
+        """Every leg's added depth (fraction of its stance depth) from the load population's spikes in ``chunk``:
+        its rate, low-passed over ``load_tau_s`` of robot time, against its rate over the walk's first
+        ``reference_s`` (the unloaded body's); 0 without the load population, or before the reference is known."""
+        if self._load is None:
+            return 0.0
+        fb = self.feedback
+        a, b = self._load
+        rate = float(chunk[:, a:b].sum()) / ((b - a) * chunk.shape[0] * network_dt_ms * 1e-3)
+        self.load_rate_hz += (1.0 - math.exp(-dt_s / fb.load_tau_s)) * (rate - self.load_rate_hz)
+        if t_s <= fb.reference_s:
+            self._ref_sum, self._ref_s = self._ref_sum + rate * dt_s, self._ref_s + dt_s
+            return 0.0
+        if self.reference_hz is None:
+            self.reference_hz = self._ref_sum / self._ref_s if self._ref_s > 0 else 0.0
+        if self.reference_hz <= 0.0:
+            return 0.0
+        rise = self.load_rate_hz / self.reference_hz - 1.0
+        return fb.load_extension * min(max(fb.load_gain * rise, 0.0), 2.0)
 
     def hits(self, chunk: np.ndarray) -> np.ndarray:
         """Each leg's stumble: its detector fired ``hit_spikes`` or more in ``chunk`` (steps, cells + sources)."""
@@ -300,6 +324,7 @@ class SCPGController:
         if self.leg_feedback is not None:
             self._legs_io = LegChannels(net, sl, self._leg_names, self.leg_feedback)
         self.stumble_hits = np.zeros(len(self.legs), dtype=bool)    # the detectors' verdict, last control step
+        self.load_extension = 0.0             # the load population's added leg depth (fraction of stance depth)
         self.motor = MotorFilter(self.params, self._a[1] - self._a[0], self._b[1] - self._b[0], net.dt)
         self.t_s = 0.0
         self.steps_done = 0
@@ -396,6 +421,8 @@ class SCPGController:
         correction = self.reflexes.correct(dt_s, step, self._geometry.leg_phases(phase, offsets), duty,
                                            proprio.forces_n, proprio.attitude_rad,
                                            self.stumble_hits if self.leg_feedback is not None else None)
+        if self.load_extension:
+            correction = replace(correction, extension=correction.extension + self.load_extension)
         targets, self.leg_phase = self._geometry.targets(phase, offsets, duty, drives, lift, correction, turn)
         return targets
 
@@ -444,6 +471,7 @@ class SCPGController:
                 chunk = self.session.advance(n, source_rates_hz=self._legs_io.rates_hz(
                     rate, self.mapping, proprio, self.leg_phase, self.duty_factor))[0]
                 self.stumble_hits = self._legs_io.hits(chunk)
+                self.load_extension = self._legs_io.load_extension(chunk, dt_s, self.t_s, self.network.dt)
                 a0, a1 = self._a
                 b0, b1 = self._b
                 self.motor.update(np.add.reduce(chunk[:, a0:a1], axis=1, dtype=np.int64),

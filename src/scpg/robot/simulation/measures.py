@@ -374,7 +374,8 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
         "fall_response": fall_response(w),
         "reflexes": {"mode": ctrl.reflex_mode, **(w.reflex_counts or {})},
         # the spiking legs (--feedback): their stumbles are counted under "reflexes" (the response they drive)
-        "feedback": "none" if ctrl.leg_feedback is None else "spiking-legs",
+        "feedback": ("none" if ctrl.leg_feedback is None else "spiking-load" if ctrl.leg_feedback.load
+                     else "spiking-legs"),
         "actuators": getattr(ROBOTS[model].actuators, "source", None),
         "cpg_frequency_hz": f_cpg,
         "burst_frequency_hz": net.frequency_hz,

@@ -1,7 +1,7 @@
 """``scpg robot-adaptation``: does adaptation pay on a course, measured against the best open loop?
 
 One robot walks one course (``--course``, :data:`~scpg.robot.compose.COURSES`: a floor that changes along the
-path under a load that changes in time) with seven contenders (:data:`CONTENDERS`):
+path under a load that changes in time) with eight contenders (:data:`CONTENDERS`):
 
 * ``best_fixed``: Ref fixed at the one voltage of ``voltages`` (default 0-5 V in 0.5 V steps) best on the course
   over the tuning seeds, by the verdict's own rule (:func:`best_of`: the voltage that wins most pairwise verdicts
@@ -21,7 +21,9 @@ path under a load that changes in time) with seven contenders (:data:`CONTENDERS
 * ``closed_reflexes``: the closed loop with ``--reflexes full``;
 * ``spiking_legs``: Ref fixed, with ``--feedback spiking-legs`` (each leg's FSR and a stumble detector of spikes
   inside the network, :mod:`scpg.model.leg_feedback`), at the voltage best on the course with it (tuned as hard as
-  ``best_fixed``); judged against ``best_fixed``, the fixed rhythm without it.
+  ``best_fixed``); judged against ``best_fixed``, the fixed rhythm without it;
+* ``spiking_load``: the same with ``--feedback spiking-load`` (the spiking legs and the body's load population,
+  which straightens the legs under a payload).
 
 **The same-voltage control.** ``reflexes`` and ``spiking_legs`` run Ref at a fixed voltage of their own, tuned with
 their leg feedback; ``verdict_vs_same_voltage`` judges each against the fixed rhythm alone *at that voltage* on the
@@ -66,7 +68,10 @@ from scpg.sensors.mapping import check_voltage
 from scpg.studies import INLINE, StudyContext, one_dict, run_chunks
 
 #: The contenders, in the table's order.
-CONTENDERS = ("best_fixed", "oracle", "closed", "closed_tuned", "reflexes", "closed_reflexes", "spiking_legs")
+CONTENDERS = ("best_fixed", "oracle", "closed", "closed_tuned", "reflexes", "closed_reflexes", "spiking_legs",
+              "spiking_load")
+#: The contenders with a leg feedback in spikes, and its ``--feedback`` value.
+SPIKING = {"spiking_legs": "spiking-legs", "spiking_load": "spiking-load"}
 #: The contenders with reflexes, judged also against ``reflexes``.
 WITH_REFLEXES = ("reflexes", "closed_reflexes")
 #: A win on falls needs at most this fraction of the baseline's falls.
@@ -346,7 +351,8 @@ def robot_adaptation(out: str | Path, model: str = "quadruped", course: str = "m
         for v in voltages:
             tasks += walks(f"tune_{v:g}V", tune_seeds, open_loop_voltage_v=v)
             tasks += walks(f"tune_reflexes_{v:g}V", tune_seeds, open_loop_voltage_v=v, reflexes="full")
-            tasks += walks(f"tune_spiking_legs_{v:g}V", tune_seeds, open_loop_voltage_v=v, feedback="spiking-legs")
+            for name, mode in SPIKING.items():
+                tasks += walks(f"tune_{name}_{v:g}V", tune_seeds, open_loop_voltage_v=v, feedback=mode)
         tuned = chunks(tasks)
 
         def tuned_at(v, reflexes="none", feedback="none"):
@@ -355,10 +361,10 @@ def robot_adaptation(out: str | Path, model: str = "quadruped", course: str = "m
 
         plain = {v: tuned_at(v) for v in voltages}
         withr = {v: tuned_at(v, reflexes="full") for v in voltages}
-        spiking = {v: tuned_at(v, feedback="spiking-legs") for v in voltages}
+        spiking = {name: {v: tuned_at(v, feedback=mode) for v in voltages} for name, mode in SPIKING.items()}
         best = best_of(plain)
         best_reflexes = best_of(withr)
-        best_spiking = best_of(spiking)
+        best_spiking = {name: best_of(spiking[name]) for name in SPIKING}
         oracle = {}
         for name, seg in plain[best]["segments"].items():
             options = {v: plain[v]["segments"][name] for v in voltages if "falls" in plain[v]["segments"][name]}
@@ -370,11 +376,12 @@ def robot_adaptation(out: str | Path, model: str = "quadruped", course: str = "m
                 "closed_tuned": (dict(sensor_gain=conditioning[0], sensor_offset_v=conditioning[1]), None),
                 "reflexes": (dict(open_loop_voltage_v=best_reflexes, reflexes="full"), None),
                 "closed_reflexes": (dict(reflexes="full"), None),
-                "spiking_legs": (dict(open_loop_voltage_v=best_spiking, feedback="spiking-legs"), None)}
+                **{name: (dict(open_loop_voltage_v=best_spiking[name], feedback=mode), None)
+                   for name, mode in SPIKING.items()}}
         tasks = []
         for name, (fields, volts) in cfgs.items():
             tasks += walks(name, seeds, volts, **fields)
-        controls = sorted({best_reflexes, best_spiking} - {best})
+        controls = sorted({best_reflexes, *best_spiking.values()} - {best})
         for v in controls:                      # the fixed rhythm alone at the leg feedbacks' own voltages
             tasks += walks(f"fixed_{v:g}V", seeds, open_loop_voltage_v=v)
         rows = chunks(tasks)
@@ -388,17 +395,18 @@ def robot_adaptation(out: str | Path, model: str = "quadruped", course: str = "m
     same = {v: summary([r for r in rows if r["contender"] == f"fixed_{v:g}V"]) for v in controls}
     same[best] = per["best_fixed"]
     for m in CONTENDERS:
-        v = {"reflexes": best_reflexes, "spiking_legs": best_spiking}.get(m)
+        v = {"reflexes": best_reflexes, **best_spiking}.get(m)
         per[m]["verdict_vs_same_voltage"] = ("baseline" if m == "best_fixed" else "n/a" if v is None else
                                              verdict(per[m], same[v]))
     report = {"model": model, "course": course, "duration_s": base.duration_s, "seeds": list(seeds),
               "tuning_seeds": list(tune_seeds), "voltages": list(voltages), "best_fixed_voltage_v": best,
-              "reflexes_voltage_v": best_reflexes, "spiking_legs_voltage_v": best_spiking,
+              "reflexes_voltage_v": best_reflexes, "spiking_legs_voltage_v": best_spiking["spiking_legs"],
+              "spiking_load_voltage_v": best_spiking["spiking_load"],
               "same_voltage_controls": {f"{v:g}": same[v] for v in controls},
               "oracle_voltages_v": oracle,
               "closed_tuned": {"sensor_gain": conditioning[0], "sensor_offset_v": conditioning[1], "search": search},
-              "tuning": {f"{v:g}": {"plain": plain[v], "reflexes": withr[v], "spiking_legs": spiking[v]}
-                         for v in voltages},
+              "tuning": {f"{v:g}": {"plain": plain[v], "reflexes": withr[v],
+                                    **{name: spiking[name][v] for name in SPIKING}} for v in voltages},
               "contenders": per,
               "segments": list(per["best_fixed"]["segments"])}
     with staged(out) as tmp:
@@ -475,6 +483,7 @@ def _table(report: dict) -> str:
              f"Evaluation seeds {report['seeds']}, tuning seeds {report['tuning_seeds']}, {report['duration_s']:g} s "
              f"per walk. best_fixed {report['best_fixed_voltage_v']:g} V; reflexes {report['reflexes_voltage_v']:g} V "
              f"with --reflexes full; spiking_legs {report['spiking_legs_voltage_v']:g} V with --feedback spiking-legs; "
+             f"spiking_load {report['spiking_load_voltage_v']:g} V with --feedback spiking-load; "
              "oracle per segment: " + format_segment_voltages(report["oracle_voltages_v"])
              + f" (switched by position); closed_tuned gain {ct['sensor_gain']:g}, offset {ct['sensor_offset_v']:g} V "
              f"(seeded CMA-ES, {len(ct['search']['tried'])} candidates).", "",

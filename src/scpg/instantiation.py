@@ -201,6 +201,16 @@ def chunk_rates_hz(n_networks: int, n_steps: int, rate_hz=None) -> np.ndarray:
     raise ConfigError(f"rate_hz has shape {r.shape}; allowed: scalar, ({n_networks},) or ({n_networks}, {n_steps})")
 
 
+def source_offsets(network: Network) -> dict[str, tuple[int, int]]:
+    """Each Poisson population's ``(start, stop)`` among the source cells, in a session's order (network order)."""
+    out, at = {}, 0
+    for p in network.populations:
+        if p.is_source:
+            out[p.name] = (at, at + p.size)
+            at += p.size
+    return out
+
+
 def source_rates_hz(network: Network, rates_hz, default_hz: float = 0.0) -> np.ndarray:
     """One rate per source cell (Hz, (n_sources,), the lowered order: sources in network order) from ``rates_hz``,
     population name -> rate (Hz); the sources it leaves out fire at ``default_hz``. For a session's

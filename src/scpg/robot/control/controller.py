@@ -27,6 +27,7 @@ import numpy as np
 from scpg.backends.registry import capabilities as get_capabilities
 from scpg.backends.registry import get_backend
 from scpg.errors import ConfigError
+from scpg.instantiation import source_offsets
 from scpg.lowering import spike_events
 from scpg.model.leg_feedback import LOAD, leg_population, with_leg_feedback
 from scpg.model.network import HALF_CENTRE
@@ -197,17 +198,12 @@ class LegChannels:
 
     def __init__(self, network, slices: dict, legs: tuple[str, ...], feedback):
         self.feedback = feedback
-        offsets, at = {}, 0
-        for p in network.populations:          # the sources' order in a session (network order)
-            if p.is_source:
-                offsets[p.name] = (at, at + p.size)
-                at += p.size
-        self.legs = legs
+        offsets = source_offsets(network)
         self._ref = offsets.get(network.sensor_population)      # Ref's cells (None: no sensor population)
         self._sensor_cols = [offsets[leg_population("sensor", n)] for n in legs]
         self._copy_cols = [offsets[leg_population("copy", n)] for n in legs]
         self._detectors = [slices[leg_population("detector", n)] for n in legs]
-        self._rates = np.zeros(at)
+        self._rates = np.zeros(sum(b - a for a, b in offsets.values()))
         self._load = slices.get(LOAD) if feedback.load else None
         self.load_rate_hz = 0.0          # the load population's rate, low-passed (Hz of network time)
         self.reference_hz = None         # ... over the walk's first reference_s (None: not yet known)

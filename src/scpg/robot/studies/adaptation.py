@@ -25,7 +25,7 @@ path under a load that changes in time) with eight contenders (:data:`CONTENDERS
 * ``spiking_load``: the same with ``--feedback spiking-load`` (the spiking legs and the body's load population,
   which straightens the legs under a payload).
 
-**The same-voltage control.** ``reflexes`` and ``spiking_legs`` run Ref at a fixed voltage of their own, tuned with
+**The same-voltage control.** ``reflexes``, ``spiking_legs`` and ``spiking_load`` run Ref at a fixed voltage of their own, tuned with
 their leg feedback; ``verdict_vs_same_voltage`` judges each against the fixed rhythm alone *at that voltage* on the
 evaluation seeds (walked for it when it is not ``best_fixed``'s), so that what the voltage's choice brings is not
 counted as the feedback's ("n/a" for the contenders without one fixed voltage).

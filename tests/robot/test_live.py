@@ -288,13 +288,13 @@ def test_live_takes_the_board_link_as_a_walk_does():
 
 
 HANGING_WAY_OUT = """
-import os, sys, time
+import os, sys, threading
 from scpg.robot.hardware import live
 from scpg.sensors.serial_fsr import SerialPort
 
 def hang(self):
     print("closing the port", file=sys.stderr, flush=True)
-    time.sleep(3600)                      # a port that never closes
+    threading.Event().wait()              # a port that never closes
 
 SerialPort.close = hang
 master, slave = os.openpty()

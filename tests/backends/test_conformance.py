@@ -183,7 +183,7 @@ def test_each_source_population_takes_its_own_rate(name):
 
     be = backend(name, "session")
     net = two_sources()
-    plain, per_source = be.open(net, [4]), be.open(net, [4])
+    plain, per_source = be.open(net, [4]), be.open(net, [4])          # two builds (Cython compiles each)
     same = source_rates_hz(net, {"Ref": 120.0, "Leg": 120.0})
     assert same.shape == (60,) and np.all(same == 120.0)
     for n in (5, 40, 155):
@@ -198,9 +198,8 @@ def test_each_source_population_takes_its_own_rate(name):
         n_spikes = rate * (b - a) * seconds
         assert abs(got - rate) < 4.0 * math.sqrt(n_spikes) / ((b - a) * seconds), (pop, got)   # 4 sd of a count
     a, b = sl["Hold"]
-    silent = be.open(net, [4])
-    quiet = np.concatenate([silent.advance(250, source_rates_hz=source_rates_hz(net, {}, default_hz=50.0))[0]
-                            for _ in range(4)])
+    quiet = np.concatenate([plain.advance(250, source_rates_hz=source_rates_hz(net, {}, default_hz=50.0))[0]
+                            for _ in range(4)])                         # the same time, the leg silent
     assert chunk[:, a:b].sum() > quiet[:, a:b].sum() + 10          # the leg's rate reaches its readout
     with pytest.raises(ConfigError, match="source_rates_hz has shape"):
         per_source.advance(5, source_rates_hz=np.ones(3))

@@ -91,14 +91,15 @@ def _drive(ctrl, steps=400):
 def test_the_detectors_raise_the_stumble_response_and_the_backends_agree():
     """A foot loaded in mid-swing is a stumble the detectors report; the response lifts that swing. Brian 2 gives
     the native engine's targets exactly (the same draws, the same spikes)."""
-    targets, hits = _drive(_controller("native"))
-    assert hits.any() and not hits.all()              # seen in the swing windows, not in stance
     ctrl = _controller("native")
-    _drive(ctrl)
+    targets, hits = _drive(ctrl)
+    assert hits.any() and not hits.all()              # seen in the swing windows, not in stance
     assert ctrl.reflexes.counts.stumbles > 0 and ctrl.reflexes.stumble.max() > 0.3
     pytest.importorskip("brian2")
-    brian_targets, brian_hits = _drive(_controller("brian2"), 150)
-    assert np.array_equal(brian_hits, hits[:150]) and np.array_equal(brian_targets, targets[:150])
+    n = 90                                            # the first hit comes at step 56 (measured), 15 by step 80
+    brian_targets, brian_hits = _drive(_controller("brian2"), n)
+    assert brian_hits.any()
+    assert np.array_equal(brian_hits, hits[:n]) and np.array_equal(brian_targets, targets[:n])
 
 
 def test_the_spiking_legs_refuse_what_they_cannot_work_with():

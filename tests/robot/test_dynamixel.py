@@ -4,6 +4,7 @@ positions; those equal the simulation's joint targets for the same sensor readin
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -145,22 +146,29 @@ def simulation_ticks(model: str, volts: float, steps: int, table):
     return [table.ticks(sim.step(DT, volts)) for _ in range(steps)]
 
 
-@pytest.mark.parametrize("model, protocol", [("hexapod", 1), ("quadruped", 2), ("phantomx", 1)])
-def test_the_goal_positions_are_the_simulations_joint_targets(model, protocol):
+@contextlib.contextmanager
+def live_loop_on_a_bus(model: str, protocol: int):
+    """``(table, bus, servos, loop)``: robot ``model``'s servo table, a simulated bus where every servo answers,
+    the ``ServoBus`` on it opened (torque on) and a ``LiveLoop``; the bus is closed on the way out."""
     table = servo_table(model)
     bus = SimulatedBus(protocol, [j.servo_id for j in table.joints])
     try:
         servos = ServoBus(bus.name, table, baud=1_000_000)
         servos.open()
-        loop = LiveLoop(LiveConfig(port="x", model=model, timeout_s=1.0), lambda m: None)
+        yield table, bus, servos, LiveLoop(LiveConfig(port="x", model=model, timeout_s=1.0), lambda m: None)
+    finally:
+        bus.close()
+
+
+@pytest.mark.parametrize("model, protocol", [("hexapod", 1), ("quadruped", 2), ("phantomx", 1)])
+def test_the_goal_positions_are_the_simulations_joint_targets(model, protocol):
+    with live_loop_on_a_bus(model, protocol) as (table, bus, servos, loop):
         for k in range(150):
             loop.feed(k * DT, [b"600"])
             loop.tick(k * DT)
             servos.goal(loop.targets)
         servos.close(loop.stop(1.5) and loop.targets)
         wait_until(lambda: len(bus.goals) >= 151, 60, "the bus receiving every packet")
-    finally:
-        bus.close()
     assert bus.bad == 0
     torque = [(s, a, d) for s, a, d in bus.writes if a == table.model.torque_address]
     enabled = [s for s, _, d in torque if d == b"\x01"]
@@ -230,13 +238,7 @@ def test_the_stand_pose_goes_out_after_a_packet_cut_short_by_ctrl_c(protocol):
     """Ctrl-C inside the SDK's packet leaves its port marked busy (``is_using``), and the SDK then refuses every
     later packet without a word: the stand pose was lost now and then on a loaded machine. close() frees the
     port and sends it."""
-    model = "hexapod" if protocol == 1 else "quadruped"
-    table = servo_table(model)
-    bus = SimulatedBus(protocol, [j.servo_id for j in table.joints])
-    try:
-        servos = ServoBus(bus.name, table, baud=1_000_000)
-        servos.open()
-        loop = LiveLoop(LiveConfig(port="x", model=model, timeout_s=1.0), lambda m: None)
+    with live_loop_on_a_bus("hexapod" if protocol == 1 else "quadruped", protocol) as (table, bus, servos, loop):
         loop.feed(0.0, [b"600"])
         loop.tick(0.0)
         assert servos.goal(loop.targets)
@@ -246,7 +248,5 @@ def test_the_stand_pose_goes_out_after_a_packet_cut_short_by_ctrl_c(protocol):
         stand = table.ticks(loop.targets)
         servos.close(loop.targets)
         wait_until(lambda: len(bus.goals) >= 2, 60, "the stand pose on the bus")
-    finally:
-        bus.close()
     assert bus.bad == 0 and len(bus.goals) == 2 and servos.packets_sent == 2
     assert [bus.goals[-1][j.servo_id] for j in table.joints] == stand

@@ -9,6 +9,7 @@ import pytest
 
 from scpg.experiments.calibration import (
     PAPER_DIRECTIONS,
+    ROLE_EFFECTS,
     SPACE,
     AblationRow,
     Score,
@@ -22,6 +23,7 @@ from scpg.experiments.calibration import (
     pareto_front,
     r_squared,
     role_effect,
+    role_reading_effect,
     roles_act,
     score,
     validation_checks,
@@ -134,10 +136,17 @@ def test_a_role_acts_only_in_the_papers_direction():
     intact, slower = [10.0, 12.0, 14.0], [10.0, 11.0, 12.5]
     assert role_effect(intact, slower, -1) == pytest.approx(1.5)
     assert role_effect(intact, slower, +1) == pytest.approx(0.0)
-    rows = [AblationRow(name, "role", {}, {}, effect_hz=0.5) for name in PAPER_DIRECTIONS]
+    assert role_reading_effect("slower", intact, slower, [1.0] * 3) == pytest.approx(1.5)
+    assert role_reading_effect("faster", intact, slower, [1.0] * 3) == pytest.approx(0.0)
+    # narrower: the lowest rate faster or the highest slower; a sweep shifted up whole is not narrower
+    assert role_reading_effect("narrower", intact, [10.4, 12.0, 13.9], [1.0] * 3) == pytest.approx(0.4)
+    assert role_reading_effect("narrower", intact, [9.0, 13.0, 15.0], [1.0] * 3) == pytest.approx(-1.0)
+    assert role_reading_effect("arrhythmic", intact, intact, [1.0, 0.2, 0.9]) == pytest.approx(0.8)
+    rows = [AblationRow(name, "role", {}, {}, effect_hz=0.5) for name in ROLE_EFFECTS]
     assert roles_act(rows)
     rows[-1] = replace(rows[-1], effect_hz=0.29)    # one role below 0.3 Hz: the set does not count
     assert not roles_act(rows) and not roles_act(rows[:-1])
+    assert not roles_act([AblationRow(name, "role", {}, {}, effect_hz=0.5) for name in PAPER_DIRECTIONS])
 
 
 def test_an_ablation_row_reads_back_what_it_writes():

@@ -93,7 +93,7 @@ def _add_calibrate(c) -> None:
                         f"(default {Settings().legs[0].generations * Settings().popsize}; the 8 Hz leg adds "
                         f"{Settings().legs[1].generations * Settings().popsize})")
     c.add_argument("--start", default=None, metavar="PRESET|FILE",
-                   help="where the search starts: a preset (paper, paper-v2, paper-v1) or a calibration record "
+                   help="where the search starts: a preset (paper, paper-v3, paper-v2, paper-v1) or a calibration record "
                         "(its 'parameters'); default the documented start point (docs/model.md)")
     c.add_argument("--quick", action="store_true", help="tiny search (for tests): a few trials, seeds and seconds")
     _add_scheduling(c, INLINE)   # a generation is one batched run on the engine's threads

@@ -33,8 +33,8 @@ from scpg.results import SimulationResult
 __all__ = ["ISOLATED_PRESET", "RUN_FILES", "RunOptions", "resolve_run", "run_config", "write_outputs"]
 
 #: ``--isolate-ab`` is ``--preset`` of the CPG_AB-alone counterpart of the chosen preset.
-ISOLATED_PRESET = {"paper": "cpg-ab", "cpg-ab": "cpg-ab", "paper-v2": "cpg-ab-v2", "cpg-ab-v2": "cpg-ab-v2",
-                   "paper-v1": "cpg-ab-v1", "cpg-ab-v1": "cpg-ab-v1"}
+ISOLATED_PRESET = {"paper": "cpg-ab", "cpg-ab": "cpg-ab", "paper-v3": "cpg-ab-v3", "cpg-ab-v3": "cpg-ab-v3",
+                   "paper-v2": "cpg-ab-v2", "cpg-ab-v2": "cpg-ab-v2", "paper-v1": "cpg-ab-v1", "cpg-ab-v1": "cpg-ab-v1"}
 
 
 @contextmanager

@@ -28,7 +28,8 @@ N_CPG, N_REF = 100, 50            # section 3.1 and 2.2.2
 #: The ``paper`` preset's values are those of ``calibration/paper.json`` (``scpg calibrate``),
 #: repeated here so that the description reads without the file (a test keeps them in step).
 PAPER_FREE_PARAMETERS = {
-    "w_cross": 0.5849,  # A<->B and P1<->P2 inhibition (75 %)
+    "w_cross": 0.5849,  # A<->B inhibition (75 %)
+    "w_12": 0.5849,  # P1<->P2 inhibition (75 %); records before paper-v4 tie it to w_cross
     "w_a_1": 158.2074,  # A -> P1 excitatory (25 %)
     "w_b_2": 4.9113,  # B -> P2 inhibitory (75 %)
     "w_ref_1": 15.2502,  # Ref -> P1 inhibitory (75 %)
@@ -47,8 +48,10 @@ _ALIASES = {"w_1_ab": ("w_1_a", "w_1_b"), "w_2_ab": ("w_2_a", "w_2_b")}
 #: Calibrated presets: preset name -> file in ``calibration/``, kept so that results made with each
 #: stay reproducible. ``paper-v1`` is the first calibration (tied P1->A,B and P2->A,B; tau_refrac in
 #: {1, 2} ms); ``paper-v2`` the robust one, scored on the sweep's two ends (its sweep has plateaus);
-#: ``paper`` the graded one, scored on the shape of the whole sweep (docs/model.md).
-CALIBRATIONS = {"paper": "paper.json", "paper-v2": "paper-v2.json", "paper-v1": "paper-v1.json"}
+#: ``paper-v3`` the graded one, scored on the shape of the whole sweep; ``paper`` the one robust to the
+#: hardware, scored on the emulations too, with P1<->P2 untied from A<->B (docs/model.md).
+CALIBRATIONS = {"paper": "paper.json", "paper-v3": "paper-v3.json", "paper-v2": "paper-v2.json",
+                "paper-v1": "paper-v1.json"}
 
 
 def _expand_aliases(params: dict, where: str) -> dict:
@@ -79,7 +82,10 @@ def _saved_parameters(calibration: str) -> tuple[tuple[str, float], ...]:
         if calibration != "paper":
             raise ConfigError(f"calibration/{CALIBRATIONS[calibration]} is missing") from None
         return tuple(params.items())
-    params.update(_expand_aliases(json.loads(text)["parameters"], f"calibration/{CALIBRATIONS[calibration]}"))
+    saved = _expand_aliases(json.loads(text)["parameters"], f"calibration/{CALIBRATIONS[calibration]}")
+    params.update(saved)
+    if "w_12" not in saved:       # records before paper-v4 had one cross-inhibition weight for both pairs
+        params["w_12"] = params["w_cross"]
     return tuple(params.items())
 
 
@@ -87,9 +93,10 @@ def paper_network(n: int = N_CPG, n_ref: int = N_REF, i_st: float = I_ST, calibr
                   **free: float) -> Network:
     """The full sCPG of the paper (populations A, B, 1, 2 of ``n`` cells, Ref of ``n_ref``).
 
-    ``calibration`` picks the saved free parameters (``paper``, or the earlier ``paper-v2``, ``paper-v1``);
-    ``free`` overrides entries of :data:`PAPER_FREE_PARAMETERS` (weights in nA, delay and
-    tau_refrac in ms; ``w_1_ab`` / ``w_2_ab`` set both P1->A,B / P2->A,B weights).
+    ``calibration`` picks the saved free parameters (``paper``, or the earlier ``paper-v3``, ``paper-v2``,
+    ``paper-v1``); ``free`` overrides entries of :data:`PAPER_FREE_PARAMETERS` (weights in nA, delay and
+    tau_refrac in ms; ``w_1_ab`` / ``w_2_ab`` set both P1->A,B / P2->A,B weights; ``w_cross`` is A<->B
+    alone, ``w_12`` P1<->P2).
     """
     p = calibrated_parameters(calibration)
     p.update(_expand_aliases(free, "paper_network"))
@@ -104,15 +111,15 @@ def paper_network(n: int = N_CPG, n_ref: int = N_REF, i_st: float = I_ST, calibr
     )
     d = p["delay"]
 
-    def pair(x, y):
+    def pair(x, y, w_cross):
         """Self-excitation, self-inhibition and cross-inhibition of a half-centre pair."""
         return [
             Projection(x, x, P_EXC, W_SELF_EXC, E, d), Projection(x, x, P_INH, W_SELF_INH, I, d),
             Projection(y, y, P_EXC, W_SELF_EXC, E, d), Projection(y, y, P_INH, W_SELF_INH, I, d),
-            Projection(x, y, P_INH, p["w_cross"], I, d), Projection(y, x, P_INH, p["w_cross"], I, d),
+            Projection(x, y, P_INH, w_cross, I, d), Projection(y, x, P_INH, w_cross, I, d),
         ]
 
-    projs = pair("A", "B") + pair("P1", "P2") + [
+    projs = pair("A", "B", p["w_cross"]) + pair("P1", "P2", p["w_12"]) + [
         Projection("A", "P1", P_EXC, p["w_a_1"], E, d),
         Projection("B", "P2", P_INH, p["w_b_2"], I, d),
         Projection("Ref", "P1", P_INH, p["w_ref_1"], I, d),
@@ -134,6 +141,8 @@ def cpg_ab_network(n: int = N_CPG, i_st: float = I_ST, calibration: str = "paper
 PRESETS: dict[str, Callable[..., Network]] = {
     "paper": paper_network,
     "cpg-ab": cpg_ab_network,
+    "paper-v3": partial(paper_network, calibration="paper-v3"),
+    "cpg-ab-v3": partial(cpg_ab_network, calibration="paper-v3"),
     "paper-v2": partial(paper_network, calibration="paper-v2"),
     "cpg-ab-v2": partial(cpg_ab_network, calibration="paper-v2"),
     "paper-v1": partial(paper_network, calibration="paper-v1"),

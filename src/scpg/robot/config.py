@@ -37,7 +37,7 @@ ROBOT_NAMES = ("quadruped", "hexapod", "biped", "ant")
 
 
 #: Network presets a walk can run (the full sCPG; docs/model.md): the graded ``paper`` and the earlier ones.
-NETWORK_PRESETS = ("paper", "paper-v2", "paper-v1")
+NETWORK_PRESETS = ("paper", "paper-v3", "paper-v2", "paper-v1")
 
 #: Conditions ``scpg robot-adapt`` can vary: the :class:`WalkConfig` field, its unit and its path in the
 #: :class:`~scpg.robot.compose.WalkPlan` the walk varies.

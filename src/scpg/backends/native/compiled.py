@@ -30,6 +30,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
+from scpg.errors import ConfigError
 from scpg.jit import HAVE_NUMBA, compiled
 from scpg.lowering import LoweredNetwork, lower
 from scpg.model.connectivity import Connections
@@ -55,6 +56,7 @@ class CompiledBatch:
     decay_e: np.ndarray
     decay_i: np.ndarray
     compact_targets: np.ndarray   # the targets as uint16 where the cells fit (half the memory traffic)
+    bias_gain: np.ndarray         # (B, n_cells) factor on each cell's bias current (1: none; scpg.model.mismatch)
 
     def __getattr__(self, name):  # the lowering's fields: slices, indptr, targets, seg_ptr, ...
         if name in ("lowered", "kernel_arrays"):
@@ -74,7 +76,7 @@ class CompiledBatch:
                             run_lo=runs.lo, run_offset=runs.offset, run_length=runs.length, mask=runs.mask,
                             targets=self.compact_targets, magnitudes=self.magnitudes, block_start=blocks.start,
                             block_par=blocks.parameters, v_thresh=self.v_thresh, v_reset=self.v_reset,
-                            refrac_steps=self.refrac_steps)
+                            refrac_steps=self.refrac_steps, bias_gain=self.bias_gain)
 
 
 class KernelArrays(NamedTuple):
@@ -99,6 +101,7 @@ class KernelArrays(NamedTuple):
     v_thresh: np.ndarray       # per cell, mV
     v_reset: np.ndarray        # per cell, mV
     refrac_steps: np.ndarray   # per cell, steps
+    bias_gain: np.ndarray      # (B, n_cells) factor on each cell's bias drive
 
 
 #: Columns of :attr:`CellBlocks.parameters`, in the kernel's order.
@@ -199,8 +202,11 @@ def _fill_masks(first, length, lo, mask_offset, dense, targets, mask):
         mask[mask_offset[r] + targets[first[r]:first[r] + length[r]] - lo[r]] = 1
 
 
-def compile_lowered(low: LoweredNetwork) -> CompiledBatch:
-    """Add the propagators of step ``low.dt`` to a lowered network (``math.exp`` per cell, as NEST)."""
+def compile_lowered(low: LoweredNetwork, bias_gain: np.ndarray | None = None) -> CompiledBatch:
+    """Add the propagators of step ``low.dt`` to a lowered network (``math.exp`` per cell, as NEST).
+
+    ``bias_gain`` (B, n_cells): a factor on each member's cells' bias current (device mismatch,
+    :class:`~scpg.model.mismatch.Mismatch`); ones by default, which leave every spike as it is."""
     h = low.dt
     q = low.cell_parameters
     exp = np.vectorize(lambda x: math.exp(x), otypes=[np.float64])
@@ -214,9 +220,21 @@ def compile_lowered(low: LoweredNetwork) -> CompiledBatch:
         p21_e=p21(tau_m, q["tau_syn_E"], cm), p21_i=p21(tau_m, q["tau_syn_I"], cm),
         drive=q["i_offset"] * (tau_m / cm) * (1.0 - exp(-h / tau_m)),
         decay_e=exp(-h / q["tau_syn_E"]), decay_i=exp(-h / q["tau_syn_I"]),
-        compact_targets=compact)
+        compact_targets=compact, bias_gain=_bias_gain(low, bias_gain))
 
 
-def compile_batch(network: Network, connections: Sequence[Connections]) -> CompiledBatch:
-    """Lower ``network`` with one :class:`Connections` per batch member and add the propagators."""
-    return compile_lowered(lower(network, connections))
+def _bias_gain(low: LoweredNetwork, gain: np.ndarray | None) -> np.ndarray:
+    shape = (low.n_networks, low.n_cells)
+    if gain is None:
+        return np.ones(shape)
+    gain = np.ascontiguousarray(gain, dtype=np.float64)
+    if gain.shape != shape or not np.all(np.isfinite(gain)) or np.any(gain < 0):
+        raise ConfigError(f"bias_gain has shape {gain.shape}; allowed: {shape} of finite factors >= 0")
+    return gain
+
+
+def compile_batch(network: Network, connections: Sequence[Connections],
+                  bias_gain: np.ndarray | None = None) -> CompiledBatch:
+    """Lower ``network`` with one :class:`Connections` per batch member and add the propagators
+    (``bias_gain``: :func:`compile_lowered`)."""
+    return compile_lowered(lower(network, connections), bias_gain)

@@ -33,6 +33,7 @@ from scpg.instantiation import (
 )
 from scpg.lowering import spike_events
 from scpg.model.connectivity import Connections, check_memory
+from scpg.model.mismatch import Mismatch
 from scpg.model.network import Network
 from scpg.results import SimulationResult, SpikeData, Timings
 from scpg.sensors.schedule import Stimulus
@@ -62,10 +63,12 @@ class NativeSession:
     kernel : ``numba`` (default where installed) or ``numpy``.
     parallel : the compiled kernel spreads the networks over numba's threads; ``False`` runs them in
         the calling thread with the GIL released (for callers that run sessions in their own threads).
+    mismatch : device mismatch (:class:`~scpg.model.mismatch.Mismatch`), drawn from each seed; None: none.
     """
 
     def __init__(self, network: Network, seeds: Sequence[int], connections: Sequence[Connections] | None = None,
-                 kernel: str | None = None, parallel: bool = True, checked: bool = False):
+                 kernel: str | None = None, parallel: bool = True, checked: bool = False,
+                 mismatch: Mismatch | None = None):
         self.network = network
         self.seeds = [RunSeeds.from_seed(s) for s in seeds]
         if not self.seeds:
@@ -77,12 +80,17 @@ class NativeSession:
         elif len(connections) != len(self.seeds):
             raise ConfigError(f"connections has {len(connections)} entries for {len(self.seeds)} seeds; "
                               "allowed: one per seed")
+        gain = None
+        if mismatch is not None:      # the mismatched synapses and bias gains of each seed (scpg.model.mismatch)
+            drawn = [mismatch.draw(network, c, s.seed) for c, s in zip(connections, self.seeds)]
+            connections, gain = [d[0] for d in drawn], np.stack([d[1] for d in drawn])
         self.connections = list(connections)
+        self.mismatch = mismatch
         self.kernel_name = check_choice("kernel", kernel or default_kernel(), list(KERNELS))
         self._kernel = KERNELS[self.kernel_name]
         if self.kernel_name == "numba" and not parallel:
             self._kernel = partial(self._kernel, parallel=False)
-        self.batch: CompiledBatch = compile_batch(network, self.connections)
+        self.batch: CompiledBatch = compile_batch(network, self.connections, gain)
         if self.kernel_name == "numba":
             self.batch.kernel_arrays    # the compiled kernel's layouts (cell blocks, synapse runs): setup, not run
         v0 = np.stack([initial_voltages(network, s.initial_voltage) for s in self.seeds])
@@ -235,8 +243,10 @@ class NativeBackend(BackendBase):
 
     def run(self, network: Network, stimulus: Stimulus | None, duration_ms: float, seeds: Sequence[int],
             connections: Sequence[Connections] | None = None,
-            rates_hz: np.ndarray | None = None) -> list[SimulationResult]:
-        """Simulate ``duration_ms`` for each seed; ``rates_hz`` (B, steps) overrides the stimulus per network.
+            rates_hz: np.ndarray | None = None, mismatch: Mismatch | None = None) -> list[SimulationResult]:
+        """Simulate ``duration_ms`` for each seed; ``rates_hz`` (B, steps) overrides the stimulus per network;
+        ``mismatch`` jitters each seed's weights, bias currents and thresholds (:mod:`scpg.model.mismatch`; the
+        results' connections are the mismatched ones).
 
         A batch is split into one group per numba thread (:func:`run_threads`); each group draws its
         synapses and inputs and simulates in its own Python thread, so that one group's setup (Python,
@@ -259,7 +269,7 @@ class NativeBackend(BackendBase):
             conns = None if connections is None else [connections[i] for i in members]
             rates = None if rates_hz is None else np.asarray(rates_hz)[members]
             return self._run_group(network, n_total, [seeds[i] for i in members], conns, rates, rates_row,
-                                   parallel=threads == 1)
+                                   parallel=threads == 1, mismatch=mismatch)
 
         if threads == 1:
             parts = [run_group(groups[0])]
@@ -283,12 +293,13 @@ class NativeBackend(BackendBase):
                                                 timings=timings, info=info, batch_size=len(seeds)))
         return results
 
-    def _run_group(self, network, n_total, seeds, connections, rates_hz, rates_row, parallel):
+    def _run_group(self, network, n_total, seeds, connections, rates_hz, rates_row, parallel, mismatch=None):
         """One group of a batch: ``(seeds, slices, connections, (steps, cells) per network, setup wall s, setup CPU s
         of this thread)``. The session itself (its lowered synapses, state and buffers) is not returned: it is
         freed when the group ends, so that a batch holds one group's sessions per thread, not the whole batch's."""
         start, cpu_start = time.perf_counter(), time.thread_time()
-        session = NativeSession(network, seeds, connections, self.kernel, parallel=parallel, checked=True)
+        session = NativeSession(network, seeds, connections, self.kernel, parallel=parallel, checked=True,
+                                mismatch=mismatch)
         t_setup, cpu_setup = time.perf_counter() - start, time.thread_time() - cpu_start
         events = [([], []) for _ in range(session.n_networks)]
         for first in range(0, n_total, CHUNK_STEPS):

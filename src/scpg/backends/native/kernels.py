@@ -93,7 +93,7 @@ def advance_numpy(batch: CompiledBatch, state: EngineState, source_spikes: np.nd
         t = state.step + s
         slot = t % d_ring
         refr = state.refrac > 0
-        v_int = batch.v_rest + (state.v - batch.v_rest) * batch.p22 + batch.drive \
+        v_int = batch.v_rest + (state.v - batch.v_rest) * batch.p22 + batch.drive * batch.bias_gain \
             + state.i_e * batch.p21_e - state.i_i * batch.p21_i
         state.v = np.where(refr, batch.v_reset, v_int)
         state.refrac = np.where(refr, state.refrac - 1, state.refrac)

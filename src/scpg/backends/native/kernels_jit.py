@@ -43,12 +43,12 @@ def push(b, pre, slot, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, 
 def advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out,
                  ev_step, ev_cell, ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight,
                  run_lo, run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
-                 v_thresh, v_reset, refrac_steps):
+                 v_thresh, v_reset, refrac_steps, bias_gain):
     n = v.shape[1]
     n8 = n - n % 8
     d_ring = ring_e.shape[1]
     n_src = source_spikes.shape[2]
-    vb, ieb, iib, rb = v[b], i_e[b], i_i[b], refrac[b]
+    vb, ieb, iib, rb, gb = v[b], i_e[b], i_i[b], refrac[b], bias_gain[b]
     cap = ev_step.shape[1]   # spikes are also listed, in step then cell order, while they fit
     c = ev_count[b]
     for s in range(n_steps):
@@ -61,9 +61,9 @@ def advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spik
             p21_e, p21_i, decay_e, decay_i = block_par[q, 4], block_par[q, 5], block_par[q, 6], block_par[q, 7]
             thresh = block_par[q, 8]
             vv, ie, ii, rr, ee, jj = vb[lo:hi], ieb[lo:hi], iib[lo:hi], rb[lo:hi], re[lo:hi], ri[lo:hi]
-            oo = ob[lo:hi]
-            for k in range(hi - lo):   # branch-free: LLVM vectorises it
-                v_int = rest + (vv[k] - rest) * p22 + drive + ie[k] * p21_e - ii[k] * p21_i
+            oo, gg = ob[lo:hi], gb[lo:hi]
+            for k in range(hi - lo):   # branch-free: LLVM vectorises it (drive * 1.0 is drive: no mismatch, no change)
+                v_int = rest + (vv[k] - rest) * p22 + drive * gg[k] + ie[k] * p21_e - ii[k] * p21_i
                 held = rr[k] > 0
                 v_new = reset if held else v_int
                 vv[k] = v_new
@@ -108,23 +108,23 @@ def advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spik
 def advance_batch(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
                    ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
                    run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
-                   v_thresh, v_reset, refrac_steps):
+                   v_thresh, v_reset, refrac_steps, bias_gain):
     for b in numba.prange(v.shape[0]):
         advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
                      ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
                      run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
-                     v_thresh, v_reset, refrac_steps)
+                     v_thresh, v_reset, refrac_steps, bias_gain)
 
 @numba.njit(cache=True, nogil=True)
 def advance_serial(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
                     ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
                     run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
-                   v_thresh, v_reset, refrac_steps):
+                   v_thresh, v_reset, refrac_steps, bias_gain):
     for b in range(v.shape[0]):
         advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
                      ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
                      run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
-                     v_thresh, v_reset, refrac_steps)
+                     v_thresh, v_reset, refrac_steps, bias_gain)
 
 
 @numba.njit(cache=True, nogil=True)

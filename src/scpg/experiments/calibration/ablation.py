@@ -5,14 +5,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from scpg.experiments.calibration.objective import (
-    PAPER_DIRECTIONS,
     PARTS,
+    ROLE_EFFECTS,
     ROLES,
     Condition,
     ablated,
     measure,
     network,
     rates_per_step,
+    role_reading_effect,
     run_batch,
 )
 from scpg.experiments.calibration.settings import Settings, Targets
@@ -22,7 +23,7 @@ from scpg.experiments.calibration.settings import Settings, Targets
 class AblationRow:
     """CPG_AB with one role's (or part's) projections removed: its frequency at each Ref rate (Hz, from the
     burst intervals), the healthy fraction there, the change against the intact network, and for a role
-    of :data:`PAPER_DIRECTIONS` the paper's direction and the largest change in it (``effect_hz``)."""
+    how its removal is read (``direction``, :data:`ROLE_EFFECTS`) and the effect read so (``effect_hz``)."""
 
     removed: str
     kind: str                                 # intact | role | part
@@ -60,8 +61,7 @@ def ablation(params: dict, settings: Settings, seeds=None, rates_hz=None) -> lis
     """CPG_AB frequency at each Ref rate with each role's projections removed (weight 0), against intact.
 
     One batched run. Rows of :data:`ROLES` have ``kind`` ``role``; those of :data:`PARTS` ``part``;
-    each row of a role in :data:`PAPER_DIRECTIONS` has ``effect_hz``, the largest change in the
-    paper's direction.
+    each role's row has ``effect_hz``, its removal read as :data:`ROLE_EFFECTS` says.
     """
     seeds = list(settings.ablation_seeds if seeds is None else seeds)
     rates = list(settings.ablation_rates_hz if rates_hz is None else rates_hz)
@@ -86,13 +86,14 @@ def ablation(params: dict, settings: Settings, seeds=None, rates_hz=None) -> lis
     rows = [AblationRow(*measured[0])]
     for name, kind, f, healthy in measured[1:]:
         delta = {r: f[r] - intact[r] for r in rates}
-        d = PAPER_DIRECTIONS.get(name)
-        rows.append(AblationRow(name, kind, f, healthy, delta, None if d is None else "faster" if d > 0 else "slower",
-                                None if d is None else max(d * delta[r] for r in rates)))
+        reading = ROLE_EFFECTS.get(name) if kind == "role" else None
+        effect = None if reading is None else role_reading_effect(
+            reading, [intact[r] for r in rates], [f[r] for r in rates], [healthy[r] for r in rates])
+        rows.append(AblationRow(name, kind, f, healthy, delta, reading, effect))
     return rows
 
 
 def roles_act(rows: list[AblationRow], t: Targets = Targets()) -> bool:
-    """Every role of :data:`PAPER_DIRECTIONS` changes the frequency by ``min_role_effect_hz`` in its direction."""
-    effects = [r.effect_hz for r in rows if r.effect_hz is not None]
-    return len(effects) == len(PAPER_DIRECTIONS) and min(effects) >= t.min_role_effect_hz
+    """Every role of :data:`ROLE_EFFECTS` changes the frequency by ``min_role_effect_hz`` as its reading says."""
+    effects = {r.removed: r.effect_hz for r in rows if r.effect_hz is not None}
+    return set(effects) == set(ROLE_EFFECTS) and min(effects.values()) >= t.min_role_effect_hz

@@ -119,11 +119,13 @@ def _connections(network: Network, seed: int):
     return with_weights(drawn, network)
 
 
-def run_batch(networks: list[Network], seeds: list[int], rates_hz: np.ndarray | None, duration_ms: float):
+def run_batch(networks: list[Network], seeds: list[int], rates_hz: np.ndarray | None, duration_ms: float,
+              mismatch=None):
     """One batched native run of several networks of one description (weights may differ), one per seed.
 
     ``rates_hz``: (B, steps) Ref rates per member, or None. Every network's spikes are those it has
-    alone (the same seed gives the same synapses, voltages and input in any batch).
+    alone (the same seed gives the same synapses, voltages and input in any batch). ``mismatch``: each
+    seed's device mismatch (:class:`~scpg.model.mismatch.Mismatch`), or None.
     """
     from scpg.backends.registry import get_backend
 
@@ -134,8 +136,18 @@ def run_batch(networks: list[Network], seeds: list[int], rates_hz: np.ndarray | 
         part = slice(i, i + BATCH_MEMBERS)
         conns = [_connections(net, s) for net, s in zip(networks[part], seeds[part])]
         out += backend.run(networks[0], None, duration_ms, list(seeds[part]), connections=conns,
-                           rates_hz=None if rates_hz is None else rates_hz[part])
+                           rates_hz=None if rates_hz is None else rates_hz[part], mismatch=mismatch)
     return out
+
+
+def run_emulated(backend: str, net: Network, seeds: list[int], rate_hz: float, duration_ms: float):
+    """Runs of an integer engine (``spinnaker-emulated``, ``loihi-emulated``) at a constant Ref rate (Hz), one per
+    seed, on the seeds' own synapses (drawn once per process, as :func:`run_batch`'s)."""
+    from scpg.backends.registry import get_backend
+    from scpg.sensors.schedule import constant
+
+    return get_backend(backend).run(net, constant(float(rate_hz), "Hz"), duration_ms, list(seeds),
+                                    connections=[_connections(net, s) for s in seeds])
 
 
 def rates_per_step(values, n_steps: int) -> np.ndarray:
@@ -172,6 +184,35 @@ ROLES: dict[str, tuple[tuple[str, str], ...]] = {
     "1, 2 inhibit each other": (("P1", "P2"), ("P2", "P1")),
 }
 
+#: How each role's removal is read (docs/model.md, "Every role acts"): ``faster``/``slower``, the largest change
+#: in that direction over the rates; ``narrower``, the sweep's range shrinking (the lowest rate faster or the
+#: highest slower: in each regime the pair's loser comes up); ``arrhythmic``, the half-centre losing its
+#: alternation (then the effect is 1 - the smallest healthy fraction, not in Hz).
+ROLE_EFFECTS: dict[str, str] = {
+    "A excites 1": "faster",          # P1 loses its drive from A: its brake on CPG_AB lifts
+    "B inhibits 2": "faster",         # P2 is no longer held down during B's bursts: more push
+    "Ref inhibits 1": "slower",       # P1 is freed at high Ref: it brakes
+    "Ref excites 2": "slower",        # P2 loses its drive: no push
+    "1 inhibits CPG_AB": "faster",    # the brake itself
+    "2 excites CPG_AB": "slower",     # the push itself
+    "A, B inhibit each other": "faster",   # each burst holds the other side down: without it they switch sooner
+    "1, 2 inhibit each other": "narrower",
+}
+
+
+def role_reading_effect(reading: str, intact: list[float], removed: list[float], healthy: list[float]) -> float:
+    """The effect of a removal read as :data:`ROLE_EFFECTS` says (Hz; a fraction for ``arrhythmic``), from the
+    intact and removed frequencies (Hz) and the removed network's healthy fractions at the same rising rates."""
+    delta = [b - a for a, b in zip(intact, removed)]
+    if reading == "faster":
+        return float(max(delta))
+    if reading == "slower":
+        return float(max(-d for d in delta))
+    if reading == "narrower":
+        return float(max(delta[0], -delta[-1]))
+    return float(1.0 - min(healthy))
+
+
 #: Single projections of a role, ablated for information (the paper names the role, not each half).
 PARTS: dict[str, tuple[tuple[str, str], ...]] = {
     "(part) 1 inhibits A": (("P1", "A"),),
@@ -197,7 +238,8 @@ def evaluate_generation(arg: tuple[list[dict], dict, list[int], list[int]]) -> l
     s = Settings.from_dict(settings)
     c, t0 = s.fit_criteria, s.transient_ms
     n_steps = int(round(s.duration_ms))
-    roles = {"role_1": ROLES["1 inhibits CPG_AB"], "role_2": ROLES["2 excites CPG_AB"]}
+    roles = {"role_1": ROLES["1 inhibits CPG_AB"], "role_2": ROLES["2 excites CPG_AB"],
+             "role_b2": ROLES["B inhibits 2"], "role_12": ROLES["1, 2 inhibit each other"]}
     # 1. the sweep and the two CPG-side role ablations, every candidate, one batch
     members, labels = [], []
     for i, p in enumerate(cands):
@@ -228,6 +270,20 @@ def evaluate_generation(arg: tuple[list[dict], dict, list[int], list[int]]) -> l
         nets = [cpg_ab_network(n=n, i_st=i_st, **{**p, **s.fixed()}) for p in cands for _ in ss]
         res = run_batch(nets, [seed for _ in cands for seed in ss], None, s.duration_ms)
         ab[key] = [measure(x, t0, c) for x in res]
+    # 4. under device mismatch, every candidate, one batch
+    members = [(network(p, s), seed, r) for p in cands for r in s.mismatch_rates_hz for seed in seeds]
+    res = run_batch([m[0] for m in members], [m[1] for m in members], rates_per_step([m[2] for m in members], n_steps),
+                    s.duration_ms, mismatch=s.mismatch)
+    mm = [measure(x, t0, c) for x in res]
+    # 5. the emulations: the full network at the emulation rates, SpiNNaker's CPG_AB alone
+    emu: dict = {}
+    for i, p in enumerate(cands):
+        for name in s.emulations:
+            for r in s.emulation_rates_hz:
+                emu[(i, name, r)] = [measure(x, t0, c) for x in run_emulated(name, network(p, s), seeds, r,
+                                                                            s.duration_ms)]
+        emu[(i, "ab")] = [measure(x, t0, c) for x in run_emulated(
+            "spinnaker-emulated", cpg_ab_network(n=100, i_st=2.2, **{**p, **s.fixed()}), seeds, 0.0, s.duration_ms)]
     out = []
     k, k40 = len(seeds), len(seeds40)
     for i, p in enumerate(cands):
@@ -249,6 +305,18 @@ def evaluate_generation(arg: tuple[list[dict], dict, list[int], list[int]]) -> l
         m["ab_healthy"] = float(np.mean([x["healthy"] for x in a100]))
         m["ab40_sd_hz"] = float(np.std([x["interval_hz"] for x in a40], ddof=1)) if k40 > 1 else 0.0
         m["ab40_healthy"] = float(np.mean([x["healthy"] for x in a40]))
+        n_mm = len(s.mismatch_rates_hz) * k
+        mine = mm[i * n_mm:(i + 1) * n_mm]
+        m["mismatch_hz"] = [float(np.mean([x["interval_hz"] for x in mine[j * k:(j + 1) * k]]))
+                            for j in range(len(s.mismatch_rates_hz))]
+        m["mismatch_healthy"] = [float(np.mean([x["healthy"] for x in mine[j * k:(j + 1) * k]]))
+                                 for j in range(len(s.mismatch_rates_hz))]
+        for name in s.emulations:
+            m[f"{name}_hz"] = [float(np.mean([x["interval_hz"] for x in emu[(i, name, r)]])) for r in s.emulation_rates_hz]
+            m[f"{name}_healthy"] = [float(np.mean([x["healthy"] for x in emu[(i, name, r)]]))
+                                    for r in s.emulation_rates_hz]
+        m["spinnaker_ab_hz"] = float(np.mean([x["interval_hz"] for x in emu[(i, "ab")]]))
+        m["spinnaker_ab_healthy"] = float(np.mean([x["healthy"] for x in emu[(i, "ab")]]))
         out.append(m)
     return out
 
@@ -287,6 +355,18 @@ def graded_errors(m: dict, s: Settings, t: Targets = Targets()) -> dict[str, flo
         "role_1": max(0.0, s.fit_role_margin_hz - role_effect(intact, m["role_1_hz"], +1)) / 0.3,
         "role_2": max(0.0, s.fit_role_margin_hz - role_effect(intact, m["role_2_hz"], -1)) / 0.3,
     }
+    if "spinnaker_ab_hz" in m:     # the hardware terms (records before paper-v4 have none)
+        lo_ab, hi_ab = s.fit_spinnaker_ab_band_hz
+        mm_steps = np.diff(m["mismatch_hz"])
+        e.update({
+            "role_b2": max(0.0, s.fit_role_margin_hz - role_effect(intact, m["role_b2_hz"], +1)) / 0.3,
+            "role_12": max(0.0, s.fit_role_margin_hz
+                           - role_reading_effect("narrower", intact, m["role_12_hz"], [1.0])) / 0.3,
+            "ab_spinnaker": (max(0.0, lo_ab - m["spinnaker_ab_hz"]) + max(0.0, m["spinnaker_ab_hz"] - hi_ab)) / 0.3,
+            "mismatch_rising": float(np.sum(np.maximum(0.0, s.fit_mismatch_step_hz - mm_steps))) / 0.3,
+            "mismatch_healthy": (1.0 - float(np.mean(m["mismatch_healthy"]))) / 0.05,
+        })
+    return {k: float(v) for k, v in e.items()}
     return {k: float(v) for k, v in e.items()}
 
 
@@ -360,8 +440,10 @@ class Trial:
 def score(m: dict, s: Settings, t: Targets = Targets()) -> Score:
     """The :class:`Score` of fit metrics ``m``."""
     e = graded_errors(m, s, t)
-    graded = math.sqrt(sum(WEIGHTS[k] * v * v for k, v in e.items()) / sum(WEIGHTS.values()))
+    graded = math.sqrt(sum(WEIGHTS[k] * v * v for k, v in e.items()) / sum(WEIGHTS[k] for k in e))
     healthy = m["sweep_healthy"] + [m["steps_healthy"], m["ab_healthy"], m["ab40_healthy"]]
+    if "spinnaker_ab_hz" in m:    # the emulations count as the float runs do (mismatch is a graded term)
+        healthy += [h for name in s.emulations for h in m[f"{name}_healthy"]] + [m["spinnaker_ab_healthy"]]
     return Score(e, float(graded), float(1.0 - min(healthy)), float((m["steps_low_hz"] - t.f_steps_0v) / t.tol_steps))
 
 

@@ -9,13 +9,15 @@ from pathlib import Path
 from scpg.analysis.bursts import (
     RhythmCriteria,
 )
+from scpg.model.mismatch import Mismatch
 from scpg.records import from_json, to_json
 
 #: The search space: weight name -> (low, high) in nA, searched in log space.
 SPACE: dict[str, tuple[float, float]] = {
     "w_cross": (0.1, 4.0),
+    "w_12": (0.1, 30.0),
     "w_a_1": (0.5, 200.0),
-    "w_b_2": (0.1, 60.0),
+    "w_b_2": (0.1, 300.0),
     "w_ref_1": (0.1, 60.0),
     "w_ref_2": (0.05, 30.0),
     "w_1_a": (0.5, 200.0),
@@ -30,8 +32,13 @@ SPACE: dict[str, tuple[float, float]] = {
 #: Ref -> P2 as that of the first steps (P2 must answer weak Ref); a CMA-ES of 30 generations of 10 from
 #: there and a calibration from its end (trial 75) met every target but the 10 nA caption (CPG_AB alone
 #: locks at 10 nA once w_cross > 0.7 nA); w_cross 0.6 and P1 -> B 8.5 nA restore it and keep the low end.
-START = (("w_cross", 0.6), ("w_a_1", 119.6285), ("w_b_2", 4.2504), ("w_ref_1", 11.8123), ("w_ref_2", 2.2489),
-         ("w_1_a", 60.0425), ("w_1_b", 8.5), ("w_2_a", 0.01), ("w_2_b", 0.0101))
+#: The graded preset (paper-v3) searched from START_V3. The hardware-robust one starts from paper-v3's weights
+#: with A<->B at 0.9 nA (SpiNNaker's CPG_AB alone below 13 Hz needs >= 0.75 nA), P1<->P2 untied at 3 nA, B -> P2
+#: at 120 nA and Ref -> P2 at 3.6 nA: one-weight scans (6 seeds) found B -> 2 inert below about 60 nA and acting
+#: by 1.1 Hz at 120 nA, P1<->P2 acting by 0.8 Hz at 3 nA, and Ref -> P2 restoring the top (14.7 Hz at 180 Hz)
+#: that B's stronger inhibition of P2 takes (docs/model.md, "Every role acts").
+START = (("w_cross", 0.9), ("w_12", 3.0), ("w_a_1", 158.2074), ("w_b_2", 120.0), ("w_ref_1", 15.2502),
+         ("w_ref_2", 3.6), ("w_1_a", 36.2537), ("w_1_b", 8.4704), ("w_2_a", 0.0101), ("w_2_b", 0.0105))
 
 
 @dataclass(frozen=True)
@@ -52,14 +59,21 @@ class Targets:
     max_sd_40: float = 1.5          # section 3.1: sd below 1.5 Hz from 40 cells per population
     min_role_effect_hz: float = 0.3  # each role the paper names acts by at least this, somewhere
     min_speedup_10na: float = 1.5   # section 3.1.1: at 10 nA "increased oscillation frequency" (counted bursts)
+    spinnaker_ab_hz: tuple[float, float] = (10.5, 13.0)   # the SpiNNaker emulation's CPG_AB alone (section 3.2)
+    min_healthy_numerics: float = 0.995   # every Ref rate on float, s16.15 and Loihi's integers
+    min_healthy_mismatch: float = 0.95    # every Ref rate under device mismatch
 
 
 #: The objective's terms and weights. The numbers the paper states and the shape weigh 1 (the steps of
-#: the sweep 2); the 5 V steps (read off a figure) and the 10 nA caption (qualitative) 0.5. The roles
-#: weigh 1: a set whose P2 -> A, B is vestigial meets the sweep without the paper's mechanism.
+#: the sweep 2); the 5 V steps (read off a figure) 0.5. The roles weigh 1: a set whose P2 -> A, B is
+#: vestigial meets the sweep without the paper's mechanism. The hardware: SpiNNaker's CPG_AB alone and the
+#: sweep under mismatch weigh 1. The 10 nA caption (qualitative) weighed 0.5 in paper-v3; it now weighs 0:
+#: at the paper's cell parameters CPG_AB alone locks at 10 nA wherever A<->B puts SpiNNaker's CPG_AB alone
+#: below 13 Hz (docs/model.md, "The 10 nA caption against SpiNNaker"). It is still measured and reported.
 WEIGHTS: dict[str, float] = {
     "sweep_low": 1.0, "sweep_high": 1.0, "steps": 2.0, "linearity": 1.0, "ab_2p2na": 1.0,
-    "size40_sd": 1.0, "steps_5v": 0.5, "role_1": 1.0, "role_2": 1.0, "ab_10na_faster": 0.5,
+    "size40_sd": 1.0, "steps_5v": 0.5, "role_1": 1.0, "role_2": 1.0, "ab_10na_faster": 0.0,
+    "role_b2": 1.0, "role_12": 1.0, "ab_spinnaker": 1.0, "mismatch_rising": 1.0, "mismatch_healthy": 1.0,
 }
 
 
@@ -83,7 +97,7 @@ class Settings:
     tau_refrac: float = 5.0         # ms (docs/model.md: fixed, not searched)
     delay: float = 1.0              # ms, every projection
     start: tuple[tuple[str, float], ...] = START
-    legs: tuple[Leg, ...] = (Leg("graded", 10, sigma=0.04),
+    legs: tuple[Leg, ...] = (Leg("graded", 12, sigma=0.06),
                              Leg("eight-hz", 3, eight_hz_weight=2.0, start="best", sigma=0.15))
     popsize: int = 10
     search_seed: int = 11
@@ -98,6 +112,14 @@ class Settings:
     fit_role_margin_hz: float = 0.6
     #: Ref rates (Hz) where the two CPG-side roles are measured in the fit: P2 fires with Ref, P1 without.
     role_rates_hz: tuple[float, ...] = (60.0, 180.0)
+    #: The emulations in the fit: the full network at these Ref rates and SpiNNaker's CPG_AB alone, fit seeds.
+    emulations: tuple[str, ...] = ("spinnaker-emulated", "loihi-emulated")
+    emulation_rates_hz: tuple[float, ...] = (0.0, 180.0)
+    fit_spinnaker_ab_band_hz: tuple[float, float] = (10.8, 12.7)
+    #: Device mismatch in the fit: the full network at these rates, fit seeds (its own draws per seed).
+    mismatch: Mismatch = field(default_factory=Mismatch)
+    mismatch_rates_hz: tuple[float, ...] = (0.0, 90.0, 180.0)
+    fit_mismatch_step_hz: float = 0.3
     failure_weight: float = 10.0
     #: Candidates per chunk (a chunk is one task on the runner; two workers take two chunks).
     chunk_candidates: int = 5
@@ -128,6 +150,7 @@ class Settings:
         return cls(legs=(Leg("graded", 2), Leg("eight-hz", 1, eight_hz_weight=2.0, start="best")), popsize=4,
                    fit_seeds=(1000, 1001), size40_seeds=(2000, 2001, 2002), duration_ms=1200.0,
                    rates_hz=(0.0, 90.0, 180.0), role_rates_hz=(0.0, 180.0), chunk_candidates=2,
+                   emulation_rates_hz=(180.0,), mismatch_rates_hz=(0.0, 180.0),
                    shortlist=2, selection_seeds=(40_000, 40_001), selection_size40_seeds=(41_000, 41_001),
                    ablation_seeds=(60_000,), ablation_rates_hz=(0.0, 180.0), ablation_tries=2,
                    validation_seeds=(50_000, 50_001), validation_rates_hz=(0.0, 90.0, 180.0),
@@ -149,7 +172,7 @@ class Settings:
 
 
 def start_point(source: str) -> tuple[tuple[str, float], ...]:
-    """The weights to start a search from: a preset's (``paper``, ``paper-v2``, ``paper-v1``) or those of a
+    """The weights to start a search from: a preset's (``paper``, ``paper-v3``, ``paper-v2``, ``paper-v1``) or those of a
     calibration record file (its ``parameters``), clipped into :data:`SPACE`."""
     from scpg.errors import ConfigError
     from scpg.model.presets import CALIBRATIONS, calibrated_parameters

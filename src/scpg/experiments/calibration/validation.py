@@ -91,7 +91,7 @@ def validation_checks(v: dict, ablation_rows: list[AblationRow], t: Targets = Ta
         f"population-size sd < {t.max_sd_40:g} Hz from 40": all(c["sd_hz"] < t.max_sd_40 for c in sizes.values()),
         "CPG_AB alone within 10 % of 11.6 Hz": 100 in sizes and abs(sizes[100]["mean_hz"] - t.f_ab_2p2na)
         <= 0.1 * t.f_ab_2p2na,
-        f"the paper's four roles act by >= {t.min_role_effect_hz:g} Hz": roles_act(ablation_rows, t),
+        f"every role of the topology acts by >= {t.min_role_effect_hz:g} Hz": roles_act(ablation_rows, t),
         f"CPG_AB alone at 10 nA >= {t.min_speedup_10na:g} x as fast as at 2.2 nA": 100 in sizes
         and v["cpg_ab_10na"]["mean_hz"] >= t.min_speedup_10na * sizes[100]["mean_hz"],
     }

@@ -57,10 +57,13 @@ reproduce: $(STAMP)
 	$(PY) -m scpg reproduce all --out out/reproduce
 	NUMBA_NUM_THREADS=1 $(PY) -m scpg.experiments.spinnaker_column --out out/reproduce/spinnaker-column
 
-# About 4 minutes on 2 cores; resumes from out/calibration.work after a kill.
+# The calibration (about 12 minutes on 2 cores), then the preset on the hardware's numerics, under mismatch
+# and without each role on 200 unseen seeds (about 20 minutes); both resume from out/ after a kill.
 calibrate: $(STAMP)
 	$(PY) -m scpg calibrate --out src/scpg/model/calibration/paper.json --work out/calibration.work \
 	  --report docs/results/calibration
+	$(PY) -m scpg.experiments.robustness --preset paper --out docs/results/robustness/paper \
+	  --work out/robustness.work --no-progress
 
 # The closed-loop results in docs/results/robot (docs/robots.md); every study walks on a LocalCluster (both cores)
 # and resumes from its folder after a kill. About 20 minutes on 2 cores when its robot-adapt lines ran inline.

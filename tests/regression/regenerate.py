@@ -1,9 +1,11 @@
 """Regenerate the golden spike files: ``python tests/regression/regenerate.py``.
 
-Run it only when a change of the engine's numerics or of the ``paper`` preset is
-intended, and say so in the commit.
+Run it only when a change of the engine's numerics is intended, and say so in the commit. The cases
+use the ``paper-v3`` preset, which no later calibration changes, so that they watch the engine alone
+(the files were made with ``paper`` when it was that preset).
 """
 
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -14,8 +16,8 @@ from scpg.sensors import paper_protocol
 
 HERE = Path(__file__).parent
 CASES = {
-    "paper_steps_seed1": (paper_network, "paper-steps", 2000.0, 1),
-    "cpg_ab_seed2": (cpg_ab_network, None, 1000.0, 2),
+    "paper_steps_seed1": (partial(paper_network, calibration="paper-v3"), "paper-steps", 2000.0, 1),
+    "cpg_ab_seed2": (partial(cpg_ab_network, calibration="paper-v3"), None, 1000.0, 2),
 }
 
 

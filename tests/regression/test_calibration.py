@@ -63,7 +63,15 @@ def test_the_earlier_calibrations_stay_loadable_as_paper_v1_and_paper_v2():
     w2 = {(p.pre, p.post): p.weight for p in net2.projections}
     assert w2[("P2", "A")] == v2["w_2_a"] == 0.0042 and w2[("B", "P2")] == v2["w_b_2"]
     assert net2.name == "paper-v2" and {p.delay for p in net2.projections} == {2.0}
-    assert len({net, net2, paper_network()}) == 3
+    # paper-v3, the graded preset before the hardware's: one cross-inhibition weight for A<->B and P1<->P2
+    v3 = saved("paper-v3.json")["parameters"]
+    net3 = preset("paper-v3")
+    w3 = {(p.pre, p.post): p.weight for p in net3.projections}
+    assert "w_12" not in v3 and w3[("A", "B")] == w3[("P1", "P2")] == w3[("P2", "P1")] == v3["w_cross"] == 0.5849
+    assert w3[("B", "P2")] == v3["w_b_2"] and net3.name == "paper-v3"
+    now = {(p.pre, p.post): p.weight for p in paper_network().projections}
+    assert now[("P1", "P2")] == SAVED["parameters"]["w_12"] != now[("A", "B")]
+    assert len({net, net2, net3, paper_network()}) == 4
 
 
 def test_saved_fit_scores_are_reproducible():
@@ -79,8 +87,10 @@ def test_saved_fit_scores_are_reproducible():
 
 
 def test_the_saved_record_is_consistent():
-    """The front is non-dominated, the checks follow from the validation, and the preset meets every target
-    but one run of the 2000 sweep runs (docs/model.md: seed 50199 at Ref 140 Hz alternates at 0.87)."""
+    """The front is non-dominated, the checks follow from the validation, and the preset misses only what
+    docs/model.md names: one run of the 2000 sweep runs (seed 50052 at Ref 180 Hz alternates at 0.86), the
+    first 20 Hz step (1.22 Hz against 1.2) and R² (0.979 against 0.98), and the 10 nA caption (it weighs 0:
+    at the paper's cells it conflicts with SpiNNaker's CPG_AB alone)."""
     s = Settings.from_dict(SAVED["settings"])
     trials = SAVED["trials"]
     assert len(trials) == s.trials and {t["leg"] for t in trials} == {leg.name for leg in s.legs}
@@ -93,7 +103,11 @@ def test_the_saved_record_is_consistent():
     for seen in (s.fit_seeds, s.size40_seeds, s.selection_seeds, s.selection_size40_seeds, s.ablation_seeds):
         assert held_out.isdisjoint(seen)
     missed = [k for k, ok in SAVED["checks"].items() if not ok]
-    assert missed == ["100 % healthy at every Ref rate"], missed
+    assert missed == ["every step 0.3-1.2 Hz", "sweep R² >= 0.98", "100 % healthy at every Ref rate",
+                      "CPG_AB alone at 10 nA >= 1.5 x as fast as at 2.2 nA"], missed
+    steps = SAVED["validation"]["sweep_steps_hz"]
+    assert [k for k, d in enumerate(steps) if not 0.3 <= d <= 1.2] == [0] and steps[0] < 1.25
+    assert SAVED["validation"]["sweep_r2"] > 0.975
     sweep = SAVED["validation"]["sweep"].values()
     assert sum(round((1 - c["healthy_fraction"]) * c["n"]) for c in sweep) == 1    # one run of 2000
 

@@ -76,11 +76,12 @@ COMMANDS: tuple[Command, ...] = (
             'writes report.md. Work runs in resumable chunks on Dask.',
             c._add_reproduce, c._cmd_reproduce, _reproduce_outputs),
     Command("calibrate", "fit the paper's lost weights to the shape of its sweep, its numbers and robustness",
-            "Seeded CMA-ES (two legs: the graded preset, and one that also weighs the steps' 8 Hz) of the nine "
-            "inter-population weights against every 20 Hz step of the Ref sweep, the paper's numbers, the roles "
-            'of P1 and P2 and the fraction of healthy seeds, a generation as batched native runs; then a '
-            'selection, an ablation and a validation on 200 held-out seeds (docs/model.md). Writes the result '
-            'JSON, the Pareto front figure and calibration.md; resumes after a kill.',
+            "Seeded CMA-ES (two legs: the graded preset, and one that also weighs the steps' 8 Hz) of the ten "
+            "inter-population weights against every 20 Hz step of the Ref sweep, the paper's numbers, every "
+            "role of the topology, the SpiNNaker emulation's CPG_AB alone, the sweep under device mismatch and "
+            'the fraction of healthy seeds on float, SpiNNaker and Loihi numerics; then a selection, an '
+            'ablation and a validation on 200 held-out seeds (docs/model.md). Writes the result JSON, the '
+            'Pareto front figure and calibration.md; resumes after a kill.',
             c._add_calibrate, c._cmd_calibrate, _calibrate_outputs),
     Command("robot", 'closed loop: the sCPG walks a MuJoCo robot, its foot force as the FSR',
             'Walk a robot under the closed-loop sCPG (docs/robots.md). Writes summary.json, traces.csv, walk.png '

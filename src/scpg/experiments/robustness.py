@@ -12,10 +12,10 @@ Three measurements, each on seeds no calibration uses (:data:`SEEDS`, 70 000-70 
 
 Command (about 20 minutes on 2 cores for the default 200 seeds; resumable)::
 
-    python -m scpg.experiments.robustness --preset paper --out docs/results/robustness/paper
+    python -m scpg.experiments.robustness --preset paper --out docs/results/robustness/paper --work out/robustness.work
 
 writes ``<out>/robustness.json`` and ``<out>/robustness.md`` (the checks of :func:`checks` and the tables).
-Its chunks (``<out>/work``) are written as they finish: a killed run resumes where it stopped.
+Its chunks (``--work``, default ``<out>/work``) are written as they finish: a killed run resumes where it stopped.
 """
 
 from __future__ import annotations
@@ -256,7 +256,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m scpg.experiments.robustness", description=__doc__.split("\n")[0])
     parser.add_argument("--preset", default="paper", help="a calibrated preset or a calibration record (default paper)")
     parser.add_argument("--seeds", type=int, default=len(SEEDS), help="how many of the seeds from 70000 (default 200)")
-    parser.add_argument("--out", required=True, help="folder for robustness.json, robustness.md and work/")
+    parser.add_argument("--out", required=True, help="folder for robustness.json and robustness.md")
+    parser.add_argument("--work", default=None, help="folder of finished chunks, for resuming (default: <out>/work)")
     parser.add_argument("--scheduler", default="local", help="inline, local (default) or a Dask address")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--no-progress", action="store_true")
@@ -266,7 +267,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = Path(a.out)
         params = preset_parameters(a.preset)
         s = RobustnessSettings(seeds=SEEDS[:max(1, min(a.seeds, len(SEEDS)))])
-        record = measure_robustness(params, s, out / "work", a.scheduler, a.workers, not a.no_progress)
+        work = Path(a.work) if a.work else out / "work"
+        record = measure_robustness(params, s, work, a.scheduler, a.workers, not a.no_progress)
     except ConfigError as err:
         print(f"scpg: {err}", file=sys.stderr)
         return 2

@@ -28,16 +28,16 @@ N_CPG, N_REF = 100, 50            # section 3.1 and 2.2.2
 #: The ``paper`` preset's values are those of ``calibration/paper.json`` (``scpg calibrate``),
 #: repeated here so that the description reads without the file (a test keeps them in step).
 PAPER_FREE_PARAMETERS = {
-    "w_cross": 0.5849,  # A<->B inhibition (75 %)
-    "w_12": 0.5849,  # P1<->P2 inhibition (75 %); records before paper-v4 tie it to w_cross
-    "w_a_1": 158.2074,  # A -> P1 excitatory (25 %)
-    "w_b_2": 4.9113,  # B -> P2 inhibitory (75 %)
-    "w_ref_1": 15.2502,  # Ref -> P1 inhibitory (75 %)
-    "w_ref_2": 2.2899,  # Ref -> P2 excitatory (25 %)
-    "w_1_a": 36.2537,  # P1 -> A inhibitory (75 %)
-    "w_1_b": 8.4704,  # P1 -> B inhibitory (75 %)
-    "w_2_a": 0.0101,  # P2 -> A excitatory (25 %)
-    "w_2_b": 0.0105,  # P2 -> B excitatory (25 %)
+    "w_cross": 0.8099,  # A<->B inhibition (75 %)
+    "w_12": 2.4564,  # P1<->P2 inhibition (75 %); records before this one (paper-v3 and older) tie it to w_cross
+    "w_a_1": 180.6622,  # A -> P1 excitatory (25 %)
+    "w_b_2": 97.9383,  # B -> P2 inhibitory (75 %)
+    "w_ref_1": 17.7201,  # Ref -> P1 inhibitory (75 %)
+    "w_ref_2": 3.7666,  # Ref -> P2 excitatory (25 %)
+    "w_1_a": 36.2703,  # P1 -> A inhibitory (75 %)
+    "w_1_b": 8.9682,  # P1 -> B inhibitory (75 %)
+    "w_2_a": 0.0112,  # P2 -> A excitatory (25 %)
+    "w_2_b": 0.0103,  # P2 -> B excitatory (25 %)
     "delay": 1.0,  # ms, all projections
     "tau_refrac": 5.0,  # ms
 }

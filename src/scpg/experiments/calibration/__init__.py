@@ -5,22 +5,24 @@ plateaus (the ``paper-v2`` preset: 9.7 Hz from 0 to 40 Hz, 12.4 Hz from 70 to 14
 two ends and still does not adapt where a robot operates, so the search scores the whole
 sweep, 0-180 Hz on a 20 Hz grid, not only its ends.
 
-1. **Search**: CMA-ES (Hansen's ``cma``, seeded) over the nine inter-population weights in log
+1. **Search**: CMA-ES (Hansen's ``cma``, seeded) over the ten inter-population weights in log
    space (:data:`SPACE`), from :attr:`Settings.start`; the refractory period and the delay are
    fixed settings (:attr:`Settings.tau_refrac`, :attr:`Settings.delay`). A generation is scored as
    one batched native run per condition kind, each seed's connection pairs drawn once and
    re-weighted (:func:`evaluate_generation`). The objective (:func:`graded_errors`) is the
    weighted RMS, in tolerances, of: the sweep's two ends, every 20 Hz step inside a band, the
    linearity (R²), CPG_AB alone at 2.2 nA, the population-size sd at 40 cells, the 5 V steps,
-   and the two CPG-side roles of the paper (1 inhibits CPG_AB, 2 excites CPG_AB) each acting by
-   a margin; plus ``failure_weight`` times the worst unhealthy fraction of the fit seeds.
+   four roles of the paper (1 inhibits CPG_AB, 2 excites CPG_AB, B inhibits 2, 1 and 2 inhibit each
+   other) each acting by a margin, SpiNNaker's CPG_AB alone in a band, and the sweep under device
+   mismatch (rising, healthy); plus ``failure_weight`` times the worst unhealthy fraction of the fit
+   seeds on float and on the SpiNNaker and Loihi emulations.
 2. **The 8 Hz leg**: the paper's 8 Hz at 0 V (its steps figure) contradicts its 9.5 Hz at the
    same 0 Hz input (its sweep). A second CMA-ES leg starts from the graded leg's best and also
    weighs the 0 V steps' distance from 8 Hz; the Pareto front of all trials on
    (graded error, 8 Hz error) says what 8 Hz costs (:func:`pareto_front`).
 3. **Choice** (:func:`choose`): the graded leg's best trials are scored again on separate
-   selection seeds (against the winner's curse); in that order, the first whose four roles the
-   paper names act in the paper's direction by ``min_role_effect_hz`` (:func:`ablation`).
+   selection seeds (against the winner's curse); in that order, the first whose every role of the
+   topology acts as :data:`ROLE_EFFECTS` reads it by ``min_role_effect_hz`` (:func:`ablation`).
 4. **Validation** (:func:`validation`) on held-out seeds against the acceptance targets
    (:func:`validation_checks`).
 

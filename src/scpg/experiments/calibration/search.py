@@ -54,6 +54,9 @@ def search(settings: Settings, ctx: StudyContext, say: Callable[[str], None]) ->
             x0 = encode(dict(settings.start))
         es = cma.CMAEvolutionStrategy(list(x0), leg.sigma, {"seed": settings.search_seed + k, "verbose": -9,
                                                             "popsize": settings.popsize, "bounds": [0.0, 1.0]})
+        if leg.start == "settings" and settings.score_start:
+            es.inject([list(x0)], force=True)   # the start is the first candidate (moved where CMA's bound transform
+            # moves points near a bound: paper-v4's start has w_cross on its bound)
         for g in range(leg.generations):
             xs = es.ask()
             params = [decode(x) for x in xs]

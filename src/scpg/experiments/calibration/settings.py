@@ -12,9 +12,11 @@ from scpg.analysis.bursts import (
 from scpg.model.mismatch import Mismatch
 from scpg.records import from_json, to_json
 
-#: The search space: weight name -> (low, high) in nA, searched in log space.
+#: The search space: weight name -> (low, high) in nA, searched in log space. A<->B from 0.8 nA: CPG_AB alone
+#: depends on it alone among the free weights, and below 0.8 nA the SpiNNaker emulation runs CPG_AB alone
+#: above 12.8 Hz (the bar is 13.0; paper-v3's 0.58 nA gives 13.4 Hz): docs/model.md, "The hardware's bars".
 SPACE: dict[str, tuple[float, float]] = {
-    "w_cross": (0.1, 4.0),
+    "w_cross": (0.8, 4.0),
     "w_12": (0.1, 30.0),
     "w_a_1": (0.5, 200.0),
     "w_b_2": (0.1, 300.0),
@@ -32,13 +34,15 @@ SPACE: dict[str, tuple[float, float]] = {
 #: Ref -> P2 as that of the first steps (P2 must answer weak Ref); a CMA-ES of 30 generations of 10 from
 #: there and a calibration from its end (trial 75) met every target but the 10 nA caption (CPG_AB alone
 #: locks at 10 nA once w_cross > 0.7 nA); w_cross 0.6 and P1 -> B 8.5 nA restore it and keep the low end.
-#: The graded preset (paper-v3) searched from START_V3. The hardware-robust one starts from paper-v3's weights
-#: with A<->B at 0.9 nA (SpiNNaker's CPG_AB alone below 13 Hz needs >= 0.75 nA), P1<->P2 untied at 3 nA, B -> P2
-#: at 120 nA and Ref -> P2 at 3.6 nA: one-weight scans (6 seeds) found B -> 2 inert below about 60 nA and acting
-#: by 1.1 Hz at 120 nA, P1<->P2 acting by 0.8 Hz at 3 nA, and Ref -> P2 restoring the top (14.7 Hz at 180 Hz)
-#: that B's stronger inhibition of P2 takes (docs/model.md, "Every role acts").
-START = (("w_cross", 0.9), ("w_12", 3.0), ("w_a_1", 158.2074), ("w_b_2", 120.0), ("w_ref_1", 15.2502),
-         ("w_ref_2", 3.6), ("w_1_a", 36.2537), ("w_1_b", 8.4704), ("w_2_a", 0.0101), ("w_2_b", 0.0105))
+#: The graded preset (paper-v3) searched from START_V3. The hardware-robust one starts where a first search with
+#: this objective ended, one weight moved by hand. That search started from paper-v3's weights with A<->B at
+#: 0.85 nA (SpiNNaker's CPG_AB alone below 13 Hz needs >= 0.75 nA), P1<->P2 untied at 3 nA, B -> P2 at 120 nA
+#: and Ref -> P2 at 3.6 nA (one-weight scans, 6 seeds: B -> 2 is inert below about 60 nA and acts by 1.1 Hz at
+#: 120 nA; P1<->P2 acts by 0.8 Hz at 3 nA); its chosen trial (14) missed the top (14.29 Hz on the held-out
+#: seeds) and R² (0.979), and a scan of Ref -> P2 from it (2.44 -> 3.2 nA) raised the top to 14.7 Hz, healthy,
+#: with a graded error of 0.34 against its 0.59 (docs/model.md, "The fourth calibration").
+START = (("w_cross", 0.8), ("w_12", 2.8278), ("w_a_1", 176.7), ("w_b_2", 70.0363), ("w_ref_1", 15.8327),
+         ("w_ref_2", 3.2), ("w_1_a", 26.4559), ("w_1_b", 7.1983), ("w_2_a", 0.0106), ("w_2_b", 0.0109))
 
 
 @dataclass(frozen=True)
@@ -97,10 +101,12 @@ class Settings:
     tau_refrac: float = 5.0         # ms (docs/model.md: fixed, not searched)
     delay: float = 1.0              # ms, every projection
     start: tuple[tuple[str, float], ...] = START
-    legs: tuple[Leg, ...] = (Leg("graded", 12, sigma=0.06),
+    legs: tuple[Leg, ...] = (Leg("graded", 12, sigma=0.04),
                              Leg("eight-hz", 3, eight_hz_weight=2.0, start="best", sigma=0.15))
     popsize: int = 10
     search_seed: int = 11
+    #: The first leg's first candidate is the start (paper-v3's search did not score it: False).
+    score_start: bool = True
     fit_seeds: tuple[int, ...] = tuple(range(1000, 1006))
     size40_seeds: tuple[int, ...] = tuple(range(2000, 2012))
     duration_ms: float = 3000.0

@@ -26,9 +26,10 @@ def test_full_network_identical_spikes_for_two_seconds():
 
 
 def test_cpg_ab_identical_with_refractoriness_and_bias():
-    # CPG_AB alone at 10 nA: driven cells fire back to back at the refractory limit inside their bursts
-    # (15 Hz per cell on average over this 1 s, 3070 spikes), so every held refractory step matters.
-    net = cpg_ab_network(i_st=10.0)
+    # CPG_AB alone at 10 nA (paper-v3's A<->B, which keeps bursting there): driven cells fire back to back at
+    # the refractory limit inside their bursts (15 Hz per cell on average over this 1 s, 3070 spikes), so every
+    # held refractory step matters.
+    net = cpg_ab_network(i_st=10.0, calibration="paper-v3")
     a = get_backend("native").run(net, None, 1000, [9])[0]
     b = get_backend("brian2").run(net, None, 1000, [9])[0]
     assert spike_agreement(a.spikes, b.spikes)["identical"]

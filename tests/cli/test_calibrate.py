@@ -67,8 +67,9 @@ def test_start_takes_a_preset_or_a_record_and_refuses_anything_else(tmp_path, ca
     v2 = dict(start_point("paper-v2"))
     assert v2["w_b_2"] == calibrated_parameters("paper-v2")["w_b_2"]
     assert v2["w_2_a"] == SPACE["w_2_a"][0]                 # 0.0042 nA, clipped into the space
-    (tmp_path / "rec.json").write_text(json.dumps({"parameters": {**v2, "w_cross": 0.5}}))
-    assert dict(start_point(str(tmp_path / "rec.json")))["w_cross"] == 0.5
+    (tmp_path / "rec.json").write_text(json.dumps({"parameters": {**v2, "w_cross": 1.5}}))
+    assert dict(start_point(str(tmp_path / "rec.json")))["w_cross"] == 1.5
+    assert dict(start_point("paper-v3"))["w_cross"] == SPACE["w_cross"][0]   # 0.5849 nA, under the 0.8 nA bound
     (tmp_path / "bad.json").write_text(json.dumps({"parameters": {"w_cross": 0.5}}))
     (tmp_path / "abc.json").write_text(json.dumps({"parameters": "abc"}))
     (tmp_path / "deep.json").write_text('{"parameters": ' + "[" * 100_000 + "]" * 100_000 + "}")

@@ -37,12 +37,13 @@ def test_cpg_ab_alternates_at_2p2_na_near_5p8_hz_per_population():
 
 
 def test_stronger_bias_speeds_the_rhythm_and_10_na_adds_noise():
-    """Section 3.1.1: more I_st, faster and noisier. Measured on these seeds: 12.6 Hz at 2.2 nA
-    (alternation 1.0), 23 Hz at 3 nA (0.96), 44 Hz at 10 nA with 3.6x the spikes and the
+    """Section 3.1.1: more I_st, faster and noisier. On paper-v3 (A<->B 0.58 nA), measured on these seeds:
+    12.6 Hz at 2.2 nA (alternation 1.0), 23 Hz at 3 nA (0.96), 44 Hz at 10 nA with 3.6x the spikes and the
     alternation down to 0.82 (between 4 and 7 nA it falls to 0.2-0.5; docs/model.md)."""
-    base = measure(cpg_ab_network(i_st=2.2), None, 3000)
-    mid = measure(cpg_ab_network(i_st=3.0), None, 3000)
-    high = measure(cpg_ab_network(i_st=10.0), None, 3000)
+    v3 = {"calibration": "paper-v3"}
+    base = measure(cpg_ab_network(i_st=2.2, **v3), None, 3000)
+    mid = measure(cpg_ab_network(i_st=3.0, **v3), None, 3000)
+    high = measure(cpg_ab_network(i_st=10.0, **v3), None, 3000)
     f = [np.mean([x.frequency_hz for x in s]) for s in (base, mid, high)]
     assert f[1] >= 1.5 * f[0] and f[2] >= 2 * f[0]
     assert np.mean([x.alternation for x in mid]) >= 0.85
@@ -50,6 +51,18 @@ def test_stronger_bias_speeds_the_rhythm_and_10_na_adds_noise():
     assert rate[1] >= 3 * rate[0]
     alt = [np.mean([x.alternation or 0.0 for x in s]) for s in (base, high)]
     assert alt[1] < alt[0] - 0.1   # noisier: the half-centres overlap more often
+
+
+def test_the_hardware_preset_trades_the_10_na_caption_for_spinnakers_cpg_ab():
+    """The paper preset's A<->B (0.81 nA) keeps SpiNNaker's CPG_AB alone under 13 Hz, and at that weight
+    one half-centre wins at 10 nA (docs/model.md, "The 10 nA caption against SpiNNaker"): still faster at
+    3 nA, but at 10 nA a lock, one side tonic and the other silent."""
+    base = measure(cpg_ab_network(i_st=2.2), None, 3000)
+    mid = measure(cpg_ab_network(i_st=3.0), None, 3000)
+    high = measure(cpg_ab_network(i_st=10.0), None, 3000)
+    f = [np.mean([x.frequency_hz for x in s]) for s in (base, mid)]
+    assert f[1] >= 1.5 * f[0]
+    assert all(not x.rhythm.healthy and (x.rhythm.tonic or x.rhythm.silent) for x in high)
 
 
 def test_frequency_rises_with_the_ref_rate():

@@ -238,7 +238,7 @@ def test_a_live_robot_takes_every_controller_knob_a_walk_takes():
 
 @pytest.mark.parametrize("field, value, needle", [
     ("backend", "nest", "backend = 'nest' is not allowed; allowed: "),
-    ("preset", "paper-v9", "preset = 'paper-v9' is not allowed; allowed: 'paper', 'paper-v2', 'paper-v1'"),
+    ("preset", "paper-v9", "preset = 'paper-v9' is not allowed; allowed: 'paper', 'paper-v3', 'paper-v2', 'paper-v1'"),
     ("mapping", "wave", "mapping = 'wave' is not allowed; allowed: 'phase', 'drive'"),
     ("sensor_gain", float("nan"), "sensor_gain = nan is not a number; allowed: [-20, 20]"),
 ])

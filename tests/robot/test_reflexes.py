@@ -130,8 +130,9 @@ def test_reflexes_carry_the_hexapod_further_on_a_rough_floor(seed):
     from scpg.robot.simulation.run import walk
 
     def walk_on(reflexes):
+        # paper-v3's rhythm, which these seeds were measured with (the reflexes, not the preset, are under test)
         return summarize_walk(walk(WalkConfig(model="hexapod", duration_s=10.0, seed=seed, roughness_m=0.02,
-                                              reflexes=reflexes)))
+                                              reflexes=reflexes, preset="paper-v3")))
 
     plain, full = walk_on("none"), walk_on("full")
     # measured on this 2 cm RMS floor: 1.41 -> 1.68 m (seed 11) and 0.30 -> 1.32 m (seed 12) along the heading,
@@ -166,7 +167,8 @@ def test_a_robot_that_keeps_falling_stands_safely_with_the_fall_guard():
     from scpg.robot.simulation.run import walk
 
     def heavy(guard):        # two body masses on the quadruped's Solo-class knees: it cannot trot with them
-        w = walk(WalkConfig(model="quadruped", duration_s=14.0, seed=3, payload_kg=4.88, fall_guard=guard))
+        w = walk(WalkConfig(model="quadruped", duration_s=14.0, seed=3, payload_kg=4.88, fall_guard=guard,
+                            preset="paper-v3"))   # the rhythm these falls were measured with: the guard is under test
         return w, summarize_walk(w)
 
     w, s = heavy("stand")

@@ -212,7 +212,8 @@ def cpg_ab(ctx: Context) -> ExperimentResult:
              unit="", check=lambda m: m > 0.85, note="paper: A and B alternate; ours must exceed 0.85", runs=lo),
         _row("cpg-ab", "CPG_AB frequency (A+B), 10 nA", "higher than at 2.2 nA", None,
              [r["frequency_hz"] for r in hi], check=lambda m: m > f_lo,
-             note="paper: faster and noisier; ours: the cells fire tonically (docs/model.md)", runs=hi),
+             note="paper: faster and noisier; ours: one half-centre wins and the other falls silent, the price of "
+                  "SpiNNaker's CPG_AB alone under 13 Hz (docs/model.md, the 10 nA caption)", runs=hi),
         _row("cpg-ab", "firing rate of A, 10 nA", "higher, noisier", None, [r["rate_a_hz"] for r in hi],
              check=lambda m: m > 3 * np.mean([r["rate_a_hz"] for r in lo]), note="more than 3x the 2.2 nA rate",
              runs=hi),

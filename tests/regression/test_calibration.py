@@ -150,12 +150,13 @@ def test_a_role_acts_only_in_the_papers_direction():
     intact, slower = [10.0, 12.0, 14.0], [10.0, 11.0, 12.5]
     assert role_effect(intact, slower, -1) == pytest.approx(1.5)
     assert role_effect(intact, slower, +1) == pytest.approx(0.0)
-    assert role_reading_effect("slower", intact, slower, [1.0] * 3) == pytest.approx(1.5)
-    assert role_reading_effect("faster", intact, slower, [1.0] * 3) == pytest.approx(0.0)
+    assert role_reading_effect("slower", intact, slower) == pytest.approx(1.5)
+    assert role_reading_effect("faster", intact, slower) == pytest.approx(0.0)
     # narrower: the lowest rate faster or the highest slower; a sweep shifted up whole is not narrower
-    assert role_reading_effect("narrower", intact, [10.4, 12.0, 13.9], [1.0] * 3) == pytest.approx(0.4)
-    assert role_reading_effect("narrower", intact, [9.0, 13.0, 15.0], [1.0] * 3) == pytest.approx(-1.0)
-    assert role_reading_effect("arrhythmic", intact, intact, [1.0, 0.2, 0.9]) == pytest.approx(0.8)
+    assert role_reading_effect("narrower", intact, [10.4, 12.0, 13.9]) == pytest.approx(0.4)
+    assert role_reading_effect("narrower", intact, [9.0, 13.0, 15.0]) == pytest.approx(-1.0)
+    with pytest.raises(ValueError, match="sideways"):
+        role_reading_effect("sideways", intact, slower)
     rows = [AblationRow(name, "role", {}, {}, effect_hz=0.5) for name in ROLE_EFFECTS]
     assert roles_act(rows)
     rows[-1] = replace(rows[-1], effect_hz=0.29)    # one role below 0.3 Hz: the set does not count

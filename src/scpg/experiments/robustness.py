@@ -175,7 +175,7 @@ def role_table(conditions: dict[str, dict[float, dict]]) -> list[dict]:
         f = [by_rate[r]["interval_mean_hz"] for r in rates]
         f0 = [intact[r]["interval_mean_hz"] for r in rates]
         reading = ROLE_EFFECTS[name]
-        effect = role_reading_effect(reading, f0, f, [by_rate[r]["healthy_fraction"] for r in rates])
+        effect = role_reading_effect(reading, f0, f)
         rows.append({"removed": name, "reading": reading, "effect": effect,
                      "frequency_hz": {f"{r:g}": x for r, x in zip(rates, f)},
                      "healthy": {f"{r:g}": by_rate[r]["healthy_fraction"] for r in rates},
@@ -199,8 +199,8 @@ def checks(record: dict, s: RobustnessSettings) -> dict[str, bool]:
     means = [c["mean_hz"] for c in mm.values()]
     out["mismatch: mean sweep strictly rising"] = all(b > a for a, b in zip(means, means[1:]))
     for row in record["roles"]:
-        bar = 0.5 if row["reading"] == "arrhythmic" else s.min_role_effect_hz
-        out[f"role {row['removed']!r} acts ({row['reading']}, >= {bar:g})"] = row["effect"] >= bar
+        out[f"role {row['removed']!r} acts ({row['reading']}, >= {s.min_role_effect_hz:g})"] = (
+            row["effect"] >= s.min_role_effect_hz)
     return out
 
 
@@ -232,8 +232,7 @@ def report(record: dict, s: RobustnessSettings, title: str) -> str:
               "| removed | read as | effect | " + " | ".join(f"Δ at {r} Hz" for r in rates) + " | healthy |",
               "|---|---|---|" + "---|" * len(rates) + "---|"]
     for row in record["roles"]:
-        unit = "" if row["reading"] == "arrhythmic" else " Hz"
-        lines.append(f"| {row['removed']} | {row['reading']} | {row['effect']:.2f}{unit} | "
+        lines.append(f"| {row['removed']} | {row['reading']} | {row['effect']:.2f} Hz | "
                      + " | ".join(f"{row['delta_hz'][r]:+.2f}" for r in rates)
                      + f" | {min(row['healthy'].values()):.2f} |")
     return "\n".join(lines) + "\n"

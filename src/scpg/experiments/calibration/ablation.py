@@ -87,8 +87,8 @@ def ablation(params: dict, settings: Settings, seeds=None, rates_hz=None) -> lis
     for name, kind, f, healthy in measured[1:]:
         delta = {r: f[r] - intact[r] for r in rates}
         reading = ROLE_EFFECTS.get(name) if kind == "role" else None
-        effect = None if reading is None else role_reading_effect(
-            reading, [intact[r] for r in rates], [f[r] for r in rates], [healthy[r] for r in rates])
+        effect = None if reading is None else role_reading_effect(reading, [intact[r] for r in rates],
+                                                                  [f[r] for r in rates])
         rows.append(AblationRow(name, kind, f, healthy, delta, reading, effect))
     return rows
 

@@ -186,8 +186,7 @@ ROLES: dict[str, tuple[tuple[str, str], ...]] = {
 
 #: How each role's removal is read (docs/model.md, "Every role acts"): ``faster``/``slower``, the largest change
 #: in that direction over the rates; ``narrower``, the sweep's range shrinking (the lowest rate faster or the
-#: highest slower: in each regime the pair's loser comes up); ``arrhythmic``, the half-centre losing its
-#: alternation (then the effect is 1 - the smallest healthy fraction, not in Hz).
+#: highest slower: in each regime the pair's loser comes up).
 ROLE_EFFECTS: dict[str, str] = {
     "A excites 1": "faster",          # P1 loses its drive from A: its brake on CPG_AB lifts
     "B inhibits 2": "faster",         # P2 is no longer held down during B's bursts: more push
@@ -200,9 +199,9 @@ ROLE_EFFECTS: dict[str, str] = {
 }
 
 
-def role_reading_effect(reading: str, intact: list[float], removed: list[float], healthy: list[float]) -> float:
-    """The effect of a removal read as :data:`ROLE_EFFECTS` says (Hz; a fraction for ``arrhythmic``), from the
-    intact and removed frequencies (Hz) and the removed network's healthy fractions at the same rising rates."""
+def role_reading_effect(reading: str, intact: list[float], removed: list[float]) -> float:
+    """The effect (Hz) of a removal read as :data:`ROLE_EFFECTS` says, from the intact and removed frequencies
+    (Hz) at the same rising Ref rates."""
     delta = [b - a for a, b in zip(intact, removed)]
     if reading == "faster":
         return float(max(delta))
@@ -210,7 +209,7 @@ def role_reading_effect(reading: str, intact: list[float], removed: list[float],
         return float(max(-d for d in delta))
     if reading == "narrower":
         return float(max(delta[0], -delta[-1]))
-    return float(1.0 - min(healthy))
+    raise ValueError(f"reading = {reading!r}; allowed: faster, slower, narrower")
 
 
 #: Single projections of a role, ablated for information (the paper names the role, not each half).
@@ -361,7 +360,7 @@ def graded_errors(m: dict, s: Settings, t: Targets = Targets()) -> dict[str, flo
         e.update({
             "role_b2": max(0.0, s.fit_role_margin_hz - role_effect(intact, m["role_b2_hz"], +1)) / 0.3,
             "role_12": max(0.0, s.fit_role_margin_hz
-                           - role_reading_effect("narrower", intact, m["role_12_hz"], [1.0])) / 0.3,
+                           - role_reading_effect("narrower", intact, m["role_12_hz"])) / 0.3,
             "ab_spinnaker": (max(0.0, lo_ab - m["spinnaker_ab_hz"]) + max(0.0, m["spinnaker_ab_hz"] - hi_ab)) / 0.3,
             "mismatch_rising": float(np.sum(np.maximum(0.0, s.fit_mismatch_step_hz - mm_steps))) / 0.3,
             "mismatch_healthy": (1.0 - float(np.mean(m["mismatch_healthy"]))) / 0.05,

@@ -57,7 +57,7 @@ reproduce: $(STAMP)
 	$(PY) -m scpg reproduce all --out out/reproduce
 	NUMBA_NUM_THREADS=1 $(PY) -m scpg.experiments.spinnaker_column --out out/reproduce/spinnaker-column
 
-# The calibration (about 12 minutes on 2 cores), then the preset on the hardware's numerics, under mismatch
+# The calibration (about 23 minutes on 2 cores), then the preset on the hardware's numerics, under mismatch
 # and without each role on 200 unseen seeds (about 20 minutes); both resume from out/ after a kill.
 calibrate: $(STAMP)
 	$(PY) -m scpg calibrate --out src/scpg/model/calibration/paper.json --work out/calibration.work \

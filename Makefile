@@ -8,7 +8,7 @@ AOT    := $(VENV)/.aot
 KERNEL_SOURCES := src/scpg/pairs.py src/scpg/lowering_jit.py src/scpg/backends/native/kernels_jit.py \
                   src/scpg/backends/native/kernels.py src/scpg/backends/native/compiled.py \
                   src/scpg/analysis/bursts_jit.py src/scpg/robot/control/servo_jit.py \
-                  src/scpg/robot/control/motor_jit.py
+                  src/scpg/robot/control/motor_jit.py src/scpg/robot/control/targets_jit.py
 
 .PHONY: run test docs bench reproduce calibrate robot-results clean
 

@@ -28,11 +28,13 @@ EXPORTS = (
     ("scpg.lowering_jit", "spike_events"),
     ("scpg.backends.native.kernels_jit", "fill_masks"),
     ("scpg.backends.native.kernels_jit", "advance_one"),
+    ("scpg.backends.native.kernels_jit", "advance_stream"),
     ("scpg.analysis.bursts_jit", "burst_intervals"),
     ("scpg.robot.control.servo_jit", "pd_commands"),
     ("scpg.robot.control.servo_jit", "line_commands"),
     ("scpg.robot.control.servo_jit", "servo_commands"),
     ("scpg.robot.control.motor_jit", "motor_update"),
+    ("scpg.robot.control.targets_jit", "leg_targets"),
 )
 
 
@@ -72,6 +74,7 @@ def _collect_signatures() -> dict[str, list]:
         session = NativeBackend().open(preset("paper"), [1])                       # a closed loop: dense chunks
         for _ in range(3):
             spike_events(session.advance(100, 120.0)[0])
+            session.stream(100, 120.0, session.slices["A"], session.slices["B"])   # a robot's chunk in one call
         robot_signatures()                                                    # a robot's servo and motor filter
     finally:
         if before is None:
@@ -88,11 +91,15 @@ def _collect_signatures() -> dict[str, list]:
 
 def robot_signatures() -> None:
     """Call the robot servo's kernels once with the argument types :class:`~scpg.robot.simulation.env.SCPGWrapper`
-    passes (C-contiguous float64 joint arrays, int64 indices, Python floats), and the motor filter's."""
+    passes (C-contiguous float64 joint arrays, int64 indices, Python floats), the motor filter's and the joint
+    targets'."""
     from scpg.jit import compiled
-    from scpg.robot.control.gait import GaitParameters, MotorFilter
+    from scpg.robot.control.gait import GaitParameters, LegGeometry, MotorFilter
+    from scpg.robot.specs import robot_spec
 
     MotorFilter(GaitParameters(), 100, 100, 0.1).update(np.zeros(3, np.int64), np.ones(3, np.int64))
+    spec = robot_spec("quadruped")                                # the legs' joint targets
+    LegGeometry(spec.legs, spec.gait_parameters).targets(0.5, np.zeros(4), 0.65, np.ones(4), 1.0)
 
     x, i = np.zeros(2), np.arange(2, dtype=np.int64)
     compiled("scpg.robot.control.servo_jit", "pd_commands")(

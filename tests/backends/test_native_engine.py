@@ -259,3 +259,30 @@ def test_the_kernels_arguments_are_named_in_its_order():
     assert tuple(inspect.signature(kernels_jit.advance_one.py_func).parameters) == ("b",) + names
     arrays = compile_batch(NET, [build_connections(NET, 3)]).kernel_arrays
     assert isinstance(arrays, KernelArrays) and arrays.v_thresh.shape == arrays.v_reset.shape
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_a_streamed_chunk_in_one_call_is_the_dense_chunk_counted_and_listed():
+    """``NativeSession.stream`` (a closed loop's draws, network and A/B counts in one compiled call) gives what
+    ``advance`` does: the same draws (so the same spikes, chunk after chunk), A's and B's counts per step and the
+    chunk's spike lists; and it declines what it does not do (several networks, a rate out of range)."""
+    from scpg.backends.native.engine import NativeSession
+    from scpg.lowering import spike_events
+
+    net = paper_network()
+    dense, streamed = NativeSession(net, [5]), NativeSession(net, [5])
+    a, b = dense.slices["A"], dense.slices["B"]
+    total = 0
+    for n, rate in ((100, 0.0), (100, 120.0), (37, 180.0), (100, 60.0), (250, 150.0)):
+        chunk = dense.advance(n, rate_hz=rate)[0]
+        count_a, count_b, step, cell = streamed.stream(n, rate, a, b)
+        np.testing.assert_array_equal(count_a, chunk[:, a[0]:a[1]].sum(axis=1))
+        np.testing.assert_array_equal(count_b, chunk[:, b[0]:b[1]].sum(axis=1))
+        expected = spike_events(chunk)
+        assert step.dtype == expected[0].dtype and cell.dtype == expected[1].dtype
+        np.testing.assert_array_equal(step, expected[0])
+        np.testing.assert_array_equal(cell, expected[1])
+        total += count_a.sum() + count_b.sum()
+    assert total > 50 and streamed.state.step == dense.state.step      # the half-centre burst, clocks in step
+    assert NativeSession(net, [5, 6]).stream(10, 100.0, a, b) is None
+    assert streamed.stream(10, 1e6, a, b) is None

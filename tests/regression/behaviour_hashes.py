@@ -29,6 +29,9 @@ WALKS = {
     "quadruped-clamp-guard-gain": {"model": "quadruped", "lock_guard": "clamp", "sensor_gain": -1.0,
                                    "sensor_offset_v": 4.0, "preset": "paper-v2"},
     "hexapod-heading-fall-guard": {"model": "hexapod", "heading_deg": 20.0, "fall_guard": "stand", "slope_deg": 5.0},
+    "phantomx": {"model": "phantomx"},
+    "phantomx-turn-reflexes": {"model": "phantomx", "commands": "1:turn=0.6", "reflexes": "full"},
+    "ant-phase-turn": {"model": "ant", "commands": "1:turn=-0.5"},
 }
 
 

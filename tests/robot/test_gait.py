@@ -138,3 +138,29 @@ def test_the_compiled_motor_filter_gives_the_python_loops_numbers_exactly(sync):
             assert getattr(fast, name) == getattr(reference, name), name
         assert list(fast.onsets_ms) == list(reference.onsets_ms)
     assert len(reference.onsets_ms) == 64 and reference._burst_ms[1] is not None   # it followed bursts
+
+
+@pytest.mark.parametrize("model", ["quadruped", "hexapod", "biped", "ant", "phantomx"])
+def test_the_compiled_joint_targets_are_the_numpy_ones_number_for_number(model):
+    """One compiled call per control step (scpg.robot.control.targets_jit) makes :meth:`LegGeometry.targets_numpy`'s
+    numbers exactly: every IK (joint space, sagittal with abduction, sprawled with its twist), with and without the
+    reflexes' correction and a turn, at phases, offsets, duties and drives drawn over their whole ranges."""
+    from types import SimpleNamespace
+
+    from scpg.robot.control.gait import LegGeometry
+    from scpg.robot.specs import robot_spec
+
+    spec = robot_spec(model)
+    geometry, n = LegGeometry(spec.legs, spec.gait_parameters), len(spec.legs)
+    rng = np.random.default_rng(17)
+    for k in range(400):
+        correction = None if k % 4 else SimpleNamespace(
+            shift=rng.uniform(-0.1, 0.1, n), retract=rng.uniform(0.0, 0.2, n), extra_lift=rng.uniform(0.0, 0.3, n),
+            extension=rng.uniform(-0.1, 0.1, n))
+        args = (rng.uniform(-5.0, 60.0), rng.uniform(0.0, 1.0, n), rng.uniform(0.5, 0.85),
+                rng.uniform(-1.2, 1.2, n) if k % 3 else np.full(n, rng.uniform(0.0, 1.0)), rng.uniform(0.0, 1.0),
+                correction, 0.0 if k % 2 else rng.uniform(-1.0, 1.0))
+        (targets, phases), (expected, expected_phases) = geometry.targets(*args), geometry.targets_numpy(*args)
+        np.testing.assert_array_equal(targets, expected)
+        np.testing.assert_array_equal(phases, expected_phases)
+    assert geometry.n_joints == targets.size and np.ptp(targets) > 0.1      # real joint motion was compared

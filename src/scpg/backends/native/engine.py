@@ -52,6 +52,11 @@ def session_bytes(network: Network, n_networks: int) -> float:
     return n_networks * sum(p.size for p in network.populations) * (48.0 + CHUNK_STEPS)
 
 
+def compiled_stream():
+    """The compiled :func:`~scpg.backends.native.kernels_jit.advance_stream` (its ahead-of-time build where fresh)."""
+    return jit.compiled("scpg.backends.native.kernels_jit", "advance_stream")
+
+
 class NativeSession:
     """A batch of networks that advances in chunks of steps (a :class:`~scpg.backends.base.Session`).
 
@@ -175,6 +180,36 @@ class NativeSession:
         self._kernel(self.batch, self.state, src, out[:, :, : self.batch.n_cells], self._no_events)
         out[:, :, self.batch.n_cells:] = src
         return out, None
+
+    def stream(self, n_steps: int, rate_hz: float, a: tuple[int, int], b: tuple[int, int]):
+        """A closed loop's chunk in one compiled call: :meth:`advance` of one network at one scalar rate (Hz, the
+        same draws), returning ``(count_a, count_b, step, cell)``: the spike counts (float64, per step) of the cells
+        ``a`` and ``b`` (``(start, stop)``) and the chunk's spikes (:func:`~scpg.lowering.spike_events`' lists).
+        ``None`` where the call is not of that kind (several networks, the numpy kernel, a rate out of range):
+        the caller then takes :meth:`advance`. The arrays returned are the session's buffers, valid until the
+        next call."""
+        p = self._scalar_probability(n_steps, rate_hz)
+        if p is None or self.n_networks != 1 or self.kernel_name != "numba":
+            return None
+        buffers = self.__dict__.setdefault("_stream", {}).get(n_steps)
+        if buffers is None:
+            lists = self._event_buffers(n_steps)
+            if lists is None:
+                return None
+            buffers = self._stream[n_steps] = (
+                np.empty((n_steps, self.batch.n_sources)), np.empty((1, n_steps, self.batch.n_sources), np.uint8),
+                np.empty((1, n_steps, self.batch.n_cells), np.uint8), *(np.empty(l.shape, l.dtype) for l in lists),
+                np.empty(n_steps), np.empty(n_steps), compiled_stream())
+        uniforms, src, out, ev_step, ev_cell, ev_count, count_a, count_b, advance_stream = buffers
+        self._rngs[0].random(out=uniforms)
+        st = self.state
+        advance_stream(st.step, n_steps, st.v, st.i_e, st.i_i, st.refrac, st.ring_e, st.ring_i, uniforms, p, a[0], a[1],
+                       b[0], b[1], src, out, ev_step, ev_cell, ev_count, count_a, count_b, *self.batch.kernel_arrays)
+        st.step += n_steps
+        c = int(ev_count[0])
+        if c > ev_step.shape[1]:    # pragma: no cover - the refractory bound is exact
+            raise RuntimeError("spike list overflow: the refractory bound was exceeded")
+        return count_a, count_b, ev_step[0, :c].astype(np.int64), ev_cell[0, :c].copy()
 
     def _scalar_probability(self, n_steps, rate_hz) -> float | None:
         """The per-step spike probability of a plain scalar rate (Hz) in range with a whole ``n_steps``, else

@@ -104,6 +104,35 @@ def advance_one(b, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spik
                       run_offset, run_length, mask, targets, magnitudes, ring_e, ring_i)
     ev_count[b] = c
 
+@numba.njit(cache=True, nogil=True)
+def advance_stream(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, uniforms, p, a0, a1, b0, b1, source_spikes,
+                   out, ev_step, ev_cell, ev_count, counts_a, counts_b, seg_ptr, seg_receptor, seg_delay, seg_run_ptr,
+                   run_kind, run_weight, run_lo, run_offset, run_length, mask, targets, magnitudes, block_start,
+                   block_par, v_thresh, v_reset, refrac_steps, bias_gain):
+    """A closed loop's chunk of one network in one call: the sources fire where ``uniforms`` (n_steps, sources)
+    fall below ``p`` (the per-step probability), :func:`advance_one` runs (its spikes listed into ``ev_*``), and
+    each step's spike counts of the cells ``a0:a1`` and ``b0:b1`` go into ``counts_a`` and ``counts_b`` (float64)."""
+    n_src = uniforms.shape[1]
+    for s in range(n_steps):
+        for k in range(n_src):
+            source_spikes[0, s, k] = uniforms[s, k] < p
+    ev_count[0] = 0
+    advance_one(0, t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
+                ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,
+                run_offset, run_length, mask, targets, magnitudes, block_start, block_par,
+                v_thresh, v_reset, refrac_steps, bias_gain)
+    for s in range(n_steps):
+        ob = out[0, s]
+        c = 0
+        for k in range(a0, a1):
+            c += ob[k]
+        counts_a[s] = c
+        c = 0
+        for k in range(b0, b1):
+            c += ob[k]
+        counts_b[s] = c
+
+
 @numba.njit(cache=True, parallel=True)
 def advance_batch(t0, n_steps, v, i_e, i_i, refrac, ring_e, ring_i, source_spikes, out, ev_step, ev_cell,
                    ev_count, seg_ptr, seg_receptor, seg_delay, seg_run_ptr, run_kind, run_weight, run_lo,

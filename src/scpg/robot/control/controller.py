@@ -315,6 +315,7 @@ class SCPGController:
         """Start the network and the clocks again from the seed."""
         net = self.network
         self.session = get_backend(self.backend).open(net, [self.seed])
+        self._streams = callable(getattr(self.session, "stream", None))   # a chunk in one call (the native engine)
         sl = self.session.slices
         self._a, self._b = (sl[p] for p in HALF_CENTRE)
         if self.leg_feedback is not None:
@@ -463,6 +464,7 @@ class SCPGController:
         n = due - self.steps_done
         if n > 0:
             rate = 0.0 if self.network_t_ms < self._clamp_until_ms else self._rate_hz
+            events = None
             if self.leg_feedback is not None:
                 chunk = self.session.advance(n, source_rates_hz=self._legs_io.rates_hz(
                     rate, self.mapping, proprio, self.leg_phase, self.duty_factor))[0]
@@ -472,6 +474,9 @@ class SCPGController:
                 b0, b1 = self._b
                 self.motor.update(np.add.reduce(chunk[:, a0:a1], axis=1, dtype=np.int64),
                                   np.add.reduce(chunk[:, b0:b1], axis=1, dtype=np.int64))
+            elif self.link is None and self._streams and (streamed := self.session.stream(n, rate, self._a, self._b)):
+                count_a, count_b, *events = streamed     # one compiled call: the draws, the network, counts and lists
+                self.motor.update(count_a, count_b)
             elif self.link is None:
                 chunk = self.session.advance(n, rate_hz=rate)[0]
                 a0, a1 = self._a
@@ -482,7 +487,7 @@ class SCPGController:
                 chunk, count_a, count_b = self.link.exchange(self.session, self.steps_done, n, rate, self._a, self._b)
                 self.motor.update(count_a, count_b)
             if self.keep_spikes:
-                step, cell = spike_events(chunk)
+                step, cell = spike_events(chunk) if events is None else events
                 if step.size:
                     self._events.append((step + self.steps_done, cell))
             self.steps_done = due

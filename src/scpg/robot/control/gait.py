@@ -527,6 +527,13 @@ def joint_targets(legs: tuple[Leg, ...], groups: tuple[str, ...], params: GaitPa
     return out
 
 
+def _per_leg(values, n: int) -> np.ndarray:
+    """``values`` (a number, or one per leg) as a C-contiguous float64 array of ``n``: the array itself where it is one."""
+    if type(values) is np.ndarray and values.dtype == np.float64 and values.shape == (n,) and values.flags.c_contiguous:
+        return values
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(values, dtype=float), (n,)))
+
+
 class LegGeometry:
     """The legs' joint conventions as arrays, for :meth:`targets` (``phase`` mapping)."""
 
@@ -568,8 +575,61 @@ class LegGeometry:
         cycle fraction) minus the leg's offset."""
         return np.mod(phase_rad / (2.0 * math.pi) - offsets, 1.0)
 
+    def packed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The geometry as :func:`scpg.robot.control.targets_jit.leg_targets` reads it: a per-leg table
+        (columns of :mod:`~scpg.robot.control.targets_jit`) and a constants array."""
+        from scpg.robot.control import targets_jit as tj
+
+        n = len(self.hip_zero)
+        legs = np.zeros((n, tj.N_COLUMNS))
+        legs[:, tj.HIP_ZERO], legs[:, tj.LIFT_ZERO] = self.hip_zero, self.lift_zero
+        legs[:, tj.HIP_DIRECTION], legs[:, tj.LIFT_DIRECTION] = self.hip_direction, self.lift_direction
+        legs[:, tj.HIP_GAIN], legs[:, tj.LIFT_GAIN] = self.hip_gain, self.lift_gain
+        legs[:, tj.ABDUCTS] = self.abducts
+        legs[self.abducts, tj.END] = self.end
+        constants = np.zeros(tj.N_CONSTANTS)
+        constants[tj.SMOOTH] = float(self.profile == "smooth")
+        if self.sprawled is not None:
+            ik = self.sprawled
+            constants[tj.KIND], constants[tj.GROUND_SPEED] = tj.SPRAWLED, float(ik.ground_speed)
+            constants[tj.L0:tj.L7 + 1] = (ik.coxa_m, ik.femur_m, ik.tibia_m, ik.depth_m, ik.stride_m, ik.clearance_m,
+                                          ik.turn_stride_rad, ik.swing_out)
+            legs[:, tj.CENTRE_X], legs[:, tj.CENTRE_Y], legs[:, tj.YAW] = self.centres[:, 0], self.centres[:, 1], self.yaw
+            legs[:, tj.FORWARD_SIGN] = self.forward_sign
+            legs[:, tj.KNEE_ZERO], legs[:, tj.KNEE_DIRECTION] = self.knee_zero, self.knee_direction
+            legs[:, tj.NEUTRAL_X:tj.NEUTRAL_Z + 1] = self.neutral
+        elif self.ik is not None:
+            ik = self.ik
+            constants[tj.KIND] = tj.LEG_IK
+            constants[tj.L0:tj.L5 + 1] = (ik.thigh_m, ik.shank_m, ik.depth_m, ik.stride_m, ik.clearance_m,
+                                          ik.turn_stride_m)
+        return np.ascontiguousarray(legs), constants
+
     def targets(self, phase_rad: float, offsets: np.ndarray, duty_factor: float, drives: np.ndarray,
                 lift_scale: float, correction=None, turn: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`targets_numpy`'s numbers from one compiled call (:mod:`scpg.robot.control.targets_jit`) where
+        numba is: a control step calls it."""
+        if not HAVE_NUMBA:   # pragma: no cover - exercised only where numba is absent
+            return self.targets_numpy(phase_rad, offsets, duty_factor, drives, lift_scale, correction, turn)
+        packed = self.__dict__.get("_packed")
+        if packed is None:
+            packed = self._packed = (*self.packed(), np.zeros(len(self.hip_zero)),
+                                     compiled("scpg.robot.control.targets_jit", "leg_targets"))
+        legs, constants, zeros, leg_targets = packed
+        n = len(zeros)
+        out, leg_phase = np.empty(self.n_joints), np.empty(n)
+        if correction is None:
+            shift = retract = extra_lift = extension = zeros
+        else:
+            shift, retract, extra_lift, extension = (_per_leg(a, n) for a in (
+                correction.shift, correction.retract, correction.extra_lift, correction.extension))
+        leg_targets(legs, constants, float(phase_rad), _per_leg(offsets, n), float(duty_factor), _per_leg(drives, n),
+                    float(lift_scale), float(turn), int(correction is not None), shift, retract, extra_lift, extension,
+                    out, leg_phase)
+        return out, leg_phase
+
+    def targets_numpy(self, phase_rad: float, offsets: np.ndarray, duty_factor: float, drives: np.ndarray,
+                      lift_scale: float, correction=None, turn: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Joint targets ``[hip_0, lift_0, ..., abduction of the legs that have one]`` (rad) and each leg's
         phase (cycle fraction, 0 = swing onset).
 

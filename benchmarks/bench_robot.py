@@ -111,7 +111,9 @@ def floors(model: str, seconds: float, repeats: int = 3) -> dict:
         env.advance(None)
     loop = time.perf_counter() - t0
 
-    env = fresh()                                  # the same walk again, its controls and network calls kept
+    env = fresh()                                  # the same walk again, its controls and network calls kept,
+    env._compiled_physics = None                   # on the Python paths (the same numbers, tested): the physics
+    env.controller._streams = False                # through mujoco.mj_step, the network through advance
     controls, calls = [], []
     step, advance = mujoco.mj_step, env.controller.session.advance
 
@@ -137,9 +139,11 @@ def floors(model: str, seconds: float, repeats: int = 3) -> dict:
         rollout.rollout(m, data, state0[None], control)
         physics.append(time.perf_counter() - t0)
         session = fresh().controller.session
+        a, b = session.slices["A"], session.slices["B"]
         t0 = time.perf_counter()
-        for k, kw in calls:
-            session.advance(k, **kw)
+        for k, kw in calls:                        # as the loop runs it: a chunk in one call where it can
+            if set(kw) != {"rate_hz"} or session.stream(k, kw["rate_hz"], a, b) is None:
+                session.advance(k, **kw)
         network.append(time.perf_counter() - t0)
     mj, net = min(physics), min(network)
     return {"loop": seconds / loop, "mujoco": seconds / mj, "network": seconds / net, "vs_mujoco": mj / loop,

@@ -32,6 +32,7 @@ def test_the_step_and_integrator_are_mujocos_and_the_control_period_stays(model,
     assert env.dt == pytest.approx(spec.control_dt_s, rel=1e-12)
     expected = getattr(mujoco.mjtIntegrator, "mjINT_" + (integrator or "implicitfast").upper())
     assert m.opt.integrator == expected
+    env._compiled_physics = None     # the Python physics loop, seen step by step (the compiled one: its numbers)
     steps, real = [], env_module.mujoco.mj_step
 
     def counted(mm, dd, *a):

@@ -7,7 +7,7 @@ import pytest
 
 from scpg.errors import ConfigError
 from scpg.robot.compose import ControllerConfig
-from scpg.robot.simulation.env import SCPGWrapper
+from scpg.robot.simulation.env import SCPGWrapper, make_robot_env
 from scpg.robot.simulation.models import make_base_env
 from scpg.robot.specs import robot_spec
 
@@ -81,6 +81,7 @@ def physics_steps(model: str, steps: int, monkeypatch, seed: int = 1):
     spec = robot_spec(model)
     env = SCPGWrapper(make_base_env(model), spec, ControllerConfig(seed=seed))
     env.reset(seed=seed)
+    env._compiled_physics = None     # the Python physics loop, seen step by step (the compiled one: its numbers)
     m = env.unwrapped.model
     speeds, torques, step = [], [], env_module.mujoco.mj_step
 
@@ -244,3 +245,32 @@ def test_a_walk_on_the_compiled_servo_is_the_numpy_servos_walk(model):
     compiled_walk = walked(False)
     assert np.ptp(compiled_walk[steps // 2:], axis=0).max() > 0.2       # it walks: the joints swing
     assert np.array_equal(compiled_walk, walked(True))
+
+
+@pytest.mark.parametrize("model", ["quadruped", "hexapod", "biped", "ant", "phantomx"])
+def test_the_compiled_physics_is_the_python_loop_step_for_step(model):
+    """A control step's physics in one compiled call (scpg.robot.simulation.physics_jit: MuJoCo's mj_step from numba,
+    the servo law between steps) leaves MuJoCo's state exactly where the Python loop does, for each servo law (held
+    commands: the Ant; the torque line: the quadruped, hexapod, biped; the position servo: the PhantomX)."""
+    from scpg.robot.simulation.headless import mujoco
+
+    envs = [make_robot_env(model, controller=ControllerConfig(seed=3)) for _ in range(2)]
+    fast, slow = envs
+    if fast._compiled_physics is None:
+        pytest.skip("numba not installed")
+    slow._compiled_physics = None
+    kind = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    for env in envs:
+        env.reset(seed=3)
+    states = []
+    for _ in range(60):
+        row = []
+        for env in envs:
+            env.advance()
+            m, d = env.unwrapped.model, env.unwrapped.data
+            state = np.empty(mujoco.mj_stateSize(m, kind))
+            mujoco.mj_getState(m, d, state, kind)
+            row.append(np.concatenate([state, d.cfrc_ext.ravel()]))   # cfrc_ext: mj_rnePostConstraint ran too
+        np.testing.assert_array_equal(row[0], row[1])
+        states.append(row[0])
+    assert np.ptp(np.array(states)[:, 1:], axis=0).max() > 0.01       # the robot moved: real steps were compared

@@ -187,8 +187,20 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             t, model = self.servo_table, self.servo_table.model
             self._tick_grid = (np.array([j.direction for j in t.joints], float) * model.ticks_per_rad,
                                np.array([j.zero_rad for j in t.joints]), model)
-        if limits is not None:         # the servo law, or the line, at every physics step: the physics is ours
-            base.do_simulation = self._physics
+        self._compiled_physics = None       # a control step's physics in one call (physics_jit), where numba is
+        if HAVE_NUMBA:
+            self._compiled_physics = compiled("scpg.robot.simulation.physics_jit", "physics_steps")
+            law = 0 if limits is None else (2 if spec.servo is not None else 1)   # physics_jit's HELD, LINE, POSITION
+            servo = spec.servo
+            self._physics_args = (m._address, base.data._address, int(base.frame_skip), law, self._ctrl,
+                                  base.data.ctrl, self._torque, self._goal, base.data.qpos, base.data.qvel, self._qadr,
+                                  self._vadr, *((servo.margin_ticks * servo.tick_rad, servo.slope_ticks * servo.tick_rad,
+                                                 float(servo.punch)) if servo is not None else (0.0, 1.0, 0.0)),
+                                  *self._servo[2:], self._act, self._gear, self._ctrl_lo, self._ctrl_hi)
+            spare = mujoco.MjData(m)          # loaded (compiled, or read from numba's cache) on a throwaway copy
+            self._compiled_physics(m._address, spare._address, 0, *self._physics_args[3:])
+        if limits is not None or self._compiled_physics is not None:   # the servo law, or the line, at every
+            base.do_simulation = self._physics                          # physics step: the physics is ours
         self._last_targets, self._last_velocity = np.zeros(n), np.zeros(n)   # the feedforward's derivatives
         self._first = True                                                 # (none yet: set at the first step)
 
@@ -267,6 +279,16 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         step's commands, as :meth:`pd_control` made them (the base environment's ``do_simulation``)."""
         base = self._base
         m, d = base.model, base.data
+        if self._compiled_physics is not None and n_frames == self._physics_args[2]:
+            if self.robot.actuators is None:           # no servo law: the commands given, held (MuJoCo's own env)
+                self._ctrl[:] = ctrl
+            self._compiled_physics(*self._physics_args)
+            return
+        if self.robot.actuators is None:           # (the base environment's do_simulation, without numba)
+            d.ctrl[:] = ctrl
+            mujoco.mj_step(m, d, nstep=n_frames)
+            mujoco.mj_rnePostConstraint(m, d)
+            return
         step = self._servo_step if self.robot.servo is not None else self._line_step
         for k in range(n_frames):
             if k:

@@ -22,6 +22,8 @@ from bench_engine import machine
 
 CHILD = """
 import json, resource, sys
+if sys.argv[3] == "1":
+    import scpg.backends.native.kernels_jit   # numba and the threads' kernels, as a batch's threads load them
 from scpg import get_backend, paper_network, paper_protocol
 from scpg.backends.native.engine import session_bytes
 n, ms = int(sys.argv[1]), float(sys.argv[2])
@@ -34,8 +36,8 @@ print(json.dumps({"peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss 
 """
 
 
-def measure(n: int, seconds: float) -> dict:
-    out = subprocess.run([sys.executable, "-c", CHILD, str(n), str(seconds * 1000.0)], check=True,
+def measure(n: int, seconds: float, with_numba: bool = False) -> dict:
+    out = subprocess.run([sys.executable, "-c", CHILD, str(n), str(seconds * 1000.0), str(int(with_numba))], check=True,
                          capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
@@ -47,11 +49,13 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "memory.md")
     args = ap.parse_args()
-    floors, batches = [], []
-    for _ in range(args.repeats):            # interleaved: both see the same machine
+    floors, numba_floors, batches = [], [], []
+    for _ in range(args.repeats):            # interleaved: all see the same machine
         floors.append(measure(1, args.seconds))
+        numba_floors.append(measure(1, args.seconds, with_numba=True))
         batches.append(measure(args.networks, args.seconds))
     floor = [f["peak_mb"] for f in floors]
+    numba_floor = [f["peak_mb"] for f in numba_floors]
     peak = [b["peak_mb"] for b in batches]
     kept, buffers = batches[0]["kept_mb"], batches[0]["buffers_mb"]
     per = [(p - statistics.median(floor)) / args.networks for p in peak]
@@ -60,6 +64,8 @@ def main() -> None:
              f"engine, each measurement a fresh process; min / median of {args.repeats}.", "",
              "| quantity | min | median |", "|---|---:|---:|",
              f"| one network's process, peak RSS (MB): the floor | {min(floor):.0f} | {statistics.median(floor):.0f} |",
+             f"| one network's process with numba imported (a threaded batch's JIT kernels), peak RSS (MB) | "
+             f"{min(numba_floor):.0f} | {statistics.median(numba_floor):.0f} |",
              f"| the batch's process, peak RSS (MB) | {min(peak):.0f} | {statistics.median(peak):.0f} |",
              f"| the batch's peak less the floor, per network (MB) | {min(per):.2f} | {statistics.median(per):.2f} |",
              f"| what the results keep: spikes and synapse pairs, per network (MB) | {kept / args.networks:.2f} | |",

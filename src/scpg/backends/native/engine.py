@@ -321,15 +321,15 @@ class NativeBackend(BackendBase):
         info = self.backend_info({"kernel": self.kernel, "threads": threads})
         results = []
         for group_seeds, slices, group_connections, events, *_ in parts:
-            for seed, conns, (steps, cells) in zip(group_seeds, group_connections, events):
-                spikes = SpikeData((steps + 1) * network.dt, cells, slices, n_total * network.dt)
+            for seed, conns, (times_ms, cells) in zip(group_seeds, group_connections, events):
+                spikes = SpikeData(times_ms, cells, slices, n_total * network.dt)
                 results.append(SimulationResult(spikes, network, stimulus, seed.seed, self.name, network.dt,
                                                 wall / len(seeds), connections=conns,
                                                 timings=timings, info=info, batch_size=len(seeds)))
         return results
 
     def _run_group(self, network, n_total, seeds, connections, rates_hz, rates_row, parallel, mismatch=None):
-        """One group of a batch: ``(seeds, slices, connections, (steps, cells) per network, setup wall s, setup CPU s
+        """One group of a batch: ``(seeds, slices, connections, (times ms, cells) per network, setup wall s, setup CPU s
         of this thread)``. The session itself (its lowered synapses, state and buffers) is not returned: it is
         freed when the group ends, so that a batch holds one group's sessions per thread, not the whole batch's."""
         start, cpu_start = time.perf_counter(), time.thread_time()
@@ -344,7 +344,11 @@ class NativeBackend(BackendBase):
             for b, (step, cell) in enumerate(lists):
                 events[b][0].append(step + first)
                 events[b][1].append(cell)
-        spikes = [(np.concatenate(steps), np.concatenate(cells)) for steps, cells in events]
+        spikes = []                      # each network's spike times (ms) and cells, its chunks freed as it goes
+        for steps, cells in events:
+            spikes.append(((np.concatenate(steps) + 1) * network.dt, np.concatenate(cells)))
+            steps.clear()
+            cells.clear()
         return session.seeds, dict(session.slices), session.connections, spikes, t_setup, cpu_setup
 
 
@@ -352,9 +356,11 @@ class NativeBackend(BackendBase):
 GROUPS_PER_THREAD = 4
 #: Fewest networks per thread group: below it, a batch runs as one group (numba's threads still apply).
 MIN_GROUP = 2
-#: Most networks per thread group: a group's sessions (its synapses, state and buffers, ~8 MB a paper network)
-#: live until the group ends, so a large batch in small groups holds only a few of them at once.
-MAX_GROUP = 6
+#: Most networks per thread group: a group's sessions (its lowered synapses, state and buffers, ~3 MB a paper
+#: network) live until the group ends, so a large batch in small groups holds only a few of them at once (100 paper
+#: networks x 10 s: 410 MB peak in groups of 6, 326 MB in groups of 2, and 15 % faster: more overlap of one thread's
+#: setup with the other's kernel; benchmarks/bench_memory.py).
+MAX_GROUP = 2
 
 
 def run_threads(kernel: str, n_networks: int, threads: int | None = None) -> int:

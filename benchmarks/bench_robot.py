@@ -67,6 +67,8 @@ def timed_parts(model: str, seconds: float, backend: str = "native", path: str =
         return wrapped
 
     session.advance = clock("network", session.advance)
+    if hasattr(session, "stream"):                 # a chunk in one call: the native engine's closed-loop path
+        session.stream = clock("network", session.stream)
     base = env.unwrapped
     if path == "step":
         env.env.step = clock("physics", env.env.step)

@@ -140,11 +140,21 @@ def test_the_compiled_motor_filter_gives_the_python_loops_numbers_exactly(sync):
     assert len(reference.onsets_ms) == 64 and reference._burst_ms[1] is not None   # it followed bursts
 
 
+def numpy_trigonometry_is_the_c_librarys() -> bool:
+    """Whether numpy's sin, cos, arccos and arctan2 give the C library's numbers here (numba's); on AVX-512 numpy may
+    take its own vector code (SVML), which rounds differently in the last bit."""
+    x, u = np.linspace(-7.0, 7.0, 2001), np.linspace(-1.0, 1.0, 2001)
+    pairs = ((np.sin, math.sin, (x,)), (np.cos, math.cos, (x,)), (np.arccos, math.acos, (u,)),
+             (np.arctan2, math.atan2, (x, x[::-1])))
+    return all(np.array_equal(f(*a), np.array([g(*v) for v in zip(*(b.tolist() for b in a))])) for f, g, a in pairs)
+
+
 @pytest.mark.parametrize("model", ["quadruped", "hexapod", "biped", "ant", "phantomx"])
 def test_the_compiled_joint_targets_are_the_numpy_ones_number_for_number(model):
     """One compiled call per control step (scpg.robot.control.targets_jit) makes :meth:`LegGeometry.targets_numpy`'s
     numbers exactly: every IK (joint space, sagittal with abduction, sprawled with its twist), with and without the
-    reflexes' correction and a turn, at phases, offsets, duties and drives drawn over their whole ranges."""
+    reflexes' correction and a turn, at phases, offsets, duties and drives drawn over their whole ranges. Where
+    numpy's trigonometry is not the C library's (AVX-512), within 1e-12 rad: a few roundings of the last bit."""
     from types import SimpleNamespace
 
     from scpg.robot.control.gait import LegGeometry
@@ -153,6 +163,7 @@ def test_the_compiled_joint_targets_are_the_numpy_ones_number_for_number(model):
     spec = robot_spec(model)
     geometry, n = LegGeometry(spec.legs, spec.gait_parameters), len(spec.legs)
     rng = np.random.default_rng(17)
+    exact = numpy_trigonometry_is_the_c_librarys()
     for k in range(400):
         correction = None if k % 4 else SimpleNamespace(
             shift=rng.uniform(-0.1, 0.1, n), retract=rng.uniform(0.0, 0.2, n), extra_lift=rng.uniform(0.0, 0.3, n),
@@ -161,6 +172,9 @@ def test_the_compiled_joint_targets_are_the_numpy_ones_number_for_number(model):
                 rng.uniform(-1.2, 1.2, n) if k % 3 else np.full(n, rng.uniform(0.0, 1.0)), rng.uniform(0.0, 1.0),
                 correction, 0.0 if k % 2 else rng.uniform(-1.0, 1.0))
         (targets, phases), (expected, expected_phases) = geometry.targets(*args), geometry.targets_numpy(*args)
-        np.testing.assert_array_equal(targets, expected)
+        if exact:
+            np.testing.assert_array_equal(targets, expected)
+        else:   # pragma: no cover - where numpy vectorises its trigonometry
+            np.testing.assert_allclose(targets, expected, rtol=0.0, atol=1e-12)
         np.testing.assert_array_equal(phases, expected_phases)
     assert geometry.n_joints == targets.size and np.ptp(targets) > 0.1      # real joint motion was compared

@@ -8,7 +8,8 @@ AOT    := $(VENV)/.aot
 KERNEL_SOURCES := src/scpg/pairs.py src/scpg/lowering_jit.py src/scpg/backends/native/kernels_jit.py \
                   src/scpg/backends/native/kernels.py src/scpg/backends/native/compiled.py \
                   src/scpg/analysis/bursts_jit.py src/scpg/robot/control/servo_jit.py \
-                  src/scpg/robot/control/motor_jit.py src/scpg/robot/control/targets_jit.py
+                  src/scpg/robot/control/motor_jit.py src/scpg/robot/control/targets_jit.py \
+                  src/scpg/robot/control/targets_layout.py src/scpg/robot/simulation/physics_jit.py
 
 .PHONY: run test docs bench reproduce calibrate robot-results clean
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scpg.jit import MODULE, PACKAGE_DIR, source_digest
+from scpg.jit import MODULE, PACKAGE_DIR, ROBOT_MODULE, source_digest
 
 #: ``(module, function)`` of every compiled function an ahead-of-time build holds.
 EXPORTS = (
@@ -36,6 +36,10 @@ EXPORTS = (
     ("scpg.robot.control.motor_jit", "motor_update"),
     ("scpg.robot.control.targets_jit", "leg_targets"),
 )
+#: Those of the robot's module (:data:`scpg.jit.ROBOT_MODULE`): they call MuJoCo's C library.
+ROBOT_EXPORTS = (
+    ("scpg.robot.simulation.physics_jit", "physics_steps"),
+)
 
 
 def _sources() -> list[str]:
@@ -45,7 +49,7 @@ def _sources() -> list[str]:
     import importlib
 
     root = PACKAGE_DIR.parent
-    modules = {m for m, _ in EXPORTS}
+    modules = {m for m, _ in EXPORTS + ROBOT_EXPORTS}
     for m in list(modules):
         for node in ast.walk(ast.parse(Path(importlib.import_module(m).__file__).read_text())):
             if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("scpg."):
@@ -83,7 +87,7 @@ def _collect_signatures() -> dict[str, list]:
             os.environ["SCPG_AOT"] = before
         jit.reset()
     out = {}
-    for module, name in EXPORTS:
+    for module, name in EXPORTS + ROBOT_EXPORTS:
         dispatcher = getattr(importlib.import_module(module), name)
         out[f"{module}:{name}"] = list(dispatcher.signatures)
     return out
@@ -95,11 +99,19 @@ def robot_signatures() -> None:
     targets'."""
     from scpg.jit import compiled
     from scpg.robot.control.gait import GaitParameters, LegGeometry, MotorFilter
+    from scpg.robot.simulation.headless import mujoco
     from scpg.robot.specs import robot_spec
 
     MotorFilter(GaitParameters(), 100, 100, 0.1).update(np.zeros(3, np.int64), np.ones(3, np.int64))
     spec = robot_spec("quadruped")                                # the legs' joint targets
     LegGeometry(spec.legs, spec.gait_parameters).targets(0.5, np.zeros(4), 0.65, np.ones(4), 1.0)
+    m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><joint name="j"/><geom size="0.1"/></body>'
+                                       '</worldbody><actuator><motor joint="j"/></actuator></mujoco>')
+    d = mujoco.MjData(m)                                           # the physics, as SCPGWrapper passes it
+    one, j = np.zeros(1), np.zeros(1, np.int64)
+    compiled("scpg.robot.simulation.physics_jit", "physics_steps")(
+        m._address, d._address, 1, 1, one, d.ctrl, one, one, d.qpos, d.qvel, j, j, 0.0, 1.0, 0.0, 1.0, 10.0, j,
+        np.ones(1), -np.ones(1), np.ones(1))
 
     x, i = np.zeros(2), np.arange(2, dtype=np.int64)
     compiled("scpg.robot.control.servo_jit", "pd_commands")(
@@ -155,11 +167,24 @@ def build(folder: Path | str | None = None) -> dict:
                     functions.setdefault(f"{module}:{name}", []).append(
                         {"symbol": symbol, "signature": [_describe(t) for t in sig]})
             cc.compile()
-            (built,) = Path(tmp).glob(f"{MODULE}*.so")
+            robot = CC(ROBOT_MODULE)       # the robot's module: its functions call MuJoCo's C library
+            robot.output_dir, robot.target_cpu, robot.verbose = tmp, "host", False
+            robot_functions: dict[str, list] = {}
+            for module, name in ROBOT_EXPORTS:
+                py_func = getattr(importlib.import_module(module), name).py_func
+                for k, sig in enumerate(signatures[f"{module}:{name}"]):
+                    symbol = f"{name}__{k}"
+                    robot.export(symbol, sig)(py_func)
+                    robot_functions.setdefault(f"{module}:{name}", []).append(
+                        {"symbol": symbol, "signature": [_describe(t) for t in sig], "extension": ROBOT_MODULE})
+            robot.compile()
+            functions.update(robot_functions)
             (folder / f"{MODULE}.json").unlink(missing_ok=True)   # never a record beside a half-written module
-            for old in folder.glob(f"{MODULE}.*.so"):
-                old.unlink()
-            shutil.move(str(built), folder / built.name)
+            for name in (MODULE, ROBOT_MODULE):
+                (built,) = Path(tmp).glob(f"{name}.*.so")
+                for old in folder.glob(f"{name}.*.so"):
+                    old.unlink()
+                shutil.move(str(built), folder / built.name)
     sources = _sources()
     rec = {"python": sys.implementation.cache_tag, "numba": numba.__version__, "sources": sources,
            "digest": source_digest(sources), "functions": functions}

@@ -80,6 +80,9 @@ def using_ahead_of_time(module: str, name: str) -> bool:
 
 #: The ahead-of-time build: ``_aot.<tag>.so`` and its record ``_aot.json``.
 MODULE = "_aot"
+#: The robot's build beside it, ``_aot_robot.<tag>.so``: its functions call MuJoCo's C library, whose symbols are made
+#: global (:func:`_load_mujoco_globally`) before it loads, so that a network run never loads MuJoCo.
+ROBOT_MODULE = "_aot_robot"
 PACKAGE_DIR = Path(__file__).resolve().parent
 #: Where a build is looked for: ``SCPG_AOT_DIR`` (a folder holding ``_aot*.so`` and ``_aot.json``), else the package.
 DIR_VARIABLE = "SCPG_AOT_DIR"
@@ -191,26 +194,49 @@ def _ahead_of_time(module: str, name: str):
     entries = rec["functions"].get(f"{module}:{name}")
     if not entries:
         return None
+    if any(e.get("extension") == ROBOT_MODULE for e in entries):
+        robot_key = f"{key}:{ROBOT_MODULE}"
+        if robot_key not in _loaded:
+            _load_mujoco_globally()
+            _loaded[robot_key] = _import_extension(folder, ROBOT_MODULE)
+        ext = _loaded[robot_key]
+        if ext is None:
+            return None
     builds = [(tuple(_signature(s) for s in e["signature"]), getattr(ext, e["symbol"])) for e in entries]
     return AheadOfTime(module, name, builds)
 
 
-def _import_build(folder: Path):
-    import importlib.util
+def _load_mujoco_globally() -> None:
+    """MuJoCo's C library (the one the ``mujoco`` package ships), its symbols made visible to what loads next."""
+    import ctypes
 
+    from scpg.robot.simulation.headless import libmujoco_path
+
+    ctypes.CDLL(libmujoco_path(), mode=os.RTLD_GLOBAL | os.RTLD_NOW)
+
+
+def _import_build(folder: Path):
     rec = record(folder)
     if rec is None:
         return None
-    found = sorted(folder.glob(f"{MODULE}.{sys.implementation.cache_tag}*.so")) or sorted(folder.glob(f"{MODULE}.*.so"))
+    ext = _import_extension(folder, MODULE)
+    return None if ext is None else (rec, ext)
+
+
+def _import_extension(folder: Path, name: str):
+    """The extension module ``name`` of a build in ``folder``, or None where it is absent or does not load."""
+    import importlib.util
+
+    found = sorted(folder.glob(f"{name}.{sys.implementation.cache_tag}*.so")) or sorted(folder.glob(f"{name}.*.so"))
     if not found:
         return None
-    spec = importlib.util.spec_from_file_location(f"scpg.{MODULE}", found[0])
+    spec = importlib.util.spec_from_file_location(f"scpg.{name}", found[0])
     ext = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(ext)
     except ImportError:
         return None
-    return rec, ext
+    return ext
 
 
 def _signature(spec: list):

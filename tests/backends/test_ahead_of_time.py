@@ -44,12 +44,29 @@ from scpg import jit
 r = get_backend("native").run(preset("paper"), paper_protocol("paper-steps"), 2000.0, [3])[0]
 h = hashlib.sha256(r.spikes.times_ms.tobytes() + r.spikes.senders.tobytes()).hexdigest()
 print(json.dumps({"digest": h, "n": len(r.spikes.times_ms), "numba": "numba" in sys.modules,
+                  "mujoco": "mujoco" in sys.modules,
                   "aot": jit.using_ahead_of_time("scpg.backends.native.kernels_jit", "advance_one")}))
 """
 
+#: A fresh process: 0.5 s of a quadruped's walk; prints its state's digest and what it loaded.
+WALK = r"""
+import hashlib, json, sys
+from scpg import jit
+from scpg.robot.compose import ControllerConfig
+from scpg.robot.simulation.env import make_robot_env
+env = make_robot_env("quadruped", controller=ControllerConfig(seed=2))
+env.reset(seed=2)
+for _ in range(50):
+    env.advance()
+d = env.unwrapped.data
+print(json.dumps({"digest": hashlib.sha256(d.qpos.tobytes() + d.qvel.tobytes()).hexdigest(),
+                  "numba": "numba" in sys.modules,
+                  "aot": jit.using_ahead_of_time("scpg.robot.simulation.physics_jit", "physics_steps")}))
+"""
 
-def _run(env: dict) -> dict:
-    out = subprocess.run([sys.executable, "-c", RUN], env={**os.environ, **env}, check=True, capture_output=True,
+
+def _run(env: dict, script: str = RUN) -> dict:
+    out = subprocess.run([sys.executable, "-c", script], env={**os.environ, **env}, check=True, capture_output=True,
                          text=True, timeout=300)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -58,8 +75,19 @@ def test_the_build_gives_the_jit_spikes_and_loads_no_numba(build_dir):
     aot = _run({jit.DIR_VARIABLE: str(build_dir)})
     jitted = _run({"SCPG_AOT": "0"})
     assert aot["aot"] and not aot["numba"], aot          # the build was used, and numba never imported
+    assert not aot["mujoco"]                             # nor MuJoCo: the robot's module is loaded apart
     assert not jitted["aot"] and jitted["numba"]
     assert aot["n"] > 1000 and aot["digest"] == jitted["digest"]   # the same spikes, bit for bit
+
+
+def test_a_walk_runs_its_physics_ahead_of_time_and_loads_no_numba(build_dir):
+    """The robot's module (scpg._aot_robot: the physics loop calling MuJoCo's mj_step) loads once MuJoCo's library
+    is global, and walks as the JIT does, state for state."""
+    aot = _run({jit.DIR_VARIABLE: str(build_dir)}, WALK)
+    jitted = _run({"SCPG_AOT": "0"}, WALK)
+    assert aot["aot"] and not aot["numba"], aot
+    assert not jitted["aot"] and jitted["numba"]
+    assert aot["digest"] == jitted["digest"]
 
 
 def test_a_build_made_from_other_sources_is_not_used(build_dir, tmp_path, monkeypatch):

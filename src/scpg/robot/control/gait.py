@@ -577,8 +577,8 @@ class LegGeometry:
 
     def packed(self) -> tuple[np.ndarray, np.ndarray]:
         """The geometry as :func:`scpg.robot.control.targets_jit.leg_targets` reads it: a per-leg table
-        (columns of :mod:`~scpg.robot.control.targets_jit`) and a constants array."""
-        from scpg.robot.control import targets_jit as tj
+        (columns of :mod:`~scpg.robot.control.targets_layout`) and a constants array."""
+        from scpg.robot.control import targets_layout as tj
 
         n = len(self.hip_zero)
         legs = np.zeros((n, tj.N_COLUMNS))

@@ -4,7 +4,8 @@
 The numpy method is the reference: this loop does its arithmetic leg by leg, in the order numpy's expressions
 evaluate (``a + b * c * x`` is ``a + ((b * c) * x)``), with the C library's ``sin``, ``cos``, ``acos``,
 ``atan2`` and ``hypot`` that numpy's loops call (tested equal, number for number, on every robot's geometry).
-The geometry travels as a per-leg table and a constants array (:meth:`LegGeometry.packed`).
+The geometry travels as a per-leg table and a constants array (:meth:`LegGeometry.packed`; the layout:
+:mod:`scpg.robot.control.targets_layout`).
 """
 
 from __future__ import annotations
@@ -14,18 +15,39 @@ import math
 import numpy as np
 
 from scpg.jit import numba
-
-#: Geometry kinds.
-JOINT_SPACE, LEG_IK, SPRAWLED = 0, 1, 2
-#: Columns of the per-leg table.
-(HIP_ZERO, LIFT_ZERO, HIP_DIRECTION, LIFT_DIRECTION, HIP_GAIN, LIFT_GAIN, ABDUCTS, END, CENTRE_X, CENTRE_Y, YAW,
- FORWARD_SIGN, KNEE_ZERO, KNEE_DIRECTION, NEUTRAL_X, NEUTRAL_Y, NEUTRAL_Z) = range(17)
-N_COLUMNS = 17
-#: Positions in the constants array: the kind, the lift profile (1: smooth), the swing's ground-speed stroke
-#: (1: on), then the IK's lengths (LegIK: thigh, shank, depth, stride, clearance, turn stride; SprawledLegIK:
-#: coxa, femur, tibia, depth, stride, clearance, turn stride (rad), swing out).
-KIND, SMOOTH, GROUND_SPEED, L0, L1, L2, L3, L4, L5, L6, L7 = range(11)
-N_CONSTANTS = 11
+from scpg.robot.control.targets_layout import (
+    ABDUCTS,
+    CENTRE_X,
+    CENTRE_Y,
+    END,
+    FORWARD_SIGN,
+    GROUND_SPEED,
+    HIP_DIRECTION,
+    HIP_GAIN,
+    HIP_ZERO,
+    JOINT_SPACE,
+    KIND,
+    KNEE_DIRECTION,
+    KNEE_ZERO,
+    L0,
+    L1,
+    L2,
+    L3,
+    L4,
+    L5,
+    L6,
+    L7,
+    LEG_IK,
+    LIFT_DIRECTION,
+    LIFT_GAIN,
+    LIFT_ZERO,
+    NEUTRAL_X,
+    NEUTRAL_Y,
+    NEUTRAL_Z,
+    SMOOTH,
+    SPRAWLED,
+    YAW,
+)
 
 
 @numba.njit(cache=True, nogil=True)

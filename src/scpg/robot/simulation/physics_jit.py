@@ -1,38 +1,27 @@
 """A control step's physics in one compiled call: MuJoCo's own ``mj_step``, called from numba, with the servo law
-between the steps (imported on first use; numba's JIT, cached on disk).
+between the steps (imported on first use; :func:`scpg.jit.compiled` gives its ahead-of-time build where there is
+one, else numba's JIT, cached on disk).
 
 :meth:`scpg.robot.simulation.env.SCPGWrapper._physics` in Python costs a call into the servo's kernel, a copy into
 ``data.ctrl`` and a call into MuJoCo per physics step; here the loop runs in compiled code and calls the C library
 the ``mujoco`` package loaded (the same ``libmujoco``, found by its symbols once the library is loaded for numba's
-linker), so the physics is MuJoCo's, step for step. Not in the ahead-of-time build: its module would have to link
-``libmujoco``, which a network run never loads.
+linker), so the physics is MuJoCo's, step for step. Its ahead-of-time build is a module of its own
+(``scpg._aot_robot``), loaded once MuJoCo's library is, so that a network run never loads MuJoCo.
 """
 
 from __future__ import annotations
-
-import glob
-import os
 
 import llvmlite.binding
 from numba import njit, types
 
 from scpg.robot.control.servo_jit import line_commands, servo_commands
-from scpg.robot.simulation.headless import mujoco
+from scpg.robot.simulation.headless import libmujoco_path
 
 #: The servo law between physics steps: none (the control step's commands held), a torque source's line, a
 #: position servo.
 HELD, LINE, POSITION = 0, 1, 2
 
-
-def _load_mujoco() -> None:
-    """Make ``libmujoco``'s symbols (the one the ``mujoco`` package loaded) visible to numba's linker."""
-    found = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
-    if not found:   # pragma: no cover - a wheel always ships it
-        raise ImportError("libmujoco is not beside the mujoco package: the compiled physics needs it")
-    llvmlite.binding.load_library_permanently(found[0])
-
-
-_load_mujoco()
+llvmlite.binding.load_library_permanently(libmujoco_path())   # MuJoCo's symbols, for numba's linker
 _mj_step = types.ExternalFunction("mj_step", types.void(types.voidptr, types.voidptr))
 _mj_rne_post_constraint = types.ExternalFunction("mj_rnePostConstraint", types.void(types.voidptr, types.voidptr))
 

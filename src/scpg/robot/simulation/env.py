@@ -284,7 +284,7 @@ class SCPGWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 self._ctrl[:] = ctrl
             self._compiled_physics(*self._physics_args)
             return
-        if self.robot.actuators is None:           # (the base environment's do_simulation, without numba)
+        if self.robot.actuators is None:           # another number of frames: the base environment's do_simulation
             d.ctrl[:] = ctrl
             mujoco.mj_step(m, d, nstep=n_frames)
             mujoco.mj_rnePostConstraint(m, d)

@@ -206,13 +206,23 @@ def _ahead_of_time(module: str, name: str):
     return AheadOfTime(module, name, builds)
 
 
+def library_path(package: str, pattern: str) -> str:
+    """The path of a shared library that ``package`` ships beside its modules (``pattern``: its file name, a glob),
+    found without importing the package; ImportError where there is none."""
+    import glob
+
+    spec = importlib.util.find_spec(package)
+    found = sorted(glob.glob(os.path.join(os.path.dirname(spec.origin), pattern))) if spec and spec.origin else []
+    if not found:
+        raise ImportError(f"no {pattern} beside the {package} package")
+    return found[0]
+
+
 def _load_mujoco_globally() -> None:
     """MuJoCo's C library (the one the ``mujoco`` package ships), its symbols made visible to what loads next."""
     import ctypes
 
-    from scpg.robot.simulation.headless import libmujoco_path
-
-    ctypes.CDLL(libmujoco_path(), mode=os.RTLD_GLOBAL | os.RTLD_NOW)
+    ctypes.CDLL(library_path("mujoco", "libmujoco.so*"), mode=os.RTLD_GLOBAL | os.RTLD_NOW)
 
 
 def _import_build(folder: Path):

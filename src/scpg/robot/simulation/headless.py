@@ -11,15 +11,4 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 
-
-def libmujoco_path() -> str:
-    """The path of MuJoCo's C library, the one the ``mujoco`` package loaded (it ships beside the package)."""
-    import glob
-
-    found = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
-    if not found:   # pragma: no cover - a wheel always ships it
-        raise ImportError("libmujoco is not beside the mujoco package: the compiled physics needs it")
-    return found[0]
-
-
-__all__ = ["libmujoco_path", "mujoco"]
+__all__ = ["mujoco"]

@@ -14,14 +14,14 @@ from __future__ import annotations
 import llvmlite.binding
 from numba import njit, types
 
+from scpg.jit import library_path
 from scpg.robot.control.servo_jit import line_commands, servo_commands
-from scpg.robot.simulation.headless import libmujoco_path
 
 #: The servo law between physics steps: none (the control step's commands held), a torque source's line, a
 #: position servo.
 HELD, LINE, POSITION = 0, 1, 2
 
-llvmlite.binding.load_library_permanently(libmujoco_path())   # MuJoCo's symbols, for numba's linker
+llvmlite.binding.load_library_permanently(library_path("mujoco", "libmujoco.so*"))   # its symbols, for numba
 _mj_step = types.ExternalFunction("mj_step", types.void(types.voidptr, types.voidptr))
 _mj_rne_post_constraint = types.ExternalFunction("mj_rnePostConstraint", types.void(types.voidptr, types.voidptr))
 

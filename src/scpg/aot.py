@@ -154,31 +154,18 @@ def build(folder: Path | str | None = None) -> dict:
         from numba.pycc import CC
 
         with tempfile.TemporaryDirectory(prefix=".aot-", dir=folder) as tmp:
-            cc = CC(MODULE)
-            cc.output_dir = tmp
-            cc.target_cpu = "host"
-            cc.verbose = False
             functions: dict[str, list] = {}
-            for module, name in EXPORTS:
-                py_func = getattr(importlib.import_module(module), name).py_func
-                for k, sig in enumerate(signatures[f"{module}:{name}"]):
-                    symbol = f"{name}__{k}"
-                    cc.export(symbol, sig)(py_func)
-                    functions.setdefault(f"{module}:{name}", []).append(
-                        {"symbol": symbol, "signature": [_describe(t) for t in sig]})
-            cc.compile()
-            robot = CC(ROBOT_MODULE)       # the robot's module: its functions call MuJoCo's C library
-            robot.output_dir, robot.target_cpu, robot.verbose = tmp, "host", False
-            robot_functions: dict[str, list] = {}
-            for module, name in ROBOT_EXPORTS:
-                py_func = getattr(importlib.import_module(module), name).py_func
-                for k, sig in enumerate(signatures[f"{module}:{name}"]):
-                    symbol = f"{name}__{k}"
-                    robot.export(symbol, sig)(py_func)
-                    robot_functions.setdefault(f"{module}:{name}", []).append(
-                        {"symbol": symbol, "signature": [_describe(t) for t in sig], "extension": ROBOT_MODULE})
-            robot.compile()
-            functions.update(robot_functions)
+            for extension, exports in ((MODULE, EXPORTS), (ROBOT_MODULE, ROBOT_EXPORTS)):   # the robot's module:
+                cc = CC(extension)                                                       # its functions call MuJoCo
+                cc.output_dir, cc.target_cpu, cc.verbose = tmp, "host", False
+                for module, name in exports:
+                    py_func = getattr(importlib.import_module(module), name).py_func
+                    for k, sig in enumerate(signatures[f"{module}:{name}"]):
+                        symbol = f"{name}__{k}"
+                        cc.export(symbol, sig)(py_func)
+                        functions.setdefault(f"{module}:{name}", []).append(
+                            {"symbol": symbol, "signature": [_describe(t) for t in sig], "extension": extension})
+                cc.compile()
             (folder / f"{MODULE}.json").unlink(missing_ok=True)   # never a record beside a half-written module
             for name in (MODULE, ROBOT_MODULE):
                 (built,) = Path(tmp).glob(f"{name}.*.so")

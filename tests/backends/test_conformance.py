@@ -35,6 +35,19 @@ UNSUPPORTED = {
 }
 
 
+#: Backends whose model code is another's, in the cases that would only build one more network for them: Brian 2's
+#: Cython target and its standalone device run the numpy target's equations, resets and synapses (``brian2``, which
+#: takes every case), compiled. They take the cases on the paper's own draws (agreement, session), which prove the
+#: compiled network identical to the engine's; each further network would be a cold build of 15-40 s (the suite's
+#: time, docs/development.md).
+SAME_MODEL_CODE = {"brian2-cython": "brian2", "brian2-standalone": "brian2"}
+
+
+def on_new_networks(names) -> list[str]:
+    """``names`` less the backends whose cases on a network other than the paper's are their twin's."""
+    return [n for n in names if n not in SAME_MODEL_CODE or SAME_MODEL_CODE[n] not in names]
+
+
 def backend(name: str, case: str):
     """The backend (in its own process where it declares process-global state), or a skip with the reason."""
     if (name, case) in UNSUPPORTED:
@@ -84,7 +97,7 @@ def test_capabilities_are_declared_and_consistent(name):
         assert not caps.process_global_state   # a session lives in the caller's process
 
 
-@pytest.mark.parametrize("name", BACKENDS)
+@pytest.mark.parametrize("name", on_new_networks(BACKENDS))
 def test_analytic_regular_firing(name):
     """One cell, 3 nA, 2 ms refractory, dt = 1 ms, from rest (v_reset = v_rest). With exact integration
     V after k free steps is v_rest + R I (1 - exp(-k dt / tau_m)), so the first spike ends step
@@ -120,7 +133,7 @@ def test_identical_draws_agree_with_native_as_declared(name):
     assert other.backend == name and other.dt_ms == NET.dt and other.connections is not None
 
 
-@pytest.mark.parametrize("name", BACKENDS)
+@pytest.mark.parametrize("name", on_new_networks(BACKENDS))
 def test_given_connections_are_used(name):
     be = backend(name, "given_connections")
     given = prepare_inputs(NET, AGREEMENT_STIMULUS, 300.0, 3).connections   # seed 3's synapses, seed 4's rest
@@ -175,7 +188,7 @@ def two_sources() -> Network:
                    dt=NET.dt, sensor_population="Ref", name="two-sources")
 
 
-@pytest.mark.parametrize("name", [n for n in BACKENDS if capabilities(n).streams])
+@pytest.mark.parametrize("name", on_new_networks([n for n in BACKENDS if capabilities(n).streams]))
 def test_each_source_population_takes_its_own_rate(name):
     """``source_rates_hz``: equal rates give the scalar rate's spikes exactly; each population then fires at its
     own rate, and its projection carries it (a leg's own sensor)."""
@@ -183,7 +196,7 @@ def test_each_source_population_takes_its_own_rate(name):
 
     be = backend(name, "session")
     net = two_sources()
-    plain, per_source = be.open(net, [4]), be.open(net, [4])          # two builds (Cython compiles each)
+    plain, per_source = be.open(net, [4]), be.open(net, [4])
     same = source_rates_hz(net, {"Ref": 120.0, "Leg": 120.0})
     assert same.shape == (60,) and np.all(same == 120.0)
     for n in (5, 40, 155):

@@ -1,6 +1,9 @@
 """``scpg calibrate --quick``: every stage runs, writes its record and figures, and resumes exactly."""
 
 import json
+import shutil
+
+import pytest
 
 from scpg.cli import main
 from scpg.experiments.calibration import PAPER_DIRECTIONS, SPACE, Settings
@@ -13,8 +16,18 @@ def calibrate(tmp_path, capsys, *extra):
     return json.loads((tmp_path / "cal.json").read_text())
 
 
-def test_quick_calibration_writes_record_front_and_tables(tmp_path, capsys):
-    rec = calibrate(tmp_path, capsys)
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    """One inline ``--quick`` calibration's folder (about 13 s), which the tests below read or copy."""
+    folder = tmp_path_factory.mktemp("quick")
+    assert main(["calibrate", "--quick", "--scheduler", "inline", "--no-progress",
+                 "--out", str(folder / "cal.json")]) == 0
+    return folder
+
+
+def test_quick_calibration_writes_record_front_and_tables(quick_run):
+    tmp_path = quick_run
+    rec = json.loads((tmp_path / "cal.json").read_text())
     quick = Settings.quick()
     assert len(rec["trials"]) == quick.trials
     assert [t["leg"] for t in rec["trials"]] == [leg.name for leg in quick.legs
@@ -38,8 +51,9 @@ def test_quick_calibration_writes_record_front_and_tables(tmp_path, capsys):
     assert "held-out seeds" in md and "Ablation" in md and "Pareto front" in md and "R²" in md
 
 
-def test_a_killed_calibration_resumes_to_the_same_record(tmp_path, capsys):
-    first = calibrate(tmp_path, capsys)
+def test_a_killed_calibration_resumes_to_the_same_record(quick_run, tmp_path, capsys):
+    shutil.copytree(quick_run, tmp_path, dirs_exist_ok=True)
+    first = json.loads((tmp_path / "cal.json").read_text())
     chunks = sorted((tmp_path / "cal.work" / "chunks").glob("*gen*.json"))
     assert len(chunks) == Settings.quick().trials // Settings.quick().chunk_candidates
     for path in chunks[len(chunks) // 2:]:   # as if killed half way
@@ -81,8 +95,8 @@ def test_start_takes_a_preset_or_a_record_and_refuses_anything_else(tmp_path, ca
         assert len(err) == 1 and words in err[0], err
 
 
-def test_on_a_dask_cluster_the_record_is_the_inline_one(tmp_path, capsys):
-    inline = calibrate(tmp_path / "inline", capsys)
+def test_on_a_dask_cluster_the_record_is_the_inline_one(quick_run, tmp_path, capsys):
+    inline = json.loads((quick_run / "cal.json").read_text())
     assert main(["calibrate", "--quick", "--scheduler", "local", "--workers", "2", "--no-progress",
                  "--out", str(tmp_path / "dask" / "cal.json")]) == 0
     capsys.readouterr()

@@ -3,8 +3,9 @@
 Each measurement runs in a fresh process (its peak RSS, ``ru_maxrss``, is then the batch's alone): one
 network for the process's own floor (the interpreter, numpy, the compiled kernels), then ``--networks``
 networks x ``--seconds`` simulated s. It prints, and writes with the machine to benchmarks/results/memory.md,
-the batch's peak less the floor, per network, beside what the results must keep (spikes and connections) and
-the engine's state and chunk buffers (``session_bytes``), min / median over ``--repeats``.
+the batch's peak less the floor, per network, beside what the results must keep (the spikes; the synapses are
+drawn again from each seed when read) and the engine's state and chunk buffers (``session_bytes``), min / median
+over ``--repeats``.
 
     python benchmarks/bench_memory.py [--networks 100] [--seconds 10] [--repeats 3]
 """
@@ -29,9 +30,10 @@ from scpg.backends.native.engine import session_bytes
 n, ms = int(sys.argv[1]), float(sys.argv[2])
 net = paper_network()
 res = get_backend("native").run(net, paper_protocol("paper-steps"), ms, seeds=list(range(1, n + 1)))
-kept = sum(r.spikes.times_ms.nbytes + r.spikes.senders.nbytes
-           + sum(c.pre.nbytes + c.post.nbytes for c in r.connections) for r in res)
-print(json.dumps({"peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, "kept_mb": kept / 2**20,
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024     # before the synapses are read (drawn again)
+kept = sum(r.spikes.times_ms.nbytes + r.spikes.senders.nbytes for r in res)
+pairs = sum(c.pre.nbytes + c.post.nbytes for c in res[0].connections)
+print(json.dumps({"peak_mb": peak, "kept_mb": kept / 2**20, "pairs_mb": pairs / 2**20,
                   "buffers_mb": session_bytes(net, 1) / 2**20}))
 """
 
@@ -68,7 +70,9 @@ def main() -> None:
              f"{min(numba_floor):.0f} | {statistics.median(numba_floor):.0f} |",
              f"| the batch's process, peak RSS (MB) | {min(peak):.0f} | {statistics.median(peak):.0f} |",
              f"| the batch's peak less the floor, per network (MB) | {min(per):.2f} | {statistics.median(per):.2f} |",
-             f"| what the results keep: spikes and synapse pairs, per network (MB) | {kept / args.networks:.2f} | |",
+             f"| what the results keep: the spikes, per network (MB) | {kept / args.networks:.2f} | |",
+             f"| a network's synapse pairs, drawn again from its seed when read, not kept (MB) | "
+             f"{batches[0]['pairs_mb']:.2f} | |",
              f"| the engine's state and chunk buffers, per network (MB) | {buffers:.2f} | |", ""]
     text = "\n".join(lines)
     print(text)

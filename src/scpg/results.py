@@ -7,7 +7,7 @@ plotting and the robot read them. Nothing here imports a simulator.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -176,6 +176,29 @@ class BackendInfo:
         return out
 
 
+class _Connections:
+    """The ``connections`` field: the synapses a run used, or a function of no arguments that draws them again.
+
+    A batch of the native engine keeps the function (:func:`scpg.instantiation.run_connections` of the network and
+    seed, which every backend draws from) for the synapses it drew itself, 0.8 MB a paper network; the first read
+    draws them, the same arrays, and keeps them. Given connections are kept as given.
+    """
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = "_" + name
+
+    def __get__(self, obj: object, owner: type | None = None) -> Connections | None:
+        if obj is None:
+            return None                               # the field's default
+        value = obj.__dict__.get(self.slot)
+        if callable(value):
+            value = obj.__dict__[self.slot] = value()
+        return value
+
+    def __set__(self, obj: object, value: Connections | Callable[[], Connections] | None) -> None:
+        obj.__dict__[self.slot] = value
+
+
 @dataclass
 class SimulationResult:
     """Spikes plus everything needed to interpret and reproduce them.
@@ -187,7 +210,8 @@ class SimulationResult:
     backend : the backend's registered name.
     dt_ms : the integration step (ms).
     wall_time_s : this run's share of the wall time.
-    connections : the synapses it used (drawn from the seed or given).
+    connections : the synapses it used (drawn from the seed or given; a batch's drawn ones are drawn again when
+        first read, see :class:`_Connections`).
     timings : wall-clock split of the run.
     info : the backend's settings and diagnostics.
     batch_size : networks simulated together in the call that made this result.
@@ -202,7 +226,7 @@ class SimulationResult:
     backend: str
     dt_ms: float
     wall_time_s: float = 0.0
-    connections: Connections | None = None
+    connections: _Connections = _Connections()
     timings: Timings | None = None
     info: BackendInfo = field(default_factory=BackendInfo)
     batch_size: int = 1

@@ -70,3 +70,32 @@ def test_saved_and_loaded_connections_are_the_drawn_ones(tmp_path):
     back = Connections.load(tmp_path / "c.npz", NET)
     for c, d in zip(drawn, back):
         assert np.array_equal(c.pre, d.pre) and np.array_equal(c.weight, d.weight) and np.array_equal(c.delay, d.delay)
+
+
+def test_a_batch_holds_no_synapses_and_reads_back_the_ones_it_simulated(monkeypatch):
+    """A batch's own draws are not held: the results draw them again from their seeds when read. They are the
+    arrays the batch simulated (captured from its sessions), and a result pickles without them."""
+    import pickle
+
+    simulated = {}
+    real = engine.NativeSession.__init__
+
+    def capture(self, *args, **kwargs):
+        real(self, *args, **kwargs)
+        simulated.update({s.seed: c for s, c in zip(self.seeds, self.connections)})
+
+    monkeypatch.setattr(engine.NativeSession, "__init__", capture)
+    results = NativeBackend(threads=2).run(NET, paper_protocol("paper-steps"), 200.0, [3, 4, 5])
+    assert all("_connections" in r.__dict__ and callable(r.__dict__["_connections"]) for r in results)
+    assert len(pickle.dumps(results[0])) < 0.5 * sum(c.pre.nbytes + c.post.nbytes for c in simulated[3])
+    for r in results:
+        got, want = r.connections, simulated[r.seed]
+        assert got is r.connections                                   # drawn once, then kept
+        assert got.seed == want.seed and got.n_synapses == want.n_synapses > 50_000
+        for c, d in zip(got, want):
+            assert c.projection == d.projection
+            assert all(np.array_equal(getattr(c, k), getattr(d, k)) for k in ("pre", "post", "weight", "delay"))
+    given = [build_connections(NET, 9)]
+    single = NativeBackend().run(NET, None, 100.0, [3])[0]             # one network keeps what it drew
+    assert not callable(single.__dict__["_connections"])
+    assert NativeBackend().run(NET, None, 100.0, [3, 4], connections=given * 2)[0].connections is given[0]

@@ -29,6 +29,7 @@ from scpg.instantiation import (
     chunk_rates_hz,
     draw_source_block,
     initial_voltages,
+    run_connections,
     source_probabilities,
 )
 from scpg.lowering import spike_events
@@ -300,11 +301,15 @@ class NativeBackend(BackendBase):
         n_groups = max(threads * GROUPS_PER_THREAD, -(-len(seeds) // MAX_GROUP)) if threads > 1 else 1
         groups = np.array_split(np.arange(len(seeds)), min(len(seeds), n_groups))
 
+        # A batch's own draws are not held: each result draws its synapses again from its seed when they are read
+        # (the same arrays; 100 paper networks hold 80 MB less). Given or mismatched ones are kept.
+        redraw = connections is None and mismatch is None and len(seeds) > 1
+
         def run_group(members: np.ndarray):
             conns = None if connections is None else [connections[i] for i in members]
             rates = None if rates_hz is None else np.asarray(rates_hz)[members]
             return self._run_group(network, n_total, [seeds[i] for i in members], conns, rates, rates_row,
-                                   parallel=threads == 1, mismatch=mismatch)
+                                   parallel=threads == 1, mismatch=mismatch, keep_connections=not redraw)
 
         if threads == 1:
             parts = [run_group(groups[0])]
@@ -324,13 +329,16 @@ class NativeBackend(BackendBase):
             for seed, conns, (times_ms, cells) in zip(group_seeds, group_connections, events):
                 spikes = SpikeData(times_ms, cells, slices, n_total * network.dt)
                 results.append(SimulationResult(spikes, network, stimulus, seed.seed, self.name, network.dt,
-                                                wall / len(seeds), connections=conns,
+                                                wall / len(seeds),
+                                                connections=partial(run_connections, network, seed.seed)
+                                                if redraw else conns,
                                                 timings=timings, info=info, batch_size=len(seeds)))
         return results
 
-    def _run_group(self, network, n_total, seeds, connections, rates_hz, rates_row, parallel, mismatch=None):
-        """One group of a batch: ``(seeds, slices, connections, (times ms, cells) per network, setup wall s, setup CPU s
-        of this thread)``. The session itself (its lowered synapses, state and buffers) is not returned: it is
+    def _run_group(self, network, n_total, seeds, connections, rates_hz, rates_row, parallel, mismatch=None,
+                   keep_connections=True):
+        """One group of a batch: ``(seeds, slices, connections (None each unless ``keep_connections``), (times ms,
+        cells) per network, setup wall s, setup CPU s of this thread)``. The session itself (its lowered synapses, state and buffers) is not returned: it is
         freed when the group ends, so that a batch holds one group's sessions per thread, not the whole batch's."""
         start, cpu_start = time.perf_counter(), time.thread_time()
         session = NativeSession(network, seeds, connections, self.kernel, parallel=parallel, checked=True,
@@ -349,7 +357,8 @@ class NativeBackend(BackendBase):
             spikes.append(((np.concatenate(steps) + 1) * network.dt, np.concatenate(cells)))
             steps.clear()
             cells.clear()
-        return session.seeds, dict(session.slices), session.connections, spikes, t_setup, cpu_setup
+        kept = session.connections if keep_connections else [None] * session.n_networks
+        return session.seeds, dict(session.slices), kept, spikes, t_setup, cpu_setup
 
 
 #: Groups per thread: while one thread sets a group up (Python, under the GIL), the other simulates.

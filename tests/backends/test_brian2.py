@@ -46,6 +46,28 @@ def test_poisson_mode_fires_at_the_stimulus_rate():
     assert r.info.get("input_mode") == "poisson"
 
 
+def test_an_earlier_run_s_objects_are_gone_before_the_next_build(monkeypatch):
+    """Brian suffixes a code object's name while an object of that name lives, and to Cython a suffixed name is new
+    code: a process's second ``brian2-cython`` run compiled 5 extensions again (15-30 s). An earlier run's objects,
+    held in reference cycles, must be collected before the next run builds its own."""
+    import weakref
+
+    from scpg.backends import brian
+
+    real, runs, alive = brian.network_objects, [], []
+
+    def spy(*args, **kwargs):
+        objs = real(*args, **kwargs)
+        alive.append(sum(ref() is not None for ref in runs))     # earlier runs' cells still alive after this build
+        runs.append(weakref.ref(objs.cells))
+        return objs
+
+    monkeypatch.setattr(brian, "network_objects", spy)
+    results = [get_backend("brian2").run(NET, None, 50.0, [seed])[0] for seed in (4, 5, 6)]
+    assert len(runs) == 3 and alive == [0, 0, 0]
+    assert all(r.spikes.count("A") + r.spikes.count("B") > 0 for r in results)
+
+
 @pytest.mark.slow
 def test_cpp_standalone_identical_times_its_phases_and_removes_its_build(tmp_path, monkeypatch):
     import tempfile

@@ -255,7 +255,14 @@ def network_objects(network: Network, seed: int, stimulus: Stimulus | None = Non
     -------
     BrianObjects
     """
+    import gc
+
     import_brian2()
+    # Brian names each code object after its owner, with a suffix while an object of that name lives, and the name
+    # is in the generated code. An earlier run's objects linger in reference cycles until the collector runs: the
+    # next build's suffixed names were new code to Cython, 5 extensions compiled again (15-30 s) on every second run
+    # of a process. Collected first, each build reuses the cached extensions (tested).
+    gc.collect()
     input_mode = check_choice("input_mode", input_mode, list(INPUT_MODES))
     stimulus = paper_protocol(DEFAULT_STIMULUS) if stimulus is None else stimulus
     stimulus.check_resolution(network.dt)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import inspect
 import pkgutil
 import re
@@ -42,6 +43,14 @@ def public_modules() -> list[str]:
     return sorted(names)
 
 
+def module_found(name: str) -> bool:
+    """Whether the import system finds a module ``name`` (without importing it)."""
+    try:
+        return importlib.util.find_spec(name) is not None
+    except ImportError:         # its parent is not a package
+        return False
+
+
 def resolves(name: str) -> bool:
     """Whether ``name`` is a module, or an attribute chain from the longest importable module prefix."""
     parts = name.split(".")
@@ -49,6 +58,8 @@ def resolves(name: str) -> bool:
         try:
             obj = importlib.import_module(".".join(parts[:cut]))
         except ImportError:
+            if cut == len(parts) and module_found(name):
+                return True      # a module that loads only after a library of its own (scpg._aot_robot: MuJoCo's)
             continue
         try:
             for attr in parts[cut:]:

@@ -1,11 +1,15 @@
 """The sCPG inside a user's own PyNN script (:func:`scpg.backends.pynn.build`).
 
 The user sets pyNN.nest up, builds the sCPG, adds populations of its own and runs; the sCPG's
-spikes are those of ``scpg run --backend nest`` for the same seed, spike for spike. NEST runs in
-this process here, as in a user's script.
+spikes are those of ``scpg run --backend nest`` for the same seed, spike for spike. NEST runs in a
+fresh interpreter of its own, as a user's script does: its kernel is process-global, and in a test
+worker that other simulators' tests ran in before, ``sim.setup`` (NEST's ``ResetKernel``) crashed the
+worker (seen with three workers). The checks below run in that interpreter (``in_own_process``).
 """
 
 import importlib.util
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
@@ -24,14 +28,25 @@ pytestmark = [needs_pynn, needs_nest]
 DURATION_MS = 1000.0
 
 
-@pytest.fixture
-def sim():
+@pytest.fixture(scope="module")
+def in_own_process():
+    """``run(check)``: ``check(sim)`` in one fresh interpreter (spawned, not forked) for this module, with pyNN.nest
+    as ``sim``; its exceptions (a failed assert) are raised here."""
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        yield lambda check: pool.submit(_with_nest, check).result()
+
+
+def _with_nest(check):
     from scpg.backends.pynn import import_simulator
 
-    return import_simulator("nest")
+    return check(import_simulator("nest"))
 
 
-def test_a_user_script_embeds_the_scpg_and_gets_the_cli_spikes(sim):
+def test_a_user_script_embeds_the_scpg_and_gets_the_cli_spikes(in_own_process):
+    in_own_process(_embed_and_compare)
+
+
+def _embed_and_compare(sim):
     from scpg.backends.pynn import PyNNNetwork, build
 
     net = preset("paper-v2")   # 2 ms delays from Ref: the shifted NEST source, Ref on from t = 0
@@ -62,7 +77,11 @@ def test_a_user_script_embeds_the_scpg_and_gets_the_cli_spikes(sim):
     assert n_readout > 0   # the user's population was driven by A
 
 
-def test_poisson_mode_follows_a_stepped_stimulus(sim):
+def test_poisson_mode_follows_a_stepped_stimulus(in_own_process):
+    in_own_process(_poisson_mode)
+
+
+def _poisson_mode(sim):
     from scpg.backends.pynn import build, setup_kwargs
 
     net = preset("paper-v2").with_population_size(10, ("A", "B", "P1", "P2"))   # Ref keeps 50 cells
@@ -76,7 +95,11 @@ def test_poisson_mode_follows_a_stepped_stimulus(sim):
     assert not np.any(t_ref < 200.0) and np.sum(t_ref >= 200.0) > 200   # 50 cells x 150 Hz x 0.2 s = 1500
 
 
-def test_a_session_at_another_time_step_is_refused(sim):
+def test_a_session_at_another_time_step_is_refused(in_own_process):
+    in_own_process(_other_time_step)
+
+
+def _other_time_step(sim):
     from scpg.backends.pynn import build
 
     sim.setup(timestep=0.1)

@@ -30,10 +30,11 @@ $(AOT): $(STAMP) $(KERNEL_SOURCES)
 run: $(AOT)
 	$(PY) -m scpg run --stimulus paper-steps --duration-ms 5000 --seed 1 --out out
 
-# Two test processes (pytest-xdist; a file's tests stay in one): the suite's wall time nearly halves on
-# 2 cores, and every test must hold on a loaded machine anyway. TEST_WORKERS=0 runs them in this process.
+# Three test processes (pytest-xdist; a file's tests stay in one): on 2 cores as fast as two when the machine is
+# idle, 14 % faster beside a busy neighbour (docs/development.md); every test must hold on a loaded machine
+# anyway. TEST_WORKERS=0 runs them in this process.
 # PyNN's NEURON mechanisms are compiled first, once, so that no two processes compile them at once.
-TEST_WORKERS ?= 2
+TEST_WORKERS ?= 3
 test: $(AOT)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy

@@ -52,3 +52,12 @@ def test_pdoc_renders_a_module_with_its_cross_references(tmp_path):
     html = (tmp_path / "scpg" / "model" / "network.html").read_text()
     assert "class Network" in html or 'id="Network"' in html
     assert "LIFParameters" in html
+
+
+def test_a_module_that_imports_only_after_its_library_exists_and_a_made_up_one_does_not(api, tmp_path, monkeypatch):
+    """A module the import system finds counts even where importing it alone fails (``scpg._aot_robot`` needs
+    MuJoCo's library loaded first); a name under a module that is not a package does not."""
+    (tmp_path / "needs_a_library.py").write_text("raise ImportError('undefined symbol: mj_step')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert api.resolves("needs_a_library") and not api.resolves("needs_no_such_module")
+    assert not api.resolves("scpg.jit.no_such_name") and api.resolves("scpg.jit.compiled")

@@ -337,9 +337,10 @@ class NativeBackend(BackendBase):
 
     def _run_group(self, network, n_total, seeds, connections, rates_hz, rates_row, parallel, mismatch=None,
                    keep_connections=True):
-        """One group of a batch: ``(seeds, slices, connections (None each unless ``keep_connections``), (times ms,
-        cells) per network, setup wall s, setup CPU s of this thread)``. The session itself (its lowered synapses, state and buffers) is not returned: it is
-        freed when the group ends, so that a batch holds one group's sessions per thread, not the whole batch's."""
+        """One group of a batch: ``(seeds, slices, connections, (times ms, cells) per network, setup wall s, setup
+        CPU s of this thread)``, the connections None each unless ``keep_connections``. The session itself (its
+        lowered synapses, state and buffers) is not returned: it is freed when the group ends, so that a batch holds
+        one group's sessions per thread, not the whole batch's."""
         start, cpu_start = time.perf_counter(), time.thread_time()
         session = NativeSession(network, seeds, connections, self.kernel, parallel=parallel, checked=True,
                                 mismatch=mismatch)

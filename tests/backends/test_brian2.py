@@ -68,6 +68,38 @@ def test_an_earlier_run_s_objects_are_gone_before_the_next_build(monkeypatch):
     assert all(r.spikes.count("A") + r.spikes.count("B") > 0 for r in results)
 
 
+def test_a_session_chunk_s_collection_skips_the_earlier_objects_and_leaves_the_caller_s_freeze(monkeypatch):
+    """``Network.run`` starts with a full ``gc.collect()``, which traversed every object of the process (about half
+    of a short chunk's time). Each session chunk runs with the objects alive before it frozen, and unfrozen after;
+    a caller's own frozen objects stay frozen, and the chunks' spikes are the native session's."""
+    import gc
+
+    import brian2
+
+    seen = []
+    real_run = brian2.Network.run
+
+    def spy(self, *args, **kwargs):
+        seen.append(gc.get_freeze_count())
+        return real_run(self, *args, **kwargs)
+
+    monkeypatch.setattr(brian2.Network, "run", spy)
+    b2 = get_backend("brian2").open(NET, [7])
+    native = get_backend("native").open(NET, [7])
+    before = gc.get_freeze_count()
+    for rate in (0.0, 90.0):
+        assert np.array_equal(b2.advance(20, rate), native.advance(20, rate))
+    assert before == 0 and len(seen) == 2 and min(seen) > 10_000 and gc.get_freeze_count() == 0
+    gc.freeze()                     # a caller that froze its objects: the chunk neither adds to nor undoes its freeze
+    try:
+        frozen = gc.get_freeze_count()
+        assert np.array_equal(b2.advance(20, 180.0), native.advance(20, 180.0))
+        # (the count can only fall: a frozen object freed by its reference count leaves the permanent generation)
+        assert 0 < seen[-1] <= frozen and 0 < gc.get_freeze_count() <= frozen
+    finally:
+        gc.unfreeze()
+
+
 @pytest.mark.slow
 def test_cpp_standalone_identical_times_its_phases_and_removes_its_build(tmp_path, monkeypatch):
     import tempfile

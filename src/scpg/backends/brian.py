@@ -110,6 +110,26 @@ def brian_settings(target: str | None = None, standalone_dir: str | None = None)
             b2.set_device("runtime")
         b2.prefs.codegen.target = old_target
 
+
+@contextmanager
+def earlier_objects_frozen():
+    """A block whose full garbage collections skip the objects alive when it starts (``gc.freeze``, undone after).
+
+    ``Network.run`` starts with ``gc.collect()`` (for Brian's warnings on objects never run), which traverses every
+    object of the process: with Brian and sympy loaded, about half of a short session chunk's time. Objects made
+    in the block are still collected; the earlier ones wait for the next collection outside it. Where the
+    caller has frozen objects already, its permanent generation is left exactly as it is."""
+    import gc
+
+    if gc.get_freeze_count():
+        yield
+        return
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+
 EQUATIONS = """
 dv/dt = (v_rest - v) / tau_m + (I_e - I_i + i_offset) / c_m : volt (unless refractory)
 dI_e/dt = -I_e / tau_syn_E : amp
@@ -455,7 +475,7 @@ class Brian2Session:
             k, cell = np.nonzero(src)
             self._sources.set_spikes(cell, (self.step + k) * dt * b2.ms)
             out[0, :, n_cells:] = src
-        with brian_settings(self.target):
+        with brian_settings(self.target), earlier_objects_frozen():
             self._net.run(n_steps * dt * b2.ms, namespace={})
         t = np.asarray(self._monitor.t[self._read:] / b2.ms)
         i = np.asarray(self._monitor.i[self._read:])

@@ -64,16 +64,17 @@ def test_a_killed_calibration_resumes_to_the_same_record(quick_run, tmp_path, ca
 
 
 def test_trials_sets_the_graded_leg_in_whole_generations_and_the_emulations_their_rates(tmp_path, capsys):
-    rec = calibrate(tmp_path, capsys, "--trials", "5", "--emulation-rates", "0, 90")  # two generations of 4
+    rec = calibrate(tmp_path, capsys, "--trials", "5", "--emulation-rates", "0:90:90")  # two generations of 4
     assert sum(t["leg"] == "graded" for t in rec["trials"]) == 8
     assert rec["settings"]["emulation_rates_hz"] == [0.0, 90.0] != list(Settings.quick().emulation_rates_hz)
     for name in ("spinnaker-emulated", "loihi-emulated"):     # the chosen trial was scored at both rates
         assert len(rec["fit"]["metrics"][f"{name}_healthy"]) == len(rec["fit"]["metrics"][f"{name}_hz"]) == 2
 
 
-@pytest.mark.parametrize("bad, words", [("", "names no rate"), ("0,abc", "emulation_rates[1]"),
-                                        ("-5", "emulation_rates[0]"), ("20,20", "a rate twice"),
-                                        ("5000", "1000")])
+@pytest.mark.parametrize("bad, words", [("", "emulation_rates = '' gives no rate"),
+                                        ("0,abc", "emulation_rates = '0,abc' is not allowed"),
+                                        ("-5", "emulation_rates"), ("20,20", "a rate twice"),
+                                        ("0:40:0", "emulation_rates step"), ("5000", "1000")])
 def test_bad_emulation_rates_are_refused_before_any_trial(tmp_path, capsys, bad, words):
     assert main(["calibrate", "--quick", "--emulation-rates", bad, "--out", str(tmp_path / "c.json")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

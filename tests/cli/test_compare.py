@@ -36,6 +36,9 @@ def test_compare_native_and_brian2(tmp_path, capsys):
     (["--backends", "native,warp-drive"], "backend = 'warp-drive' is unknown"),
     (["--rates", "0:x:1"], "rates = '0:x:1' is not allowed"),
     (["--rates", "0,2000"], "rates = 2000"),
+    (["--rates", "0:10:0"], "rates step = 0.0"),              # a zero step: named, not the generic message
+    (["--rates", "nan:10:1"], "rates start = nan"),
+    (["--rates", "0:1000:1e-9"], "at most 10000"),            # a range that would be 10^12 rates: refused at once
 ])
 def test_compare_bad_input(tmp_path, capsys, argv, message):
     assert main(["compare", "--out", str(tmp_path), *argv]) == 2

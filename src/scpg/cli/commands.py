@@ -97,7 +97,8 @@ def _add_calibrate(c) -> None:
                         "(its 'parameters'); default the documented start point (docs/model.md)")
     c.add_argument("--emulation-rates", default=None, metavar="HZ,...",
                    help="Ref rates (Hz) at which the fit scores the full network on the SpiNNaker and Loihi "
-                        "emulations (default " + ",".join(f"{r:g}" for r in Settings().emulation_rates_hz) + ")")
+                        "emulations, a comma list or start:stop:step (default "
+                        + ",".join(f"{r:g}" for r in Settings().emulation_rates_hz) + ")")
     c.add_argument("--quick", action="store_true", help="tiny search (for tests): a few trials, seeds and seconds")
     _add_scheduling(c, INLINE)   # a generation is one batched run on the engine's threads
 
@@ -356,7 +357,13 @@ def _cmd_calibrate(args) -> int:
         first = replace(settings.legs[0], generations=math.ceil(args.trials / settings.popsize))
         settings = replace(settings, legs=(first,) + settings.legs[1:])
     if args.emulation_rates is not None:
-        settings = replace(settings, emulation_rates_hz=_rates_hz("emulation_rates", args.emulation_rates))
+        from scpg.errors import ConfigError
+        from scpg.experiments.compare import parse_rates
+
+        rates = tuple(parse_rates(args.emulation_rates, "emulation_rates"))
+        if len(set(rates)) < len(rates):
+            raise ConfigError(f"emulation_rates = {args.emulation_rates!r} names a rate twice; allowed: each rate once")
+        settings = replace(settings, emulation_rates_hz=rates)
     run = _scheduling(args)
     if args.start is not None:
         settings = replace(settings, start=start_point(args.start))
@@ -372,22 +379,6 @@ def _cmd_calibrate(args) -> int:
         write_markdown(record, tmp / "calibration.md")
     print(json.dumps({"parameters": record["parameters"], "checks": record["checks"]}))
     return 0
-
-
-def _rates_hz(field: str, text: str) -> tuple[float, ...]:
-    """A comma-separated list of Ref rates (Hz), each checked, at least one, none twice."""
-    from scpg.errors import ConfigError, check_number
-    from scpg.sensors.schedule import MAX_RATE_HZ
-
-    parts = [p.strip() for p in text.split(",")]
-    if not any(parts):
-        raise ConfigError(f"{field} = {text!r} names no rate; allowed: one or more rates in 0-{MAX_RATE_HZ:g} Hz, "
-                          "comma-separated")
-    rates = tuple(float(check_number(f"{field}[{k}]", p, low=0.0, high=MAX_RATE_HZ, unit="Hz"))
-                  for k, p in enumerate(parts))
-    if len(set(rates)) < len(rates):
-        raise ConfigError(f"{field} = {text!r} names a rate twice; allowed: each rate once")
-    return rates
 
 
 def _legs(text: str | None) -> tuple[str, ...] | None:

@@ -91,23 +91,34 @@ AGREEMENT_STIMULUS = steps([0.0, 10.0], [0.0, 90.0], "Hz")
 SWEEP_FIELDS = ("backend", "ref_rate_hz", "seed", "frequency_hz", "rate_a_hz", "rate_b_hz", "wall_time_s")
 
 
-def parse_rates(text: str) -> list[float]:
-    """``"0:180:20"`` (start:stop:step, stop included) or ``"0,40,171"``, in Hz."""
+#: The most rates a ``start:stop:step`` range may give (a step of 1e-9 Hz would ask for 10^12).
+MAX_RATES = 10_000
+
+
+def parse_rates(text: str, field: str = "rates") -> list[float]:
+    """``"0:180:20"`` (start:stop:step, stop included) or ``"0,40,171"``, in Hz; errors name ``field``."""
     text = text.strip()
     try:
+        parts = [float(x) for x in text.split(":")] if ":" in text else [float(x) for x in text.split(",") if x.strip()]
         if ":" in text:
-            start, stop, step = (float(x) for x in text.split(":"))
-            check_number("rates step", step, low=0.0, low_open=True, high=1e4, unit="Hz")
-            n = int(math.floor((stop - start) / step + 1e-9)) + 1
-            values = [start + k * step for k in range(max(n, 0))]
-        else:
-            values = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise ConfigError(f"rates = {text!r} is not allowed; allowed: start:stop:step or a comma list, in Hz") from None
+            start, stop, step = parts
+    except ValueError:     # a word, or not three parts
+        raise ConfigError(f"{field} = {text!r} is not allowed; allowed: start:stop:step or a comma list, "
+                          "in Hz") from None
+    if ":" in text:
+        for name, v in (("start", start), ("stop", stop)):
+            check_number(f"{field} {name}", v, low=0.0, high=1000.0, unit="Hz")
+        check_number(f"{field} step", step, low=0.0, low_open=True, high=1e4, unit="Hz")
+        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        if n > MAX_RATES:
+            raise ConfigError(f"{field} = {text!r} gives {n} rates; allowed: at most {MAX_RATES}")
+        values = [start + k * step for k in range(max(n, 0))]
+    else:
+        values = parts
     if not values:
-        raise ConfigError(f"rates = {text!r} gives no rate; allowed: at least one rate in [0, 1000] Hz")
+        raise ConfigError(f"{field} = {text!r} gives no rate; allowed: at least one rate in [0, 1000] Hz")
     for v in values:
-        check_number("rates", v, low=0.0, high=1000.0, unit="Hz")
+        check_number(field, v, low=0.0, high=1000.0, unit="Hz")
     return values
 
 

@@ -63,12 +63,18 @@ def test_a_killed_calibration_resumes_to_the_same_record(quick_run, tmp_path, ca
     assert again == first
 
 
-def test_trials_sets_the_graded_leg_in_whole_generations_and_the_emulations_their_rates(tmp_path, capsys):
-    rec = calibrate(tmp_path, capsys, "--trials", "5", "--emulation-rates", "0:90:90")  # two generations of 4
+def test_trials_emulation_rates_and_the_failure_term_reach_the_search(tmp_path, capsys):
+    rec = calibrate(tmp_path, capsys, "--trials", "5", "--emulation-rates", "0:90:90",   # two generations of 4
+                    "--failure-term", "margin")
     assert sum(t["leg"] == "graded" for t in rec["trials"]) == 8
     assert rec["settings"]["emulation_rates_hz"] == [0.0, 90.0] != list(Settings.quick().emulation_rates_hz)
+    m = rec["fit"]["metrics"]
     for name in ("spinnaker-emulated", "loihi-emulated"):     # the chosen trial was scored at both rates
-        assert len(rec["fit"]["metrics"][f"{name}_healthy"]) == len(rec["fit"]["metrics"][f"{name}_hz"]) == 2
+        assert len(m[f"{name}_healthy"]) == len(m[f"{name}_hz"]) == len(m[f"{name}_margin"]) == 2
+    assert rec["settings"]["failure_term"] == "margin" and len(m["sweep_margin"]) == len(m["sweep_hz"])
+    worst = max(m["sweep_margin"] + [m["steps_margin"], 1 - m["ab_healthy"], 1 - m["spinnaker_ab_healthy"]]
+                + m["spinnaker-emulated_margin"] + m["loihi-emulated_margin"])
+    assert rec["fit"]["failure"] == pytest.approx(worst)
 
 
 @pytest.mark.parametrize("bad, words", [("", "emulation_rates = '' gives no rate"),

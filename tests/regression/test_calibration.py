@@ -169,3 +169,44 @@ def test_an_ablation_row_reads_back_what_it_writes():
     for d in SAVED["ablation"]:
         assert AblationRow.from_json(d).to_json() == d
     assert list(AblationRow.from_json(SAVED["ablation"][1]).frequency_hz) == list(Settings().ablation_rates_hz)
+
+
+def test_a_run_s_shortfall_moves_before_it_fails():
+    """The margin term's unit: 0 at perfect alternation, linear to 1 at the acceptance alternation (0.9), 1 below
+    it or when locked, whatever the alternation says."""
+    from scpg.analysis.bursts import RhythmCriteria
+    from scpg.experiments.calibration.objective import shortfall
+
+    c = RhythmCriteria()
+    assert [shortfall({"locked": False, "alternation": a}, c) for a in (1.0, 0.95, 0.9, 0.6)] == pytest.approx(
+        [0.0, 0.5, 1.0, 1.0])
+    assert shortfall({"locked": True, "alternation": 1.0}, c) == 1.0
+
+
+def test_the_margin_term_is_the_worst_numeric_shortfall_and_the_fraction_term_is_unchanged():
+    """With ``failure_term="margin"`` the failure is the worst of the numerics' mean shortfalls and CPG_AB alone's
+    unhealthy fraction; the 40-cell runs no longer count. The saved record's failure (the fraction term) reads
+    the same metrics as before."""
+    s = Settings.from_dict(SAVED["settings"])
+    m = dict(SAVED["fit"]["metrics"])
+    assert "sweep_margin" not in m and s.failure_term == "fraction"
+    assert score(m, s).failure == pytest.approx(SAVED["fit"]["failure"])
+    margin = replace(s, failure_term="margin")
+    n = len(s.emulation_rates_hz)
+    m.update(sweep_margin=[0.0] * 10, steps_margin=0.02, ab40_healthy=0.0,
+             **{"spinnaker-emulated_margin": [0.01] * n, "loihi-emulated_margin": [0.0] * (n - 1) + [0.07]})
+    assert score(m, margin).failure == pytest.approx(max(0.07, 1 - m["ab_healthy"], 1 - m["spinnaker_ab_healthy"]))
+    assert score(m, margin).graded_error == score(m, s).graded_error
+    m["sweep_margin"][3] = 0.4
+    assert score(m, margin).failure == pytest.approx(0.4)
+
+
+def test_an_unknown_failure_term_is_refused_with_the_allowed_ones(tmp_path, capsys):
+    from scpg.cli import main
+    from scpg.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="failure_term.*'fraction'.*'margin'"):
+        Settings(failure_term="worst")
+    with pytest.raises(SystemExit):
+        main(["calibrate", "--quick", "--failure-term", "worst", "--out", str(tmp_path / "c.json")])
+    assert "invalid choice: 'worst'" in capsys.readouterr().err

@@ -81,6 +81,7 @@ def _add_reproduce(e) -> None:
 
 def _add_calibrate(c) -> None:
     from scpg.experiments.calibration import Settings
+    from scpg.experiments.calibration.settings import FAILURE_TERMS
     from scpg.studies import INLINE
 
     c.add_argument("--out", type=Path, default=Path("out/calibration.json"), help="result file")
@@ -99,6 +100,10 @@ def _add_calibrate(c) -> None:
                    help="Ref rates (Hz) at which the fit scores the full network on the SpiNNaker and Loihi "
                         "emulations, a comma list or start:stop:step (default "
                         + ",".join(f"{r:g}" for r in Settings().emulation_rates_hz) + ")")
+    c.add_argument("--failure-term", default=None, choices=FAILURE_TERMS,
+                   help="'fraction': the worst unhealthy fraction over the fit's conditions; 'margin': the worst mean "
+                        "shortfall from perfect alternation over the numerics (default "
+                        f"{_field_default(Settings, 'failure_term')}; docs/model.md)")
     c.add_argument("--quick", action="store_true", help="tiny search (for tests): a few trials, seeds and seconds")
     _add_scheduling(c, INLINE)   # a generation is one batched run on the engine's threads
 
@@ -364,6 +369,8 @@ def _cmd_calibrate(args) -> int:
         if len(set(rates)) < len(rates):
             raise ConfigError(f"emulation_rates = {args.emulation_rates!r} names a rate twice; allowed: each rate once")
         settings = replace(settings, emulation_rates_hz=rates)
+    if args.failure_term is not None:
+        settings = replace(settings, failure_term=args.failure_term)
     run = _scheduling(args)
     if args.start is not None:
         settings = replace(settings, start=start_point(args.start))

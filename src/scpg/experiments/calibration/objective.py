@@ -34,6 +34,14 @@ def ab_bursts(spikes):
             for p in HALF_CENTRE]
 
 
+def shortfall(row: dict, criteria: RhythmCriteria) -> float:
+    """How far a measured run (:func:`measure`'s row) is from failing: 0 at perfect alternation, 1 at the
+    acceptance alternation or below, or locked (tonic, silent, or a gap past the criteria's)."""
+    if row["locked"]:
+        return 1.0
+    return float(min(1.0, max(0.0, (1.0 - row["alternation"]) / (1.0 - criteria.min_alternation))))
+
+
 def interval_frequency_hz(a, b, start_ms: float, stop_ms: float) -> float:
     """A+B bursts per second from the onsets in ``[start_ms, stop_ms)``: (n - 1) / (last - first).
 
@@ -314,6 +322,12 @@ def evaluate_generation(arg: tuple[list[dict], dict, list[int], list[int]]) -> l
             m[f"{name}_hz"] = [float(np.mean([x["interval_hz"] for x in emu[(i, name, r)]])) for r in s.emulation_rates_hz]
             m[f"{name}_healthy"] = [float(np.mean([x["healthy"] for x in emu[(i, name, r)]]))
                                     for r in s.emulation_rates_hz]
+        if s.failure_term == "margin":      # the numerics' mean shortfalls (acceptance criteria, the fit's runs)
+            m["sweep_margin"] = [float(np.mean([shortfall(x, s.criteria) for x in rs])) for rs in sweep]
+            m["steps_margin"] = float(np.mean([shortfall(x, s.criteria) for x in st]))
+            for name in s.emulations:
+                m[f"{name}_margin"] = [float(np.mean([shortfall(x, s.criteria) for x in emu[(i, name, r)]]))
+                                       for r in s.emulation_rates_hz]
         m["spinnaker_ab_hz"] = float(np.mean([x["interval_hz"] for x in emu[(i, "ab")]]))
         m["spinnaker_ab_healthy"] = float(np.mean([x["healthy"] for x in emu[(i, "ab")]]))
         out.append(m)
@@ -440,10 +454,15 @@ def score(m: dict, s: Settings, t: Targets = Targets()) -> Score:
     """The :class:`Score` of fit metrics ``m``."""
     e = graded_errors(m, s, t)
     graded = math.sqrt(sum(WEIGHTS[k] * v * v for k, v in e.items()) / sum(WEIGHTS[k] for k in e))
-    healthy = m["sweep_healthy"] + [m["steps_healthy"], m["ab_healthy"], m["ab40_healthy"]]
-    if "spinnaker_ab_hz" in m:    # the emulations count as the float runs do (mismatch is a graded term)
-        healthy += [h for name in s.emulations for h in m[f"{name}_healthy"]] + [m["spinnaker_ab_healthy"]]
-    return Score(e, float(graded), float(1.0 - min(healthy)), float((m["steps_low_hz"] - t.f_steps_0v) / t.tol_steps))
+    if s.failure_term == "margin":
+        short = m["sweep_margin"] + [m["steps_margin"], 1.0 - m["ab_healthy"], 1.0 - m["spinnaker_ab_healthy"]]
+        failure = max(short + [x for name in s.emulations for x in m[f"{name}_margin"]])
+    else:
+        healthy = m["sweep_healthy"] + [m["steps_healthy"], m["ab_healthy"], m["ab40_healthy"]]
+        if "spinnaker_ab_hz" in m:    # the emulations count as the float runs do (mismatch is a graded term)
+            healthy += [h for name in s.emulations for h in m[f"{name}_healthy"]] + [m["spinnaker_ab_healthy"]]
+        failure = 1.0 - min(healthy)
+    return Score(e, float(graded), float(failure), float((m["steps_low_hz"] - t.f_steps_0v) / t.tol_steps))
 
 
 def scalar(rec: Score | Trial, s: Settings, leg: Leg | None = None) -> float:

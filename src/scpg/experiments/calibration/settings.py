@@ -81,6 +81,10 @@ WEIGHTS: dict[str, float] = {
 }
 
 
+#: The failure terms a calibration can score (:attr:`Settings.failure_term`).
+FAILURE_TERMS = ("fraction", "margin")
+
+
 @dataclass(frozen=True)
 class Leg:
     """One CMA-ES run: ``generations`` of the settings' population; ``eight_hz_weight`` weighs the
@@ -127,6 +131,11 @@ class Settings:
     mismatch_rates_hz: tuple[float, ...] = (0.0, 90.0, 180.0)
     fit_mismatch_step_hz: float = 0.3
     failure_weight: float = 10.0
+    #: The failure term: ``"fraction"``, the worst unhealthy fraction (fit criteria) over every condition; or
+    #: ``"margin"``, the worst mean shortfall over the numerics (the float sweep, the paper steps, the emulations)
+    #: and CPG_AB alone: a run's shortfall is (1 - alternation) / (1 - the acceptance alternation), at most 1, and
+    #: 1 for a locked run, so it moves before a run fails (docs/model.md, "A fifth search").
+    failure_term: str = "fraction"
     #: Candidates per chunk (a chunk is one task on the runner; two workers take two chunks).
     chunk_candidates: int = 5
     fit_criteria: RhythmCriteria = field(default_factory=lambda: RhythmCriteria(min_alternation=0.95,
@@ -145,6 +154,11 @@ class Settings:
     lockup_voltages: tuple[float, ...] = (0.0, 1.0, 2.5, 4.0, 5.0)
     lockup_duration_ms: float = 10000.0
     validation_sizes: tuple[int, ...] = (40, 60, 80, 100)
+
+    def __post_init__(self):
+        from scpg.errors import check_choice
+
+        check_choice("failure_term", self.failure_term, FAILURE_TERMS)
 
     @property
     def trials(self) -> int:

@@ -134,7 +134,7 @@ class Settings:
     #: The failure term: ``"fraction"``, the worst unhealthy fraction (fit criteria) over every condition; or
     #: ``"margin"``, the worst mean shortfall over the numerics (the float sweep, the paper steps, the emulations)
     #: and CPG_AB alone: a run's shortfall is (1 - alternation) / (1 - the acceptance alternation), at most 1, and
-    #: 1 for a locked run, so it moves before a run fails (docs/model.md, "A fifth search").
+    #: 1 for a locked run, so it moves before a run fails (docs/model.md, "A sixth search").
     failure_term: str = "fraction"
     #: Candidates per chunk (a chunk is one task on the runner; two workers take two chunks).
     chunk_candidates: int = 5

@@ -105,6 +105,7 @@ def test_cpp_standalone_identical_times_its_phases_and_removes_its_build(tmp_pat
     import tempfile
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))   # where the run's own build folder goes
+    monkeypatch.delenv("SCPG_BRIAN2_OPT", raising=False)      # Brian's own flags (-O3 -ffast-math), as users build
     stim = paper_protocol("paper-steps")
     native = get_backend("native").run(NET, stim, 1500, [2])[0]
     sa = get_backend("brian2-standalone").run(NET, stim, 1500, [2])[0]
@@ -143,3 +144,26 @@ def test_closed_loop_walk_on_brian2_is_the_native_walk():
     b = walk(WalkConfig("biped", 0.3, seed=3, backend="brian2"))
     assert np.array_equal(a.network_result.spikes.times_ms, b.network_result.spikes.times_ms)
     assert np.array_equal(a.traces["x_m"], b.traces["x_m"]) and a.traces["x_m"][-1] != 0.0
+
+
+def test_the_optimisation_level_replaces_brians_and_is_restored(monkeypatch):
+    """``SCPG_BRIAN2_OPT`` swaps the -O flag of Brian's C++ arguments for the block of a run, keeps the others, and is
+    checked: a level it does not know names the variable, the value and the levels allowed."""
+    from brian2 import prefs
+
+    from scpg.backends.brian import brian_settings, compile_args
+    from scpg.errors import ConfigError
+
+    brians = ["-w", "-O3", "-ffast-math", "-march=native"]
+    assert compile_args(brians, {"SCPG_BRIAN2_OPT": "1"}) == ["-w", "-ffast-math", "-march=native", "-O1"]
+    assert compile_args(brians, {"SCPG_BRIAN2_OPT": " "}) == compile_args(brians, {}) == brians
+    with pytest.raises(ConfigError, match=r"SCPG_BRIAN2_OPT = '9' is not allowed; allowed: '0', '1', '2', '3'"):
+        compile_args(brians, {"SCPG_BRIAN2_OPT": "9"})
+    before = list(prefs.codegen.cpp.extra_compile_args_gcc), prefs.codegen.runtime.cython.cache_dir
+    monkeypatch.setenv("SCPG_BRIAN2_OPT", "2")
+    with brian_settings("cython"):
+        inside = list(prefs.codegen.cpp.extra_compile_args_gcc)
+        cache = prefs.codegen.runtime.cython.cache_dir      # Brian's cache does not key on the flags: one of its own
+    assert "-O2" in inside and not [a for a in inside if a.startswith("-O") and a != "-O2"]
+    assert cache.endswith("brian_extensions-O2")
+    assert (list(prefs.codegen.cpp.extra_compile_args_gcc), prefs.codegen.runtime.cython.cache_dir) == before

@@ -91,11 +91,42 @@ TRANSLATION = {"v_rest": ("v_rest", "mV"), "v_reset": ("v_reset", "mV"), "v_thre
                "tau_syn_I": ("tau_syn_I", "ms"), "i_offset": ("i_offset", "nA"), "tau_refrac": ("t_refrac", "ms")}
 
 
+#: The environment variable that sets the optimisation level of the C++ Brian compiles (its Cython extensions and
+#: the standalone program): ``0``, ``1``, ``2``, ``3``, ``s`` or ``g``, in place of the ``-O3`` of Brian's
+#: ``prefs.codegen.cpp.extra_compile_args_gcc``. Unset: Brian's own flags. A cold build of the paper network's 18
+#: Cython extensions takes about half as long at ``0`` as at Brian's ``-O3``, with the same spikes
+#: (docs/backends.md); the test suite builds at ``0``. Brian's Cython cache does not key on the flags, so a level
+#: has a cache folder of its own beside Brian's (``brian_extensions-O0``): no run at Brian's flags loads them.
+OPTIMISATION_VARIABLE = "SCPG_BRIAN2_OPT"
+OPTIMISATION_LEVELS = ("0", "1", "2", "3", "s", "g")
+
+
+def compile_args(args: Sequence[str], environ: Mapping[str, str] | None = None) -> list[str]:
+    """Brian's C++ compiler arguments ``args`` with the optimisation level :data:`OPTIMISATION_VARIABLE` asks for
+    (every ``-O`` flag replaced by one; the other flags kept), or ``args`` unchanged where it is unset or empty."""
+    import os
+
+    level = (os.environ if environ is None else environ).get(OPTIMISATION_VARIABLE, "").strip()
+    if not level:
+        return list(args)
+    check_choice(OPTIMISATION_VARIABLE, level, list(OPTIMISATION_LEVELS))
+    return [a for a in args if not a.startswith("-O")] + [f"-O{level}"]
+
+
 @contextmanager
 def brian_settings(target: str | None = None, standalone_dir: str | None = None):
-    """Set Brian 2's code-generation target (or the standalone device) for a block, then restore both."""
+    """Set Brian 2's code-generation target (or the standalone device) and its C++ optimisation level
+    (:func:`compile_args`) for a block, then restore them."""
     import_brian2()
     old_target = b2.prefs.codegen.target
+    old_args = list(b2.prefs.codegen.cpp.extra_compile_args_gcc)
+    old_cache = b2.prefs.codegen.runtime.cython.cache_dir
+    args = compile_args(old_args)
+    if args != old_args:
+        from brian2.codegen.runtime.cython_rt.extension_manager import get_cython_cache_dir
+
+        b2.prefs.codegen.cpp.extra_compile_args_gcc = args
+        b2.prefs.codegen.runtime.cython.cache_dir = f"{get_cython_cache_dir()}{args[-1]}"
     try:
         if standalone_dir is not None:
             b2.set_device("cpp_standalone", directory=standalone_dir, build_on_run=False)
@@ -109,6 +140,8 @@ def brian_settings(target: str | None = None, standalone_dir: str | None = None)
             b2.device.reinit()
             b2.set_device("runtime")
         b2.prefs.codegen.target = old_target
+        b2.prefs.codegen.cpp.extra_compile_args_gcc = old_args
+        b2.prefs.codegen.runtime.cython.cache_dir = old_cache
 
 
 @contextmanager

@@ -64,9 +64,13 @@ def test_cost_of_transport_heading_and_stall():
     assert r["mechanical_energy_j"] == pytest.approx(200.0)
     assert r["cost_of_transport"] == pytest.approx(200.0 / (2.0 * 9.81 * 1.0))
     assert r["heading_drift_deg"] == pytest.approx(10.0)
-    # 5 s stopped, less the window that still sees motion, plus the slowest 0.05 s before the stop
-    assert r["stall_time_s"] == pytest.approx(5.0 - STALL_WINDOW_S, abs=0.1)
+    # 5 s stopped: the windows straddling the stop see half of it moving on the whole (the slowest 0.05 s before
+    # it count as stalled too)
+    assert r["stall_time_s"] == pytest.approx(5.0 - STALL_WINDOW_S / 2, abs=0.1)
     assert r["slip_fraction"] == pytest.approx(0.1)     # the worst leg's slip over the 1 m walked
+    # a robot that never moves is stalled for all of the span, not the span less one window
+    still = robot_quality(np.zeros(n), np.zeros(n), power, 2.0, dt, legs)
+    assert still["stall_time_s"] == pytest.approx(n * dt) and still["cost_of_transport"] is None
 
 
 @pytest.mark.robot
@@ -142,3 +146,77 @@ def test_contact_order_measures_each_legs_lift_off_against_its_offset():
     assert contact_order(early, offsets, dt)["legs"][2] == pytest.approx(0.45, abs=0.011)
     still = np.stack([force(0.0), np.full(t.size, 10.0), force(0.25)], axis=1)   # a leg that never lifts
     assert contact_order(still, offsets, dt)["worst"] is None
+
+
+def _walked(**config):
+    from scpg.robot.simulation.measures import summarize_walk
+    from scpg.robot.simulation.run import WalkConfig, walk
+
+    w = walk(WalkConfig(seed=1, **config))
+    return w, summarize_walk(w)
+
+
+@pytest.mark.robot
+def test_a_robot_that_stands_is_not_scored_as_walking():
+    """``--speed 0``: the CPG runs, the feet stay down. No step frequency, no gait correlation (sway noise is not a
+    gait), no cost of transport or slip over a path of millimetres, and stalled for the whole measured span."""
+    w, s = _walked(model="quadruped", duration_s=3.0, speed=0.0)
+    q = s["gait_quality"]
+    assert s["cpg_frequency_hz"] > 5 and all(leg["steps"] == 0 for leg in q["legs"].values())
+    assert s["step_frequency_hz"] is None
+    assert s["gait"] == {"within_group": None, "across_groups": None}
+    assert s["path_cost_of_transport"] is None and s["path_slip_fraction"] is None
+    span = len(w.traces["t_s"]) - len(w.traces["t_s"]) // 10
+    assert q["stall_time_s"] == pytest.approx(span * w.traces["t_s"][0])
+
+
+@pytest.mark.robot
+def test_a_put_back_after_a_fall_is_neither_slip_nor_gait():
+    """A quadruped under 4.88 kg falls twice in 5 s and is put back at the start: the jump is not stance slip (the
+    raw feet travel 0.5 m more over it), and the path ratios divide over the samples the gait is measured on."""
+    from scpg.robot.simulation.gait_quality import leg_quality, path_quality
+
+    w, s = _walked(model="quadruped", duration_s=5.0, payload_kg=4.88)
+    assert s["falls"] >= 1
+    start = len(w.traces["t_s"]) // 10
+    dt = float(w.traces["t_s"][0])
+    force, feet = w.traces["foot_force_n"][start:], w.traces["foot_xyz_m"][start:]
+    raw = max(leg_quality(force[:, i], feet[:, i], dt)["slip_m"] for i in range(force.shape[1]))
+    q = s["gait_quality"]
+    worst = max(leg["slip_m"] for leg in q["legs"].values())
+    assert raw > worst + 0.3 and worst < 0.5            # measured: 0.94 m raw, 0.36 m walked
+    breaks = tuple(k + 1 - start for k in w.fall_steps if k + 1 > start)
+    length = path_quality(w.traces["x_m"][start:], w.traces["y_m"][start:], w.traces["yaw_rad"][start:], dt,
+                          breaks)["path_length_m"]
+    assert s["path_cost_of_transport"] == pytest.approx(q["mechanical_energy_j"] / (w.mass_kg * 9.81 * length))
+    assert s["path_slip_fraction"] == pytest.approx(worst / length)
+
+
+@pytest.mark.robot
+def test_open_loop_still_reads_the_sensor_and_a_clamp_gives_ref_nothing():
+    """At a fixed voltage the FSR is read but not used: the reading is the feet's (the trace's voltage is the fixed
+    one). While the lock-up guard clamps Ref, Ref's rate is 0 in the trace, not the mapped rate."""
+    w, s = _walked(model="quadruped", duration_s=2.0, open_loop_voltage_v=2.0)
+    assert s["mean_fsr_voltage_v"] > 0.5 and set(np.round(w.traces["voltage_v"], 9)) == {2.0}
+    from scpg.robot.simulation.measures import summarize_walk
+    from scpg.robot.simulation.run import WalkConfig, walk
+
+    w = walk(WalkConfig(model="quadruped", duration_s=5.0, seed=26, open_loop_voltage_v=5.0, preset="paper-v1",
+                        lock_guard="clamp"))
+    s = summarize_walk(w)
+    assert any("clamp" in e["action"] for e in s["lockups"])
+    rate = w.traces["ref_rate_hz"]
+    assert rate.max() == pytest.approx(171.0, abs=1.0) and (rate == 0.0).any()   # measured: 133 Hz on the mean
+    assert s["mean_ref_rate_hz"] < 160
+
+
+def test_every_body_on_the_floor_has_a_name_of_its_own():
+    """The hexapod's lower legs are unnamed in its MJCF: they are named by their parent, so that a fall's report
+    says which legs rest on the floor."""
+    from scpg.robot.simulation.env import make_robot_env
+    from scpg.robot.simulation.run import GroundRecorder
+
+    env = make_robot_env("hexapod")
+    env.reset(seed=1)
+    bodies = GroundRecorder(1, env).bodies
+    assert None not in bodies and len(set(bodies)) == len(bodies) and "L1/0" in bodies

@@ -329,6 +329,7 @@ class SCPGController:
         self.voltage_v = 0.0 if self.open_loop_voltage_v is None else self.open_loop_voltage_v
         self.fsr_voltage_v = 0.0
         self._rate_hz = float(self.mapping.rate_hz(self.voltage_v))
+        self._given_rate_hz = self._rate_hz
         t = self.timing
         self.link = BoardLink(t.board_latency_ms, t.board_jitter_ms, net.dt * t.time_scale, self.seed,
                               self._rate_hz) if t.board_link else None
@@ -438,7 +439,13 @@ class SCPGController:
 
     @property
     def ref_rate_hz(self) -> float:
-        """Ref rate (Hz) that the current sensor reading maps to."""
+        """The rate (Hz) Ref was given in the last chunk: the sensor's (:attr:`mapped_rate_hz`), or 0 while the lock-up
+        guard clamps it."""
+        return self._given_rate_hz
+
+    @property
+    def mapped_rate_hz(self) -> float:
+        """The rate (Hz) the current sensor reading (or the open-loop voltage) maps to."""
         return self._rate_hz
 
     def step(self, dt_s: float, reading_v: float | None, proprio: Proprioception | None = None) -> np.ndarray:
@@ -453,17 +460,21 @@ class SCPGController:
                               "(Proprioception(forces_n, attitude_rad))")
         self.t_s += dt_s
         self.drive.update(dt_s)
-        if self.open_loop_voltage_v is None and self.t_s >= self._next_sample_s:
-            check_voltage(reading_v)
-            self.fsr_voltage_v = float(reading_v)
-            self.voltage_v = self.conditioning.apply(self.fsr_voltage_v)
-            self._rate_hz = float(self.mapping.rate_hz(self.voltage_v))
+        if self.t_s >= self._next_sample_s:
+            if self.open_loop_voltage_v is None:
+                check_voltage(reading_v)
+                self.fsr_voltage_v = float(reading_v)
+                self.voltage_v = self.conditioning.apply(self.fsr_voltage_v)
+                self._rate_hz = float(self.mapping.rate_hz(self.voltage_v))
+            elif reading_v is not None and math.isfinite(reading_v):   # open loop: the reading kept, not used
+                self.fsr_voltage_v = float(reading_v)
             while self._next_sample_s <= self.t_s:
                 self._next_sample_s += 1.0 / self.timing.sensor_rate_hz
         due = int(math.floor(self.t_s * 1000.0 / self.timing.time_scale / self.network.dt + 1e-9))
         n = due - self.steps_done
         if n > 0:
             rate = 0.0 if self.network_t_ms < self._clamp_until_ms else self._rate_hz
+            self._given_rate_hz = rate
             events = None
             if self.leg_feedback is not None:
                 chunk = self.session.advance(n, source_rates_hz=self._legs_io.rates_hz(

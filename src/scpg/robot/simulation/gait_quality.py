@@ -16,8 +16,9 @@ Per leg (:func:`leg_quality`):
 * ``steps``: the number of swing phases.
 
 For the robot (:func:`robot_quality`): ``cost_of_transport`` (mechanical energy / (m g d)),
-``heading_drift_deg`` (change of yaw), ``stall_time_s`` (time with the forward speed, averaged
-over ``STALL_WINDOW_S``, under ``STALL_SPEED_M_S``) and ``slip_fraction`` (the largest leg's
+``heading_drift_deg`` (change of yaw), ``stall_time_s`` (the share of ``STALL_WINDOW_S`` windows whose
+mean forward speed is under ``STALL_SPEED_M_S``, times the span: the whole span for a robot that never
+moves) and ``slip_fraction`` (the largest leg's
 stance slip over the distance walked).
 
 Along the path (:func:`path_quality`), so that turns and backward walks are measured too:
@@ -39,7 +40,7 @@ CONTACT_N = 0.5
 #: swings here last 0.08-0.3 s; force dips of a planted foot last 1-3 control steps of 10 ms).
 MIN_SWING_S = 0.04
 #: Bumped whenever a measure of this module changes, so that a study's rows made before are not mixed in.
-QUALITY_VERSION = 2
+QUALITY_VERSION = 3
 #: Forward speed (m/s) under which the robot counts as stalled, averaged over STALL_WINDOW_S.
 STALL_SPEED_M_S = 0.02
 STALL_WINDOW_S = 0.5
@@ -129,7 +130,8 @@ def robot_quality(x_m: np.ndarray, yaw_rad: np.ndarray, power_w: np.ndarray, mas
     return {"cost_of_transport": energy / (mass_kg * 9.81 * distance) if distance > 0.01 else None,
             "mechanical_energy_j": energy,
             "heading_drift_deg": float(math.degrees(yaw[-1] - yaw[0])) if len(yaw) else 0.0,
-            "stall_time_s": float(np.sum(speed < STALL_SPEED_M_S) * dt_s),
+            # the stalled share of the windows, over the whole span (a window's n samples are not lost at the end)
+            "stall_time_s": float(np.mean(speed < STALL_SPEED_M_S) * len(x) * dt_s) if len(speed) else 0.0,
             "slip_fraction": slip / distance if distance > 0.01 else None}
 
 

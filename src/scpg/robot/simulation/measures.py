@@ -265,21 +265,40 @@ def fall_response(w: Walk) -> dict:
             "t_s": [float(t[k]) for k in w.fall_steps], "guard": w.plan.fall_guard, "stood_at_s": w.stood_at_s}
 
 
-def gait_correlations(w: Walk) -> dict[str, float]:
+#: Around a reset after a fall the feet's heights are the put-back's, not the gait's: left out of the correlations
+#: from this long before it to this long after (the drop onto the floor and the first steps), s.
+RESET_LEFT_OUT_S = (0.05, 0.15)
+#: A foot whose height varies less than this (standard deviation, m) does not step: its correlations are sway noise.
+MIN_LIFT_SD_M = 0.001
+
+
+def gait_correlations(w: Walk) -> dict[str, float | None]:
     """Mean correlation of the feet's heights within each leg group and across groups.
 
     The feet's heights (m, MuJoCo's world z) are what a leg's lift does, whatever joints make
     it (a hip-yaw leg's lift joint, or a sagittal leg's knee that also bends in stance). A
     positive value means "raised together". A working two-group gait has within > 0 > across.
+    The first quarter (start-up) and the samples around each reset (:data:`RESET_LEFT_OUT_S`) are left out; a pair
+    with a foot that does not lift (:data:`MIN_LIFT_SD_M`) does not count, and a mean over no pair is None.
     """
-    half = len(w.traces["t_s"]) // 4   # skip the first quarter: start-up
-    c = np.corrcoef(w.traces["foot_xyz_m"][half:, :, 2].T)
+    t = w.traces["t_s"]
+    n = len(t)
+    dt = float(t[1] - t[0]) if n > 1 else 1.0
+    keep = np.zeros(n, dtype=bool)
+    keep[n // 4:] = True
+    before, after = (int(round(s / dt)) for s in RESET_LEFT_OUT_S)
+    for k in w.fall_steps:
+        keep[max(0, k + 1 - before):k + 1 + after] = False
+    z = w.traces["foot_xyz_m"][keep, :, 2]
+    lifts = z.std(axis=0) >= MIN_LIFT_SD_M if len(z) > 1 else np.zeros(z.shape[1], dtype=bool)
+    c = np.corrcoef(z.T) if lifts.any() else None
     within, across = [], []
     for i in range(len(w.groups)):
         for j in range(i + 1, len(w.groups)):
-            (within if w.groups[i] == w.groups[j] else across).append(c[i, j])
-    return {"within_group": float(np.mean(within)) if within else float("nan"),
-            "across_groups": float(np.mean(across))}
+            if lifts[i] and lifts[j]:
+                (within if w.groups[i] == w.groups[j] else across).append(c[i, j])
+    return {"within_group": float(np.mean(within)) if within else None,
+            "across_groups": float(np.mean(across)) if across else None}
 
 
 #: A joint is at its peak when its torque is within this fraction of the actuator's stall torque.
@@ -340,10 +359,16 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
              if locked else net.frequency_hz)
     duration = float(w.traces["t_s"][-1])
     start = len(w.traces["t_s"]) // 10
-    path = path_quality(w.traces["x_m"], w.traces["y_m"], w.traces["yaw_rad"], float(w.traces["t_s"][0]),
-                        tuple(k + 1 for k in w.fall_steps))
-    quality = gait_quality(w.traces, w.leg_names, w.mass_kg, float(w.traces["t_s"][0]), start)
     dt = float(w.traces["t_s"][0])
+    breaks = tuple(k + 1 for k in w.fall_steps)
+    path = path_quality(w.traces["x_m"], w.traces["y_m"], w.traces["yaw_rad"], dt, breaks)
+    # the gait from the first 10 % on, a reset's put-back taken out of the feet's travel (neither slip nor a step)
+    quality = gait_quality({**w.traces, "foot_xyz_m": _continuous(w.traces["foot_xyz_m"], breaks)}, w.leg_names,
+                           w.mass_kg, dt, start)
+    # the path over the same samples, for the ratios of the gait's energy and slip to it
+    measured = path_quality(w.traces["x_m"][start:], w.traces["y_m"][start:], w.traces["yaw_rad"][start:], dt,
+                            tuple(b - start for b in breaks if b > start))["path_length_m"]
+    stepped = any(leg["steps"] for leg in quality["legs"].values())
     ground = _ground(w)
     events = ground_fall_events(ground["on_floor"], w.traces["roll_rad"], w.traces["pitch_rad"], dt,
                                 tuple(w.fall_steps), tuple(ground["bodies"]))
@@ -364,11 +389,12 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
         **path,
         "falls": w.falls,
         # the worst leg's stance slip over the path walked (slip_fraction in gait_quality counts +x only)
-        "path_slip_fraction": (max((l["slip_m"] for l in quality["legs"].values()), default=0.0) / path["path_length_m"]
-                               if path["path_length_m"] > 0.01 else None),
+        # (both over the gait's samples: the first 10 % left out)
+        "path_slip_fraction": (max((l["slip_m"] for l in quality["legs"].values()), default=0.0) / measured
+                               if measured > 0.01 else None),
         # the mechanical cost of transport over the path walked (cost_of_transport in gait_quality counts +x only)
-        "path_cost_of_transport": (quality["mechanical_energy_j"] / (w.mass_kg * 9.81 * path["path_length_m"])
-                                   if path["path_length_m"] > 0.01 else None),
+        "path_cost_of_transport": (quality["mechanical_energy_j"] / (w.mass_kg * 9.81 * measured)
+                                   if measured > 0.01 else None),
         "roll_p95_deg": float(np.degrees(np.percentile(np.abs(w.traces["roll_rad"][start:]), 95))),
         "pitch_p95_deg": float(np.degrees(np.percentile(np.abs(w.traces["pitch_rad"][start:]), 95))),
         "fall_response": fall_response(w),
@@ -379,7 +405,8 @@ def summarize_walk(w: Walk, bursts: dict | None = None) -> dict:
         "actuators": getattr(ROBOTS[model].actuators, "source", None),
         "cpg_frequency_hz": f_cpg,
         "burst_frequency_hz": net.frequency_hz,
-        "step_frequency_hz": (f_cpg / 2.0 / w.time_scale) if f_cpg else None,
+        # the CPG's strides in robot time, where a foot stepped (a standing robot has none, whatever the CPG does)
+        "step_frequency_hz": (f_cpg / 2.0 / w.time_scale) if f_cpg and stepped else None,
         "alternation": net.alternation,
         "rhythm": net.rhythm.to_json() if net.rhythm else None,
         "lockups": w.lockups,

@@ -169,6 +169,17 @@ class StateRecorder:
             self._wrenches[k] = acc
 
 
+def body_name(model, body: int) -> str:
+    """A body's name in ``model``; an unnamed one (the hexapod's lower legs) is named by its parent's chain and its
+    place among the parent's children, e.g. the hexapod's ``L1/0``, so that no two share a name."""
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body)
+    if name:
+        return name
+    parent = int(model.body_parentid[body])
+    siblings = [b for b in range(model.nbody) if b != 0 and int(model.body_parentid[b]) == parent]
+    return f"{body_name(model, parent) if parent else 'world'}/{siblings.index(body)}"
+
+
 class GroundRecorder:
     """One row per control step of what tells a fall, a jam and a sag apart (:mod:`scpg.robot.simulation.measures`):
     ``on_floor`` (a flag per robot body, :attr:`bodies`: one of its geoms that is not a foot touches a geom of the
@@ -182,7 +193,7 @@ class GroundRecorder:
         self._body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, env.robot.body)
         feet = set(foot_ids(env.unwrapped, env.robot).tolist())
         owners = sorted({int(m.geom_bodyid[g]) for g in range(m.ngeom) if m.geom_bodyid[g] != 0 and g not in feet})
-        self.bodies = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in owners)
+        self.bodies = tuple(body_name(m, b) for b in owners)
         self._column = [owners.index(int(m.geom_bodyid[g])) if m.geom_bodyid[g] != 0 and g not in feet else -1
                         for g in range(m.ngeom)]            # plain lists: a control step reads a few contacts
         self._world = (m.geom_bodyid == 0).tolist()

@@ -68,7 +68,8 @@ calibrate: $(STAMP)
 	  --work out/robustness.work --no-progress
 
 # The closed-loop results in docs/results/robot (docs/robots.md); every study walks on a LocalCluster (both cores)
-# and resumes from its folder after a kill. About 20 minutes on 2 cores when its robot-adapt lines ran inline.
+# and resumes from its folder after a kill; a folder made by other code (another paper preset, other gait measures)
+# is refused, naming both: remove it to remake it. About 20 minutes on 2 cores when its robot-adapt lines ran inline.
 ROBOT_OUT := docs/results/robot
 ADAPT     := $(PY) -m scpg robot-adapt --seeds 5 --duration-s 20 --no-progress
 SWEEP     := --open-voltages 0,1,2,3,4,5

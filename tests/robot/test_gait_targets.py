@@ -82,3 +82,33 @@ def test_gaits_a_robot_does_not_walk_are_not_offered():
         WalkConfig(model="biped", speed=1.5)
     with pytest.raises(ConfigError, match="commands speed \\(of the biped\\) = -1.4"):
         WalkConfig(model="biped", commands="2:speed=-1.4")
+
+
+
+#: The labels :func:`_row` was called with (inline scheduler: this process).
+CALLS: list = []
+
+
+def _row(label):
+    CALLS.append(label)
+    return {"label": label}
+
+
+def test_rows_made_with_other_gait_measures_are_not_read_back(tmp_path, monkeypatch):
+    """A study's chunks are read back only while the gait measures are the ones that made them: under a new
+    ``QUALITY_VERSION`` (or another ``paper`` network) the folder is refused, naming both, and a new one walks
+    every job again."""
+    import scpg.robot.simulation.gait_quality as gq
+    from scpg.errors import ConfigError
+    from scpg.robot.studies.targets import walk_all
+
+    CALLS.clear()
+    jobs = [("a",), ("b",)]
+    assert walk_all("t", _row, jobs, tmp_path, scheduler="inline") == [{"label": "a"}, {"label": "b"}]
+    walk_all("t", _row, jobs, tmp_path, scheduler="inline")
+    assert CALLS == ["a", "b"]                           # resumed: nothing walked again
+    monkeypatch.setattr(gq, "QUALITY_VERSION", gq.QUALITY_VERSION + 1)
+    with pytest.raises(ConfigError, match="written by a different configuration"):
+        walk_all("t", _row, jobs, tmp_path, scheduler="inline")
+    walk_all("t", _row, jobs, tmp_path / "new", scheduler="inline")
+    assert CALLS == ["a", "b", "a", "b"]

@@ -103,14 +103,20 @@ def walk_all(name: str, fn, jobs: list[tuple], out: str | Path | None = None, sc
              workers: int | None = None, progress: bool = False) -> list[dict]:
     """``fn(*job)`` for every job, in job order, through the study runner (:func:`scpg.studies.run_chunks`): each
     walk a chunk in ``out/chunks`` as it ends, so that a killed study resumes, on ``scheduler`` (``local``: a
-    LocalCluster of ``workers`` processes, one walk per core). ``out`` None: a temporary folder (nothing kept)."""
+    LocalCluster of ``workers`` processes, one walk per core). ``out`` None: a temporary folder (nothing kept).
+    The fingerprint holds what a row depends on beyond the jobs: the ``paper`` network and the gait measures'
+    version (:data:`~scpg.robot.simulation.gait_quality.QUALITY_VERSION`), so that no row made before either
+    changed is read back."""
     import hashlib
     import tempfile
 
     from scpg import __version__
+    from scpg.model import paper_network
+    from scpg.robot.simulation.gait_quality import QUALITY_VERSION
     from scpg.studies import StudyContext, one_dict, run_chunks
 
-    fingerprint = hashlib.sha256(repr((__version__, name, jobs)).encode()).hexdigest()[:16]
+    fingerprint = hashlib.sha256(repr((__version__, name, jobs, repr(paper_network()), QUALITY_VERSION))
+                                 .encode()).hexdigest()[:16]
     tasks = [("_".join(f"{a:g}" if isinstance(a, float) else str(a) for a in job), _call, (fn, job)) for job in jobs]
     if out is not None:
         return run_chunks(name, fingerprint, tasks, StudyContext(Path(out), scheduler, workers, progress), one_dict)

@@ -1,9 +1,10 @@
 """Nothing lost: results replaced whole, one writer per folder, room checked before writing.
 
 * :func:`staged` gives a command a temporary folder beside its result; the files written there
-  replace the earlier ones only when all are written. On any failure the temporary folder is
-  removed, the earlier result stays, and an ``OSError`` becomes one :class:`ConfigError` naming
-  the path and the cause (disk full, file too large, permission).
+  replace the earlier ones only when all are written, all or none (a failure while they move in
+  puts the earlier ones back). On any failure the temporary folder is removed, the earlier result
+  stays, and an ``OSError`` becomes one :class:`ConfigError` naming the path and the cause (disk
+  full, file too large, permission).
 * :class:`FolderLock` (``<folder>/.lock``) refuses a second writer with one line naming the
   first. It rests on the kernel's ``flock`` of the open file: the kernel releases it when its
   process ends, however it ends, so there is no staleness to judge and no takeover race; whatever
@@ -76,15 +77,47 @@ def staged(folder: str | Path, replaces: Iterable[str] = ()) -> Iterator[Path]:
     try:
         yield tmp
         names = [p.name for p in tmp.iterdir()]
-        for name in names:
-            os.replace(tmp / name, folder / name)
-        for name in set(replaces) - set(names):
-            (folder / name).unlink(missing_ok=True)
+        _swap_in(tmp, folder, names, sorted(set(replaces) - set(names)))
     except OSError as err:
         raise ConfigError(f"cannot write the result into {folder} ({describe(err)}); the earlier result there "
                           "is kept") from None
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _swap_in(tmp: Path, folder: Path, names: list[str], stale: list[str]) -> None:
+    """Move ``names`` from ``tmp`` into ``folder`` and the earlier result's ``stale`` files out, all or none: each
+    earlier file is moved aside before its new one goes in, and on any failure every new file is taken out and
+    every earlier one put back, so that the folder holds the earlier result whole. A folder standing where a
+    file goes is refused before anything moves (it may hold a user's files)."""
+    for name in names:
+        target = folder / name
+        if target.is_dir() and not target.is_symlink():
+            raise IsADirectoryError(errno.EISDIR, "a folder stands where a file of the result goes", str(target))
+    aside = Path(tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{os.getpid()}-old-", dir=folder))
+    moved: list[tuple[str, bool, bool]] = []       # (name, the earlier file moved aside, a new file put in)
+    try:
+        for name in [*names, *stale]:
+            target, new = folder / name, name in names
+            had = os.path.lexists(target)
+            if had:
+                os.replace(target, aside / name)
+            moved.append((name, had, False))
+            if new:
+                os.replace(tmp / name, target)
+                moved[-1] = (name, had, True)
+    except OSError:
+        for name, had, placed in reversed(moved):
+            try:
+                if placed:
+                    (folder / name).unlink(missing_ok=True)
+                if had:
+                    os.replace(aside / name, folder / name)
+            except OSError:                        # pragma: no cover - best effort: the disk failed twice
+                pass
+        raise
+    finally:
+        shutil.rmtree(aside, ignore_errors=True)
 
 
 @contextmanager

@@ -8,6 +8,7 @@ No test here waits a fixed time: a process is signalled once its lock file exist
 
 from __future__ import annotations
 
+import errno
 import os
 import resource
 import signal
@@ -233,6 +234,48 @@ def test_a_write_that_fails_half_way_keeps_the_earlier_result(name, module, tmp_
     assert "file-size limit" in err[0] and "is kept" in err[0], err[0]
     assert snapshot(out) == before
     assert not list(out.rglob(".partial-*"))
+
+
+@pytest.mark.parametrize("fails_at", [1, 3])
+def test_a_result_that_fails_while_moving_in_puts_the_earlier_one_back(fails_at, tmp_path, monkeypatch, capsys):
+    """The new files move in one by one: if the n-th move fails (a file made immutable, say), those already in are
+    taken out and the earlier ones put back, so the folder holds the earlier result whole, as the error says."""
+    import scpg.outputs
+    from scpg.cli import main
+
+    out = tmp_path / "out"
+    assert main(["run", "--duration-ms", "1000", "--no-plot", "--out", str(out)]) == 0
+    before = snapshot(out)
+    real, calls = os.replace, []
+
+    def failing(src, dst):
+        if ".partial-" in str(src) and "-old-" not in str(src) and "-old-" not in str(dst):   # a new file going in
+            calls.append(dst)
+            if len(calls) == fails_at:
+                raise PermissionError(errno.EPERM, "Operation not permitted", str(dst))
+        return real(src, dst)
+
+    monkeypatch.setattr(scpg.outputs.os, "replace", failing)
+    capsys.readouterr()
+    assert main(["run", "--duration-ms", "500", "--seed", "5", "--no-plot", "--out", str(out)]) == 2
+    assert "is kept" in capsys.readouterr().err and len(calls) == fails_at
+    assert snapshot(out) == before and not list(out.glob(".partial-*"))
+
+
+def test_a_folder_where_a_file_of_the_result_goes_is_refused_before_anything_moves(tmp_path, capsys):
+    from scpg.cli import main
+
+    out = tmp_path / "out"
+    assert main(["run", "--duration-ms", "1000", "--no-plot", "--out", str(out)]) == 0
+    (out / "frequency.csv").unlink()
+    (out / "frequency.csv").mkdir()
+    (out / "frequency.csv" / "mine.txt").write_text("a user's file")
+    before = snapshot(out)
+    capsys.readouterr()
+    assert main(["run", "--duration-ms", "500", "--seed", "5", "--no-plot", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "a folder stands where a file of the result goes" in err and "is kept" in err
+    assert snapshot(out) == before
 
 
 def test_a_command_that_writes_one_file_locks_that_file_not_its_folder(tmp_path, capsys):

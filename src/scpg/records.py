@@ -130,3 +130,26 @@ def _value(kind, x, where: str, depth: int) -> Any:
 def _short(x) -> str:
     text = repr(x)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def finite(x):
+    """A JSON-ready copy of ``x`` (dicts, lists and tuples walked; numpy scalars and arrays as Python numbers and
+    lists) in which NaN and ±inf are None: JSON has no NaN, and a strict reader refuses the ``NaN`` token."""
+    kind = type(x)
+    if kind is float:
+        return x if x - x == 0.0 else None                 # NaN and ±inf: x - x is NaN
+    if kind is dict or isinstance(x, Mapping):
+        return {k: finite(v) for k, v in x.items()}
+    if kind is list or kind is tuple:
+        return [finite(v) for v in x]
+    if hasattr(x, "tolist") and hasattr(x, "dtype"):       # numpy, without importing numpy
+        return finite(x.tolist())
+    return x
+
+
+def dumps(x, **kwargs) -> str:
+    """``json.dumps`` of :func:`finite` ``(x)``, refusing NaN (``allow_nan=False``): the text every strict JSON reader
+    takes. ``kwargs`` go to ``json.dumps`` (``indent``, ``default`` for other objects)."""
+    import json
+
+    return json.dumps(finite(x), allow_nan=False, **kwargs)

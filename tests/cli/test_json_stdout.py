@@ -35,3 +35,35 @@ def test_run_json_stdout_is_one_document(backend, module, tmp_path):
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout)              # the whole of stdout, and nothing else
     assert summary["backend"] == backend
+
+
+def strict(text: str):
+    """``json.loads`` as a strict reader parses: the tokens NaN and Infinity are not JSON."""
+    def refuse(token):
+        raise ValueError(f"{token} is not JSON")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_an_undefined_number_is_null_not_nan():
+    import numpy as np
+
+    from scpg.records import dumps
+
+    value = {"a": float("nan"), "b": (np.float64("inf"), 1.5), "c": np.array([1.0, np.nan]), "d": {"e": -np.inf}}
+    assert strict(dumps(value)) == {"a": None, "b": [None, 1.5], "c": [1.0, None], "d": {"e": None}}
+
+
+def test_compare_with_an_undefined_correlation_writes_strict_json(tmp_path, capsys):
+    """Two Ref rates on a backend whose sweep does not vary: Pearson's r is undefined, and it is null on stdout and in
+    compare.json (it was the token NaN, which strict readers refuse)."""
+    from scpg.cli import main
+
+    out = tmp_path / "cmp"
+    assert main(["compare", "--backends", "native,spinnaker-emulated", "--rates", "0,20", "--seeds", "1",
+                 "--duration-ms", "400", "--transient-ms", "100", "--agreement-ms", "200", "--out", str(out),
+                 "--json"]) == 0
+    printed = strict(capsys.readouterr().out)
+    written = strict((out / "compare.json").read_text())
+    assert printed["sweep"]["pearson_r"]["spinnaker-emulated"] is None
+    assert written["sweep"]["pearson_r"] == printed["sweep"]["pearson_r"]

@@ -6,13 +6,13 @@ function of the package and prints what it returns.
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from dataclasses import fields, replace
 from pathlib import Path
 
 from scpg.flags import LazyHelp, comma_items, comma_numbers
+from scpg.records import dumps
 
 
 def _field_default(cls, name: str):
@@ -271,7 +271,7 @@ def _cmd_run(args) -> int:
               "bytes), but a virtual board returns no spikes (docs/backends.md says how to use a real one)",
               file=sys.stderr)
     if args.json:
-        print(json.dumps(summary))
+        print(dumps(summary))
     else:
         f = summary.get("frequency_hz")
         rhythm = summary.get("rhythm")
@@ -321,7 +321,7 @@ def _cmd_compare(args) -> int:
     record = compare(backends, parse_rates(o.rates), o.seed_list, o.duration_ms, args.out, o.transient_ms,
                      o.agreement_ms, network=preset(o.preset), progress=lambda m: print(m, file=sys.stderr, flush=True))
     if args.json:
-        print(json.dumps(record, default=float))
+        print(dumps(record, default=float))
     else:
         print(sweep_table(record["sweep"]))
         print(f"\nThe agreement run's simulation loop ({record['agreement_ms']:g} ms simulated):")
@@ -384,7 +384,7 @@ def _cmd_calibrate(args) -> int:
     with staged(report) as tmp:
         plot_front(record, tmp / "pareto.png")
         write_markdown(record, tmp / "calibration.md")
-    print(json.dumps({"parameters": record["parameters"], "checks": record["checks"]}))
+    print(dumps({"parameters": record["parameters"], "checks": record["checks"]}))
     return 0
 
 
@@ -403,7 +403,7 @@ def _cmd_robot(args) -> int:
     summary = write_walk(walk(cfg, progress=not args.json), args.out, "walk.gif" if args.gif else "walk.mp4",
                          mcap=args.mcap)
     if args.json:
-        print(json.dumps(summary))
+        print(dumps(summary))
     else:
         f = summary.get("cpg_frequency_hz")
         line = (f"{cfg.model}: {summary['distance_m']:.2f} m in {summary['duration_s']:g} s "
@@ -474,7 +474,7 @@ def _cmd_robot_check(args) -> int:
     from scpg.robot.simulation.contract import format_report, robot_check
 
     report = robot_check(spec, stand=args.stand)
-    print(json.dumps(report) if args.json else format_report(report))
+    print(dumps(report) if args.json else format_report(report))
     return 0
 
 
@@ -530,7 +530,7 @@ def _cmd_export(args) -> int:
     info = {"file": str(path), "format": fmt.name, "network": network.name, "seed": args.seed,
             "receptors": args.receptors,
             "populations": {p.name: p.size for p in network.populations}, "synapses": connections.n_synapses}
-    print(json.dumps(info) if args.json else
+    print(dumps(info) if args.json else
           f"wrote {path}: {network.name}, {connections.n_synapses} synapses from seed {args.seed}, "
           f"receptors {args.receptors}")
     return 0
@@ -547,7 +547,7 @@ def _cmd_import(args) -> int:
         connections.save(tmp / "connections.npz")
     info = {"network": network.name, "seed": connections.seed, "synapses": connections.n_synapses,
             "populations": {p.name: p.size for p in network.populations}, "out": str(args.out)}
-    print(json.dumps(info) if args.json else
+    print(dumps(info) if args.json else
           f"read {args.file}: {network.name}, {len(network.populations)} populations, {connections.n_synapses} "
           f"synapses; wrote {args.out}/config.toml and connections.npz")
     return 0

@@ -14,7 +14,6 @@ Two questions, the paper's section 3.3 and its comparison figure:
 from __future__ import annotations
 
 import csv
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +29,7 @@ from scpg.flags import comma_items, option
 from scpg.model.network import HALF_CENTRE, Network
 from scpg.model.presets import preset
 from scpg.plotting import figure, save_figure
+from scpg.records import dumps
 from scpg.results import SpikeData
 from scpg.sensors.schedule import Stimulus, constant, steps
 
@@ -272,7 +272,7 @@ def compare(backends: Sequence[str], rates_hz: Sequence[float], seeds: Sequence[
               "timings_s": {n: (runs[n].timings.to_json() if runs[n].timings else {"total_s": runs[n].wall_time_s})
                             for n in backends}}
     record["run_time_ratios"] = run_time_ratios(record["timings_s"], ref)
-    (out / "compare.json").write_text(json.dumps(record, indent=1, default=float) + "\n")
+    (out / "compare.json").write_text(dumps(record, indent=1, default=float) + "\n")
     (out / "table.md").write_text(sweep_table(stats) + "\n\n" + timing_table(record["timings_s"], ref) + "\n")
     return record
 

@@ -20,7 +20,6 @@ in it. The bands are our reading, stated in the report, not numbers from the pap
 from __future__ import annotations
 
 import csv
-import json
 import platform
 from contextlib import ExitStack
 from dataclasses import dataclass, field
@@ -36,7 +35,7 @@ from scpg.flags import comma_items, nested, option
 from scpg.model.presets import cpg_ab_network, paper_network
 from scpg.outputs import staged
 from scpg.plotting import figure, save_figure
-from scpg.records import to_json
+from scpg.records import dumps, to_json
 from scpg.sensors.schedule import constant, paper_protocol, random_values
 from scpg.studies import LOCAL, Scheduling, StudyContext
 
@@ -671,7 +670,7 @@ def _reproduce(names, name, study, quick, backends, seed_base, scheduler, format
             if res.summary:
                 _write_table(res.summary, tmp / "summary.csv")
             if res.extras:
-                (tmp / "extras.json").write_text(json.dumps(res.extras, indent=1, default=float) + "\n")
+                (tmp / "extras.json").write_text(dumps(res.extras, indent=1, default=float) + "\n")
             config = {"experiment": n, "size": "quick" if quick else "full", "backends": list(backends),
                       "seed_base": seed_base,
                       "scheduler": scheduler, "versions": _versions(backends),
@@ -679,10 +678,10 @@ def _reproduce(names, name, study, quick, backends, seed_base, scheduler, format
                                 "population_sizes": {p.name: p.size for p in j.network.populations},
                                 "stimulus": j.stimulus.spec, "duration_ms": j.duration_ms, "seeds": list(j.seeds),
                                 "backend": j.backend, "transient_ms": j.transient_ms} for j in res.jobs]}
-            (tmp / "config.json").write_text(json.dumps(config, indent=1) + "\n")
+            (tmp / "config.json").write_text(dumps(config, indent=1) + "\n")
             if formats:
                 _export_runs(res.jobs, tmp, formats)
-            (tmp / "report.json").write_text(json.dumps([r.to_json() for r in res.report], indent=1,
+            (tmp / "report.json").write_text(dumps([r.to_json() for r in res.report], indent=1,
                                                         default=float) + "\n")
         done[n] = {"report": [r.to_json() for r in res.report],
                    "figures": [str(Path(study_n.out.name if name == "all" else ".") / f) for f in res.figures]}

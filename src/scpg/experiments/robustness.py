@@ -33,6 +33,7 @@ import numpy as np
 from scpg.analysis.bursts import RhythmCriteria
 from scpg.errors import ConfigError, check_output_folder
 from scpg.model.mismatch import Mismatch
+from scpg.records import dumps
 
 #: The numerics every Ref rate is measured on: float, SpiNNaker's fixed point, Loihi's integers.
 NUMERICS = ("native", "spinnaker-emulated", "loihi-emulated")
@@ -272,7 +273,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"scpg: {err}", file=sys.stderr)
         return 2
     record["preset"] = a.preset
-    (out / "robustness.json").write_text(json.dumps(record, indent=1) + "\n")
+    (out / "robustness.json").write_text(dumps(record, indent=1) + "\n")
     (out / "robustness.md").write_text(report(record, s, a.preset))
     print(report(record, s, a.preset))
     return 0

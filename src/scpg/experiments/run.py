@@ -13,7 +13,6 @@ Files written into the output folder:
 
 from __future__ import annotations
 
-import json
 import platform
 from contextlib import contextmanager
 from dataclasses import replace
@@ -28,6 +27,7 @@ from scpg.errors import ConfigError, check_output_folder
 from scpg.experiments.config import RunConfig, RunOptions, load_config, save_config
 from scpg.model.network import FEEDBACK_PAIR, HALF_CENTRE
 from scpg.outputs import check_room, staged
+from scpg.records import dumps
 from scpg.results import SimulationResult
 
 __all__ = ["ISOLATED_PRESET", "RUN_FILES", "RunOptions", "resolve_run", "run_config", "write_outputs"]
@@ -137,7 +137,7 @@ def write_outputs(cfg: RunConfig, result: SimulationResult, out: str | Path, plo
                              "kernel": result.info.get("kernel")}
     summary["backend_info"] = result.backend_info()
     with staged(out, replaces=RUN_FILES) as tmp:
-        (tmp / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+        (tmp / "summary.json").write_text(dumps(summary, indent=1) + "\n")
         s.save(tmp / "spikes.npz", compressed=compress_spikes)
         if written is not None:
             written.save(tmp / "connections.npz")

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from scpg.experiments.calibration.ablation import AblationRow
 from scpg.experiments.calibration.objective import Trial, scalar
 from scpg.experiments.calibration.settings import Settings
+from scpg.records import dumps
 
 
 def plot_front(record: dict, path: Path) -> None:
@@ -109,4 +109,4 @@ def save(record: dict, path: str | Path) -> None:
     from scpg.outputs import write_atomic
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(Path(path), json.dumps(record, indent=1) + "\n")
+    write_atomic(Path(path), dumps(record, indent=1) + "\n")

@@ -41,7 +41,6 @@ its own like the output: the control loop never waits on a viewer.
 from __future__ import annotations
 
 import faulthandler
-import json
 import os
 import queue
 import socket
@@ -52,6 +51,7 @@ from pathlib import Path
 
 from scpg.errors import ConfigError, Terminated, check_choice, check_number
 from scpg.flags import nested, option
+from scpg.records import dumps
 from scpg.robot.config import _robot_names, controller_config, controller_field
 from scpg.robot.control.controller import SCPGController, gait_legs
 from scpg.robot.control.gait import GaitParameters
@@ -613,7 +613,7 @@ def run_live(cfg: LiveConfig, out=None, log=None, shutdown_limit_s: float | None
                     session.write(record)
                 if view is not None:
                     view.send(record)
-                output.send(json.dumps(record))
+                output.send(dumps(record))
             pacer.wait(loop.steps * dt_s)
     except (KeyboardInterrupt, Terminated):
         _arm_shutdown_limit(shutdown_limit_s)
@@ -623,7 +623,7 @@ def run_live(cfg: LiveConfig, out=None, log=None, shutdown_limit_s: float | None
             session.write(final)
         if view is not None:
             view.send(final)
-        output.send(json.dumps(final))       # the outputs go to the safe state first, then the command stops
+        output.send(dumps(final))       # the outputs go to the safe state first, then the command stops
         raise       # the command line says "interrupted" in one line
     finally:
         _arm_shutdown_limit(shutdown_limit_s)
@@ -646,5 +646,5 @@ def run_live(cfg: LiveConfig, out=None, log=None, shutdown_limit_s: float | None
                "transitions": [(round(t, 3), a, b) for t, a, b in loop.safe.transitions]}
     if view is not None:
         summary["dropped_foxglove"] = view.dropped
-    log("done: " + json.dumps(summary))
+    log("done: " + dumps(summary))
     return summary

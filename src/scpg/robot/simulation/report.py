@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict
 from pathlib import Path
 
@@ -12,7 +11,7 @@ import numpy as np
 from scpg.analysis.summary import json_safe, population_bursts, time_resolved_frequency
 from scpg.model.network import HALF_CENTRE
 from scpg.outputs import check_room, staged
-from scpg.records import to_json
+from scpg.records import dumps, to_json
 from scpg.robot.control.pattern import parse_commands
 from scpg.robot.simulation.measures import summarize_walk
 from scpg.robot.simulation.run import Walk
@@ -145,5 +144,5 @@ def write_walk(w: Walk, out: str | Path, video_name: str = "walk.mp4", mcap: boo
         summary["joints"] = list(joints)
         # the flags that asked for it where the command line did, else the plan whole
         summary["config"] = json_safe(asdict(w.config) if w.config is not None else to_json(w.plan))
-        (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        (tmp / "summary.json").write_text(dumps(summary, indent=2) + "\n")
     return summary

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import csv
 import hashlib
-import json
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Sequence
@@ -39,6 +38,7 @@ import numpy as np
 from scpg import __version__
 from scpg.errors import check_choice
 from scpg.outputs import staged
+from scpg.records import dumps
 from scpg.robot.compose import with_path
 from scpg.robot.config import CONDITION_PATHS, CONDITIONS, DEFAULT_VALUES, WalkConfig
 from scpg.robot.simulation.measures import summarize_walk
@@ -197,7 +197,7 @@ def robot_adapt(out: str | Path, model: str = "quadruped", condition: str = "pay
             w = csv.DictWriter(fh, fieldnames=list(ROW_KEYS) + extra)
             w.writeheader()
             w.writerows(rows)
-        (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+        (tmp / "report.json").write_text(dumps(report, indent=2) + "\n")
         (tmp / "table.md").write_text(_table(report))
         _figure(report, rows, tmp / "adapt.png")
     return report

@@ -52,7 +52,6 @@ from __future__ import annotations
 import contextlib
 import csv
 import hashlib
-import json
 import shlex
 import sys
 from dataclasses import asdict, replace
@@ -63,6 +62,7 @@ import numpy as np
 
 from scpg import __version__
 from scpg.outputs import staged
+from scpg.records import dumps
 from scpg.robot.config import WalkConfig
 from scpg.sensors.mapping import check_voltage
 from scpg.studies import INLINE, StudyContext, one_dict, run_chunks
@@ -411,7 +411,7 @@ def robot_adaptation(out: str | Path, model: str = "quadruped", course: str = "m
               "segments": list(per["best_fixed"]["segments"])}
     with staged(out) as tmp:
         _write_csv(report, tmp / "verdict.csv")
-        (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+        (tmp / "report.json").write_text(dumps(report, indent=2) + "\n")
         (tmp / "verdict.md").write_text(_table(report))
         _figure(report, tmp / "adaptation.png")
     return report
@@ -553,7 +553,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     summary_ = write_walk(segment_walk(cfg, parse_segment_voltages(args.segment_voltages)), args.out,
                           "walk.gif" if args.gif else "walk.mp4", mcap=args.mcap)
     if args.json:
-        print(json.dumps(summary_))
+        print(dumps(summary_))
     else:
         print(f"{cfg.model}: {summary_['path_speed_m_s']:.3f} m/s along the path, {summary_['falls']} falls; "
               f"wrote {args.out}/")

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import csv
 import hashlib
-import json
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Sequence
@@ -38,6 +37,7 @@ import numpy as np
 
 from scpg import __version__
 from scpg.outputs import staged
+from scpg.records import dumps
 from scpg.robot.config import WalkConfig
 from scpg.sensors.mapping import check_voltage
 from scpg.studies import INLINE, StudyContext, one_dict, run_chunks
@@ -170,7 +170,7 @@ def robot_feedback(out: str | Path, model: str = "quadruped", seeds: Sequence[in
             w = csv.DictWriter(fh, fieldnames=list(ROW_KEYS), extrasaction="ignore")
             w.writeheader()
             w.writerows(rows)
-        (tmp / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+        (tmp / "report.json").write_text(dumps(report, indent=2) + "\n")
         (tmp / "table.md").write_text(_table(report))
         _figure(report, tmp / "feedback.png")
     return report

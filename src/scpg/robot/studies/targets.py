@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 
 from scpg.errors import ConfigError
+from scpg.records import dumps
 from scpg.robot.control.pattern import GAIT_PATTERNS
 
 #: The targets per robot: duty factor range, clearance (m), slip (fraction of the distance walked).
@@ -261,7 +262,6 @@ def add_study_flags(p: argparse.ArgumentParser) -> None:
 
 def print_and_save(report: dict, table: str, out: str | None) -> None:
     """Print a study's table; with ``out``, write ``report.json`` and ``table.md`` there (each atomically)."""
-    import json
 
     from scpg.outputs import write_atomic
 
@@ -269,7 +269,7 @@ def print_and_save(report: dict, table: str, out: str | None) -> None:
     if out:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        write_atomic(out / "report.json", json.dumps(report, indent=1) + "\n")
+        write_atomic(out / "report.json", dumps(report, indent=1) + "\n")
         write_atomic(out / "table.md", table)
 
 

@@ -43,7 +43,9 @@ def check_number(
     ``low``/``high`` bound the allowed interval; ``*_open`` excludes the bound.
     """
     interval = _interval(low, high, low_open, high_open, integer) + (f" {unit}" if unit else "")
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool):             # a TOML or JSON true is not the number 1
+        raise ConfigError(f"{field} = {value!r} is not a number; allowed: {interval}")
+    if not isinstance(value, (int, float)):
         try:
             value = float(value)  # numpy scalars, numeric strings from TOML/CLI
         except (TypeError, ValueError):
@@ -59,6 +61,21 @@ def check_number(
     if too_low or too_high:
         raise ConfigError(f"{field} = {value!r} is out of range; allowed: {interval}")
     return int(value) if integer else float(value)
+
+
+def check_bool(field: str, value: Any) -> bool:
+    """Return ``value`` if it is a boolean (``true``/``false`` in TOML or JSON), else raise :class:`ConfigError`."""
+    if not isinstance(value, bool):
+        raise ConfigError(f"{field} = {value!r} is not a boolean; allowed: true, false")
+    return value
+
+
+def check_table(field: str, value: Any, allowed: str | None = None) -> dict:
+    """Return ``value`` if it is a table (a dict), else raise :class:`ConfigError` naming the field and what is allowed
+    (default: a ``[field]`` table)."""
+    if not isinstance(value, dict):
+        raise ConfigError(f"{field} = {value!r} is not a table; allowed: {allowed or f'a [{field}] table'}")
+    return value
 
 
 def check_choice(field: str, value: Any, choices: Iterable[str]) -> str:

@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 from tests.waiting import wait_until
 
 from scpg.cli import main
@@ -92,6 +93,27 @@ def test_an_empty_or_binary_config_is_refused(tmp_path, capsys):
         assert main(["run", "--config", str(path), "--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and name in err[0], err
+
+
+@pytest.mark.parametrize("toml, needle", [
+    ('run = "x"', "run = 'x' is not a table; allowed: a [run] table"),
+    ("network = 5", "network = 5 is not a table; allowed: a [network] table"),
+    ("[network]\npreset = 'paper'\nprojections = 3", "network.projections = 3 is not an array"),
+    ("[network]\npopulations = [1]", "network.populations[0] = 1 is not a table"),
+    ("[run]\nduration_ms = true", "run.duration_ms = True is not a number; allowed: (0, 1e+08]"),
+    ("[network]\n[[network.populations]]\nname = 'A'\nsize = 4\n[[network.projections]]\npre = 'A'\npost = 'A'\n"
+     "probability = 0.5\nweight = 1.0\nreceptor = 'excitatory'\nallow_self_connections = 'no'",
+     "allow_self_connections = 'no' is not a boolean; allowed: true, false"),
+])
+def test_a_config_of_the_wrong_kind_is_one_line_naming_the_field(toml, needle, tmp_path, capsys):
+    """A section that is not a table, a list that is not an array of tables, a boolean where a number goes and a
+    string where a boolean goes: each one line, exit 2 (a section that was a string was a traceback, true ran 1 ms,
+    and 'no' allowed self-connections)."""
+    path = tmp_path / "c.toml"
+    path.write_text(toml + "\n")
+    assert main(["run", "--config", str(path), "--duration-ms", "100", "--no-plot", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and needle in err, err
 
 
 def test_messages_name_what_the_user_typed(tmp_path, capsys):

@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from scpg.errors import ConfigError, check_number
+from scpg.errors import ConfigError, check_number, check_table
 from scpg.flags import option
 from scpg.model.io import network_from_dict, network_to_dict, read_toml, write_toml
 from scpg.model.network import Network
@@ -111,11 +111,11 @@ def config_from_dict(data: dict) -> RunConfig:
     unknown = sorted(set(data) - {"network", "stimulus", "run"})
     if unknown:
         raise ConfigError(f"{unknown[0]} is an unknown section; allowed: network, stimulus, run")
-    net = network_from_dict(data.get("network", {"preset": "paper"}))
+    net = network_from_dict(check_table("network", data.get("network", {"preset": "paper"})))
     cfg = RunConfig(net)
     if "stimulus" in data:
         cfg = replace(cfg, stimulus=Stimulus.from_dict(data["stimulus"]))
-    run = dict(data.get("run", {}))
+    run = dict(check_table("run", data.get("run", {})))
     unknown = sorted(set(run) - {"duration_ms", "seed", "backend"})
     if unknown:
         raise ConfigError(f"run.{unknown[0]} is unknown; allowed: duration_ms, seed, backend")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import tomli_w
 
-from scpg.errors import ConfigError
+from scpg.errors import ConfigError, check_table
 from scpg.model.network import CellType, Network, Population, Projection
 from scpg.model.parameters import LIFParameters
 from scpg.model.presets import preset
@@ -46,14 +46,23 @@ def network_from_dict(data: dict) -> Network:
         raise ConfigError("network.populations is missing; allowed: a list of populations, or network.preset")
     pops = base.populations if base else ()
     if "populations" in data:
-        pops = tuple(_population(d, k) for k, d in enumerate(data.pop("populations")))
+        pops = tuple(_population(check_table(f"network.populations[{k}]", d, "a table of name, size, cell_type"), k)
+                     for k, d in enumerate(_array("network.populations", data.pop("populations"))))
     projs = base.projections if base else ()
     if "projections" in data:
-        projs = tuple(_projection(d, k) for k, d in enumerate(data.pop("projections")))
+        projs = tuple(_projection(check_table(f"network.projections[{k}]", d, "a table of pre, post, probability, weight, receptor"), k)
+                      for k, d in enumerate(_array("network.projections", data.pop("projections"))))
     kwargs = {k: data[k] for k in ("name", "dt", "initial_voltage") if k in data}
     sensor = data.get("sensor_population", base.sensor_population if base else
                       next((p.name for p in pops if p.is_source), None))
     return Network(pops, projs, sensor_population=sensor, **kwargs)
+
+
+def _array(field: str, value) -> list:
+    """``value`` if it is an array (of tables), else a :class:`ConfigError` naming ``field``."""
+    if not isinstance(value, list):
+        raise ConfigError(f"{field} = {value!r} is not an array; allowed: an array of tables ([[{field[8:]}]])")
+    return value
 
 
 def _population(d: dict, k: int) -> Population:
@@ -86,7 +95,7 @@ def _projection(d: dict, k: int) -> Projection:
 
 def load_network(path: str | Path) -> Network:
     """Read a network description from the ``[network]`` table of a TOML file."""
-    return network_from_dict(read_toml(path).get("network", {"preset": "paper"}))
+    return network_from_dict(check_table("network", read_toml(path).get("network", {"preset": "paper"})))
 
 
 def read_toml(path: str | Path) -> dict:

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from enum import Enum
 
-from scpg.errors import ConfigError, check_choice, check_number
+from scpg.errors import ConfigError, check_bool, check_choice, check_number
 from scpg.model.parameters import LIFParameters
 
 #: The half-centre oscillator CPG_AB (the paper's section 2.3): the two populations whose alternating
@@ -112,6 +112,7 @@ class Projection:
         check_number(f"{where}.probability", self.probability, low=0.0, high=1.0)
         check_number(f"{where}.weight", self.weight, low=0.0, high=1e4)
         check_number(f"{where}.delay", self.delay, low=0.0, low_open=True, high=1e4)
+        check_bool(f"{where}.allow_self_connections", self.allow_self_connections)
         object.__setattr__(
             self, "receptor",
             Receptor(check_choice(f"{where}.receptor", _value(self.receptor), [r.value for r in Receptor])),

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import math
 from dataclasses import MISSING, fields
+from pathlib import Path
 from typing import Any, Callable
 
 from scpg.errors import ConfigError
@@ -116,6 +117,13 @@ def options_of(args: argparse.Namespace, cls, skip: tuple[str, ...] = ()) -> dic
         record = f.metadata.get("cli_nested")
         out[f.name] = record(**options_of(args, record, skip)) if record is not None else getattr(args, f.name)
     return out
+
+
+def out_path(text: str) -> Path:
+    """An ``--out`` path; an empty one (which ``Path`` reads as the current folder) is refused."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"--out = {text!r} is empty; allowed: a path")
+    return Path(text)
 
 
 def comma_items(field: str, text: str | None, what: str = "names") -> tuple[str, ...] | None:

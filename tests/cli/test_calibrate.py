@@ -77,9 +77,9 @@ def test_trials_emulation_rates_and_the_failure_term_reach_the_search(tmp_path, 
     assert rec["fit"]["failure"] == pytest.approx(worst)
 
 
-@pytest.mark.parametrize("bad, words", [("", "emulation_rates = '' gives no rate"),
+@pytest.mark.parametrize("bad, words", [("", "emulation_rates = '' has an empty item"),
                                         ("0,abc", "emulation_rates = '0,abc' is not allowed"),
-                                        ("-5", "emulation_rates"), ("20,20", "a rate twice"),
+                                        ("-5", "emulation_rates"), ("20,20", "names 20 twice"),
                                         ("0:40:0", "emulation_rates step"), ("5000", "1000")])
 def test_bad_emulation_rates_are_refused_before_any_trial(tmp_path, capsys, bad, words):
     assert main(["calibrate", "--quick", "--emulation-rates", bad, "--out", str(tmp_path / "c.json")]) == 2

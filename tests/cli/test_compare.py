@@ -39,6 +39,9 @@ def test_compare_native_and_brian2(tmp_path, capsys):
     (["--rates", "0:10:0"], "rates step = 0.0"),              # a zero step: named, not the generic message
     (["--rates", "nan:10:1"], "rates start = nan"),
     (["--rates", "0:1000:1e-9"], "at most 10000"),            # a range that would be 10^12 rates: refused at once
+    (["--rates", "0,,20"], "rates = '0,,20' has an empty item"),   # was read as 0,20
+    (["--rates", "0,20,20"], "names 20 twice"),                # was swept twice, and compare.json said [0, 20]
+    (["--rates", "20,20.0"], "names a rate twice"),
 ])
 def test_compare_bad_input(tmp_path, capsys, argv, message):
     assert main(["compare", "--out", str(tmp_path), *argv]) == 2

@@ -121,11 +121,18 @@ def test_messages_name_what_the_user_typed(tmp_path, capsys):
         (["run", "--sensor-voltage", "nan"], ["--sensor-voltage", "nan", "[0, 5] V"]),
         (["run", "--population-size", "0"], ["--population-size", "[1, 1000000]"]),
         (["run", "--seed", "99999999999999999999"], ["seed", "9223372036854775807"]),
+        # a stimulus for a network without Ref was taken and reported, and changed nothing
+        (["run", "--preset", "cpg-ab", "--ref-rate", "100"], ["--ref-rate = 100.0 has no effect", "preset 'paper'"]),
+        (["run", "--sensor-mapping="], ["--sensor-mapping", "kind = ''", "'linear'"]),   # was read as linear
+        (["robot-adapt", "--values="], ["values = '' has an empty item"]),               # ran the defaults
     ]
     for argv, needles in cases:
         assert main(argv + ["--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err.strip()
         assert "\n" not in err and all(n in err for n in needles), err
+    with pytest.raises(SystemExit) as stop:       # an empty --out wrote into the current folder
+        main(["run", "--duration-ms", "100", "--no-plot", "--out", ""])
+    assert stop.value.code == 2 and "--out = '' is empty" in capsys.readouterr().err
     path = tmp_path / "hh.toml"
     path.write_text('[network]\n[[network.populations]]\nname = "A"\nsize = 10\ncell_type = "HH_cond_exp"\n')
     assert main(["run", "--config", str(path), "--out", str(tmp_path / "o")]) == 2

@@ -95,6 +95,14 @@ def test_bad_sensor_feet_and_voltage_are_named():
 
     with pytest.raises(ConfigError, match="sensor_feet entry 'XX' is not a leg"):
         controller("trot", feet=("XX",))
+    with pytest.raises(ConfigError, match="sensor_feet = 'LF,LF' names a leg twice"):
+        controller("trot", feet=("LF", "LF"))
+    from scpg.robot.config import legs_list
+
+    assert legs_list("") is None and legs_list(None) is None and legs_list("LF, RH") == ("LF", "RH")
+    for text, words in (("LF,", "has an empty item"), ("LF,LF", "names LF twice")):     # both were taken
+        with pytest.raises(ConfigError, match=f"sensor_feet = '{text}' {words}"):
+            legs_list(text)
     with pytest.raises(ConfigError, match=r"open_loop_voltage_v = 7.0 V is out of range"):
         controller("trot", open_loop_voltage_v=7.0)
     ctrl = controller("trot")

@@ -11,7 +11,7 @@ import sys
 from dataclasses import fields, replace
 from pathlib import Path
 
-from scpg.flags import LazyHelp, comma_items, comma_numbers
+from scpg.flags import LazyHelp, comma_items, comma_numbers, out_path
 from scpg.records import dumps
 
 
@@ -29,7 +29,7 @@ def _add_run(r) -> None:
     from scpg.flags import add_options
 
     add_options(r, RunOptions)
-    r.add_argument("--out", type=Path, default=Path("out"), help="output folder (default ./out)")
+    r.add_argument("--out", type=out_path, default=Path("out"), help="output folder (default ./out)")
     r.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     r.add_argument("--no-plot", action="store_true", help="skip the figure")
     r.add_argument("--format", default="npz",
@@ -51,7 +51,7 @@ def _add_compare(k) -> None:
     from scpg.flags import add_options
 
     add_options(k, CompareOptions)
-    k.add_argument("--out", type=Path, default=Path("out/compare"), help="output folder")
+    k.add_argument("--out", type=out_path, default=Path("out/compare"), help="output folder")
     k.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
 
@@ -76,7 +76,7 @@ def _add_reproduce(e) -> None:
     from scpg.studies import LOCAL
 
     add_options(e, ReproduceOptions, defaults={"scheduler": LOCAL})
-    e.add_argument("--out", type=Path, default=None, help="output folder (default out/reproduce/NAME)")
+    e.add_argument("--out", type=out_path, default=None, help="output folder (default out/reproduce/NAME)")
 
 
 def _add_calibrate(c) -> None:
@@ -84,7 +84,7 @@ def _add_calibrate(c) -> None:
     from scpg.experiments.calibration.settings import FAILURE_TERMS
     from scpg.studies import INLINE
 
-    c.add_argument("--out", type=Path, default=Path("out/calibration.json"), help="result file")
+    c.add_argument("--out", type=out_path, default=Path("out/calibration.json"), help="result file")
     c.add_argument("--report", type=Path, default=None,
                    help="folder for pareto.png and calibration.md (default: beside --out)")
     c.add_argument("--work", type=Path, default=None,
@@ -119,7 +119,7 @@ def _add_robot(w) -> None:
                         "(/robot_description), joint states with velocity and effort, joint targets, IMU, odometry, "
                         "body pose, foot wrenches and forces, diagnostics, sensor, Ref rate, A/B phase and drives, "
                         "CPG frequency, gait and commands (Foxglove: docs/foxglove_layout.json)")
-    w.add_argument("--out", type=Path, default=Path("out/robot"), help="output folder (default out/robot)")
+    w.add_argument("--out", type=out_path, default=Path("out/robot"), help="output folder (default out/robot)")
     w.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
 
 
@@ -154,7 +154,7 @@ def _add_robot_adapt(a) -> None:
                         "frequency is best at each value, beside the closed loop)")
     a.add_argument("--mcap", action="store_true",
                    help="also each walk computed now as walks/<task>.mcap (ROS 2 channels; docs/robots.md)")
-    a.add_argument("--out", type=Path, default=Path("out/robot-adapt"), help="output folder")
+    a.add_argument("--out", type=out_path, default=Path("out/robot-adapt"), help="output folder")
     _add_scheduling(a, LOCAL)    # the walks in parallel, one per core (a LocalCluster)
 
 
@@ -173,7 +173,7 @@ def _add_robot_feedback(a) -> None:
     a.add_argument("--voltages", default=",".join(f"{v:g}" for v in VOLTAGES), metavar="V,...",
                    help="the fixed voltages tried (default " + ",".join(f"{v:g}" for v in VOLTAGES) + ")")
     a.add_argument("--duration-s", type=float, default=20.0, help="robot time per walk in s (default 20)")
-    a.add_argument("--out", type=Path, default=Path("out/robot-feedback"), help="output folder")
+    a.add_argument("--out", type=out_path, default=Path("out/robot-feedback"), help="output folder")
     _add_scheduling(a, LOCAL)    # the walks in parallel, one per core (a LocalCluster)
 
 
@@ -193,7 +193,7 @@ def _add_robot_adaptation(a) -> None:
                    help="robot time per walk in s (default: the course's, in which every robot meets every segment)")
     a.add_argument("--cma-budget", type=int, default=CMA_BUDGET,
                    help=f"closed_tuned: CMA-ES candidates in all, each walked on every tuning seed (default {CMA_BUDGET})")
-    a.add_argument("--out", type=Path, default=Path("out/robot-adaptation"), help="output folder")
+    a.add_argument("--out", type=out_path, default=Path("out/robot-adaptation"), help="output folder")
     _add_scheduling(a, LOCAL)    # the walks in parallel, one per core (a LocalCluster)
 
 
@@ -222,7 +222,7 @@ def _add_export(x) -> None:
     formats = "; ".join(f"{n}: {exporter(n).says}" for n in available_formats())
     x.add_argument("--format", default="nir", help=f"the file format, one registered (scpg.exporters): {formats} "
                                                   "(default nir)")
-    x.add_argument("--out", type=Path, required=True, help="output file, e.g. cpg.nir")
+    x.add_argument("--out", type=out_path, required=True, help="output file, e.g. cpg.nir")
     source = x.add_mutually_exclusive_group()
     source.add_argument("--config", type=Path, help="TOML run configuration whose network is exported")
     source.add_argument("--preset", default=None, help=f"network preset: {_names(PRESETS)} (default paper)")
@@ -239,7 +239,7 @@ def _add_import(i) -> None:
     i.add_argument("file", type=Path, help="network file, e.g. an NIR file")
     i.add_argument("--format", default=None, help=f"its format, one registered that reads: {_names(readable())} "
                                                   "(default: by the file's suffix)")
-    i.add_argument("--out", type=Path, default=Path("out/import"), help="output folder (default out/import)")
+    i.add_argument("--out", type=out_path, default=Path("out/import"), help="output folder (default out/import)")
     i.add_argument("--json", action="store_true", help="print what was read as JSON")
 
 
@@ -362,12 +362,9 @@ def _cmd_calibrate(args) -> int:
         first = replace(settings.legs[0], generations=math.ceil(args.trials / settings.popsize))
         settings = replace(settings, legs=(first,) + settings.legs[1:])
     if args.emulation_rates is not None:
-        from scpg.errors import ConfigError
         from scpg.experiments.compare import parse_rates
 
         rates = tuple(parse_rates(args.emulation_rates, "emulation_rates"))
-        if len(set(rates)) < len(rates):
-            raise ConfigError(f"emulation_rates = {args.emulation_rates!r} names a rate twice; allowed: each rate once")
         settings = replace(settings, emulation_rates_hz=rates)
     if args.failure_term is not None:
         settings = replace(settings, failure_term=args.failure_term)
@@ -425,7 +422,8 @@ def _cmd_robot_adapt(args) -> int:
 
     check_choice("condition", args.condition, list(CONDITIONS))
     n = check_number("seeds", args.seeds, low=1, high=1000, integer=True)
-    values = comma_numbers("values", args.values or ",".join(f"{v:g}" for v in DEFAULT_VALUES[args.condition]))
+    values = comma_numbers("values", args.values if args.values is not None
+                           else ",".join(f"{v:g}" for v in DEFAULT_VALUES[args.condition]))
     run = _scheduling(args)
     report = robot_adapt(args.out, args.model, args.condition, values, tuple(range(args.seed, args.seed + n)),
                          args.duration_s, progress=run.progress, scheduler=run.scheduler,

@@ -96,10 +96,14 @@ MAX_RATES = 10_000
 
 
 def parse_rates(text: str, field: str = "rates") -> list[float]:
-    """``"0:180:20"`` (start:stop:step, stop included) or ``"0,40,171"``, in Hz; errors name ``field``."""
+    """``"0:180:20"`` (start:stop:step, stop included) or ``"0,40,171"`` (no empty item, each rate once), in Hz;
+    errors name ``field``."""
+    from scpg.flags import comma_items
+
     text = text.strip()
+    items = text.split(":") if ":" in text else comma_items(field, text, "rates in Hz") or ()   # empty, twice: named
     try:
-        parts = [float(x) for x in text.split(":")] if ":" in text else [float(x) for x in text.split(",") if x.strip()]
+        parts = [float(x) for x in items]
         if ":" in text:
             start, stop, step = parts
     except ValueError:     # a word, or not three parts
@@ -119,6 +123,8 @@ def parse_rates(text: str, field: str = "rates") -> list[float]:
         raise ConfigError(f"{field} = {text!r} gives no rate; allowed: at least one rate in [0, 1000] Hz")
     for v in values:
         check_number(field, v, low=0.0, high=1000.0, unit="Hz")
+    if len(set(values)) < len(values):
+        raise ConfigError(f"{field} = {text!r} names a rate twice; allowed: each rate once")
     return values
 
 

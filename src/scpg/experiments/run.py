@@ -75,7 +75,13 @@ def resolve_run(options: RunOptions, label: Callable[[str], str] = lambda name: 
         with _about("population_size", label):
             names = tuple(n for n in HALF_CENTRE + FEEDBACK_PAIR if n in net.population_names)
             net = net.with_population_size(o.population_size, names)
-    mapping = SensorMapping(kind=o.sensor_mapping) if o.sensor_mapping else cfg.stimulus.mapping
+    with _about("sensor_mapping", label):
+        mapping = SensorMapping(kind=o.sensor_mapping) if o.sensor_mapping is not None else cfg.stimulus.mapping
+    given = next((k for k in ("sensor_voltage", "ref_rate", "stimulus", "sensor_mapping") if getattr(o, k) is not None),
+                 None)
+    if given is not None and net.sensor_population is None:
+        raise ConfigError(f"{label(given)} = {getattr(o, given)!r} has no effect: the network has no sensor population "
+                          "(Ref; CPG_AB alone has none); allowed: a network with one, e.g. preset 'paper'")
     stimulus = cfg.stimulus
     if o.sensor_voltage is not None:
         with _about("sensor_voltage", label):
@@ -85,7 +91,7 @@ def resolve_run(options: RunOptions, label: Callable[[str], str] = lambda name: 
             stimulus = constant(o.ref_rate, "Hz", mapping)
     elif o.stimulus is not None:
         stimulus = parse_stimulus(o.stimulus, mapping)
-    elif o.sensor_mapping:
+    elif o.sensor_mapping is not None:
         stimulus = replace(stimulus, mapping=mapping)
     changes = {"network": net, "stimulus": stimulus}
     for key in ("duration_ms", "seed", "backend"):

@@ -391,6 +391,8 @@ class FootSensors:
 
     def __init__(self, fsr: FSRModel, leg_names: tuple[str, ...], feet: tuple[str, ...] | None = None):
         feet = tuple(feet) if feet else tuple(leg_names)
+        if len(set(feet)) < len(feet):
+            raise ConfigError(f"sensor_feet = {','.join(feet)!r} names a leg twice; allowed: each leg once")
         for f in feet:
             if f not in leg_names:
                 raise ConfigError(f"sensor_feet entry {f!r} is not a leg; allowed: {', '.join(leg_names)}")

@@ -28,8 +28,11 @@ def _spec(name: str):
 
 
 def legs_list(text: str | None) -> tuple[str, ...] | None:
-    """``"LF,RH"`` -> ``("LF", "RH")``; empty or None -> None (all legs)."""
-    return tuple(f.strip() for f in text.split(",") if f.strip()) or None if text else None
+    """``"LF,RH"`` -> ``("LF", "RH")``; empty or None -> None (all legs); an empty item or a leg named twice is one
+    line naming ``sensor_feet``."""
+    from scpg.flags import comma_items
+
+    return comma_items("sensor_feet", text, "legs") if text and text.strip() else None
 
 #: The built-in robots (:func:`scpg.robot.specs.robot_names` lists every registered one).
 ROBOT_NAMES = ("quadruped", "hexapod", "biped", "ant")

@@ -24,6 +24,9 @@ def walk_configs(draw) -> WalkConfig:
     mapping = draw(st.sampled_from([None, "phase", "drive"]))
     effective = mapping or spec.gait_parameters.mapping
     gaits = [g for g in spec.gait_names if effective == "phase" or g in ("trot", "pace", "bound", "tripod", "biped")]
+    # a planar robot cannot turn or steer (refused): it is drawn walking straight; a held heading makes its own turn
+    heading = None if spec.planar else draw(st.none() | finite(-180.0, 180.0))
+    turn = 0.0 if spec.planar or heading is not None else draw(finite(-1.0, 1.0))
     return WalkConfig(
         model=model, duration_s=draw(finite(0.05, 100.0)), seed=draw(st.integers(0, 2**32 - 1)),
         payload_kg=draw(finite(0.0, 100.0)), friction=draw(st.none() | finite(0.01, 5.0)),
@@ -35,9 +38,7 @@ def walk_configs(draw) -> WalkConfig:
                          .map(tuple)),
         lock_guard=draw(st.sampled_from(LOCK_GUARDS)), gait=draw(st.none() | st.sampled_from(gaits)),
         speed=draw(finite(-spec.max_speed, spec.max_speed)),
-        # a planar robot cannot turn or steer (refused): it is drawn walking straight
-        turn=0.0 if spec.planar else draw(finite(-1.0, 1.0)),
-        heading_deg=None if spec.planar else draw(st.none() | finite(-180.0, 180.0)),
+        turn=turn, heading_deg=heading,
         mapping=mapping, sensor_gain=draw(finite(-10.0, 10.0)), sensor_offset_v=draw(finite(-10.0, 10.0)),
         preset=draw(st.sampled_from(NETWORK_PRESETS)),
         reflexes=draw(st.sampled_from(REFLEX_MODES if effective == "phase" else ("none",))),

@@ -165,9 +165,14 @@ def test_command_schedules_parse_and_bad_ones_are_named():
     assert sched == ((0.0, {"speed": 1.0}), (4.0, {"turn": 0.5}), (8.0, {"speed": 0.0}), (9.0, {"heading": 30.0}),
                      (10.0, {"heading": None, "gait": "walk"}))
     for text, needle in [("4:turn=3", "turn = 3"), ("x:stop", "commands time = 'x'"), ("4:fly=1", "command = 'fly'"),
-                         ("5:stop;4:stop", "comes before"), ("4:gait=gallop", "gait = 'gallop'"), ("stop", "no 'T:'")]:
+                         ("5:stop;4:stop", "comes before"), ("4:gait=gallop", "gait = 'gallop'"), ("stop", "no 'T:'"),
+                         ("4:stop=1", "stop = '1' takes no value"), ("4:turn=1,heading=5", "turn and heading")]:
         with pytest.raises(ConfigError, match=needle):
             parse_commands(text)
+    from scpg.robot.compose import Start
+
+    with pytest.raises(ConfigError, match="turn = 0.5 and heading_deg = 10 are exclusive"):   # the turn was ignored
+        Start(turn=0.5, heading_deg=10.0)
 
 
 def test_the_smooth_lift_leaves_and_meets_the_ground_at_zero_vertical_speed():

@@ -306,6 +306,9 @@ class Start:
         Command(self.speed, self.turn)
         if self.heading_deg is not None:
             check_number("heading_deg", self.heading_deg, low=-3600.0, high=3600.0, unit="deg")
+            if self.turn:                    # a held heading steers: the turn would be ignored, and reported
+                raise ConfigError(f"turn = {self.turn:g} and heading_deg = {self.heading_deg:g} are exclusive: a held "
+                                  "heading makes its own turn; allowed: one of them")
 
 
 def check_turnable(spec, turn_field: str, turn: float, heading_field: str, heading_deg: float | None) -> None:

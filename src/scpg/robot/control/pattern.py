@@ -263,7 +263,9 @@ def parse_command_fields(text: str) -> dict:
     for item in filter(None, (s.strip() for s in text.split(","))):
         key, sep, value = item.partition("=")
         key = key.strip()
-        if key == "stop" and not sep:
+        if key == "stop":
+            if sep:                                       # "stop=1" was a stop that did not stop
+                raise ConfigError(f"command stop = {value.strip()!r} takes no value; allowed: stop (= speed=0)")
             fields_["speed"] = 0.0
             continue
         check_choice("command", key, ["speed", "turn", "heading", "gait", "stop"])
@@ -276,7 +278,8 @@ def parse_command_fields(text: str) -> dict:
             try:
                 x = float(value)
             except ValueError:
-                raise ConfigError(f"command {key} = {value!r} is not a number") from None
+                raise ConfigError(f"command {key} = {value!r} is not a number; allowed: "
+                                  f"{'deg, or none' if key == 'heading' else 'a number'}") from None
             if key == "speed":
                 Command(speed=x)
             elif key == "turn":
@@ -286,6 +289,9 @@ def parse_command_fields(text: str) -> dict:
             fields_[key] = x
     if not fields_:
         raise ConfigError(f"command = {text!r} is empty; allowed: speed=, turn=, heading=, gait=, stop")
+    if fields_.get("turn") and fields_.get("heading") is not None:
+        raise ConfigError(f"command = {text!r}: turn and heading are exclusive (a held heading makes its own turn); "
+                          "allowed: one of them")
     return fields_
 
 

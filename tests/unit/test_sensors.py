@@ -87,3 +87,24 @@ def test_csv_schedule_and_line_numbers(tmp_path):
 def test_segments():
     s = paper_protocol("paper-steps")
     assert s.segments(2500) == [(0.0, 1000.0, 0.0), (1000.0, 2000.0, 171.0), (2000.0, 2500.0, 0.0)]
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("random:n=2.5,period_ms=100", "stimulus.n = 2.5 is not an integer"),          # was cut to 2
+    ("random:n=3,n=4", "random.n is given twice"),                                # the last one won
+    ("random:n=nan", "stimulus.n = nan is not a number; allowed: [1, 100000]"),   # its range, not (-inf, inf)
+    ("random:high=1e308", "stimulus.high = 1e+308 is out of range; allowed: [0, 1000] Hz"),   # no overflow warning
+    ("random:period_ms=1e308", "stimulus.period_ms = 1e+308 is out of range"),
+    ("ramp:step=1e308", "stimulus.step = 1e+308 is out of range"),
+    ("ramp:step=200,n=11", "ends the ramp at 2000 Hz"),
+    ("steps:0V@0,,5V@100", "has an empty item"),                                  # was taken
+    ("random:n=3,", "has an empty item"),
+])
+def test_a_bad_stimulus_spec_is_one_line_naming_what_was_typed(spec, message):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                   # numpy's overflow warnings were printed before the error
+        with pytest.raises(ConfigError) as err:
+            parse_stimulus(spec)
+    assert message in str(err.value) and "np." not in str(err.value), str(err.value)

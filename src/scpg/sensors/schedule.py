@@ -180,11 +180,15 @@ def random_values(n: int, period_ms: float, low: float, high: float, seed: int,
                   unit: Unit | str = Unit.HERTZ, mapping: SensorMapping | None = None) -> Stimulus:
     """``n`` values uniform in [low, high], each held ``period_ms``, drawn from ``seed``."""
     n = check_number("stimulus.n", n, low=1, high=100_000, integer=True)
-    period_ms = check_number("stimulus.period_ms", period_ms, low=0.0, low_open=True)
+    period_ms = check_number("stimulus.period_ms", period_ms, low=0.0, low_open=True, high=1e9)
+    unit = Unit(unit)
+    top = 5.0 if unit is Unit.VOLT else MAX_RATE_HZ        # checked before drawing: no overflow in the rounding
+    low = check_number("stimulus.low", low, low=0.0, high=top, unit=unit.value)
+    high = check_number("stimulus.high", high, low=0.0, high=top, unit=unit.value)
     if high < low:
         raise ConfigError(f"stimulus.high = {high!r} is below low = {low!r}; allowed: high >= low")
-    values = np.random.default_rng(check_number("stimulus.seed", seed, low=0, integer=True)).uniform(low, high, n)
-    unit = Unit(unit)
+    seed = check_number("stimulus.seed", seed, low=0, high=2**63 - 1, integer=True)
+    values = np.random.default_rng(seed).uniform(low, high, n)
     spec = f"random:n={n},period_ms={period_ms:g},low={low:g},high={high:g},unit={unit.value},seed={seed}"
     return Stimulus(tuple(np.arange(n) * period_ms), tuple(np.round(values, 6)), unit,
                     mapping or SensorMapping(), spec)
@@ -194,8 +198,15 @@ def ramp(start: float, step: float, period_ms: float, n: int, unit: Unit | str =
          mapping: SensorMapping | None = None) -> Stimulus:
     """``start, start + step, ...`` (``n`` values), each held ``period_ms``."""
     n = check_number("stimulus.n", n, low=1, high=100_000, integer=True)
-    period_ms = check_number("stimulus.period_ms", period_ms, low=0.0, low_open=True)
+    period_ms = check_number("stimulus.period_ms", period_ms, low=0.0, low_open=True, high=1e9)
     unit = Unit(unit)
+    top = 5.0 if unit is Unit.VOLT else MAX_RATE_HZ        # every value of the ramp in range, checked before it is built
+    start = check_number("stimulus.start", start, low=0.0, high=top, unit=unit.value)
+    step = check_number("stimulus.step", step, low=-top, high=top, unit=unit.value)
+    end = start + step * (n - 1)
+    if not 0.0 <= end <= top:
+        raise ConfigError(f"stimulus.step = {step:g} ends the ramp at {end:g} {unit.value}; allowed: a ramp within "
+                          f"[0, {top:g}] {unit.value}")
     spec = f"ramp:start={start:g},step={step:g},period_ms={period_ms:g},n={n},unit={unit.value}"
     return Stimulus(tuple(np.arange(n) * period_ms), tuple(start + step * np.arange(n)), unit,
                     mapping or SensorMapping(), spec)
@@ -235,14 +246,36 @@ def _value_unit(text: str, where: str) -> tuple[float, Unit]:
     return check_number(where, m.group(1)), Unit(m.group(2))
 
 
+#: Fields a spec's constructor checks against their own range (a count, a seed, a period): read here as numbers only.
+_CHECKED_LATER = ("n", "seed", "period_ms")
+
+
+def _items(body: str, where: str) -> list[str]:
+    """The comma-separated items of a spec's body; an empty one (``a,,b``, a trailing comma) is refused."""
+    items = [s.strip() for s in body.split(",")]
+    if body.strip() and any(not s for s in items):
+        raise ConfigError(f"{where} = {body!r} has an empty item; allowed: comma-separated items")
+    return [s for s in items if s]
+
+
 def _kwargs(body: str, kind: str, allowed: dict) -> dict:
-    out = {}
-    for item in filter(None, body.split(",")):
+    out: dict = {}
+    for item in _items(body, f"stimulus {kind}"):
         key, _, raw = item.partition("=")
-        key = key.strip()
+        key, raw = key.strip(), raw.strip()
         if key not in allowed:
             raise ConfigError(f"stimulus {kind}.{key} is unknown; allowed: {', '.join(allowed)}")
-        out[key] = check_unit(raw.strip()) if key == "unit" else check_number(f"stimulus {kind}.{key}", raw.strip())
+        if key in out:
+            raise ConfigError(f"stimulus {kind}.{key} is given twice; allowed: each field once")
+        if key == "unit":
+            out[key] = check_unit(raw)
+        elif key in _CHECKED_LATER:
+            try:
+                out[key] = float(raw)
+            except ValueError:
+                raise ConfigError(f"stimulus {kind}.{key} = {raw!r} is not a number") from None
+        else:
+            out[key] = check_number(f"stimulus {kind}.{key}", raw)
     missing = [k for k, default in allowed.items() if default is None and k not in out]
     if missing:
         raise ConfigError(f"stimulus {kind}.{missing[0]} is missing; required: "
@@ -261,7 +294,7 @@ def parse_stimulus(spec: str, mapping: SensorMapping | None = None) -> Stimulus:
         return constant(value, unit, mapping)
     if sep and kind == "steps":
         times, values, units = [], [], set()
-        for k, item in enumerate(filter(None, body.split(","))):
+        for k, item in enumerate(_items(body, "stimulus steps")):
             val, _, at = item.partition("@")
             if not at:
                 raise ConfigError(f"stimulus steps[{k}] = {item!r} has no '@time_ms'; allowed: e.g. '5V@1000'")
@@ -275,11 +308,10 @@ def parse_stimulus(spec: str, mapping: SensorMapping | None = None) -> Stimulus:
     if sep and kind == "random":
         kw = _kwargs(body, kind, {"n": 10, "period_ms": 500.0, "low": 0.0, "high": 171.0,
                                   "unit": Unit.HERTZ, "seed": 0})
-        return random_values(int(kw["n"]), kw["period_ms"], kw["low"], kw["high"], int(kw["seed"]),
-                             kw["unit"], mapping)
+        return random_values(kw["n"], kw["period_ms"], kw["low"], kw["high"], kw["seed"], kw["unit"], mapping)
     if sep and kind == "ramp":
         kw = _kwargs(body, kind, {"start": 0.0, "step": 20.0, "period_ms": 500.0, "n": 11, "unit": Unit.HERTZ})
-        return ramp(kw["start"], kw["step"], kw["period_ms"], int(kw["n"]), kw["unit"], mapping)
+        return ramp(kw["start"], kw["step"], kw["period_ms"], kw["n"], kw["unit"], mapping)
     path = Path(spec)
     if path.suffix.lower() == ".csv":
         return read_stimulus_csv(path, mapping)

@@ -70,6 +70,14 @@ def check_bool(field: str, value: Any) -> bool:
     return value
 
 
+def check_input_file(field: str, path) -> None:
+    """Refuse ``path`` (a ``pathlib.Path``) unless it is a file: a folder is named as one, anything else as missing."""
+    if path.is_dir():
+        raise ConfigError(f"{field} = {str(path)!r} is a folder; allowed: a file")
+    if not path.is_file():
+        raise ConfigError(f"{field} = {str(path)!r} does not exist")
+
+
 def check_table(field: str, value: Any, allowed: str | None = None) -> dict:
     """Return ``value`` if it is a table (a dict), else raise :class:`ConfigError` naming the field and what is allowed
     (default: a ``[field]`` table)."""

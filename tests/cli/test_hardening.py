@@ -133,6 +133,16 @@ def test_messages_name_what_the_user_typed(tmp_path, capsys):
     with pytest.raises(SystemExit) as stop:       # an empty --out wrote into the current folder
         main(["run", "--duration-ms", "100", "--no-plot", "--out", ""])
     assert stop.value.code == 2 and "--out = '' is empty" in capsys.readouterr().err
+    for flag in ("--config", "--stimulus"):          # a folder given for a file was said not to exist
+        folder = tmp_path / f"folder{'.toml' if flag == '--config' else '.csv'}"
+        folder.mkdir(exist_ok=True)
+        assert main(["run", flag, str(folder), "--out", str(tmp_path / "o")]) == 2
+        assert f"= {str(folder)!r} is a folder; allowed: a file" in capsys.readouterr().err
+    path = tmp_path / "hh_params.toml"        # an unknown cell type with parameters: the type is what is wrong
+    path.write_text('[network]\n[[network.populations]]\nname = "A"\nsize = 10\ncell_type = "HH"\n'
+                    '[network.populations.parameters]\ntau_m = 20.0\n')
+    assert main(["run", "--config", str(path), "--out", str(tmp_path / "o")]) == 2
+    assert "'HH' is an unknown cell type" in capsys.readouterr().err
     path = tmp_path / "hh.toml"
     path.write_text('[network]\n[[network.populations]]\nname = "A"\nsize = 10\ncell_type = "HH_cond_exp"\n')
     assert main(["run", "--config", str(path), "--out", str(tmp_path / "o")]) == 2

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from scpg import __version__
-from scpg.errors import ConfigError
+from scpg.errors import ConfigError, check_input_file
 from scpg.instantiation import run_connections
 from scpg.model.connectivity import Connections
 from scpg.results import SpikeData
@@ -177,12 +177,10 @@ def read_neo(path: str | Path, allow_pickle: bool = False):
             raise ConfigError(f"Neo file = {str(path)!r} is a pickle, and unpickling runs code from the file; "
                               "allowed: read_neo(path, allow_pickle=True) for a file you trust, or write NIX "
                               "(scpg convert FOLDER --to neo) or NWB (--to nwb)")
-        if not path.is_file():
-            raise ConfigError(f"Neo file = {str(path)!r} does not exist")
+        check_input_file("Neo file", path)
         return neo.io.PickleIO(str(path)).read_block()
     nixio = _need("nixio")
-    if not path.is_file():
-        raise ConfigError(f"Neo file = {str(path)!r} does not exist")
+    check_input_file("Neo file", path)
     try:
         io = neo.io.NixIO(str(path), mode="ro")
     except (OSError, RuntimeError, ValueError, KeyError, nixio.exceptions.InvalidFile) as err:

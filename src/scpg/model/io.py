@@ -11,7 +11,7 @@ from pathlib import Path
 
 import tomli_w
 
-from scpg.errors import ConfigError, check_table
+from scpg.errors import ConfigError, check_input_file, check_table
 from scpg.model.network import CellType, Network, Population, Projection
 from scpg.model.parameters import LIFParameters
 from scpg.model.presets import preset
@@ -77,7 +77,7 @@ def _population(d: dict, k: int) -> Population:
     params = None
     if cell == CellType.IF_CURR_EXP.value:
         params = LIFParameters.from_json(d.get("parameters", {}), f"populations.{d['name']}.parameters")
-    elif "parameters" in d:
+    elif "parameters" in d and cell in {c.value for c in CellType}:     # an unknown type: the Population names it
         raise ConfigError(f"network.populations[{k}].parameters is not allowed for cell_type {cell!r}")
     return Population(d["name"], d["size"], cell, params)
 
@@ -101,8 +101,7 @@ def load_network(path: str | Path) -> Network:
 def read_toml(path: str | Path) -> dict:
     """A TOML file as a dict; errors name the file (missing, not TOML, not text, empty)."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config = {str(path)!r} does not exist")
+    check_input_file("config", path)
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as err:

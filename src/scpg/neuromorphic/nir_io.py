@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from scpg import __version__
-from scpg.errors import ConfigError, check_choice
+from scpg.errors import ConfigError, check_choice, check_input_file
 from scpg.model.connectivity import ConnectionList, Connections
 from scpg.model.io import network_from_dict, network_to_dict
 from scpg.model.network import CellType, Network, Population, Projection, Receptor
@@ -340,8 +340,7 @@ def read_nir(path: str | Path) -> tuple[Network, Connections]:
     :func:`check_graph`): a hostile file is one ConfigError, never a hang or an allocation it cannot hold."""
     nir = _nir()
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"nir file = {str(path)!r} does not exist")
+    check_input_file("nir file", path)
     check_file(path)
     try:
         graph = nir.read(str(path), type_check=False)

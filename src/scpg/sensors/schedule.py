@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scpg.errors import ConfigError, check_number
+from scpg.errors import ConfigError, check_input_file, check_number
 from scpg.records import to_json
 from scpg.sensors.mapping import SensorMapping
 
@@ -326,8 +326,7 @@ MAX_CSV_BYTES = 24 * 2**20
 def read_stimulus_csv(path: str | Path, mapping: SensorMapping | None = None) -> Stimulus:
     """Read ``time_ms,voltage_v`` or ``time_ms,rate_hz`` rows (header required; ``#`` comments)."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"stimulus file = {str(path)!r} does not exist")
+    check_input_file("stimulus file", path)
     size = path.stat().st_size
     if size > MAX_CSV_BYTES:   # refused before it is read: a schedule has far fewer changes than a run has steps
         raise ConfigError(f"stimulus file = {str(path)!r} is {size / 2**20:.3g} MiB; allowed: at most "

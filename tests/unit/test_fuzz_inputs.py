@@ -102,4 +102,4 @@ def test_a_cell_type_with_a_newline_is_one_line():
 
     with pytest.raises(ConfigError) as err:
         config_from_dict({"network": {"populations": [{"name": "A", "size": 2, "cell_type": "\n", "parameters": {}}]}})
-    assert "\n" not in str(err.value) and "not allowed for cell_type '\\n'" in str(err.value)
+    assert "\n" not in str(err.value) and "cell_type = '\\n' is an unknown cell type" in str(err.value)
